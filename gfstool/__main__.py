@@ -1,0 +1,3 @@
+from gfstool.cli.main import run
+
+run()

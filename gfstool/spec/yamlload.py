@@ -1,0 +1,96 @@
+"""YAML loading that remembers where every value came from.
+
+``load_yaml(path)`` returns plain Python data plus a ``LineMap`` from field paths (tuples of keys and
+indices) to 1-based line numbers, so that pydantic errors can be reported as ``file:line: a.b[2].c: msg``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from gfstool.errors import SpecError
+
+PathKey = tuple[Any, ...]
+
+
+@dataclass
+class LineMap:
+    """Field path -> line number (1-based) in ``source``."""
+
+    source: str
+    lines: dict[PathKey, int] = field(default_factory=dict)
+
+    def line_of(self, path: PathKey) -> int | None:
+        """Line of ``path`` or of its closest ancestor that has one."""
+        path = tuple(path)
+        while True:
+            if path in self.lines:
+                return self.lines[path]
+            if not path:
+                return None
+            path = path[:-1]
+
+    def where(self, path: PathKey) -> str:
+        line = self.line_of(path)
+        return f"{self.source}:{line}" if line is not None else self.source
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys (a silent overwrite is a classic spec bug)."""
+
+
+def _construct(loader: _Loader, node: yaml.Node, path: PathKey, lines: dict[PathKey, int]) -> Any:
+    lines.setdefault(path, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode):
+        loader.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            key = loader.construct_object(key_node, deep=True)
+            if not isinstance(key, (str, int, float, bool)) or key is None:
+                raise SpecError(f"{loader.name}:{key_node.start_mark.line + 1}: mapping keys must be scalars")
+            if key in out:
+                raise SpecError(f"{loader.name}:{key_node.start_mark.line + 1}: duplicate key {key!r}")
+            lines[path + (key,)] = key_node.start_mark.line + 1
+            out[key] = _construct(loader, value_node, path + (key,), lines)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_construct(loader, item, path + (i,), lines) for i, item in enumerate(node.value)]
+    return loader.construct_object(node, deep=True)
+
+
+def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
+    """Parse YAML text. Returns (data, line map). Syntax errors become SpecError naming source:line."""
+    loader = _Loader(text)
+    loader.name = source
+    lines: dict[PathKey, int] = {}
+    try:
+        node = loader.get_single_node()
+        data = None if node is None else _construct(loader, node, (), lines)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f":{mark.line + 1}" if mark is not None else ""
+        raise SpecError(f"{source}{line}: YAML syntax error: {exc.problem or exc}") from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"{source}: YAML error: {exc}") from None
+    finally:
+        loader.dispose()
+    return data, LineMap(source, lines)
+
+
+def load_yaml(path: str | os.PathLike[str]) -> tuple[Any, LineMap]:
+    """Read and parse a YAML file; a missing or unreadable file is a SpecError."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"{p}: no such file") from None
+    except IsADirectoryError:
+        raise SpecError(f"{p}: is a directory, expected a YAML file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{p}: cannot read: {exc}") from None
+    return loads_yaml(text, str(p))
