@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -29,6 +31,18 @@ def format_loc(loc: tuple[Any, ...]) -> str:
     return out or "<root>"
 
 
+_PATH_MARK = re.compile(r"^@@(.*?)@@ ?")
+
+
+def field_error(path: tuple[Any, ...], msg: str) -> ValueError:
+    """A ValueError for a model validator that names a field path below the model being validated.
+
+    Pydantic reports errors raised in a model validator at the model's own location; the marker lets
+    ``validation_error_to_spec_error`` extend the location so that the YAML line of the field is named.
+    """
+    return ValueError(f"@@{json.dumps(list(path))}@@ {msg}")
+
+
 def _data_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
     # pydantic inserts discriminator tags and 'function-after' markers into loc; drop them so the
     # path matches the YAML data.
@@ -42,10 +56,14 @@ def validation_error_to_spec_error(
     msgs = []
     for err in exc.errors(include_url=False):
         loc = prefix + _data_loc(tuple(err["loc"]))
-        where = lines.where(loc) if lines is not None else "<input>"
         msg = err["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
+        mark = _PATH_MARK.match(msg)
+        if mark:
+            loc = loc + tuple(json.loads(mark.group(1)))
+            msg = msg[mark.end():]
+        where = lines.where(loc) if lines is not None else "<input>"
         msgs.append(f"{where}: {format_loc(loc)}: {msg}")
     return SpecError("\n".join(msgs))
 

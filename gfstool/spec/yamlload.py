@@ -7,6 +7,7 @@ indices) to 1-based line numbers, so that pydantic errors can be reported as ``f
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,17 @@ class LineMap:
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys (a silent overwrite is a classic spec bug)."""
+    """SafeLoader with YAML 1.2 booleans: only true/false are booleans, so a term named Off, On, Yes or
+    No stays a string (YAML 1.1 would turn the fan's ``Off`` into False)."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    ch: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for ch, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
 
 
 def _construct(loader: _Loader, node: yaml.Node, path: PathKey, lines: dict[PathKey, int]) -> Any:

@@ -1,0 +1,194 @@
+"""Compile a FisSpec into frozen numpy arrays (the machine-facing form; see docs/internals.md)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from gfstool.fis.membership import CODES, LINEAR, TRAP, TRI
+from gfstool.spec.fis import FisSpec, RuleGrid, term_index
+
+AND_MIN, AND_PROD = 0, 1
+OR_MAX, OR_PROBOR = 0, 1
+IMP_MIN, IMP_PROD = 0, 1
+AGG_MAX, AGG_SUM, AGG_PROBOR = 0, 1, 2
+CENTROID, BISECTOR, MOM, SOM, LOM, WTAVER, WTSUM = range(7)
+_AND = {"min": AND_MIN, "prod": AND_PROD}
+_OR = {"max": OR_MAX, "probor": OR_PROBOR}
+_IMP = {"min": IMP_MIN, "prod": IMP_PROD}
+_AGG = {"max": AGG_MAX, "sum": AGG_SUM, "probor": AGG_PROBOR}
+_DEF = {"centroid": CENTROID, "bisector": BISECTOR, "mom": MOM, "som": SOM, "lom": LOM,
+        "wtaver": WTAVER, "wtsum": WTSUM}
+
+
+class FisParams(NamedTuple):
+    """What varies between individuals of one FIS structure (leading axis P).
+
+    in_params (P, Mi, 4), out_params (P, Mo, K), cons (P, R, n_out) int (-1 = no consequent).
+    """
+
+    in_params: np.ndarray
+    out_params: np.ndarray
+    cons: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return self.in_params.shape[0]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledFis:
+    """Arrays of one FIS structure. Field meanings are in docs/internals.md."""
+
+    spec: FisSpec = field(repr=False)
+    n_in: int
+    n_out: int
+    is_sugeno: bool
+    in_range: np.ndarray
+    out_range: np.ndarray
+    default: np.ndarray
+    in_type: np.ndarray
+    in_var: np.ndarray
+    in_start: np.ndarray
+    out_type: np.ndarray
+    out_var: np.ndarray
+    out_start: np.ndarray
+    ante: np.ndarray
+    neg: np.ndarray
+    conn: np.ndarray
+    weight: np.ndarray
+    cons: np.ndarray
+    and_op: int
+    or_op: int
+    imp_op: int
+    agg_op: int
+    defuzz_op: int
+    resolution: int
+    exact_centroid: bool
+    clip_inputs: bool
+    in_params: np.ndarray
+    out_params: np.ndarray
+
+    @property
+    def n_rules(self) -> int:
+        return int(self.ante.shape[0])
+
+    @property
+    def n_in_mfs(self) -> int:
+        return int(self.in_type.shape[0])
+
+    @property
+    def n_out_mfs(self) -> int:
+        return int(self.out_type.shape[0])
+
+    @property
+    def out_sizes(self) -> np.ndarray:
+        """Number of terms per output (n_out,)."""
+        return np.diff(self.out_start)
+
+    @property
+    def exact_ok(self) -> bool:
+        """Whether the exact piecewise-linear centroid applies (tri/trap outputs, max aggregation)."""
+        return (not self.is_sugeno and self.defuzz_op == CENTROID and self.agg_op == AGG_MAX
+                and bool(np.all((self.out_type == TRI) | (self.out_type == TRAP))))
+
+    def params(self, size: int = 1) -> FisParams:
+        """The spec's own parameters broadcast to ``size`` individuals (writable copies)."""
+        return FisParams(
+            np.repeat(self.in_params[None], size, axis=0),
+            np.repeat(self.out_params[None], size, axis=0),
+            np.repeat(self.cons[None], size, axis=0),
+        )
+
+
+def _var_arrays(variables, width: int, linear_width: int):
+    types, var, params, start = [], [], [], [0]
+    for i, v in enumerate(variables):
+        for t in v.terms:
+            types.append(CODES[t.type])
+            var.append(i)
+            row = np.zeros(width)
+            if t.type == "linear":
+                row[:linear_width] = t.params
+            elif t.type == "constant":
+                row[width - 1] = t.params[0]  # c sits where a linear term's constant sits
+            else:
+                row[: len(t.params)] = t.params
+            params.append(row)
+        start.append(len(types))
+    return (np.array(types, dtype=np.int64), np.array(var, dtype=np.int64),
+            np.array(params, dtype=float).reshape(len(types), width), np.array(start, dtype=np.int64))
+
+
+def compile_fis(spec: FisSpec) -> CompiledFis:
+    """Compile a validated FisSpec. Grid rules become one rule per grid cell (in grid order)."""
+    n_in, n_out = len(spec.inputs), len(spec.outputs)
+    sugeno = spec.type == "sugeno"
+    in_type, in_var, in_params, in_start = _var_arrays(spec.inputs, 4, 0)
+    out_width = n_in + 1 if sugeno else 4
+    out_type, out_var, out_params, out_start = _var_arrays(spec.outputs, out_width, n_in + 1)
+
+    if isinstance(spec.rules, RuleGrid):
+        grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
+        sizes = [len(v.terms) for v in spec.inputs]
+        n_rules = math.prod(sizes)
+        ante = np.array(np.unravel_index(np.arange(n_rules), sizes)).T.astype(np.int64).reshape(n_rules, n_in)
+        neg = np.zeros((n_rules, n_in), dtype=bool)
+        conn = np.zeros(n_rules, dtype=np.int64)
+        weight = np.ones(n_rules)
+        cons = np.full((n_rules, n_out), -1, dtype=np.int64)
+        for o, var in enumerate(spec.outputs):
+            cons[:, o] = [term_index(var, c) if not (isinstance(c, str) and c.lower() == "none") else -1
+                          for c in grid[var.name]]
+    else:
+        rules = spec.rules
+        n_rules = len(rules)
+        ante = np.full((n_rules, n_in), -1, dtype=np.int64)
+        neg = np.zeros((n_rules, n_in), dtype=bool)
+        conn = np.zeros(n_rules, dtype=np.int64)
+        weight = np.ones(n_rules)
+        cons = np.full((n_rules, n_out), -1, dtype=np.int64)
+        in_pos = {v.name: i for i, v in enumerate(spec.inputs)}
+        out_pos = {v.name: i for i, v in enumerate(spec.outputs)}
+        for r, rule in enumerate(rules):
+            for var, term in rule.if_.items():
+                t = term.strip()
+                if t.lower() == "any":
+                    continue
+                if t.lower().startswith("not "):
+                    neg[r, in_pos[var]] = True
+                    t = t[4:].strip()
+                ante[r, in_pos[var]] = term_index(spec.inputs[in_pos[var]], t)
+            for var, term in rule.then.items():
+                cons[r, out_pos[var]] = term_index(spec.outputs[out_pos[var]], term)
+            conn[r] = 1 if rule.connective == "or" else 0
+            weight[r] = rule.weight
+
+    return CompiledFis(
+        spec=spec,
+        n_in=n_in,
+        n_out=n_out,
+        is_sugeno=sugeno,
+        in_range=_frozen(np.array([v.range for v in spec.inputs], dtype=float)),
+        out_range=_frozen(np.array([v.range for v in spec.outputs], dtype=float)),
+        default=_frozen(np.array([v.default_value for v in spec.outputs], dtype=float)),
+        in_type=_frozen(in_type), in_var=_frozen(in_var), in_start=_frozen(in_start),
+        out_type=_frozen(out_type), out_var=_frozen(out_var), out_start=_frozen(out_start),
+        ante=_frozen(ante), neg=_frozen(neg), conn=_frozen(conn), weight=_frozen(weight), cons=_frozen(cons),
+        and_op=_AND[spec.and_], or_op=_OR[spec.or_], imp_op=_IMP[spec.implication],
+        agg_op=_AGG[spec.aggregation], defuzz_op=_DEF[spec.defuzzification],
+        resolution=spec.resolution, exact_centroid=spec.exact_centroid, clip_inputs=spec.clip_inputs,
+        in_params=_frozen(in_params), out_params=_frozen(out_params),
+    )
+
+
+__all__ = ["CompiledFis", "FisParams", "compile_fis", "LINEAR"]

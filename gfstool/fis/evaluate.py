@@ -1,0 +1,265 @@
+"""Vectorized FIS evaluation: P parameter sets of one structure on B inputs each.
+
+``evaluate(compiled, params, x)`` with ``x (P, B, n_in)`` returns ``y (P, B, n_out)``. Large batches are cut
+into chunks along B so that no intermediate array exceeds ``CHUNK_BYTES``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gfstool.fis import compiled as C
+from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.membership import CONSTANT, TRI, membership_mixed, mf_centre, trapezoid
+
+CHUNK_BYTES = 64 * 2**20  # bound on the largest intermediate array, per chunk
+
+
+def _as_params(compiled: CompiledFis, params: FisParams | None, P: int) -> FisParams:
+    if params is None:
+        return compiled.params(P)
+    return params
+
+
+def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Rule firing strengths (weight included). ``x (P, B, n_in)`` -> ``w (P, B, R)``."""
+    c = compiled
+    if c.clip_inputs:
+        x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
+    xm = x[..., c.in_var]  # (P, B, Mi)
+    mu = membership_mixed(c.in_type, in_params[:, None, :, :], xm)  # (P, B, Mi)
+    used = c.ante >= 0  # (R, n_in)
+    gidx = np.where(used, c.in_start[:-1][None, :] + np.maximum(c.ante, 0), 0)
+    m = mu[..., gidx]  # (P, B, R, n_in)
+    m = np.where(c.neg, 1.0 - m, m)
+    w_and = w_or = None
+    if np.any(c.conn == 0):
+        ma = np.where(used, m, 1.0)
+        w_and = ma.min(axis=-1) if c.and_op == C.AND_MIN else ma.prod(axis=-1)
+    if np.any(c.conn == 1):
+        mo = np.where(used, m, 0.0)
+        w_or = mo.max(axis=-1) if c.or_op == C.OR_MAX else 1.0 - np.prod(1.0 - mo, axis=-1)
+    if w_or is None:
+        w = w_and
+    elif w_and is None:
+        w = w_or
+    else:
+        w = np.where(c.conn == 1, w_or, w_and)
+    return w * c.weight
+
+
+def _onehot(cons_o: np.ndarray, k: int) -> np.ndarray:
+    """cons_o (P, R) local indices -> (P, R, k) bool."""
+    return cons_o[..., None] == np.arange(k)
+
+
+def _aggregate_grid(c: CompiledFis, w: np.ndarray, mu_out: np.ndarray, onehot: np.ndarray) -> np.ndarray:
+    """Aggregated output set on the grid. w (P, B, R), mu_out (P, K, N), onehot (P, R, K) -> (P, B, N)."""
+    if c.agg_op == C.AGG_MAX or (c.agg_op == C.AGG_SUM and c.imp_op == C.IMP_PROD):
+        # max_r imp(w_r, mu_k) = imp(max_r w_r, mu_k) for min and prod; sum_r w_r mu_k = (sum_r w_r) mu_k.
+        wk = w[..., None] * onehot[:, None, :, :]  # (P, B, R, K)
+        a = wk.max(axis=2) if c.agg_op == C.AGG_MAX else wk.sum(axis=2)  # (P, B, K)
+        clipped = (np.minimum(a[..., None], mu_out[:, None]) if c.imp_op == C.IMP_MIN
+                   else a[..., None] * mu_out[:, None])  # (P, B, K, N)
+        return clipped.max(axis=2) if c.agg_op == C.AGG_MAX else clipped.sum(axis=2)
+    # general case: per rule, (P, B, R, N)
+    k_of_r = np.argmax(onehot, axis=-1)  # (P, R)
+    has = onehot.any(axis=-1)  # (P, R)
+    mu_r = np.take_along_axis(mu_out, k_of_r[..., None], axis=1)  # (P, R, N)
+    mu_r = np.where(has[..., None], mu_r, 0.0)
+    wr = np.where(has[:, None, :], w, 0.0)[..., None]  # (P, B, R, 1)
+    imp = np.minimum(wr, mu_r[:, None]) if c.imp_op == C.IMP_MIN else wr * mu_r[:, None]
+    if c.agg_op == C.AGG_SUM:
+        return imp.sum(axis=2)
+    return 1.0 - np.prod(1.0 - imp, axis=2)
+
+
+def _defuzz_grid(op: int, y: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Defuzzify sets g (..., N) on grid y (N,). Returns (value (...), empty (...) bool)."""
+    area = g.sum(axis=-1)
+    empty = ~(area > 0)
+    safe = np.where(empty, 1.0, area)
+    if op == C.CENTROID:
+        return (g * y).sum(axis=-1) / safe, empty
+    if op == C.BISECTOR:
+        cum = np.cumsum(g, axis=-1)
+        idx = np.argmax(cum >= 0.5 * cum[..., -1:], axis=-1)
+        return y[idx], empty
+    gmax = g.max(axis=-1, keepdims=True)
+    at_max = g >= gmax * (1 - 1e-12)
+    if op == C.MOM:
+        cnt = at_max.sum(axis=-1)
+        return (at_max * y).sum(axis=-1) / np.maximum(cnt, 1), empty
+    if op == C.SOM:
+        return y[np.argmax(at_max, axis=-1)], empty
+    if op == C.LOM:
+        return y[y.size - 1 - np.argmax(at_max[..., ::-1], axis=-1)], empty
+    raise ValueError(f"not a grid defuzzifier: {op}")
+
+
+def _trap4(types: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """tri/trap parameters as trapezoid corners (..., K, 4)."""
+    tri = types == TRI
+    q = p.copy()
+    q[..., tri, 3] = p[..., tri, 2]
+    q[..., tri, 2] = p[..., tri, 1]
+    return q
+
+
+def exact_centroid(types: np.ndarray, p: np.ndarray, h: np.ndarray, lo: float, hi: float,
+                   imp_op: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact centroid of ``g(y) = max_k imp(h_k, mu_k(y))`` on [lo, hi] for tri/trap MFs.
+
+    ``types (K,)``, ``p (P, K, 4)``, ``h (P, B, K)`` activations. g is piecewise linear; its kinks lie among
+    the MF corners, the crossings of each edge with every activation level, and the pairwise crossings of
+    edges. Between consecutive candidates g is linear, so evaluating it at two interior points gives the
+    exact integrals of g and y*g (vertical shoulders are handled because no evaluation sits on a jump).
+    Returns (centroid (P, B), empty (P, B) bool).
+    """
+    q = _trap4(types, p)[:, None]  # (P, 1, K, 4)
+    a, b, cc, d = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    s = np.ones_like(h) if imp_op == C.IMP_MIN else h  # edge scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # lines y = m x + k of every rising and falling edge (non-vertical)
+        mr = np.where(b > a, s / (b - a), np.nan)
+        kr = -mr * a
+        mf = np.where(d > cc, -s / (d - cc), np.nan)
+        kf = -mf * d
+        m = np.concatenate([mr, mf], axis=-1)  # (P, B, 2K)
+        k = np.concatenate([kr, kf], axis=-1)
+        levels = h  # (P, B, K)
+        cross_level = (levels[..., None, :] - k[..., :, None]) / m[..., :, None]  # (P, B, 2K, K)
+        dm = m[..., :, None] - m[..., None, :]
+        cross_edges = (k[..., None, :] - k[..., :, None]) / dm  # (P, B, 2K, 2K)
+    shape = h.shape[:-1]
+    corners = np.broadcast_to(q.reshape(q.shape[0], 1, -1), shape + (q.shape[2] * 4,))
+    cand = np.concatenate([
+        corners,
+        cross_level.reshape(shape + (-1,)),
+        cross_edges.reshape(shape + (-1,)),
+        np.full(shape + (2,), [lo, hi]),
+    ], axis=-1)
+    cand = np.clip(np.where(np.isfinite(cand), cand, lo), lo, hi)
+    cand.sort(axis=-1)
+    x0, x1 = cand[..., :-1], cand[..., 1:]
+    L = x1 - x0
+    q1 = x0 + 0.25 * L
+    q3 = x0 + 0.75 * L
+
+    def g_at(x):  # x (P, B, J) -> (P, B, J)
+        mu = trapezoid(x[..., None, :], a[..., None], b[..., None], cc[..., None], d[..., None])  # (P,B,K,J)
+        v = np.minimum(h[..., None], mu) if imp_op == C.IMP_MIN else h[..., None] * mu
+        return v.max(axis=-2)
+
+    g1, g3 = g_at(q1), g_at(q3)
+    mid = 0.5 * (g1 + g3)
+    slope = np.where(L > 0, (g3 - g1) / np.where(L > 0, 0.5 * L, 1.0), 0.0)
+    xm = x0 + 0.5 * L
+    area = (mid * L).sum(axis=-1)
+    moment = (L * (xm * mid + slope * L * L / 12.0)).sum(axis=-1)
+    empty = ~(area > 0)
+    return moment / np.where(empty, 1.0, area), empty
+
+
+def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    P, B = w.shape[:2]
+    y_out = np.empty((P, B, c.n_out))
+    empty_out = np.empty((P, B, c.n_out), dtype=bool)
+    for o in range(c.n_out):
+        s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+        K = s1 - s0
+        types = c.out_type[s0:s1]
+        p = params.out_params[:, s0:s1, :]
+        onehot = _onehot(params.cons[:, :, o], K)  # (P, R, K)
+        lo, hi = c.out_range[o]
+        if c.defuzz_op == C.WTAVER:
+            wk = w[..., None] * onehot[:, None]
+            act = wk.max(axis=2) if c.agg_op == C.AGG_MAX else wk.sum(axis=2)  # (P, B, K)
+            centres = np.stack([mf_centre(int(t), p[:, j]) for j, t in enumerate(types)], axis=-1)  # (P, K)
+            tot = act.sum(axis=-1)
+            empty = ~(tot > 0)
+            val = (act * centres[:, None]).sum(axis=-1) / np.where(empty, 1.0, tot)
+        elif c.exact_centroid and c.exact_ok:
+            wk = w[..., None] * onehot[:, None]
+            act = wk.max(axis=2)
+            val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
+        else:
+            y = np.linspace(lo, hi, c.resolution)
+            mu_out = membership_mixed(types, p[:, :, None, :], y[None, None, :])  # (P, K, N)
+            g = _aggregate_grid(c, w, mu_out, onehot)
+            val, empty = _defuzz_grid(c.defuzz_op, y, g)
+        y_out[..., o] = np.where(empty, c.default[o], val)
+        empty_out[..., o] = empty
+    return y_out, empty_out
+
+
+def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    P, B = w.shape[:2]
+    if c.clip_inputs:
+        x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
+    y_out = np.empty((P, B, c.n_out))
+    empty_out = np.empty((P, B, c.n_out), dtype=bool)
+    for o in range(c.n_out):
+        s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+        K = s1 - s0
+        coef = params.out_params[:, s0:s1, :]  # (P, K, n_in + 1)
+        const = c.out_type[s0:s1] == CONSTANT
+        z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :-1]) + coef[:, None, :, -1]
+        z = np.where(const, coef[:, None, :, -1], z_lin)  # (P, B, K)
+        cons = params.cons[:, :, o]
+        has = cons >= 0
+        zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
+        wr = np.where(has[:, None, :], w, 0.0)
+        tot = wr.sum(axis=-1)
+        num = (wr * zr).sum(axis=-1)
+        empty = ~(tot > 0)
+        val = num if c.defuzz_op == C.WTSUM else num / np.where(empty, 1.0, tot)
+        y_out[..., o] = np.where(empty, c.default[o], val)
+        empty_out[..., o] = empty
+    return y_out, empty_out
+
+
+def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
+    width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.resolution), 1)
+    if not c.is_sugeno and c.agg_op != C.AGG_MAX:
+        width = max(width, c.n_rules * c.resolution)
+    if c.exact_centroid:
+        width = max(width, 64 * c.n_out_mfs ** 2)
+    per_point = 8 * P * width
+    return max(1, min(B, CHUNK_BYTES // max(per_point, 1)))
+
+
+def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluate and also return which outputs had no rule firing: ``(y (P, B, n_out), no_fire (P, B, n_out))``.
+
+    ``params`` None uses the spec's own parameters. ``x`` may be (B, n_in) when params has P = 1 / is None.
+    """
+    c = compiled
+    x = np.asarray(x, dtype=float)
+    squeeze = x.ndim == 2
+    if squeeze:
+        x = x[None]
+    if x.ndim != 3 or x.shape[-1] != c.n_in:
+        raise ValueError(f"x must be (P, B, {c.n_in}), got {x.shape}")
+    params = _as_params(c, params, x.shape[0])
+    P = params.size
+    if x.shape[0] != P:
+        x = np.broadcast_to(x, (P,) + x.shape[1:])
+    B = x.shape[1]
+    y = np.empty((P, B, c.n_out))
+    nf = np.empty((P, B, c.n_out), dtype=bool)
+    step = _chunk_size(c, P, B)
+    for s in range(0, B, step):
+        xs = x[:, s:s + step]
+        w = firing(c, params.in_params, xs)
+        ys, es = _sugeno(c, params, w, xs) if c.is_sugeno else _mamdani(c, params, w)
+        y[:, s:s + step] = ys
+        nf[:, s:s + step] = es
+    if squeeze and P == 1:
+        return y[0], nf[0]
+    return y, nf
+
+
+def evaluate(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
+    """``x (P, B, n_in)`` -> ``y (P, B, n_out)``; see ``evaluate_with_info``."""
+    return evaluate_with_info(compiled, params, x)[0]
