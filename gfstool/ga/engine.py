@@ -1,0 +1,352 @@
+"""Ask/tell genetic algorithm (thesis 2.4.2-2.4.4). Minimizes; knows nothing about what the genes mean.
+
+Usage::
+
+    ga = GeneticAlgorithm(space, spec)
+    while not ga.done:
+        X = ga.ask()            # (n, G): only the rows that still need a cost
+        ga.tell(evaluate(X))    # (n,) costs, in the same order
+    ga.best_x, ga.best_cost
+
+Generation 0 is ``spec.population`` random genomes (the first rows may be given seeds, ``initial``). Each next
+generation is, in this row order::
+
+    elites      the `elites` cheapest of the current population, carried WITH their known cost
+    crossover   children of pairs from the parent pool = elites + selection winners
+    mutated     mutated copies of `mutated` distinct crossover children
+    immigrants  random genomes
+
+Elites are not re-evaluated (their cost is known and the evaluation is deterministic), which saves
+``elites`` evaluations per generation; that is why ``ask()`` returns only the rows that need evaluation:
+all P rows in generation 0, the P - elites new rows afterwards. ``population`` and ``costs`` give the whole
+generation. See docs/ga.md for the pseudocode and every choice made where the thesis is silent.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import astuple, dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from gfstool.errors import GfsError, SimulationError, SpecError
+from gfstool.ga import operators as op
+from gfstool.ga.space import GeneSpace
+from gfstool.spec.base import validate
+from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
+
+STATE_FORMAT = "gfstool.ga.state/1"
+Repair = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class HistoryRow:
+    """Statistics of one evaluated generation. ``best`` is the best cost so far (never increases);
+    ``mean``/``median``/``worst`` are over the generation's finite costs (NaN if none); ``evaluations`` is
+    cumulative; ``failed`` counts non-finite costs in the generation; ``elapsed_s`` is wall time since the run
+    started (the only field that is not reproducible)."""
+
+    generation: int
+    best: float
+    mean: float
+    median: float
+    worst: float
+    evaluations: int
+    elapsed_s: float
+    failed: int = 0
+
+
+HISTORY_FIELDS = tuple(HistoryRow.__dataclass_fields__)
+
+
+class GeneticAlgorithm:
+    """GA over ``space`` configured by ``spec``.
+
+    repair: applied to every new genome (seeds, random, children, mutants, immigrants), ``(n, G) -> (n, G)``;
+    its output must stay inside ``space``. initial: (k, G) seed genomes, k <= population, placed in the first
+    rows of generation 0. seed: overrides ``spec.seed`` (an int or a ``numpy.random.SeedSequence``, e.g. one
+    spawned by a run). All randomness comes from one ``numpy.random.Generator`` owned by the engine.
+    """
+
+    def __init__(
+        self,
+        space: GeneSpace,
+        spec: GaSpec | None = None,
+        repair: Repair | None = None,
+        initial: np.ndarray | None = None,
+        seed: int | np.random.SeedSequence | None = None,
+    ) -> None:
+        self._setup(space, spec if spec is not None else GaSpec(), repair)
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
+            self.spec.seed if seed is None else int(seed)
+        )
+        self._rng = np.random.default_rng(ss)
+        P = self.spec.population
+        X = self.space.sample(self._rng, P)
+        if initial is not None:
+            init = self.space.check(initial, "initial genome")
+            if init.shape[0] > P:
+                raise SpecError(f"{init.shape[0]} initial genomes do not fit in a population of {P}")
+            X[: init.shape[0]] = init
+        self._pop = self._repair(X)
+        self._cost = np.full(P, np.nan)
+        self._pending = np.ones(P, bool)
+        self._gen = 0
+        self._best_x: np.ndarray | None = None
+        self._best_cost = math.inf
+        self._history: list[HistoryRow] = []
+        self._evaluations = 0
+        self._stall = 0
+        self._done = False
+        self._elapsed0 = 0.0
+        self._t0 = time.perf_counter()
+
+    def _setup(self, space: GeneSpace, spec: GaSpec, repair: Repair | None) -> None:
+        if not isinstance(space, GeneSpace):
+            raise SpecError(f"space must be a GeneSpace, got {type(space).__name__}")
+        if space.size == 0:
+            raise SpecError("the gene space has no genes")
+        self.space = space
+        self.spec = spec
+        self.repair = repair
+        self._real = np.flatnonzero(space.real)
+        self._int = np.flatnonzero(space.integer)
+
+    # ------------------------------------------------------------------------------------------ ask / tell
+    def ask(self) -> np.ndarray:
+        """(n, G) copy of the genomes of the current generation that need a cost (idempotent)."""
+        if self._done:
+            raise GfsError("the genetic algorithm has finished; nothing to ask")
+        return self._pop[self._pending].copy()
+
+    def tell(self, costs: np.ndarray) -> None:
+        """Record costs (n,) for the rows of the last ``ask()``, update best and history, and breed the next
+        generation unless done. NaN and +-inf become +inf: such an individual is never the best."""
+        if self._done:
+            raise GfsError("the genetic algorithm has finished; nothing to tell")
+        c = np.asarray(costs, dtype=float).reshape(-1) if np.ndim(costs) else np.asarray([costs], float)
+        n = int(self._pending.sum())
+        if c.size != n:
+            raise SimulationError(f"tell() expected {n} costs (one per row of ask()), got shape {np.shape(costs)}")
+        c = np.where(np.isfinite(c), c, np.inf)
+        self._cost[self._pending] = c
+        self._pending[:] = False
+        self._evaluations += n
+
+        i = int(np.argmin(self._cost))
+        if self._cost[i] < self._best_cost:
+            self._best_cost = float(self._cost[i])
+            self._best_x = self._pop[i].copy()
+            self._stall = 0
+        elif self._gen > 0:
+            self._stall += 1
+        finite = self._cost[np.isfinite(self._cost)]
+        stats = (float(finite.mean()), float(np.median(finite)), float(finite.max())) if finite.size else (
+            math.nan, math.nan, math.nan)
+        self._history.append(HistoryRow(self._gen, self._best_cost, *stats, self._evaluations, self.elapsed_s,
+                                        int(self._cost.size - finite.size)))
+        term = self.spec.termination
+        self._done = (
+            self._gen >= term.generations
+            or (term.target_cost is not None and self._best_cost <= term.target_cost)
+            or (term.stagnation is not None and self._stall >= term.stagnation)
+        )
+        if not self._done:
+            self._breed()
+
+    def run(
+        self,
+        fn: Callable[[np.ndarray], Any],
+        executor: Any = None,
+        callback: Callable[["GeneticAlgorithm", Any], None] | None = None,
+    ) -> "GeneticAlgorithm":
+        """Ask/evaluate/tell until done. ``fn(X (n, G))`` returns costs (n,) or a dict with key "cost";
+        ``executor.map_chunks(fn, X)`` is used when given; ``callback(self, result)`` after every tell."""
+        while not self._done:
+            X = self.ask()
+            result = executor.map_chunks(fn, X) if executor is not None else fn(X)
+            self.tell(result["cost"] if isinstance(result, Mapping) else result)
+            if callback is not None:
+                callback(self, result)
+        return self
+
+    # ------------------------------------------------------------------------------------------ breeding
+    def _repair(self, X: np.ndarray) -> np.ndarray:
+        if self.repair is None or X.shape[0] == 0:
+            return X
+        out = np.asarray(self.repair(X.copy()), dtype=float)
+        if out.shape != X.shape:
+            raise GfsError(f"repair returned shape {out.shape} for input of shape {X.shape}")
+        return self.space.check(out, "repaired genome")
+
+    def _select(self, n: int, exclude: np.ndarray) -> np.ndarray:
+        sel = self.spec.selection
+        if isinstance(sel, TournamentSpec):
+            return op.tournament_select(self._rng, self._cost, n, sel.k, exclude=exclude)
+        return op.ranked_triangular_select(self._rng, self._cost, n)
+
+    def _crossover(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+        """Two children per pair, (2 N, G), interleaved (pair 0's two children first)."""
+        c1, c2 = p1.copy(), p2.copy()
+        r, k = self._real, self._int
+        lo, hi = self.space.lower, self.space.upper
+        if r.size:
+            cx = self.spec.crossover
+            if isinstance(cx, BlxAlphaSpec):
+                c1[:, r] = op.blx_alpha(self._rng, p1[:, r], p2[:, r], lo[r], hi[r], cx.alpha)
+                c2[:, r] = op.blx_alpha(self._rng, p1[:, r], p2[:, r], lo[r], hi[r], cx.alpha)
+            else:
+                c1[:, r], c2[:, r] = op.flat_crossover(self._rng, p1[:, r], p2[:, r])
+        if k.size:
+            c1[:, k], c2[:, k] = op.n_point_crossover(self._rng, p1[:, k], p2[:, k], self.spec.rule_crossover.points)
+        return np.stack([c1, c2], axis=1).reshape(-1, self.space.size)
+
+    def _mutate(self, X: np.ndarray) -> np.ndarray:
+        out = X.copy()
+        r, k = self._real, self._int
+        lo, hi = self.space.lower, self.space.upper
+        if r.size:
+            m = self.spec.mutation
+            # children of generation g + 1 are mutated with t = g: full-range steps at first, shrinking
+            # towards 0 for the last generation (t_max = generations).
+            out[:, r] = op.non_uniform_mutation(self._rng, X[:, r], lo[r], hi[r], self._gen,
+                                                self.spec.termination.generations, m.b, m.genes)
+        if k.size:
+            out[:, k] = op.redraw_mutation(self._rng, X[:, k], lo[k], hi[k], self.spec.rule_mutation.genes)
+        return out
+
+    def _breed(self) -> None:
+        comp = self.spec.composition
+        G = self.space.size
+        order = np.argsort(self._cost, kind="stable")
+        elites = order[: comp.elites]
+        n_pairs = (comp.crossover + 1) // 2
+        children = np.empty((0, G))
+        if n_pairs:
+            # parent pool = elites + winners, one parent slot per child (thesis: 3 + 7 parents, 10 children)
+            winners = self._select(max(2 * n_pairs - elites.size, 0), elites)
+            pool = np.concatenate([elites, winners])
+            pairs = pool[self._rng.permutation(pool.size)[: 2 * n_pairs]]
+            children = self._crossover(self._pop[pairs[0::2]], self._pop[pairs[1::2]])[: comp.crossover]
+            children = self._repair(children)
+        mutated = np.empty((0, G))
+        if comp.mutated:
+            pick = self._rng.choice(comp.crossover, size=comp.mutated, replace=False)
+            mutated = self._repair(self._mutate(children[pick]))
+        immigrants = self._repair(self.space.sample(self._rng, comp.immigrants))
+        self._pop = np.concatenate([self._pop[elites], children, mutated, immigrants])
+        self._cost = np.concatenate([self._cost[elites], np.full(self._pop.shape[0] - elites.size, np.nan)])
+        self._pending = np.arange(self._pop.shape[0]) >= elites.size
+        self._gen += 1
+
+    # ------------------------------------------------------------------------------------------ properties
+    @property
+    def generation(self) -> int:
+        """Index of the current generation: the one ``ask()`` returns, or the last one once done."""
+        return self._gen
+
+    @property
+    def done(self) -> bool:
+        return self._done
+
+    @property
+    def best_x(self) -> np.ndarray | None:
+        """(G,) copy of the cheapest genome seen so far, None until some cost is finite."""
+        return None if self._best_x is None else self._best_x.copy()
+
+    @property
+    def best_cost(self) -> float:
+        """Cheapest finite cost seen so far (+inf until one is finite); never increases."""
+        return self._best_cost
+
+    @property
+    def population(self) -> np.ndarray:
+        """(P, G) copy of the current generation."""
+        return self._pop.copy()
+
+    @property
+    def costs(self) -> np.ndarray:
+        """(P,) copy of the current generation's costs; NaN for rows not evaluated yet."""
+        return self._cost.copy()
+
+    @property
+    def history(self) -> tuple[HistoryRow, ...]:
+        return tuple(self._history)
+
+    def history_array(self) -> np.ndarray:
+        """(n_generations, len(HISTORY_FIELDS)) float array of the history, columns ``HISTORY_FIELDS``."""
+        return np.array([astuple(h) for h in self._history], dtype=float).reshape(-1, len(HISTORY_FIELDS))
+
+    @property
+    def evaluations(self) -> int:
+        return self._evaluations
+
+    @property
+    def elapsed_s(self) -> float:
+        return self._elapsed0 + (time.perf_counter() - self._t0)
+
+    @property
+    def progress(self) -> float:
+        """Fraction in [0, 1] of the run done: evaluated generations over generations + 1, or the stagnation
+        counter over its limit if that is further along; 1.0 once done."""
+        if self._done:
+            return 1.0
+        term = self.spec.termination
+        p = len(self._history) / (term.generations + 1)
+        if term.stagnation is not None:
+            p = max(p, self._stall / term.stagnation)
+        return float(min(max(p, 0.0), 1.0))
+
+    # ------------------------------------------------------------------------------------------ state
+    def state_dict(self) -> dict[str, Any]:
+        """Complete state as plain data and numpy arrays (see ``gfstool.ga.checkpoint`` to save it).
+        ``from_state_dict`` of it continues bit-identically to the uninterrupted run."""
+        return {
+            "format": STATE_FORMAT,
+            "space": self.space.to_dict(),
+            "spec": self.spec.model_dump(mode="json"),
+            "population": self._pop.copy(),
+            "costs": self._cost.copy(),
+            "pending": self._pending.copy(),
+            "generation": self._gen,
+            "best_x": None if self._best_x is None else self._best_x.copy(),
+            "best_cost": self._best_cost,
+            "history": [list(astuple(h)) for h in self._history],
+            "evaluations": self._evaluations,
+            "stall": self._stall,
+            "done": self._done,
+            "elapsed_s": self.elapsed_s,
+            "rng": self._rng.bit_generator.state,
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: Mapping[str, Any], repair: Repair | None = None) -> "GeneticAlgorithm":
+        """Engine restored from ``state_dict()`` output; ``repair`` must be the same function as before."""
+        if not isinstance(state, Mapping) or state.get("format") != STATE_FORMAT:
+            raise SpecError(f"not a GA state (expected format {STATE_FORMAT!r})")
+        try:
+            self = cls.__new__(cls)
+            self._setup(GeneSpace.from_dict(state["space"]), validate(GaSpec, state["spec"]), repair)
+            rng_state = dict(state["rng"])
+            self._rng = np.random.Generator(getattr(np.random, rng_state["bit_generator"])())
+            self._rng.bit_generator.state = rng_state
+            self._pop = np.array(state["population"], dtype=float).reshape(-1, self.space.size)
+            self._cost = np.array(state["costs"], dtype=float).reshape(-1)
+            self._pending = np.array(state["pending"], dtype=bool).reshape(-1)
+            self._gen = int(state["generation"])
+            self._best_x = None if state["best_x"] is None else np.array(state["best_x"], dtype=float)
+            self._best_cost = float(state["best_cost"])
+            self._history = [HistoryRow(int(r[0]), *map(float, r[1:5]), int(r[5]), float(r[6]), int(r[7]))
+                             for r in state["history"]]
+            self._evaluations = int(state["evaluations"])
+            self._stall = int(state["stall"])
+            self._done = bool(state["done"])
+            self._elapsed0 = float(state["elapsed_s"])
+            self._t0 = time.perf_counter()
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise SpecError(f"invalid GA state: {type(exc).__name__}: {exc}") from None
+        if not (self._pop.shape[0] == self._cost.size == self._pending.size):
+            raise SpecError("invalid GA state: population, costs and pending disagree in length")
+        return self

@@ -1,0 +1,134 @@
+"""Evaluate a population in chunks, serially or in worker processes, with identical results.
+
+``fn`` is a picklable callable ``X (n, G) -> (n,)`` costs, or ``-> dict`` of (n,) arrays with key "cost".
+Executors split the rows into contiguous chunks, call ``fn`` on each and concatenate in row order (each dict key
+separately), so ``ProcessExecutor(k).map_chunks(fn, X)`` equals ``SerialExecutor().map_chunks(fn, X)`` whenever
+``fn`` evaluates rows independently.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
+
+from gfstool.errors import SimulationError
+
+Result = np.ndarray | dict[str, np.ndarray]
+EvalFn = Callable[[np.ndarray], Any]
+
+
+class Executor(Protocol):
+    def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result: ...
+
+
+def _check(result: Any, n: int) -> Result:
+    """The chunk result as (n,) arrays; SimulationError if it is not one."""
+    if isinstance(result, Mapping):
+        if "cost" not in result:
+            raise SimulationError(f"evaluation returned a dict without a 'cost' key (keys: {sorted(result)})")
+        out = {str(k): np.asarray(v) for k, v in result.items()}
+        for k, v in out.items():
+            if v.shape != (n,):
+                raise SimulationError(f"evaluation result {k!r} has shape {v.shape}, expected ({n},)")
+        return out
+    arr = np.asarray(result)
+    if arr.shape != (n,):
+        raise SimulationError(f"evaluation returned shape {arr.shape}, expected ({n},)")
+    return arr
+
+
+def _concat(parts: list[Result]) -> Result:
+    if isinstance(parts[0], dict):
+        keys = list(parts[0])
+        for p in parts[1:]:
+            if not isinstance(p, dict) or list(p) != keys:
+                raise SimulationError("evaluation chunks returned different result keys")
+        return {k: np.concatenate([p[k] for p in parts]) for k in keys}
+    return np.concatenate(parts)
+
+
+def split_rows(n: int, chunks: int) -> list[tuple[int, int]]:
+    """Contiguous (start, stop) row ranges, at most ``chunks`` of them, sizes differing by at most one."""
+    chunks = max(1, min(int(chunks), n))
+    bounds = np.linspace(0, n, chunks + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+class SerialExecutor:
+    """Evaluate in this process, in chunks of at most ``chunk_size`` rows (None: all at once)."""
+
+    def __init__(self, chunk_size: int | None = None) -> None:
+        self.chunk_size = chunk_size
+
+    def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result:
+        X = np.asarray(X)
+        n = X.shape[0]
+        if n == 0:
+            return _check(fn(X), 0)
+        k = 1 if self.chunk_size is None else -(-n // max(1, int(self.chunk_size)))
+        return _concat([_check(fn(X[a:b]), b - a) for a, b in split_rows(n, k)])
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> "SerialExecutor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class ProcessExecutor:
+    """Evaluate in ``workers`` processes (a pool kept alive between calls), one contiguous chunk per worker
+    (or ``chunks`` chunks). ``mp_context``: multiprocessing start method; default "forkserver" where
+    available, else "spawn" (forking a process that already runs numba or BLAS threads is unsafe), so ``fn``
+    must be importable by reference, i.e. defined at module level."""
+
+    def __init__(self, workers: int, chunks: int | None = None, mp_context: str | None = None) -> None:
+        if int(workers) < 1:
+            raise SimulationError(f"workers must be >= 1, got {workers}")
+        self.workers = int(workers)
+        self.chunks = self.workers if chunks is None else max(1, int(chunks))
+        methods = multiprocessing.get_all_start_methods()
+        self.mp_context = mp_context or ("forkserver" if "forkserver" in methods else "spawn")
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _get_pool(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            ctx = multiprocessing.get_context(self.mp_context)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+        return self._pool
+
+    def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result:
+        X = np.asarray(X)
+        n = X.shape[0]
+        if n == 0:
+            return _check(fn(X), 0)
+        ranges = split_rows(n, self.chunks)
+        try:
+            futures = [self._get_pool().submit(fn, X[a:b]) for a, b in ranges]
+            parts = [f.result() for f in futures]
+        except BrokenProcessPool as exc:
+            self.close()
+            raise SimulationError(f"a worker process died while evaluating the population: {exc}") from None
+        return _concat([_check(p, b - a) for p, (a, b) in zip(parts, ranges)])
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> "ProcessExecutor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def make_executor(workers: int | None) -> SerialExecutor | ProcessExecutor:
+    """SerialExecutor for workers None/0/1, else ProcessExecutor(workers)."""
+    return SerialExecutor() if not workers or int(workers) <= 1 else ProcessExecutor(int(workers))

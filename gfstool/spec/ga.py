@@ -1,0 +1,184 @@
+"""Pydantic model of the genetic algorithm's settings (the ``ga:`` section of a run spec).
+
+Example (all keys optional; these are the thesis's values, section 2.4)::
+
+    ga:
+      population: 20
+      composition: {elites: 3, crossover: 10, mutated: 5, immigrants: 2}
+      selection: {type: tournament, k: 3}          # or {type: ranked_triangular}
+      crossover: {type: blx_alpha, alpha: null}     # null = the thesis's adaptive BLX; or {type: flat}
+      rule_crossover: {type: n_point, points: 2}
+      mutation: {type: non_uniform, b: 1.5, genes: 2}
+      rule_mutation: {type: redraw, genes: 1}
+      termination: {generations: 50, target_cost: null, stagnation: null}
+      seed: 1
+
+``composition`` must sum to ``population``. Given only ``population``, the composition scales the thesis's
+proportions 3:10:5:2 (see ``scaled_composition``); given only ``composition``, the population is its sum.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import Field, model_validator
+
+from gfstool.spec.base import StrictModel
+
+THESIS_POPULATION = 20
+
+
+class Composition(StrictModel):
+    """How each new generation is made up: kept elites, crossover children, mutated copies of some
+    crossover children, random immigrants."""
+
+    elites: int = Field(3, ge=0)
+    crossover: int = Field(10, ge=0)
+    mutated: int = Field(5, ge=0)
+    immigrants: int = Field(2, ge=0)
+
+    @property
+    def total(self) -> int:
+        return self.elites + self.crossover + self.mutated + self.immigrants
+
+    @model_validator(mode="after")
+    def _mutated_from_children(self) -> "Composition":
+        if self.mutated > self.crossover:
+            raise ValueError(
+                f"mutated ({self.mutated}) cannot exceed crossover ({self.crossover}): mutated individuals are "
+                "mutated copies of distinct crossover children"
+            )
+        return self
+
+
+def scaled_composition(population: int) -> Composition:
+    """The thesis's 3 : 10 : 5 : 2 (of 20) scaled to ``population``, rounding half up.
+
+    elites = max(1, round(0.15 P)), mutated = round(0.25 P), immigrants = round(0.10 P), crossover = the rest;
+    if the rest is smaller than mutated, mutated slots become crossover slots. P = 20 gives 3/10/5/2,
+    P = 10 gives 2/4/3/1, P = 50 gives 8/24/13/5.
+    """
+
+    def r(v: float) -> int:
+        return int(math.floor(v + 0.5))
+
+    e = max(1, r(0.15 * population))
+    m = r(0.25 * population)
+    i = r(0.10 * population)
+    c = population - e - m - i
+    while c < m:
+        m -= 1
+        c += 1
+    return Composition(elites=e, crossover=c, mutated=m, immigrants=i)
+
+
+class TournamentSpec(StrictModel):
+    """Tournament of k distinct individuals; losers go back, winners do not (thesis 2.4.3)."""
+
+    type: Literal["tournament"] = "tournament"
+    k: int = Field(3, ge=1)
+
+
+class RankedTriangularSpec(StrictModel):
+    """Draw with replacement from the ranked population, triangular over ranks (thesis 1.2.1)."""
+
+    type: Literal["ranked_triangular"] = "ranked_triangular"
+
+
+class BlxAlphaSpec(StrictModel):
+    """BLX-alpha; ``alpha: null`` is the thesis's adaptive form, a number is classic BLX-alpha (clipped)."""
+
+    type: Literal["blx_alpha"] = "blx_alpha"
+    alpha: float | None = Field(None, ge=0, allow_inf_nan=False)
+
+
+class FlatSpec(StrictModel):
+    """Flat crossover with complementary children (eqs 1.1-1.2)."""
+
+    type: Literal["flat"] = "flat"
+
+
+class NPointSpec(StrictModel):
+    """n-point crossover of the integer (rule) genes."""
+
+    type: Literal["n_point"] = "n_point"
+    points: int = Field(2, ge=1)
+
+
+class NonUniformSpec(StrictModel):
+    """Michalewicz's non-uniform mutation of ``genes`` real genes per mutated child."""
+
+    type: Literal["non_uniform"] = "non_uniform"
+    b: float = Field(1.5, gt=0, allow_inf_nan=False)
+    genes: int = Field(2, ge=0)
+
+
+class RedrawSpec(StrictModel):
+    """Redraw ``genes`` integer genes per mutated child."""
+
+    type: Literal["redraw"] = "redraw"
+    genes: int = Field(1, ge=0)
+
+
+class TerminationSpec(StrictModel):
+    """Stop after ``generations`` bred generations (generation 0 is the random one, so generations + 1
+    populations are evaluated), or as soon as the best cost is <= ``target_cost``, or after ``stagnation``
+    generations in a row without a strict improvement of the best cost."""
+
+    generations: int = Field(50, ge=0)
+    target_cost: float | None = Field(None, allow_inf_nan=False)
+    stagnation: int | None = Field(None, ge=1)
+
+
+Selection = Annotated[Union[TournamentSpec, RankedTriangularSpec], Field(discriminator="type")]
+Crossover = Annotated[Union[BlxAlphaSpec, FlatSpec], Field(discriminator="type")]
+
+
+class GaSpec(StrictModel):
+    """Settings of the genetic algorithm (defaults: the thesis, section 2.4)."""
+
+    population: int = Field(THESIS_POPULATION, ge=2)
+    composition: Composition = Field(default_factory=Composition)
+    selection: Selection = Field(default_factory=TournamentSpec)
+    crossover: Crossover = Field(default_factory=BlxAlphaSpec)
+    rule_crossover: NPointSpec = Field(default_factory=NPointSpec)
+    mutation: NonUniformSpec = Field(default_factory=NonUniformSpec)
+    rule_mutation: RedrawSpec = Field(default_factory=RedrawSpec)
+    termination: TerminationSpec = Field(default_factory=TerminationSpec)
+    seed: int = Field(1, ge=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_composition(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        has_pop = data.get("population") is not None
+        has_comp = data.get("composition") is not None
+        if has_pop and not has_comp:
+            pop = data["population"]
+            if isinstance(pop, int) and not isinstance(pop, bool) and pop >= 2:
+                data = {**data, "composition": scaled_composition(pop).model_dump()}
+        elif has_comp and not has_pop and isinstance(data["composition"], dict):
+            defaults = Composition.model_fields
+            comp = data["composition"]
+            try:
+                total = sum(int(comp.get(k, defaults[k].default)) for k in defaults)
+            except (TypeError, ValueError):
+                return data  # field validation reports the bad value
+            data = {**data, "population": total}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "GaSpec":
+        c = self.composition
+        if c.total != self.population:
+            raise ValueError(
+                f"composition elites + crossover + mutated + immigrants = {c.elites} + {c.crossover} + "
+                f"{c.mutated} + {c.immigrants} = {c.total}, but population is {self.population}"
+            )
+        if c.elites >= self.population:
+            raise ValueError(f"composition.elites ({c.elites}) must be smaller than population ({self.population})")
+        if isinstance(self.selection, TournamentSpec) and self.selection.k > self.population:
+            raise ValueError(f"selection.k ({self.selection.k}) cannot exceed population ({self.population})")
+        return self
