@@ -1,0 +1,57 @@
+"""What a case study provides to the runner: a Problem for the GA, simulation reports and figures.
+
+A Problem is what pymoo calls a problem: it evaluates a whole population ``X (n, G)`` at once and knows how to
+turn a genome back into a FIS. It must be picklable (``--workers`` sends it to other processes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from gfstool.ga.space import GeneSpace
+from gfstool.spec.fis import FisSpec
+
+
+class Problem(Protocol):
+    space: GeneSpace
+
+    def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Costs and metrics of ``X (n, G)``: a dict with key ``cost`` (n,) and any metric (n,)."""
+
+    def repair(self, X: np.ndarray) -> np.ndarray:
+        """A valid copy of ``X`` (pure)."""
+
+    def initial(self) -> np.ndarray | None:
+        """Seed genomes for generation 0, (k, G), or None."""
+
+    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
+        """The FIS an individual encodes (written as best.fis)."""
+
+
+@dataclass
+class Report:
+    """The result of ``simulate``: metrics as a JSON-able document plus tables to print.
+
+    ``tables``: list of (title, column names, rows); ``data``: what ``--json`` prints.
+    """
+
+    data: dict[str, Any]
+    tables: list[tuple[str, list[str], list[list[Any]]]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+class Case(Protocol):
+    name: str
+
+    def problem(self) -> Problem: ...
+
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, **options: Any) -> Report: ...
+
+    def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
+             formats: tuple[str, ...] = ("png", "svg")) -> list[str]: ...
+
+    def after_tune(self, best: FisSpec, x: np.ndarray) -> Report | None:
+        """Optional: a report printed at the end of a tune (e.g. the F-4 test on all conditions)."""

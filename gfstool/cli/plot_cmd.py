@@ -1,0 +1,55 @@
+"""``gfstool plot RUN_DIR | SPEC [--fis FILE] [-o DIR]``: the case's figures as PNG and SVG."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from gfstool.cli.common import handle_errors
+from gfstool.errors import SpecError
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("plot")
+    @handle_errors
+    def plot_cmd(
+        target: str = typer.Argument(..., help="A run directory, or a spec YAML."),
+        fis: Optional[str] = typer.Option(None, "--fis", help="With a spec: plot this FIS."),
+        out: Optional[str] = typer.Option(None, "--out", "-o", help="Figure directory (default: RUN_DIR/figures)."),
+        fmt: List[str] = typer.Option(["png", "svg"], "--format", help="Figure formats."),
+        set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a spec field: PATH=VALUE."),
+    ) -> None:
+        """Write the case study's figures (paper quality) as PNG and SVG."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from gfstool.experiment import Experiment, load_experiment
+        from gfstool.io import load_fis
+        from gfstool.spec.yamlload import LineMap
+
+        p = Path(target)
+        run_dir = None
+        fis_spec = load_fis(fis).spec if fis else None
+        if p.is_dir():
+            run_json = p / "run.json"
+            if not run_json.exists():
+                raise SpecError(f"{p}: not a run directory (no run.json)")
+            info = json.loads(run_json.read_text())
+            exp = Experiment(info["spec_path"], info["spec"], LineMap(info["spec_path"]), info.get("overrides", []))
+            run_dir = str(p)
+            if fis_spec is None and (p / "best.fis").exists():
+                fis_spec = load_fis(p / "best.fis").spec
+            out_dir = out or str(p / "figures")
+        else:
+            exp = load_experiment(target, list(set_ or []))
+            out_dir = out or "figures"
+        bad = [f for f in fmt if f not in ("png", "svg", "pdf")]
+        if bad:
+            raise SpecError(f"--format {bad[0]!r}: expected png, svg or pdf")
+        case = exp.load_case()
+        paths = case.plot(out_dir, fis=fis_spec, run_dir=run_dir, formats=tuple(fmt))
+        for path in paths:
+            typer.echo(path)

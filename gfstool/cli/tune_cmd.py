@@ -1,0 +1,103 @@
+"""``gfstool tune SPEC``: run the GA with a progress bar; a run directory that survives interruption."""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import List, Optional
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from gfstool.cli.common import console, handle_errors, out_console
+from gfstool.errors import SpecError
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("tune")
+    @handle_errors
+    def tune_cmd(
+        spec: Optional[str] = typer.Argument(None, help="Experiment spec YAML (omit with --resume)."),
+        seed: Optional[int] = typer.Option(None, "--seed", help="Random seed (ga.seed)."),
+        generations: Optional[int] = typer.Option(None, "--generations", help="ga.termination.generations"),
+        population: Optional[int] = typer.Option(None, "--population", help="ga.population (composition scaled)"),
+        out: Optional[str] = typer.Option(None, "--out", "-o", help="Run directory (default runs/<name>-seed<N>)."),
+        set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a spec field: PATH=VALUE."),
+        resume: Optional[str] = typer.Option(None, "--resume", help="Continue the run in this directory."),
+        force: bool = typer.Option(False, "--force", help="Overwrite an existing run directory."),
+        workers: int = typer.Option(1, "--workers", help="Evaluate the population in N processes."),
+        cost: Optional[str] = typer.Option(None, "--cost", help="Named cost of the spec (sets cost=NAME)."),
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+    ) -> None:
+        """Tune a controller with the genetic algorithm."""
+        from gfstool.experiment import load_experiment
+        from gfstool.tune import default_out_dir, run_tune
+
+        if resume and spec:
+            raise SpecError("--resume continues a run with its recorded spec: give no SPEC")
+        if resume and (set_ or seed is not None or generations is not None or population is not None or cost):
+            raise SpecError("--resume takes no --set/--seed/--generations/--population/--cost: the run's spec is fixed")
+        if not resume and not spec:
+            raise SpecError("give a SPEC to tune, or --resume DIR")
+        if workers < 1:
+            raise SpecError(f"--workers must be >= 1, got {workers}")
+        overrides = list(set_ or [])
+        if cost:
+            overrides.append(f"cost={cost}")
+        exp = None if resume else load_experiment(spec, overrides)
+        out_dir = resume or out or default_out_dir(exp)
+
+        progress = Progress(
+            TextColumn("[bold]gen {task.fields[gen]}"), BarColumn(),
+            TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]} eval/s"),
+            TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
+            disable=not console.is_terminal,
+        )
+        task = progress.add_task("tune", total=1.0, gen=0, best="-", mean="-", rate="-")
+
+        def on_generation(ga) -> None:
+            h = ga.history[-1]
+            rate = ga.evaluations / max(ga.elapsed_s, 1e-9)
+            progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
+                            mean=_fmt(h.mean), rate=f"{rate:.0f}")
+            if not console.is_terminal and not as_json:
+                console.print(f"gen {h.generation:3d}  best {_fmt(h.best)}  mean {_fmt(h.mean)}  "
+                              f"evals {h.evaluations}")
+
+        try:
+            with progress:
+                result = run_tune(exp, out_dir, seed=seed, generations=generations, population=population,
+                                  workers=workers, resume=bool(resume), force=force, on_generation=on_generation)
+        except KeyboardInterrupt:
+            console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
+                          f"continue with: gfstool tune --resume {out_dir}")
+            raise typer.Exit(130)
+        summary = result.summary()
+        report = result.case.after_tune(result.problem.to_fis_spec(result.ga.best_x), result.ga.best_x) \
+            if hasattr(result.case, "after_tune") else None
+        if report is not None:
+            summary["report"] = report.data
+        if as_json:
+            sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+            return
+        t = Table(title=f"tune {out_dir}")
+        t.add_column("quantity")
+        t.add_column("value", justify="right")
+        for k in ("best_cost", "generations", "evaluations", "wall_s"):
+            t.add_row(k, _fmt(summary[k]))
+        for k, v in (summary.get("metrics") or {}).items():
+            if k != "cost":
+                t.add_row(k, _fmt(v))
+        out_console.print(t)
+        if report is not None:
+            from gfstool.cli.simulate_cmd import print_report
+
+            print_report(report)
+        out_console.print(f"best FIS: {out_dir}/best.fis   (gfstool simulate --fis {out_dir}/best.fis)")
