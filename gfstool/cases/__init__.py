@@ -1,0 +1,1 @@
+"""Case studies: each compiles its YAML section into closed-loop simulations and costs."""
