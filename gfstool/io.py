@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from gfstool.errors import SpecError
-from gfstool.formats import thesis
+from gfstool import notation as thesis
 from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.yamlload import loads_yaml

@@ -204,7 +204,7 @@ def run_tune(
     def write_best() -> None:
         if ga.best_x is None:
             return
-        from gfstool.formats import thesis
+        from gfstool import notation as thesis
 
         fis = problem.to_fis_spec(ga.best_x)
         extra = {"best_cost": _jsonable(ga.best_cost), "generation": ga.generation}

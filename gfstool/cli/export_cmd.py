@@ -12,7 +12,7 @@ from gfstool.errors import SpecError
 
 
 def export_text(spec, fmt: str, source_spec: str | None, bare: bool, dialect: str | None) -> str:
-    from gfstool.formats import thesis
+    from gfstool import notation as thesis
 
     if fmt == "thesis":
         return (thesis.to_string(spec) + "\n") if bare else thesis.to_file_text(spec, source_spec)

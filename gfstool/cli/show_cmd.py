@@ -10,7 +10,7 @@ from gfstool.cli.common import handle_errors, out_console
 
 def render(spec) -> list[Table]:
     from gfstool.fis.compiled import compile_fis
-    from gfstool.formats.thesis import format_number
+    from gfstool.notation import format_number
 
     tables = []
     t = Table(title=f"FIS {spec.name} ({spec.type}; and={spec.and_}, or={spec.or_}, "
