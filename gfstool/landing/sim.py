@@ -1,0 +1,410 @@
+"""Batched Monte Carlo precision landings (thesis chapter 4) and the GA entry point ``evaluate``.
+
+One run = one (controller parameters, scenario) pair; ``simulate`` advances N = P * S runs in lockstep
+(population-major: run n = p * S + s). Rates (see docs/landing.md): physics, IMU and filter prediction at
+``1 / dt`` = 60 Hz (the velocity loop's fastest time constant, tau_att = 0.08 s, is ~5 steps); camera and tag at
+30 Hz (every 2nd step; a typical camera frame rate); mission logic and controllers at 20 Hz (every 3rd step, the
+thesis author's ROS control loop rate).
+
+Touchdown: in LAND the motors are cut when the estimated camera height above the pad falls below ``cutoff``; the
+vehicle then falls freely from its true height (keeping its horizontal velocity) onto the deck, or touches down
+earlier if its gear reaches the deck first. Success = the vehicle centre is within the pad radius at contact.
+
+Scenario randomness: each (kind, seed) pair draws everything (start position, GPS error, rover motion, wind,
+sensor noise) from its own ``SeedSequence([seed, crc32(kind)])``, so every individual of a population sees the
+same scenario realisations (common random numbers) and results do not depend on batch composition.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from gfstool.errors import SimulationError
+from gfstool.landing import camera as cam
+from gfstool.landing import kalman as kf
+from gfstool.landing import mission as msm
+from gfstool.landing import platform as plat
+from gfstool.landing import vehicle as veh
+from gfstool.landing.controllers import FuzzyParams, PidParams, decode_theta, flc, pid
+from gfstool.landing.vehicle import G
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    """One scenario family: rover motion, wind (mean m/s, gust std m/s, gust correlation s), start distance range
+    from the pad (m), and the std of the rover's reported (GPS) position error (m, per horizontal axis)."""
+
+    motion: plat.MotionParams = field(default_factory=plat.MotionParams)
+    wind_mean: tuple = (0.0, 0.0, 0.0)
+    gust_std: float = 0.0
+    gust_tau: float = 2.0
+    start_dist: tuple = (4.0, 8.0)
+    gps_error: float = 0.5
+
+
+def default_scenarios() -> dict[str, ScenarioParams]:
+    return {
+        "static": ScenarioParams(plat.MotionParams(kind="static")),
+        "moving": ScenarioParams(plat.MotionParams(kind="straight", speed=0.1)),
+        "uncertain": ScenarioParams(plat.MotionParams(kind="uncertain", speed_max=0.3, turns=True),
+                                    wind_mean=(0.5, 0.0, 0.0), gust_std=0.5),
+    }
+
+
+@dataclass(frozen=True)
+class CostParams:
+    """GA cost per run: ``offset / radius`` if landed on the pad else ``fail``, plus ``w_time t_land / t_max``
+    (t_max if not landed) plus ``w_effort effort``; ``evaluate`` averages it over scenarios."""
+
+    fail: float = 3.0
+    w_time: float = 0.5
+    w_effort: float = 0.01
+
+
+@dataclass(frozen=True)
+class LandingConfig:
+    """Everything a landing simulation needs (compiled from specs/landing.yaml by ``gfstool.landing.spec``)."""
+
+    vehicle: veh.VehicleParams = field(default_factory=veh.VehicleParams)
+    pad: plat.PadParams = field(default_factory=plat.PadParams)
+    camera: cam.CameraParams = field(default_factory=cam.CameraParams)
+    imu: cam.ImuParams = field(default_factory=cam.ImuParams)
+    filter: kf.FilterParams = field(default_factory=kf.FilterParams)
+    mission: msm.MissionParams = field(default_factory=msm.MissionParams)
+    scenarios: dict = field(default_factory=default_scenarios)
+    pid: PidParams = field(default_factory=PidParams)
+    fuzzy: FuzzyParams = field(default_factory=FuzzyParams)
+    cost: CostParams = field(default_factory=CostParams)
+    dt: float = 1.0 / 60.0
+    camera_every: int = 2
+    control_every: int = 3
+    gear: float = 0.1             # m, camera (vehicle centre) height above the landing gear
+    loss_gap: float = 0.2         # s without any measurement in APPROACH/LAND counts as one track loss
+
+
+class Draws(NamedTuple):
+    """Per-scenario random draws (leading axis S)."""
+
+    p0: np.ndarray          # (S, 3) vehicle start
+    psi0: np.ndarray        # (S,)
+    gps: np.ndarray         # (S, 2) reported rover position error
+    motion: plat.PadMotion
+    wind: np.ndarray        # (S, T, 3)
+    imu_noise: np.ndarray   # (S, T, 9)
+    imu_bias: np.ndarray    # (S, 3)
+    cam_noise: np.ndarray   # (S, F, 3)
+    cam_drop: np.ndarray    # (S, F) bool
+    tag_noise: np.ndarray   # (S, F, 4)
+    moving: np.ndarray      # (S,) bool: pad moves (PID uses its moving-pad gains)
+
+
+def n_ticks(cfg: LandingConfig) -> int:
+    return int(np.ceil(cfg.mission.t_max / cfg.dt)) + 1
+
+
+def draw_scenarios(cfg: LandingConfig, scenarios: Sequence[tuple[str, int]]) -> Draws:
+    """Draw the random realisation of each ``(kind, seed)`` scenario."""
+    T = n_ticks(cfg)
+    nf = T // cfg.camera_every + 1
+    out: dict[str, list] = {k: [] for k in Draws._fields}
+    motions = []
+    for kind, seed in scenarios:
+        if kind not in cfg.scenarios:
+            raise SimulationError(f"unknown landing scenario {kind!r}; known: {', '.join(cfg.scenarios)}")
+        sp: ScenarioParams = cfg.scenarios[kind]
+        r_start, r_motion, r_wind, r_sens = (np.random.default_rng(s) for s in
+                                             np.random.SeedSequence([int(seed), zlib.crc32(kind.encode())]).spawn(4))
+        d = r_start.uniform(*sp.start_dist)
+        ang = r_start.uniform(-np.pi, np.pi)
+        out["p0"].append([d * np.cos(ang), d * np.sin(ang), 0.0])
+        out["psi0"].append(r_start.uniform(-np.pi, np.pi))
+        out["gps"].append(r_start.normal(0.0, sp.gps_error, 2))
+        motions.append(plat.draw_motion(sp.motion, r_motion, cfg.mission.t_max))
+        out["wind"].append(veh.wind_series(r_wind, T, cfg.dt, np.asarray(sp.wind_mean, float), sp.gust_std,
+                                           sp.gust_tau))
+        out["imu_noise"].append(r_sens.standard_normal((T, 9)))
+        out["imu_bias"].append(r_sens.normal(0.0, cfg.imu.accel_bias, 3))
+        out["cam_noise"].append(r_sens.standard_normal((nf, 3)))
+        out["cam_drop"].append(r_sens.random(nf) < cfg.camera.dropout)
+        out["tag_noise"].append(r_sens.standard_normal((nf, 4)))
+        out["moving"].append(sp.motion.kind != "static")
+    arrays = {k: np.array(v) for k, v in out.items() if k != "motion"}
+    return Draws(motion=plat.stack_motions(motions), **arrays)
+
+
+@dataclass
+class LandingResult:
+    """Metrics (P, S): success, landed (bool), offset (m, NaN if not landed), time (s, NaN if not landed),
+    effort (m^2/s: integral of |v_sp|^2 in APPROACH and LAND), track_losses, aborts (int), final_mode (int).
+    ``mode_log (T_c, P, S)`` int8 mode at every control step; ``traj`` (if recorded) arrays (T_c, P, S, ...)."""
+
+    metrics: dict
+    mode_log: np.ndarray
+    t_control: np.ndarray
+    scenarios: list
+    traj: dict | None = None
+
+    def sequence(self, p: int = 0, s: int = 0) -> list[str]:
+        """Modes visited by run (p, s), e.g. ['ARM', 'TRACK', 'APPROACH', 'LAND', 'LANDED']."""
+        return msm.sequence(self.mode_log[:, p, s])
+
+
+def _wp_velocity(mp: msm.MissionParams, p: np.ndarray, target: np.ndarray) -> np.ndarray:
+    v = mp.wp_gain * (target - p)
+    h = np.hypot(v[:, 0], v[:, 1])
+    v[:, :2] *= np.minimum(1.0, mp.wp_speed / np.maximum(h, 1e-12))[:, None]
+    v[:, 2] = np.clip(v[:, 2], -1.0, 1.0)
+    return v
+
+
+def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str, int]],
+             theta: np.ndarray | None = None, record: bool = False, estimate: str | None = None,
+             draws: Draws | None = None) -> LandingResult:
+    """Run P x S landings. ``controller`` 'pid' (P = 1) or 'fuzzy' (``theta (P, N_THETA)``, default: the
+    config's hand-tuned FLC). ``estimate`` overrides the controller's 'raw' / 'filter' error source."""
+    if controller not in ("pid", "fuzzy"):
+        raise SimulationError(f"controller must be 'pid' or 'fuzzy', got {controller!r}")
+    scenarios = list(scenarios)
+    S = len(scenarios)
+    if S == 0:
+        raise SimulationError("no scenarios to simulate")
+    dr = draws if draws is not None else draw_scenarios(cfg, scenarios)
+    if controller == "fuzzy":
+        th = cfg.fuzzy.theta[None] if theta is None else np.atleast_2d(theta)
+        flc_p = decode_theta(th)
+        P = th.shape[0]
+        u_max = np.array(cfg.fuzzy.u_max)
+        est = estimate or cfg.fuzzy.estimate
+    else:
+        P = 1
+        gains = np.stack([cfg.pid.gains(bool(m)) for m in dr.moving])  # (S, 4, 3)
+        u_max = np.array(cfg.pid.u_max)
+        est = estimate or cfg.pid.estimate
+    if est not in ("raw", "filter"):
+        raise SimulationError(f"estimate must be 'raw' or 'filter', got {est!r}")
+    N = P * S
+    si = np.tile(np.arange(S), P)
+    vp, mp, cp, pp = cfg.vehicle, cfg.mission, cfg.camera, cfg.pad
+    dt, ce, ke = cfg.dt, cfg.camera_every, cfg.control_every
+    dtc = dt * ke
+    T = n_ticks(cfg)
+    motion = plat.PadMotion(dr.motion.speed[si], dr.motion.heading0[si], dr.motion.yaw_rates[si],
+                            dr.motion.seg_dt)
+    if controller == "pid":
+        gains_n = gains[si]
+
+    x = veh.initial_state(dr.p0[si], dr.psi0[si])
+    pad = plat.initial_pad(pp, motion)
+    fs = kf.initial_filter(N)
+    ms = msm.initial_mission(N)
+    F, Gu, Q = kf.transition(dt, cfg.filter.accel_psd)
+    bias = dr.imu_bias[si]
+    gps = dr.gps[si]
+    acc_true = np.zeros((N, 3))
+    att_prev = np.stack([x.roll, x.pitch, x.psi], axis=1)
+    last_meas = np.full(N, -np.inf)
+    # raw error memory (thesis PID: error, rate and integral updated when a measurement arrives)
+    raw_e = np.zeros((N, 4))
+    raw_de = np.zeros((N, 4))
+    raw_t = np.full(N, -np.inf)
+    ie = np.zeros((N, 4))
+    yaw_e = np.zeros(N)
+    yaw_de = np.zeros(N)
+    yaw_t = np.full(N, -np.inf)
+    v_sp = np.zeros((N, 3))
+    r_sp = np.zeros(N)
+    done = np.zeros(N, dtype=bool)
+    success = np.zeros(N, dtype=bool)
+    landed = np.zeros(N, dtype=bool)
+    offset = np.full(N, np.nan)
+    t_land = np.full(N, np.nan)
+    effort = np.zeros(N)
+    losses = np.zeros(N, dtype=np.int64)
+    was_lost = np.zeros(N, dtype=bool)
+    n_ctrl = (T - 1) // ke + 1
+    mode_log = np.full((n_ctrl, N), msm.FAILED, dtype=np.int8)
+    t_ctrl = np.arange(n_ctrl) * dtc
+    if record:
+        keys3 = ("p_vehicle", "p_pad", "r_est", "r_true", "v_sp")
+        traj = {k: np.full((n_ctrl, N, 3), np.nan) for k in keys3}
+        traj.update({k: np.zeros((n_ctrl, N), dtype=bool) for k in ("vision", "tag")})
+        traj["cov"] = np.full((n_ctrl, N), np.nan)
+        traj["att"] = np.full((n_ctrl, N, 3), np.nan)
+    vis_ok = np.zeros(N, dtype=bool)
+    tag_ok = np.zeros(N, dtype=bool)
+
+    def land(mask: np.ndarray, t: float, drop: np.ndarray) -> None:
+        nonlocal ms
+        if not np.any(mask):
+            return
+        rel = x.p[:, :2] - pad.p[:, :2] + (x.v[:, :2] - pad.v[:, :2]) * drop[:, None]
+        off = np.hypot(rel[:, 0], rel[:, 1])
+        offset[mask] = off[mask]
+        t_land[mask] = t + drop[mask]
+        landed[mask] = True
+        success[mask] = off[mask] <= pp.radius
+        done[mask] = True
+        ms = msm.touchdown(ms, mask, t)
+
+    kc = 0
+    for k in range(T):
+        t = k * dt
+        att = np.stack([x.roll, x.pitch, x.psi], axis=1)
+        imu = cam.imu_measure(cfg.imu, att, att_prev, acc_true, bias, dr.imu_noise[si, k], dt)
+        if k > 0:
+            fs = kf.predict(fs, F, Gu, Q, imu.accel)
+        if k % ce == 0:
+            j = k // ce
+            vis = cam.vision_measure(cp, 2 * pp.radius, pp.radius, x.p, att, imu.att, pad.p, dr.cam_noise[si, j],
+                                     dr.cam_drop[si, j], cfg.imu.att_noise)
+            tag = cam.tag_measure(cp, pp.tag_size, x.p, att, imu.att, pad.p, pad.heading, dr.tag_noise[si, j])
+            vis_ok, tag_ok = vis.valid & ~done, tag.valid & ~done
+            fs = kf.update(fs, tag.r, tag.sigma, tag_ok, cfg.filter)
+            fs = kf.update(fs, vis.r, vis.sigma, vis_ok, cfg.filter)
+            got = vis_ok | tag_ok
+            if np.any(got):
+                z = np.where(tag_ok[:, None], tag.r, vis.r)
+                e_new = np.stack([-z[:, 0], -z[:, 1], -z[:, 2], raw_e[:, 3]], axis=1)  # z slot: height above pad
+                fresh = got & np.isfinite(raw_t)
+                gap = np.where(fresh, t - raw_t, 1.0)
+                raw_de[:, :3] = np.where(fresh[:, None], (e_new[:, :3] - raw_e[:, :3]) / gap[:, None], raw_de[:, :3])
+                flying = (ms.mode == msm.APPROACH) | (ms.mode == msm.LAND)
+                if est == "raw":
+                    acc = flying & fresh
+                    ie[:, :2] += np.where(acc[:, None], 0.5 * (e_new[:, :2] + raw_e[:, :2]) * gap[:, None], 0.0)
+                raw_e[:, :3] = np.where(got[:, None], e_new[:, :3], raw_e[:, :3])
+                raw_t = np.where(got, t, raw_t)
+                last_meas = np.where(got, t, last_meas)
+            if np.any(tag_ok):
+                fresh = tag_ok & np.isfinite(yaw_t)
+                yaw_de = np.where(fresh, (tag.yaw_rel - yaw_e) / np.where(fresh, t - yaw_t, 1.0), yaw_de)
+                yaw_e = np.where(tag_ok, tag.yaw_rel, yaw_e)
+                yaw_t = np.where(tag_ok, t, yaw_t)
+
+        if k % ke == 0:
+            r_hat, w_hat = fs.x[:, :3], fs.x[:, 3:]
+            cov = kf.cov_norm(fs)
+            tracked = fs.init & (t - last_meas <= mp.lost_timeout)
+            height = -r_hat[:, 2]
+            obs = msm.MissionObs(tracked, cov, np.hypot(r_hat[:, 0], r_hat[:, 1]),
+                                 np.sqrt((w_hat ** 2).sum(1)), height, x.p[:, 2])
+            prev_mode = ms.mode
+            ms = msm.step(mp, ms, obs, t)
+            mode = ms.mode
+            flying = (mode == msm.APPROACH) | (mode == msm.LAND)
+            entering = (mode == msm.APPROACH) & (prev_mode != msm.APPROACH)
+            ie[entering] = 0.0
+            v_sp = np.zeros((N, 3))
+            r_sp = np.zeros(N)
+            trk = mode == msm.TRACK
+            if np.any(trk):
+                wp = np.concatenate([pad.p[:, :2] + gps, np.full((N, 1), mp.search_alt)], axis=1)
+                v_sp = np.where(trk[:, None], _wp_velocity(mp, x.p, wp), v_sp)
+            ab = mode == msm.ABORT
+            if np.any(ab):
+                hold = np.concatenate([x.p[:, :2], np.full((N, 1), mp.search_alt)], axis=1)
+                v_sp = np.where(ab[:, None], _wp_velocity(mp, x.p, hold), v_sp)
+            if np.any(flying):
+                z_ref = np.where(mode == msm.APPROACH, mp.approach_alt, mp.land_target)
+                if est == "filter":
+                    e = np.stack([-r_hat[:, 0], -r_hat[:, 1], height - z_ref, yaw_e], axis=1)
+                    de = np.stack([-w_hat[:, 0], -w_hat[:, 1], -w_hat[:, 2], yaw_de], axis=1)
+                    ie[:, :2] += np.where(flying[:, None], e[:, :2] * dtc, 0.0)
+                else:
+                    e = np.concatenate([raw_e[:, :2], (raw_e[:, 2] - z_ref)[:, None], yaw_e[:, None]], axis=1)
+                    de = np.concatenate([raw_de[:, :3], yaw_de[:, None]], axis=1)
+                if controller == "pid":
+                    ie_c = np.clip(ie, -cfg.pid.i_max, cfg.pid.i_max)
+                    u = pid(gains_n, e, ie_c, de, u_max)
+                else:
+                    u = flc(flc_p, e.reshape(P, S, 4), de.reshape(P, S, 4)).reshape(N, 4)
+                    u = np.clip(u, -u_max, u_max)
+                v_sp = np.where(flying[:, None], u[:, :3], v_sp)
+                r_sp = np.where(flying, u[:, 3], r_sp)
+                effort += np.where(flying, (u[:, :3] ** 2).sum(1) * dtc, 0.0)
+                lost_now = flying & (t - last_meas > cfg.loss_gap)
+                losses += lost_now & ~was_lost
+                was_lost = lost_now
+                h_est = height if est == "filter" else raw_e[:, 2]
+                cut = (mode == msm.LAND) & (h_est <= mp.cutoff) & ~done
+                if np.any(cut):
+                    h_gear = np.maximum(x.p[:, 2] - cfg.gear - pad.p[:, 2], 0.0)
+                    vz = x.v[:, 2] - pad.v[:, 2]
+                    drop = (vz + np.sqrt(vz * vz + 2 * G * h_gear)) / G
+                    land(cut, t, drop)
+            failed = (ms.mode == msm.FAILED) & ~done
+            done |= failed
+            mode_log[kc] = ms.mode
+            if record:
+                live = ~done | failed | (ms.mode == msm.LANDED)
+                traj["p_vehicle"][kc] = x.p
+                traj["p_pad"][kc] = pad.p
+                traj["r_est"][kc] = np.where(fs.init[:, None], fs.x[:, :3], np.nan)
+                traj["r_true"][kc] = pad.p - x.p
+                traj["v_sp"][kc] = v_sp
+                traj["vision"][kc] = vis_ok
+                traj["tag"][kc] = tag_ok
+                traj["cov"][kc] = np.where(fs.init, cov, np.nan)
+                traj["att"][kc] = att
+                del live
+            kc += 1
+            if np.all(done):
+                break
+
+        att_prev = att
+        v_old = x.v
+        x = veh.step(vp, x, v_sp, r_sp, dr.wind[si, k], dt, active=~done)
+        acc_true = (x.v - v_old) / dt
+        pad = plat.step_pad(pad, motion, t, dt)
+        contact = (ms.mode == msm.LAND) & ~done & (x.p[:, 2] - cfg.gear - pad.p[:, 2] <= 0.0)
+        land(contact, t + dt, np.zeros(N))
+
+    mode_log[kc:] = mode_log[kc - 1] if kc > 0 else msm.FAILED
+    shape = (P, S)
+    metrics = {
+        "success": success.reshape(shape), "landed": landed.reshape(shape), "offset": offset.reshape(shape),
+        "time": t_land.reshape(shape), "effort": effort.reshape(shape), "track_losses": losses.reshape(shape),
+        "aborts": ms.retries.reshape(shape), "final_mode": ms.mode.astype(np.int64).reshape(shape),
+    }
+    out_traj = None
+    if record:
+        out_traj = {k: v[:kc].reshape((kc, P, S) + v.shape[2:]) for k, v in traj.items()}
+    return LandingResult(metrics, mode_log[:kc].reshape(kc, P, S), t_ctrl[:kc], scenarios, out_traj)
+
+
+def run_cost(cfg: LandingConfig, metrics: dict) -> np.ndarray:
+    """Per-run GA cost (P, S), see ``CostParams``."""
+    c = cfg.cost
+    on_pad = metrics["success"]
+    acc = np.where(on_pad, metrics["offset"] / cfg.pad.radius, c.fail)
+    t = np.where(metrics["landed"], metrics["time"], cfg.mission.t_max)
+    return acc + c.w_time * t / cfg.mission.t_max + c.w_effort * metrics["effort"]
+
+
+def evaluate(theta: np.ndarray, seeds: Sequence[int], cfg: LandingConfig | None = None,
+             kinds: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    """GA entry point: ``theta (P, N_THETA)`` FLC parameter vectors, one scenario per (kind, seed) ->
+    dict of (P,) arrays: cost, success_rate, offset (mean over landed runs, NaN if none), time (mean over
+    landed), effort, track_losses, aborts (means). NaN/inf parameters raise SimulationError."""
+    cfg = cfg or LandingConfig()
+    kinds = list(kinds or cfg.scenarios)
+    scen = [(k, int(s)) for k in kinds for s in seeds]
+    res = simulate(cfg, "fuzzy", scen, theta=theta)
+    m = res.metrics
+    with np.errstate(invalid="ignore"):
+        out = {
+            "cost": run_cost(cfg, m).mean(1),
+            "success_rate": m["success"].mean(1),
+            "offset": np.nanmean(np.where(m["landed"], m["offset"], np.nan), 1) if m["landed"].any() else
+            np.full(m["success"].shape[0], np.nan),
+            "time": np.nanmean(np.where(m["landed"], m["time"], np.nan), 1) if m["landed"].any() else
+            np.full(m["success"].shape[0], np.nan),
+            "effort": m["effort"].mean(1),
+            "track_losses": m["track_losses"].mean(1),
+            "aborts": m["aborts"].mean(1),
+        }
+    return out
