@@ -1,0 +1,367 @@
+"""Genome templates compiled against a FIS: genes (P, G) -> FisParams, scaling factors, a FisSpec.
+
+``build_genome(genome_spec, fis_spec)`` checks the template against the FIS and returns a ``Genome``.
+Decoding is vectorized over the population (loops run over terms and genes, never individuals) and
+always yields a valid FIS: genes are clipped into their bounds, then every templated MF is repaired
+(``gfstool.genome.repair``): points sorted, inside the variable's universe, support width > 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gfstool.errors import SpecError
+from gfstool.expr import Expr, compile_expr
+from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
+from gfstool.ga.space import GeneSpace
+from gfstool.genome.repair import clip_genes, min_width, repair_params
+from gfstool.spec.base import format_loc, validate
+from gfstool.spec.fis import N_PARAMS, FisSpec, RuleGrid, VariableSpec
+from gfstool.spec.genome import GenomeSpec
+from gfstool.spec.yamlload import LineMap
+
+#: shapes whose every parameter can be a free gene
+FREE_SHAPES = ("tri", "trap", "gauss", "constant")
+
+
+@dataclass(frozen=True)
+class _Slot:
+    """One templated term: where its parameters go and where they come from.
+
+    side 'in'/'out'; var, term: indices in spec.inputs/outputs; mf: global MF index in in/out params;
+    col0: first parameter column (constant terms sit in the last column); lo, hi: the universe.
+    sources: per parameter a float (constant), an Expr of named genes, or an int (gene column).
+    """
+
+    side: str
+    var: int
+    term: int
+    mf: int
+    kind: str
+    col0: int
+    lo: float
+    hi: float
+    sources: tuple[Any, ...]
+    key: str
+
+    @property
+    def n(self) -> int:
+        return len(self.sources)
+
+
+@dataclass(frozen=True, eq=False)
+class Genome:
+    """A compiled genome template.
+
+    space: the GeneSpace (G genes); fis: the FIS structure decoded parameters belong to (the template
+    may change a term's shape, e.g. tri -> trap); compiled: ``compile_fis(fis)``, the structure
+    ``decode`` returns parameters for; spec, source: the genome spec and the FIS it was built on.
+    """
+
+    spec: GenomeSpec
+    source: FisSpec = field(repr=False)
+    fis: FisSpec = field(repr=False)
+    compiled: CompiledFis = field(repr=False)
+    space: GeneSpace
+    slots: tuple[_Slot, ...] = field(repr=False)
+    named: dict[str, int] = field(repr=False)
+    free_groups: tuple[tuple[np.ndarray, str, float, float], ...] = field(repr=False)
+    rule_cols: np.ndarray = field(repr=False)
+    rule_cells: np.ndarray = field(repr=False)
+    scale_cols: dict[str, int] = field(repr=False)
+    _initial: np.ndarray | None = field(repr=False, default=None)
+    initial_error: float | None = None
+
+    @property
+    def size(self) -> int:
+        """Number of genes G."""
+        return self.space.size
+
+    # ------------------------------------------------------------------------------------ arrays
+
+    def _as_2d(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 1:
+            X = X[None]
+        if X.ndim != 2 or X.shape[1] != self.size:
+            raise SpecError(f"genome: expected shape (P, {self.size}), got {np.shape(X)}")
+        return X
+
+    def _clip(self, X: np.ndarray) -> np.ndarray:
+        sp = self.space
+        return clip_genes(self._as_2d(X), sp.lower, sp.upper, sp.integer)
+
+    def repair(self, X: np.ndarray) -> np.ndarray:
+        """A repaired copy of X (P, G): genes inside their bounds (nan -> midpoint, integers rounded),
+        the free points of each tri/trap MF sorted with a support > 0. ``decode(X) == decode(repair(X))``."""
+        X = self._clip(X)
+        for cols, kind, lo, hi in self.free_groups:
+            X[:, cols] = repair_params(kind, X[:, cols], lo, hi)
+        return X
+
+    def _slot_raw(self, slot: _Slot, X: np.ndarray, env: dict[str, np.ndarray]) -> np.ndarray:
+        """(P, n) parameters of one slot before repair."""
+        P = X.shape[0]
+        out = np.empty((P, slot.n))
+        for k, src in enumerate(slot.sources):
+            if isinstance(src, Expr):
+                out[:, k] = np.broadcast_to(src(env), (P,))
+            elif isinstance(src, int):
+                out[:, k] = X[:, src]
+            else:
+                out[:, k] = src
+        return out
+
+    def _env(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        return {name: X[:, col] for name, col in self.named.items()}
+
+    def decode(self, X: np.ndarray) -> FisParams:
+        """X (P, G) -> FisParams for ``self.compiled``: in_params (P, Mi, 4), out_params (P, Mo, K),
+        cons (P, R, n_out). Genes are clipped into bounds first; every templated MF is repaired."""
+        X = self._clip(X)
+        P = X.shape[0]
+        params = self.compiled.params(P)
+        env = self._env(X)
+        for slot in self.slots:
+            vals = repair_params(slot.kind, self._slot_raw(slot, X, env), slot.lo, slot.hi)
+            target = params.in_params if slot.side == "in" else params.out_params
+            target[:, slot.mf, slot.col0: slot.col0 + slot.n] = vals
+        if self.rule_cols.size:
+            params.cons[:, self.rule_cells[:, 0], self.rule_cells[:, 1]] = X[:, self.rule_cols].astype(np.int64)
+        return params
+
+    def scales(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Scaling factors ``{name: (P,)}`` (clipped into their bounds), in the order of ``spec.scales``."""
+        X = self._clip(X)
+        return {name: X[:, col].copy() for name, col in self.scale_cols.items()}
+
+    def initial_genes(self) -> np.ndarray | None:
+        """(1, G) genes of the source FIS when ``initial: true``, else None (see docs/genome.md)."""
+        return None if self._initial is None else self._initial.copy()
+
+    # ------------------------------------------------------------------------------------- specs
+
+    def to_fis_spec(self, x: np.ndarray, name: str | None = None) -> FisSpec:
+        """A new validated FisSpec with the decoded parameters and rules of one genome x (G,)."""
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 1:
+            raise SpecError(f"to_fis_spec takes one genome of shape ({self.size},), got {x.shape}")
+        params = self.decode(x[None])
+        data = self.fis.model_dump(by_alias=True)
+        if name is not None:
+            data["name"] = name
+        for slot in self.slots:
+            if slot.side == "in":
+                row = params.in_params[0, slot.mf]
+            else:
+                row = params.out_params[0, slot.mf]
+            vals = row[slot.col0: slot.col0 + slot.n]
+            term = data["inputs" if slot.side == "in" else "outputs"][slot.var]["terms"][slot.term]
+            term["type"], term["params"] = slot.kind, [float(v) for v in vals]
+        if self.rule_cols.size:
+            cons = params.cons[0]
+            if isinstance(self.fis.rules, RuleGrid):
+                grid = {o.name: [int(c) if c >= 0 else "none" for c in cons[:, j]]
+                        for j, o in enumerate(self.fis.outputs)}
+                data["rules"] = {"grid": grid}
+            else:
+                for r, rule in enumerate(data["rules"]):
+                    for j, o in enumerate(self.fis.outputs):
+                        if cons[r, j] >= 0:
+                            rule["then"][o.name] = self.fis.outputs[j].terms[int(cons[r, j])].name
+        return validate(FisSpec, data)
+
+
+# ----------------------------------------------------------------------------------------- build
+
+
+class _Err:
+    def __init__(self, lines: LineMap | None, prefix: tuple[Any, ...]):
+        self.lines, self.prefix = lines, prefix
+
+    def __call__(self, path: tuple[Any, ...], msg: str) -> SpecError:
+        loc = self.prefix + path
+        where = self.lines.where(loc) if self.lines is not None else "<genome>"
+        return SpecError(f"{where}: {format_loc(loc)}: {msg}")
+
+
+def _shape_for(tmpl_type: str | None, n: int, term_type: str, n_in: int) -> str | None:
+    """The shape a template of n points gives a term of ``term_type`` (None: not determinable)."""
+    def arity(shape: str) -> int:
+        return n_in + 1 if shape == "linear" else N_PARAMS[shape]
+
+    if tmpl_type is not None:
+        return tmpl_type if arity(tmpl_type) == n else None
+    if arity(term_type) == n:
+        return term_type
+    return {3: "tri", 4: "trap"}.get(n)
+
+
+def _check_side(fis: FisSpec, side: str, kind: str) -> str | None:
+    sugeno_shape = kind in ("constant", "linear")
+    if side == "in" and sugeno_shape:
+        return f"{kind} is a Sugeno consequent, not an input MF"
+    if side == "out" and fis.type == "sugeno" and not sugeno_shape:
+        return f"Sugeno outputs take constant or linear terms, got {kind}"
+    if side == "out" and fis.type == "mamdani" and sugeno_shape:
+        return f"{kind} terms need a Sugeno FIS"
+    return None
+
+
+def _locate(fis: FisSpec) -> dict[str, tuple[str, int, VariableSpec]]:
+    out: dict[str, tuple[str, int, VariableSpec]] = {}
+    for i, v in enumerate(fis.inputs):
+        out[v.name] = ("in", i, v)
+    for i, v in enumerate(fis.outputs):
+        out[v.name] = ("out", i, v)
+    return out
+
+
+def _mf_index(fis: FisSpec, side: str, var: int, term: int) -> int:
+    variables = fis.inputs if side == "in" else fis.outputs
+    return sum(len(v.terms) for v in variables[:var]) + term
+
+
+def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap | None = None,
+                 prefix: tuple[Any, ...] = ("genome",)) -> Genome:
+    """Check ``genome_spec`` against ``fis_spec`` and compile it. Errors name ``genome.<field>`` (and the
+    YAML line when ``lines`` is given)."""
+    err = _Err(lines, prefix)
+    g = genome_spec
+    fis = fis_spec
+    n_in = len(fis.inputs)
+    where = _locate(fis)
+    sugeno = fis.type == "sugeno"
+    K = n_in + 1 if sugeno else 4
+
+    lower: list[float] = []
+    upper: list[float] = []
+    integer: list[bool] = []
+    names: list[str] = []
+
+    def add_gene(name: str, lo: float, hi: float, is_int: bool = False) -> int:
+        names.append(name)
+        lower.append(float(lo))
+        upper.append(float(hi))
+        integer.append(is_int)
+        return len(names) - 1
+
+    named = {name: add_gene(name, lo, hi) for name, (lo, hi) in g.genes.items()}
+
+    # -- templated terms (expressions of named genes)
+    slots: list[_Slot] = []
+    for key, tmpl in g.terms.items():
+        var_name, term_name = key.split(".")
+        if var_name not in where:
+            raise err(("terms", key), f"unknown variable {var_name!r}; variables are {list(where)}")
+        side, vi, var = where[var_name]
+        if term_name not in var.labels:
+            raise err(("terms", key), f"{var_name} has no term {term_name!r}; its terms are {var.labels}")
+        if var_name in g.free:
+            raise err(("terms", key), f"{var_name} is listed in free: its terms cannot also be templated")
+        ti = var.labels.index(term_name)
+        old = var.terms[ti]
+        kind = _shape_for(tmpl.type, len(tmpl.points), old.type, n_in)
+        if kind is None:
+            want = f"{tmpl.type} takes {N_PARAMS.get(tmpl.type, n_in + 1)}" if tmpl.type else \
+                "give 3 (tri) or 4 (trap) points, or name the shape, e.g. {gauss: [...]};"
+            raise err(("terms", key), f"{want} parameters, got {len(tmpl.points)}")
+        bad = _check_side(fis, side, kind)
+        if bad:
+            raise err(("terms", key), bad)
+        sources: list[Any] = []
+        for i, p in enumerate(tmpl.points):
+            if isinstance(p, str):
+                e = compile_expr(p, g.genes)  # validated by GenomeSpec; cannot fail here
+                sources.append(float(e({})) if e.is_constant else e)
+            else:
+                sources.append(float(p))
+        lo, hi = var.range
+        col0 = K - 1 if kind == "constant" else 0
+        slots.append(_Slot(side, vi, ti, _mf_index(fis, side, vi, ti), kind, col0, lo, hi, tuple(sources), key))
+
+    # -- free encoding: every parameter of these variables' MFs is a gene
+    free_groups: list[tuple[np.ndarray, str, float, float]] = []
+    for fi, var_name in enumerate(g.free):
+        if var_name not in where:
+            raise err(("free", fi), f"unknown variable {var_name!r}; variables are {list(where)}")
+        side, vi, var = where[var_name]
+        lo, hi = var.range
+        w = hi - lo
+        for ti, t in enumerate(var.terms):
+            if t.type not in FREE_SHAPES:
+                raise err(("free", fi), f"free encoding supports {', '.join(FREE_SHAPES)} terms; "
+                          f"{var_name}.{t.name} is {t.type}: write a terms: template for it")
+            n = N_PARAMS[t.type]
+            if t.type == "gauss":
+                bounds = [(max(min_width(lo, hi), w / 100), w), (lo, hi)]
+            else:
+                bounds = [(lo, hi)] * n
+            cols = [add_gene(f"{var_name}.{t.name}[{k}]", b0, b1) for k, (b0, b1) in enumerate(bounds)]
+            mf = _mf_index(fis, side, vi, ti)
+            col0 = K - 1 if t.type == "constant" else 0
+            slots.append(_Slot(side, vi, ti, mf, t.type, col0, lo, hi, tuple(cols), f"{var_name}.{t.name}"))
+            free_groups.append((np.array(cols, dtype=np.int64), t.type, lo, hi))
+
+    # -- rule consequents as integer genes
+    base = compile_fis(fis)
+    rule_cols: list[int] = []
+    rule_cells: list[tuple[int, int]] = []
+    if g.rules:
+        outputs = [o.name for o in fis.outputs]
+        chosen = outputs if g.rules is True else list(g.rules)
+        for i, o in enumerate(chosen):
+            if o not in outputs:
+                raise err(("rules", i), f"unknown output {o!r}; outputs are {outputs}")
+        grid = isinstance(fis.rules, RuleGrid)
+        for r in range(base.n_rules):
+            for j, o in enumerate(fis.outputs):
+                if o.name not in chosen or (not grid and base.cons[r, j] < 0):
+                    continue
+                rule_cols.append(add_gene(f"rule[{r}].{o.name}", 0, len(o.terms) - 1, True))
+                rule_cells.append((r, j))
+
+    # -- scaling factors
+    scale_cols = {name: add_gene(name, lo, hi) for name, (lo, hi) in g.scales.items()}
+
+    try:
+        space = GeneSpace(np.array(lower, float), np.array(upper, float), np.array(integer, bool), tuple(names))
+    except SpecError as exc:
+        raise err((), str(exc)) from None
+
+    proto = Genome(
+        spec=g, source=fis, fis=fis, compiled=base, space=space, slots=tuple(slots), named=named,
+        free_groups=tuple(free_groups), rule_cols=np.array(rule_cols, dtype=np.int64),
+        rule_cells=np.array(rule_cells, dtype=np.int64).reshape(-1, 2), scale_cols=scale_cols,
+    )
+    # The structure: the source FIS with the template's shapes. Its parameters are those of a reference
+    # genome (the initial genes when derivable, else the middle of the gene box).
+    from gfstool.genome.initial import derive_initial  # local: initial imports this module's types
+
+    x0, fit_error = derive_initial(proto)
+    structure = _structure(proto, x0)
+    compiled = compile_fis(structure)
+    return Genome(
+        spec=g, source=fis, fis=structure, compiled=compiled, space=space, slots=tuple(slots), named=named,
+        free_groups=tuple(free_groups), rule_cols=proto.rule_cols, rule_cells=proto.rule_cells,
+        scale_cols=scale_cols, _initial=x0[None] if g.initial else None,
+        initial_error=fit_error if g.initial else None,
+    )
+
+
+def _structure(proto: Genome, x: np.ndarray) -> FisSpec:
+    """The source FIS with each templated term's shape and the parameters decoded from x (G,)."""
+    X = proto.repair(x[None])
+    env = proto._env(X)
+    data = proto.source.model_dump(by_alias=True)
+    for slot in proto.slots:
+        vals = repair_params(slot.kind, proto._slot_raw(slot, X, env), slot.lo, slot.hi)[0]
+        term = data["inputs" if slot.side == "in" else "outputs"][slot.var]["terms"][slot.term]
+        term["type"], term["params"] = slot.kind, [float(v) for v in vals]
+    return validate(FisSpec, data)
+
+
+__all__ = ["FREE_SHAPES", "Genome", "build_genome"]
