@@ -55,16 +55,20 @@ def test_composition_must_sum_to_population(tmp_path):
     data, lines = load_yaml(f)
     with pytest.raises(SpecError, match=r"3 \+ 10 \+ 5 \+ 3 = 21, but population is 20") as e:
         validate(GaSpec, data, lines)
-    assert str(f) in str(e.value)
+    assert str(e.value).startswith(f"{f}:2: composition: ")
+    f.write_text("population: 20\nselection:\n  type: tournament\n  k: 30\n")
+    with pytest.raises(SpecError) as e:
+        validate(GaSpec, *load_yaml(f))
+    assert str(e.value) == f"{f}:4: selection.k: tournament size 30 cannot exceed population (20)"
 
 
 @pytest.mark.parametrize(
     "data, match",
     [
-        ({"composition": {"elites": 1, "crossover": 2, "mutated": 3, "immigrants": 0}}, "mutated .3. cannot exceed"),
+        ({"composition": {"elites": 1, "crossover": 2, "mutated": 3, "immigrants": 0}}, r"composition.mutated: mutated \(3\) cannot exceed"),
         ({"population": 3, "composition": {"elites": 3, "crossover": 0, "mutated": 0, "immigrants": 0}},
-         "elites .3. must be smaller"),
-        ({"population": 2, "selection": {"type": "tournament", "k": 3}}, r"selection.k \(3\) cannot exceed"),
+         r"composition.elites: elites \(3\) must be smaller"),
+        ({"population": 2, "selection": {"type": "tournament", "k": 3}}, r"selection.k: tournament size 3 cannot exceed"),
         ({"selection": {"type": "roulette"}}, "selection"),
         ({"crossover": {"type": "blx_alpha", "alpha": -0.1}}, "crossover.blx_alpha.alpha|crossover.alpha"),
         ({"mutation": {"type": "non_uniform", "bb": 1}}, "bb"),

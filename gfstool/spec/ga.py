@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import Field, model_validator
 
-from gfstool.spec.base import StrictModel
+from gfstool.spec.base import StrictModel, field_error
 
 THESIS_POPULATION = 20
 
@@ -45,7 +45,8 @@ class Composition(StrictModel):
     @model_validator(mode="after")
     def _mutated_from_children(self) -> "Composition":
         if self.mutated > self.crossover:
-            raise ValueError(
+            raise field_error(
+                ("mutated",),
                 f"mutated ({self.mutated}) cannot exceed crossover ({self.crossover}): mutated individuals are "
                 "mutated copies of distinct crossover children"
             )
@@ -173,12 +174,17 @@ class GaSpec(StrictModel):
     def _consistent(self) -> "GaSpec":
         c = self.composition
         if c.total != self.population:
-            raise ValueError(
+            raise field_error(
+                ("composition",),
                 f"composition elites + crossover + mutated + immigrants = {c.elites} + {c.crossover} + "
                 f"{c.mutated} + {c.immigrants} = {c.total}, but population is {self.population}"
             )
         if c.elites >= self.population:
-            raise ValueError(f"composition.elites ({c.elites}) must be smaller than population ({self.population})")
+            raise field_error(
+                ("composition", "elites"), f"elites ({c.elites}) must be smaller than population ({self.population})"
+            )
         if isinstance(self.selection, TournamentSpec) and self.selection.k > self.population:
-            raise ValueError(f"selection.k ({self.selection.k}) cannot exceed population ({self.population})")
+            raise field_error(
+                ("selection", "k"), f"tournament size {self.selection.k} cannot exceed population ({self.population})"
+            )
         return self
