@@ -14,6 +14,7 @@ from gfstool.cases.f4 import (
     compile_f4,
     costs_of,
     default_spec_path,
+    fuzzy_pid_controller,
     load_f4,
     metrics_table,
     named_controller,
@@ -204,3 +205,52 @@ def test_constant_fuzzy_pid_equals_fixed_pid(spec):
     fuzzy = simulate(case, ScheduledPidController(FuzzyGains(mimo_arrangement(fis)), cfg), 2)
     fixed = simulate(case, PidController(5.8, 0.47, 2.85, cfg), 2)
     np.testing.assert_allclose(fuzzy.y, fixed.y, rtol=1e-9, atol=1e-12)
+
+
+_THREE_FIS_YAML = """
+fuzzy_pid:
+  arrangement: three
+  fis_kp:
+    name: kp
+    type: sugeno
+    defuzzification: wtaver
+    inputs: [{name: e, range: [0, 1], terms: [{name: all, trap: [-1, -1, 2, 2]}]}]
+    outputs: [{name: kp, range: [0, 1], terms: [{name: c, constant: [0.29]}]}]
+    rules: {grid: {kp: [0]}}
+  fis_ki:
+    name: ki
+    type: sugeno
+    defuzzification: wtaver
+    inputs:
+      - {name: e, range: [0, 1], terms: [{name: all, trap: [-1, -1, 2, 2]}]}
+      - {name: ei, range: [0, 1], terms: [{name: all, trap: [-1, -1, 2, 2]}]}
+    outputs: [{name: ki, range: [0, 1], terms: [{name: c, constant: [0.094]}]}]
+    rules: {grid: {ki: [0]}}
+  fis_kd:
+    name: kd
+    type: sugeno
+    defuzzification: wtaver
+    inputs:
+      - {name: e, range: [0, 1], terms: [{name: all, trap: [-1, -1, 2, 2]}]}
+      - {name: ed, range: [0, 1], terms: [{name: all, trap: [-1, -1, 2, 2]}]}
+    outputs: [{name: kd, range: [0, 1], terms: [{name: c, constant: [0.285]}]}]
+    rules: {grid: {kd: [0]}}
+"""
+
+
+def test_fuzzy_pid_section_three_fis(tmp_path, spec):
+    p = tmp_path / "f4.yaml"
+    p.write_text(default_spec_path().read_text() + _THREE_FIS_YAML)
+    sp = load_f4(p)
+    case = compile_f4(sp, conditions=["degraded"], horizon=3.0)
+    fuzzy = simulate(case, fuzzy_pid_controller(sp.fuzzy_pid, case), 1)
+    fixed = simulate(case, named_controller(sp, "pid_bossert", case), 1)
+    np.testing.assert_allclose(fuzzy.y, fixed.y, rtol=1e-9, atol=1e-12)
+
+
+def test_fuzzy_pid_section_validation(tmp_path):
+    bad = default_spec_path().read_text() + _THREE_FIS_YAML.replace("arrangement: three", "arrangement: mimo")
+    p = tmp_path / "f4.yaml"
+    p.write_text(bad)
+    with pytest.raises(SpecError, match="fuzzy_pid: .*needs fis"):
+        load_f4(p)

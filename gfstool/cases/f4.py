@@ -26,13 +26,16 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.controllers.base import Controller, GainController, PidController
+from gfstool.controllers.base import Controller, GainController, PidController, ScheduledPidController
+from gfstool.controllers.fuzzy_pid import FuzzyGains, mimo_arrangement, three_fis_arrangement
 from gfstool.controllers.pid import PidConfig, as_ps
 from gfstool.errors import SimulationError, SpecError
 from gfstool.metrics.cost import CostSpec, WeightedCost, weighted_cost
 from gfstool.metrics.step import StepMetrics, step_metrics
 from gfstool.plants.linear import LinearPlant, LinearPlantSpec, compile_linear
+from gfstool.fis import FisParams, compile_fis
 from gfstool.spec.base import StrictModel, validate
+from gfstool.spec.fis import FisSpec
 from gfstool.spec.yamlload import load_yaml
 
 # --------------------------------------------------------------------------------------------- spec
@@ -98,8 +101,43 @@ class PidGaSpec(StrictModel):
         return self
 
 
+class FuzzyPidSpec(StrictModel):
+    """Fuzzy gain scheduling. ``arrangement: mimo`` takes ``fis`` (3 inputs e, e_int, e_der -> 3 outputs Kp,
+    Ki, Kd); ``arrangement: three`` takes ``fis_kp`` (e -> Kp), ``fis_ki`` ((e, e_int) -> Ki) and ``fis_kd``
+    ((e, e_der) -> Kd). Signals enter as ``(v + in_offset) / in_scale``; outputs are scaled by ``out_scale``."""
+
+    arrangement: Literal["mimo", "three"]
+    fis: FisSpec | None = None
+    fis_kp: FisSpec | None = None
+    fis_ki: FisSpec | None = None
+    fis_kd: FisSpec | None = None
+    in_offset: float = 2.5
+    in_scale: float = Field(default=5.0, gt=0)
+    out_scale: tuple[float, float, float] = (20.0, 5.0, 10.0)
+    n_filter: float | None = Field(default=None, gt=0)
+    anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
+
+    @model_validator(mode="after")
+    def _shape(self) -> FuzzyPidSpec:
+        want = {"mimo": {"fis": (3, 3)}, "three": {"fis_kp": (1, 1), "fis_ki": (2, 1), "fis_kd": (2, 1)}}
+        need = want[self.arrangement]
+        for key in ("fis", "fis_kp", "fis_ki", "fis_kd"):
+            f = getattr(self, key)
+            if key not in need:
+                if f is not None:
+                    raise ValueError(f"{key} is not used by arrangement {self.arrangement!r}")
+                continue
+            if f is None:
+                raise ValueError(f"arrangement {self.arrangement!r} needs {key}")
+            n_in, n_out = need[key]
+            if (len(f.inputs), len(f.outputs)) != (n_in, n_out):
+                raise ValueError(f"{key} must have {n_in} input(s) and {n_out} output(s), "
+                                 f"got {len(f.inputs)} and {len(f.outputs)}")
+        return self
+
+
 class F4Spec(StrictModel):
-    """The ``specs/f4.yaml`` document (FIS and fuzzy-PID GA sections are to come)."""
+    """The ``specs/f4.yaml`` document (the fuzzy-PID GA section is to come with ``gfstool.genome``)."""
 
     case: Literal["f4"]
     description: str = ""
@@ -108,6 +146,7 @@ class F4Spec(StrictModel):
     controllers: dict[str, ControllerSpec] = {}
     costs: dict[str, CostSpec] = {}
     pid_ga: PidGaSpec | None = None
+    fuzzy_pid: FuzzyPidSpec | None = None
 
     @model_validator(mode="after")
     def _refs(self) -> F4Spec:
@@ -243,6 +282,22 @@ def named_controller(spec: F4Spec, name: str, case: F4Case) -> Controller:
                                                       tracking_time=c.tracking_time))
 
 
+def fuzzy_pid_controller(fz: FuzzyPidSpec, case: F4Case,
+                         params: FisParams | Sequence[FisParams | None] | None = None) -> ScheduledPidController:
+    """The FIS-backed gain-scheduled PID of ``fz``. ``params``: one ``FisParams`` (mimo) or three (kp, ki, kd),
+    each with ``P`` individuals or 1; None uses the spec's own FIS parameters."""
+    if fz.arrangement == "mimo":
+        if params is not None and not isinstance(params, FisParams):
+            raise SimulationError("the mimo arrangement takes one FisParams")
+        blocks = mimo_arrangement(compile_fis(fz.fis), params)  # type: ignore[arg-type]
+    else:
+        ps = (None, None, None) if params is None else tuple(params)  # type: ignore[arg-type]
+        blocks = three_fis_arrangement(compile_fis(fz.fis_kp), compile_fis(fz.fis_ki),  # type: ignore[arg-type]
+                                       compile_fis(fz.fis_kd), ps)  # type: ignore[arg-type]
+    gains = FuzzyGains(blocks, fz.in_offset, fz.in_scale, fz.out_scale)
+    return ScheduledPidController(gains, pid_config(case, n_filter=fz.n_filter, anti_windup=fz.anti_windup))
+
+
 def costs_of(spec: F4Spec) -> dict[str, WeightedCost]:
     """The spec's named costs, compiled."""
     return {n: c.compile(n) for n, c in spec.costs.items()}
@@ -340,6 +395,6 @@ def default_spec_path() -> Path:
 
 __all__ = [
     "F4Case", "F4Settings", "F4Spec", "SimResult", "closed_loop_radius", "compile_f4", "costs_of",
-    "default_spec_path", "evaluate_cost", "load_f4", "metrics_table", "named_controller", "pid_config",
+    "default_spec_path", "evaluate_cost", "fuzzy_pid_controller", "load_f4", "metrics_table", "named_controller", "pid_config",
     "pid_evaluator", "pid_ga_problem", "simulate",
 ]
