@@ -147,7 +147,7 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         weight = np.ones(n_rules)
         cons = np.full((n_rules, n_out), -1, dtype=np.int64)
         for o, var in enumerate(spec.outputs):
-            cons[:, o] = [term_index(var, c) if not (isinstance(c, str) and c.lower() == "none") else -1
+            cons[:, o] = [-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else term_index(var, c)
                           for c in grid[var.name]]
     else:
         rules = spec.rules

@@ -38,7 +38,7 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.nd
         w_and = ma.min(axis=-1) if c.and_op == C.AND_MIN else ma.prod(axis=-1)
     if np.any(c.conn == 1):
         mo = np.where(used, m, 0.0)
-        w_or = mo.max(axis=-1) if c.or_op == C.OR_MAX else 1.0 - np.prod(1.0 - mo, axis=-1)
+        w_or = mo.max(axis=-1) if c.or_op == C.OR_MAX else _probor(mo, axis=-1)
     if w_or is None:
         w = w_and
     elif w_and is None:
@@ -46,6 +46,14 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.nd
     else:
         w = np.where(c.conn == 1, w_or, w_and)
     return w * c.weight
+
+
+def _probor(m: np.ndarray, axis: int) -> np.ndarray:
+    """Probabilistic OR ``1 - prod(1 - m)`` along ``axis`` for m in [0, 1], as ``-expm1(sum(log1p(-m)))``:
+    ``1 - prod(1 - m)`` rounds memberships below ~1e-16 to 0 (so a rule that fires weakly would count as not
+    firing at all and the output would fall back to its default)."""
+    with np.errstate(divide="ignore"):
+        return -np.expm1(np.log1p(-np.minimum(m, 1.0)).sum(axis=axis))
 
 
 def _onehot(cons_o: np.ndarray, k: int) -> np.ndarray:
@@ -71,7 +79,7 @@ def _aggregate_grid(c: CompiledFis, w: np.ndarray, mu_out: np.ndarray, onehot: n
     imp = np.minimum(wr, mu_r[:, None]) if c.imp_op == C.IMP_MIN else wr * mu_r[:, None]
     if c.agg_op == C.AGG_SUM:
         return imp.sum(axis=2)
-    return 1.0 - np.prod(1.0 - imp, axis=2)
+    return _probor(imp, axis=2)
 
 
 def _defuzz_grid(op: int, y: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +193,8 @@ def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarr
             val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
         else:
             y = np.linspace(lo, hi, c.resolution)
-            mu_out = membership_mixed(types, p[:, :, None, :], y[None, None, :])  # (P, K, N)
+            # membership_mixed wants the MF axis last: (P, N, K), then K before N
+            mu_out = membership_mixed(types, p[:, None, :, :], y[None, :, None]).transpose(0, 2, 1)  # (P, K, N)
             g = _aggregate_grid(c, w, mu_out, onehot)
             val, empty = _defuzz_grid(c.defuzz_op, y, g)
         y_out[..., o] = np.where(empty, c.default[o], val)

@@ -44,6 +44,7 @@ def membership_mixed(types: np.ndarray, p: np.ndarray, x: np.ndarray) -> np.ndar
     if len(present) == 1:
         return membership(int(present[0]), p, x)
     out = np.empty(np.broadcast_shapes(x.shape, p.shape[:-1]))
+    x = np.broadcast_to(x, out.shape)  # x may broadcast along the MF axis (size 1): select after broadcasting
     for kind in present:
         sel = types == kind
         out[..., sel] = membership(int(kind), p[..., sel, :], x[..., sel])

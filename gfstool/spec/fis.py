@@ -28,7 +28,7 @@ import math
 import re
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from gfstool.spec.base import StrictModel, field_error
 
@@ -190,7 +190,17 @@ class RuleGrid(StrictModel):
     grid: dict[str, list[Union[int, str]]] | list[Union[int, str]]
 
 
-RulesSpec = Union[RuleGrid, list[Union[RuleSpec, str]]]
+def _rules_kind(value: Any) -> str:
+    return "[grid]" if isinstance(value, (dict, RuleGrid)) else "[list]"
+
+
+# A rule written as a string is a RuleSpec (its before-validator parses it). A plain ``str`` member here would
+# win pydantic's smart union and leave the string unparsed and unchecked. The callable discriminator picks
+# the member from the data's shape, so errors name one member only; bracketed tags are dropped from paths.
+RulesSpec = Annotated[
+    Union[Annotated[RuleGrid, Tag("[grid]")], Annotated[list[RuleSpec], Tag("[list]")]],
+    Discriminator(_rules_kind),
+]
 
 
 class FisSpec(StrictModel):
@@ -269,8 +279,6 @@ class FisSpec(StrictModel):
         if not self.rules:
             raise field_error(("rules",), "at least one rule is needed")
         for r, rule in enumerate(self.rules):
-            if isinstance(rule, str):  # pragma: no cover - converted by the before-validator
-                continue
             used = 0
             for var, term in rule.if_.items():
                 if var not in inputs:

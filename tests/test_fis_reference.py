@@ -1,0 +1,138 @@
+"""The vectorized evaluator equals the scalar reference, for every operator combination.
+
+Tolerance: both compute the same formulas on the same output grid; they differ only in the order of
+floating-point operations (numpy reductions vs Python loops, ``1 - prod(1 - m)`` vs the iterated
+``a + b - ab``), i.e. by a few ulps of the values involved. Centroid, wtaver and wtsum are continuous in those
+values, so ``|y - y_ref| <= 1e-9 * scale`` (scale = max(1, |range| of the output, |y|); sugeno linear
+consequents can exceed the range). Bisector, mom, som and lom pick grid points by comparisons; an ulp can
+flip a tie, so for them we also accept a result at most one grid step away when, and only when, the
+reference's own decision was a near-tie (checked by re-running the reference on a grid shifted by 1e-9).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gfstool.fis import compile_fis, evaluate, evaluate_with_info
+from gfstool.fis.reference import evaluate_scalar
+from strategies import fis_inputs, fis_params, fis_specs, spec_with_params
+
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _scale(spec, y):
+    lo = np.array([o.range[0] for o in spec.outputs])
+    hi = np.array([o.range[1] for o in spec.outputs])
+    y = np.abs(np.asarray(y)).reshape(-1, len(lo)).max(axis=0)
+    return np.maximum.reduce([np.ones_like(lo), np.abs(lo), np.abs(hi), y])
+
+
+def _check(spec, y, x):
+    """y (B, n_out) from the vectorized path vs the reference on each row of x."""
+    for b in range(x.shape[0]):
+        ref = np.array(evaluate_scalar(spec, x[b]))
+        assert np.all(np.isfinite(y[b])), (x[b], y[b])
+        tol = 1e-9 * _scale(spec, ref)
+        if spec.type == "mamdani" and spec.defuzzification in ("bisector", "mom", "som", "lom"):
+            steps = np.array([(o.range[1] - o.range[0]) / (spec.resolution - 1) for o in spec.outputs])
+            bad = np.abs(y[b] - ref) > tol
+            if np.any(bad):
+                # near-tie: the reference itself moves when its inputs move by 1e-9 relative
+                shifted = np.array(evaluate_scalar(spec, x[b] * (1 + 1e-9) + 1e-12))
+                moved = np.abs(shifted - ref) > tol
+                ok = ~bad | (moved & (np.abs(y[b] - ref) <= steps * 1.000001))
+                assert np.all(ok), (x[b], y[b], ref)
+            continue
+        np.testing.assert_allclose(y[b], ref, rtol=0, atol=tol.max(), err_msg=str(x[b]))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_vectorized_equals_reference_spec_params(data):
+    spec = data.draw(fis_specs(exact_centroid=False))
+    x = data.draw(fis_inputs(spec, n=(1, 6)))
+    c = compile_fis(spec)
+    y = evaluate(c, None, x)
+    assert y.shape == (x.shape[0], len(spec.outputs))
+    _check(spec, y, x)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_vectorized_equals_reference_per_individual(data):
+    """P > 1: every individual has its own MF parameters, its own consequents, its own inputs."""
+    spec = data.draw(fis_specs(exact_centroid=False, n_inputs=(1, 2), n_terms=(1, 3)))
+    c = compile_fis(spec)
+    params = data.draw(fis_params(c, P=(2, 4)))
+    P = params.size
+    xs = [data.draw(fis_inputs(spec, n=3)) for _ in range(P)]
+    x = np.stack(xs)  # (P, 3, n_in)
+    y, nf = evaluate_with_info(c, params, x)
+    assert y.shape == (P, 3, len(spec.outputs)) and nf.shape == y.shape
+    for p in range(P):
+        sp = spec_with_params(spec, params, p)
+        _check(sp, y[p], x[p])
+        # the per-individual result equals evaluating that individual alone
+        alone = evaluate(compile_fis(sp), None, x[p])
+        np.testing.assert_allclose(y[p], alone, rtol=0, atol=1e-12 * _scale(sp, alone).max())
+
+
+@pytest.mark.parametrize("kind", ["mamdani", "sugeno"])
+@pytest.mark.parametrize("rules", ["grid", "explicit"])
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_every_operator_combination(kind, rules, data):
+    """Sweep and/or/implication/aggregation/defuzzifier per (type, rule form) explicitly, so that each
+    combination is exercised regardless of how the general test's draws fall."""
+    from itertools import product
+
+    combos = list(product(["min", "prod"], ["max", "probor"], ["min", "prod"], ["max", "sum", "probor"],
+                          ["centroid", "bisector", "mom", "som", "lom", "wtaver"] if kind == "mamdani"
+                          else ["wtaver", "wtsum"]))
+    a, o, i, g, d = data.draw(st.sampled_from(combos))
+    spec = data.draw(fis_specs(kind=kind, rules=rules, and_=a, or_=o, implication=i, aggregation=g,
+                               defuzzification=d, exact_centroid=False, n_inputs=(1, 2), n_terms=(1, 3)))
+    x = data.draw(fis_inputs(spec, n=3))
+    _check(spec, evaluate(compile_fis(spec), None, x), x)
+
+
+def test_combination_sweep_is_complete():
+    """Deterministic companion of the hypothesis sweep: one fixed FIS, every combination, many inputs."""
+    from itertools import product
+
+    from gfstool.spec.fis import FisSpec
+
+    base = {
+        "inputs": [
+            {"name": "a", "range": [0, 1], "terms": [{"name": "L", "trap": [0, 0, 0.3, 0.6]},
+                                                      {"name": "M", "gauss": [0.15, 0.5]},
+                                                      {"name": "H", "tri": [0.4, 1, 1]}]},
+            {"name": "b", "range": [-1, 1], "terms": [{"name": "N", "sigmoid": [-6, 0]},
+                                                       {"name": "P", "gbell": [0.5, 2, 1]}]},
+        ],
+        "rules": ["if a is L and b is N then y is T0",
+                  "if a is not M or b is P then y is T1 with 0.6",
+                  "if a is H then y is T2",
+                  {"if": {"a": "any", "b": "not P"}, "then": {"y": "T1"}, "weight": 0.3}],
+    }
+    mam_out = [{"name": "y", "range": [0, 10], "terms": [{"name": "T0", "tri": [0, 0, 4]},
+                                                          {"name": "T1", "trap": [2, 4, 6, 8]},
+                                                          {"name": "T2", "gauss": [1.5, 9]}]}]
+    sug_out = [{"name": "y", "range": [0, 10], "terms": [{"name": "T0", "constant": [1]},
+                                                          {"name": "T1", "linear": [2, -1, 3]},
+                                                          {"name": "T2", "constant": [9]}]}]
+    rng = np.random.default_rng(1)
+    x = np.column_stack([rng.uniform(-0.2, 1.2, 40), rng.uniform(-1.2, 1.2, 40)])
+    n = 0
+    for kind, outs, defs in (("mamdani", mam_out, ["centroid", "bisector", "mom", "som", "lom", "wtaver"]),
+                             ("sugeno", sug_out, ["wtaver", "wtsum"])):
+        for a, o, i, g, d in product(["min", "prod"], ["max", "probor"], ["min", "prod"], ["max", "sum", "probor"], defs):
+            spec = FisSpec.model_validate({**base, "type": kind, "outputs": outs, "and": a, "or": o,
+                                           "implication": i, "aggregation": g, "defuzzification": d,
+                                           "resolution": 101})
+            _check(spec, evaluate(compile_fis(spec), None, x), x)
+            n += 1
+    assert n == 2 * 2 * 2 * 3 * 8
