@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga import GeneSpace, GeneticAlgorithm, from_bounds, load_checkpoint, save_checkpoint
@@ -283,3 +285,43 @@ def test_state_dict_is_a_copy_and_rejects_garbage():
     del bad["rng"]
     with pytest.raises(SpecError, match="invalid GA state"):
         GeneticAlgorithm.from_state_dict(bad)
+
+
+# --------------------------------------------------------------------------------------------- invariants
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 4), st.integers(0, 9), st.integers(0, 9), st.integers(0, 4),
+    st.sampled_from([{"type": "tournament", "k": 2}, {"type": "ranked_triangular"}]),
+    st.sampled_from([{"type": "blx_alpha"}, {"type": "blx_alpha", "alpha": 1.0}, {"type": "flat"}]),
+    st.integers(0, 2**31),
+)
+def test_engine_invariants_any_composition(e, c, m, i, selection, crossover, seed):
+    m = min(m, c)
+    if e + c + m + i < 2 or e >= e + c + m + i:
+        i += 2
+    s = spec(composition={"elites": e, "crossover": c, "mutated": m, "immigrants": i}, selection=selection,
+             crossover=crossover, termination={"generations": 6}, seed=seed)
+    space = mixed_space()
+    ga = GeneticAlgorithm(space, s)
+    rng = np.random.default_rng(seed)
+    prev_best, prev_pop, prev_cost = np.inf, None, None
+    while not ga.done:
+        X = ga.ask()
+        assert X.shape == (s.population if ga.generation == 0 else s.population - e, 6)
+        space.check(ga.population)  # bounds, integral integer genes, finite
+        if prev_pop is not None:  # elites are the previous generation's cheapest, with their cost
+            order = np.argsort(prev_cost, kind="stable")[:e]
+            np.testing.assert_array_equal(ga.population[:e], prev_pop[order])
+            np.testing.assert_array_equal(ga.costs[:e], prev_cost[order])
+        cost = mixed_cost(X)
+        cost[rng.random(cost.size) < 0.3] = np.nan
+        prev_pop, prev_cost = ga.population, ga.costs
+        pending = np.isnan(prev_cost)
+        np.testing.assert_array_equal(prev_pop[pending], X)
+        prev_cost[pending] = np.where(np.isnan(cost), np.inf, cost)
+        ga.tell(cost)
+        assert ga.best_cost <= prev_best
+        prev_best = ga.best_cost
+    assert len(ga.history) == 7 and ga.evaluations == s.population + 6 * (s.population - e)
