@@ -254,3 +254,20 @@ def test_fuzzy_pid_section_validation(tmp_path):
     p.write_text(bad)
     with pytest.raises(SpecError, match="fuzzy_pid: .*needs fis"):
         load_f4(p)
+
+
+def test_final_value_reference_setting(tmp_path):
+    # The root-locus loop settles (slowly) to 0.615, not to the 1 deg reference: relative to the last sample
+    # Ts is finite; relative to the reference it is undefined (+inf) and so is the cost.
+    p = tmp_path / "f4.yaml"
+    p.write_text(default_spec_path().read_text().replace("divergence_bound: 1000.0",
+                                                         "divergence_bound: 1000.0\n  final_value: reference"))
+    sp = load_f4(p)
+    case = compile_f4(sp, conditions=["approach"], horizon=60.0)
+    res = simulate(case, named_controller(sp, "root_locus", case), 1)
+    m_ref = res.metrics()
+    m_last = res.metrics(final_value=None)
+    assert float(m_ref.FV[0, 0]) == 1.0
+    assert math.isinf(float(m_ref.Ts[0, 0]))
+    assert float(m_last.Ts[0, 0]) == pytest.approx(23.5, abs=0.05)
+    assert math.isinf(float(pid_evaluator(case, costs_of(sp)["original"])(np.array([[0.5, 0.0, 0.0]]))[0]))

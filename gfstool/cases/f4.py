@@ -42,12 +42,18 @@ from gfstool.spec.yamlload import load_yaml
 
 
 class F4Settings(StrictModel):
-    """Simulation settings. ``dt``, ``horizon`` in s; ``reference`` and ``divergence_bound`` in degrees."""
+    """Simulation settings. ``dt``, ``horizon`` in s; ``reference`` and ``divergence_bound`` in degrees.
+
+    ``final_value``: the steady-state value the metrics are relative to: ``last`` sample (``step_info`` on a
+    time series, and the author's C code) or the ``reference`` (a response that settles fast to the wrong
+    value then has an undefined, +inf, settling time instead of a good one).
+    """
 
     dt: float = Field(default=0.003, gt=0)
     horizon: float = Field(default=15.0, gt=0)
     reference: float = 1.0
     divergence_bound: float = Field(default=1000.0, gt=0)
+    final_value: Literal["last", "reference"] = "last"
 
     @model_validator(mode="after")
     def _steps(self) -> F4Settings:
@@ -176,6 +182,7 @@ class F4Case:
     t: np.ndarray
     reference: float
     divergence_bound: float
+    final_value: str = "last"
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -204,7 +211,7 @@ def compile_f4(spec: F4Spec, *, conditions: Sequence[str] | None = None, dt: flo
         raise SpecError(f"horizon {horizon} s is not a whole number of control steps of {dt} s")
     t = np.arange(n_steps + 1) * dt
     t.setflags(write=False)
-    return F4Case(plant, t, float(st.reference), float(st.divergence_bound))
+    return F4Case(plant, t, float(st.reference), float(st.divergence_bound), st.final_value)
 
 
 # ------------------------------------------------------------------------------------------ simulate
@@ -222,10 +229,15 @@ class SimResult:
     diverged: np.ndarray
     sat_frac: np.ndarray
     reference: float
+    final_value: str = "last"
 
     def metrics(self, **kw: Any) -> StepMetrics:
-        """Step metrics ``(P, S)`` (``control.step_info`` definitions, FV = last sample unless given)."""
-        return step_metrics(self.y, self.t, ref=self.reference, u=self.u, diverged=self.diverged, **kw)
+        """Step metrics ``(P, S)`` (``control.step_info`` definitions; FV per the case's ``final_value``
+        setting unless ``final_value=`` is given)."""
+        if "final_value" not in kw and self.final_value == "reference":
+            kw["final_value"] = self.reference
+        kw.setdefault("diverged", self.diverged)
+        return step_metrics(self.y, self.t, ref=self.reference, u=self.u, **kw)
 
 
 def simulate(case: F4Case, controller: Controller, P: int) -> SimResult:
@@ -258,7 +270,7 @@ def simulate(case: F4Case, controller: Controller, P: int) -> SimResult:
             us[..., k] = u
             u_prev = u
             x = np.einsum("snm,psm->psn", plant.Ad, x) + plant.Bd * u[..., None]
-    return SimResult(plant.names, case.t, ys, us, div, limited / T, r)
+    return SimResult(plant.names, case.t, ys, us, div, limited / T, r, case.final_value)
 
 
 # ------------------------------------------------------------------------------------- controllers
@@ -358,7 +370,7 @@ def pid_evaluator(case: F4Case, cost: WeightedCost, *, n_filter: float | None = 
         m = res.metrics()
         if not case.plant.limited:
             unstable = closed_loop_radius(case, g[:, 0], g[:, 1], g[:, 2], cfg) > 1 + 1e-9
-            m = step_metrics(res.y, res.t, ref=res.reference, u=res.u, diverged=res.diverged | unstable)
+            m = res.metrics(diverged=res.diverged | unstable)
         return weighted_cost(cost, m, {"sat_frac": res.sat_frac})
 
     return evaluate
