@@ -67,8 +67,8 @@ def grid_indices(spec: FisSpec) -> list[list[int]]:
     """Rule grid as 0-based indices, one list per output."""
     assert isinstance(spec.rules, RuleGrid)
     grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
-    return [[-1 if isinstance(c, str) and c.lower() == "none" else term_index(o, c) for c in grid[o.name]]
-            for o in spec.outputs]
+    return [[-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else term_index(o, c)
+             for c in grid[o.name]] for o in spec.outputs]
 
 
 def to_string(spec: FisSpec) -> str:

@@ -17,7 +17,7 @@ from gfstool.errors import GfsError, SpecError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-console = Console(stderr=True, highlight=False)
+console = Console(stderr=True, highlight=False, soft_wrap=True)
 out_console = Console(highlight=False)
 STATE = {"debug": False}
 

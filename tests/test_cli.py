@@ -1,0 +1,130 @@
+"""CLI behaviour with typer's CliRunner: outputs, exit codes, one-line errors without tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from gfstool import __version__
+from gfstool.cli.main import app
+
+runner = CliRunner()
+FAN_STRING = "(0, 0, 55, 65) (55, 65, 75) (65, 75, 100, 100) | (0, 0, 0.25) (0, 0.25, 1) (0.25, 1, 1) [0, 1, 2]"
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_version():
+    r = run("--version")
+    assert r.exit_code == 0 and r.stdout.strip() == f"gfstool {__version__}"
+
+
+def test_python_dash_m_entry_point():
+    p = subprocess.run([sys.executable, "-m", "gfstool", "--version"], capture_output=True, text=True)
+    assert p.returncode == 0 and __version__ in p.stdout
+
+
+def test_validate_ok(repo):
+    r = run("validate", repo / "specs/cart_fis.yaml")
+    assert r.exit_code == 0
+    assert "2 input(s) (x2, v2)" in r.stdout and "9 rule(s)" in r.stdout
+
+
+def test_eval_point_csv_and_json(repo):
+    r = run("eval", repo / "specs/fan.yaml", 60)
+    assert r.exit_code == 0
+    header, row = r.stdout.strip().splitlines()
+    assert header == "temperature,speed"
+    assert float(row.split(",")[1]) == pytest.approx(0.41218813905930, abs=1e-12)
+    r = run("eval", repo / "specs/cart_fis.yaml", 0, 0, "--json")
+    doc = json.loads(r.stdout)
+    assert doc["rows"][0]["F"] == pytest.approx(1.0, abs=1e-12) and doc["no_rule_fired"] == 0
+
+
+def test_eval_csv_file_with_and_without_header(repo, tmp_path):
+    pts = tmp_path / "p.csv"
+    pts.write_text("x2,v2\n0,0\n100,0\n")
+    r = run("eval", repo / "specs/cart_fis.yaml", "--csv", pts)
+    assert r.exit_code == 0
+    lines = r.stdout.strip().splitlines()
+    assert lines[0] == "x2,v2,F" and len(lines) == 3
+    assert float(lines[2].split(",")[2]) == pytest.approx(0.0, abs=1e-12)
+    pts.write_text("0,0\n50,1\n")
+    assert run("eval", repo / "specs/cart_fis.yaml", "--csv", pts).stdout.count("\n") == 3
+
+
+def test_eval_thesis_string_file(tmp_path):
+    f = tmp_path / "fan.fis"
+    f.write_text(FAN_STRING + "\n")
+    r = run("eval", f, 70)
+    assert r.exit_code == 0 and r.stdout.splitlines()[0] == "in1,out1"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["eval", "{fan}", "1", "2"], "expected 1 input value(s) (temperature), got 2"),
+    (["eval", "{fan}", "warm"], "input values must be numbers"),
+    (["eval", "{fan}", "nan"], "finite"),
+    (["eval", "nothere.fis", "1"], "nothere.fis: no such file"),
+    (["eval", "{bad_csv}", "--csv", "{bad_csv}"], None),
+    (["validate", "{broken_yaml}"], "broken.yaml:4: YAML syntax error"),
+    (["validate", "{bad_term}"], "bad.yaml:10: fis.inputs[0].terms[1].params: tri points must be sorted"),
+    (["validate", "{unknown_key}"], "unknown.yaml:5: fis.colour: Extra inputs are not permitted"),
+    (["export", "{fan}", "--format", "nosuch"], "nosuch"),
+    (["eval", "{matlab}", "1"], None),
+])
+def test_bad_input_is_one_clear_line(repo, tmp_path, args, message):
+    fan = repo / "specs/fan.yaml"
+    (tmp_path / "broken.yaml").write_text("fis:\n  name: x\n  inputs: [\n")
+    text = fan.read_text().replace("{name: Warm, tri: [55, 65, 75]}", "{name: Warm, tri: [65, 55, 75]}")
+    (tmp_path / "bad.yaml").write_text(text)
+    (tmp_path / "unknown.yaml").write_text(fan.read_text().replace("  name: fan\n", "  name: fan\n  colour: red\n"))
+    (tmp_path / "m.fis").write_text("[System]\nName='x'\n")
+    (tmp_path / "bad.csv").write_text("1,2\n")
+    paths = {"fan": fan, "broken_yaml": tmp_path / "broken.yaml", "bad_term": tmp_path / "bad.yaml",
+             "unknown_key": tmp_path / "unknown.yaml", "matlab": tmp_path / "m.fis", "bad_csv": tmp_path / "bad.csv"}
+    args = [a.format(**paths) for a in args]
+    r = run(*args)
+    assert r.exit_code != 0
+    assert r.output.startswith("error: ")
+    assert "Traceback" not in r.output
+    if message:
+        assert message in r.output
+
+
+def test_debug_shows_the_traceback(repo):
+    r = run("--debug", "eval", repo / "specs/fan.yaml", "1", "2")
+    assert r.exit_code != 0 and "Traceback" in r.output
+
+
+def test_export_thesis_to_file_is_atomic_and_reloadable(repo, tmp_path):
+    out = tmp_path / "cart.fis"
+    r = run("export", repo / "specs/cart_fis.yaml", "--format", "thesis", "-o", out)
+    assert r.exit_code == 0
+    text = out.read_text()
+    assert text.startswith("# gfstool-fis: 1") and text.rstrip().endswith("[2, 2, 2, 2, 1, 0, 2, 1, 0]")
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    r1 = run("eval", out, 99.95, 0.1)
+    r2 = run("eval", repo / "specs/cart_fis.yaml", 99.95, 0.1)
+    assert r1.stdout == r2.stdout
+    assert run("export", repo / "specs/fan.yaml", "--bare").stdout.strip() == FAN_STRING
+
+
+def test_show_prints_the_rule_grid_in_labels(repo):
+    r = runner.invoke(app, ["show", str(repo / "specs/cart_fis.yaml")], env={"COLUMNS": "200"})
+    assert r.exit_code == 0
+    row = next(line for line in r.stdout.splitlines() if "Close " in line and "Negative" in line and "Zero" in line)
+    assert row.index("Positive") < row.index("Zero") < row.index("Negative")
+
+
+def test_schema_is_json_schema_with_fis_fields():
+    r = run("schema", "--model", "fis")
+    doc = json.loads(r.stdout)
+    assert "inputs" in doc["properties"] and "and" in doc["properties"]
+    r = run("schema")
+    assert json.loads(r.stdout)["title"] == "gfstool spec"

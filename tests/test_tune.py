@@ -1,0 +1,178 @@
+"""The tune runner: run directories, determinism, resume after SIGKILL, Ctrl-C, --force, --set, --json."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from gfstool.cli.main import app
+from gfstool.experiment import CASES
+
+HERE = Path(__file__).resolve().parent
+runner = CliRunner()
+
+
+@pytest.fixture(autouse=True)
+def toy_case(monkeypatch):
+    monkeypatch.setitem(CASES, "toy", "toycase")
+    monkeypatch.syspath_prepend(str(HERE))
+
+
+@pytest.fixture
+def spec(tmp_path):
+    p = tmp_path / "toy.yaml"
+    p.write_text("case: toy\nname: toy\nga:\n  seed: 7\n  termination: {generations: 12}\n")
+    return p
+
+
+def tune(*args):
+    return runner.invoke(app, ["tune", *map(str, args)])
+
+
+def test_run_directory_contents(spec, tmp_path):
+    out = tmp_path / "run"
+    r = tune(spec, "--out", out, "--json")
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    assert {"best_cost", "generations", "evaluations", "wall_s", "out"} <= set(summary)
+    assert summary["generations"] == 12 and summary["out"] == str(out)
+    info = json.loads((out / "run.json").read_text())
+    assert info["seed"] == 7 and info["status"] == "finished" and len(info["spec_hash"]) == 64
+    assert info["best_cost"] == summary["best_cost"] and "peak" in info["best_metrics"]
+    hist = (out / "history.csv").read_text().splitlines()
+    assert hist[0].split(",")[:7] == ["generation", "best", "mean", "median", "worst", "evaluations", "elapsed_s"]
+    assert len(hist) == 1 + 13
+    bests = [float(line.split(",")[1]) for line in hist[1:]]
+    assert all(b2 <= b1 for b1, b2 in zip(bests, bests[1:])), "best cost never increases"
+    fis = (out / "best.fis").read_text()
+    assert fis.startswith("# gfstool-fis: 1") and "| (0, 0, 0.25)" in fis
+    assert (out / "checkpoint.json").exists()
+
+
+def test_same_seed_same_best_and_history(spec, tmp_path):
+    for name in ("a", "b"):
+        assert tune(spec, "--out", tmp_path / name).exit_code == 0
+
+    def strip_elapsed(p):
+        return [line.split(",")[:6] for line in p.read_text().splitlines()]
+
+    assert (tmp_path / "a/best.fis").read_text() == (tmp_path / "b/best.fis").read_text()
+    assert strip_elapsed(tmp_path / "a/history.csv") == strip_elapsed(tmp_path / "b/history.csv")
+    assert tune(spec, "--out", tmp_path / "c", "--seed", 8).exit_code == 0
+    assert strip_elapsed(tmp_path / "c/history.csv") != strip_elapsed(tmp_path / "a/history.csv")
+
+
+def test_existing_run_dir_needs_force(spec, tmp_path):
+    out = tmp_path / "run"
+    assert tune(spec, "--out", out).exit_code == 0
+    r = tune(spec, "--out", out)
+    assert r.exit_code != 0 and "--force" in r.output and "Traceback" not in r.output
+    assert tune(spec, "--out", out, "--force").exit_code == 0
+
+
+def test_set_and_overrides_are_recorded(spec, tmp_path):
+    out = tmp_path / "run"
+    r = tune(spec, "--out", out, "--set", "ga.termination.generations=3", "--population", 10)
+    assert r.exit_code == 0, r.output
+    info = json.loads((out / "run.json").read_text())
+    assert "ga.termination.generations=3" in info["overrides"] and "ga.population=10" in info["overrides"]
+    assert info["generation"] == 3
+
+
+def test_bad_set_is_one_line_error(spec, tmp_path):
+    r = tune(spec, "--out", tmp_path / "r", "--set", "ga.population")
+    assert r.exit_code == 2 and "expected PATH=VALUE" in r.output and "Traceback" not in r.output
+    r = tune(spec, "--out", tmp_path / "r2", "--set", "ga.selection.k=zero")
+    assert r.exit_code == 2 and "ga.selection" in r.output
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")])
+    return env
+
+
+TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
+           "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
+
+
+def _cli(*args, **kw):
+    return subprocess.Popen([sys.executable, "-c", TOY_CLI, *map(str, args)], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _wait_for_generation(out: Path, gen: int, proc, timeout=60.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            if json.loads((out / "run.json").read_text()).get("generation", -1) >= gen:
+                return
+        except (FileNotFoundError, json.JSONDecodeError):
+            pass
+        if proc.poll() is not None:
+            raise AssertionError(proc.communicate())
+        time.sleep(0.02)
+    raise AssertionError("timed out")
+
+
+def test_resume_after_sigkill_matches_uninterrupted_run(tmp_path):
+    spec = tmp_path / "toy.yaml"
+    spec.write_text("case: toy\nname: toy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 15}\n")
+    ref = tmp_path / "ref"
+    p = _cli("tune", spec, "--out", ref)
+    assert p.wait(120) == 0, p.communicate()
+    out = tmp_path / "killed"
+    p = _cli("tune", spec, "--out", out)
+    _wait_for_generation(out, 4, p)
+    p.send_signal(signal.SIGKILL)
+    p.wait(10)
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "running" and info["generation"] < 15
+    p = _cli("tune", "--resume", out)
+    stdout, stderr = p.communicate(timeout=120)
+    assert p.returncode == 0, stderr
+    assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
+
+    def rows(d):
+        return [line.split(",")[:6] for line in (d / "history.csv").read_text().splitlines()]
+
+    assert rows(out) == rows(ref)
+    assert json.loads((out / "run.json").read_text())["status"] == "finished"
+
+
+def test_ctrl_c_saves_and_says_how_to_resume(tmp_path):
+    spec = tmp_path / "toy.yaml"
+    spec.write_text("case: toy\nname: toy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 200}\n")
+    out = tmp_path / "run"
+    p = _cli("tune", spec, "--out", out)
+    _wait_for_generation(out, 2, p)
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=30)
+    assert p.returncode == 130
+    assert f"gfstool tune --resume {out}" in stderr and "Traceback" not in stderr
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    p = _cli("tune", "--resume", out, "--json")
+    stdout, stderr = p.communicate(timeout=200)
+    assert p.returncode == 0, stderr
+    assert json.loads(stdout)["generations"] == 200
+
+
+def test_resume_of_a_non_run_dir_is_a_clear_error(tmp_path):
+    r = tune("--resume", tmp_path)
+    assert r.exit_code != 0 and "not a run directory" in r.output
+
+
+def test_workers_give_identical_results(spec, tmp_path):
+    assert tune(spec, "--out", tmp_path / "w1").exit_code == 0
+    p = _cli("tune", spec, "--out", tmp_path / "w2", "--workers", 2)
+    assert p.wait(120) == 0, p.communicate()
+    assert (tmp_path / "w1/best.fis").read_text() == (tmp_path / "w2/best.fis").read_text()

@@ -1,0 +1,67 @@
+"""A tiny case study for runner tests: tune the fan FIS's Warm peak towards 70 (cost is the distance)."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from gfstool.cases.base import Report
+from gfstool.ga.space import GeneSpace
+from gfstool.io import fis_from_yaml
+from gfstool.spec.fis import FisSpec
+
+FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
+
+
+class ToyProblem:
+    def __init__(self, sleep: float = 0.0):
+        self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
+                               ("peak", "spread"))
+        self.sleep = sleep
+
+    def evaluate(self, X):
+        if self.sleep:
+            time.sleep(self.sleep)
+        cost = (X[:, 0] - 70.0) ** 2 + (X[:, 1] - 5.0) ** 2
+        return {"cost": cost, "peak": X[:, 0].copy()}
+
+    def repair(self, X):
+        return np.clip(X, self.space.lower, self.space.upper)
+
+    def initial(self):
+        return None
+
+    def to_fis_spec(self, x) -> FisSpec:
+        with open(FAN) as fh:
+            spec = fis_from_yaml(fh.read(), FAN)
+        data = spec.model_dump(by_alias=True)
+        data["inputs"][0]["terms"][1]["params"] = [55.0, float(x[0]), 75.0]
+        return FisSpec.model_validate(data)
+
+
+class ToyCase:
+    name = "toy"
+
+    def __init__(self, exp):
+        self.exp = exp
+
+    def problem(self):
+        return ToyProblem(float(self.exp.data.get("sleep", 0.0)))
+
+    def simulate(self, fis=None, controller=None, **options):
+        peak = fis.inputs[0].terms[1].params[1] if fis is not None else 65.0
+        return Report({"peak": peak}, [("toy", ["quantity", "value"], [["peak", peak]])])
+
+    def plot(self, out_dir, fis=None, run_dir=None, formats=("png",)):
+        return []
+
+
+def load_case(exp):
+    unknown = set(exp.data) - {"case", "name", "ga", "sleep"}
+    if unknown:
+        from gfstool.errors import SpecError
+
+        raise SpecError(f"{exp.path}: unknown keys {sorted(unknown)}")
+    return ToyCase(exp)
