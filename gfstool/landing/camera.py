@@ -194,12 +194,11 @@ class VisionMeas(NamedTuple):
     m00: np.ndarray
 
 
-def vision_measure(cp: CameraParams, diameter: float, radius: float, c: np.ndarray, att_true: np.ndarray,
+def vision_measure(cp: CameraParams, diameter: float, radius: float, c: np.ndarray, M: np.ndarray,
                    att_meas: np.ndarray, pc: np.ndarray, noise: np.ndarray, drop: np.ndarray,
                    att_noise: float) -> VisionMeas:
-    """One camera frame. ``att_* (N, 3)`` roll, pitch, yaw; ``noise (N, 3)`` standard normals for x_p, y_p, d_p;
-    ``drop (N,)`` bool frame dropped."""
-    M = cam_to_world(att_true[:, 0], att_true[:, 1], att_true[:, 2])
+    """One camera frame. ``M (N, 3, 3)`` true camera->world rotation; ``att_meas (N, 3)`` IMU roll, pitch, yaw;
+    ``noise (N, 3)`` standard normals for x_p, y_p, d_p; ``drop (N,)`` bool frame dropped."""
     mom = disc_moments(cp, c, M, pc, radius)
     valid = mom.in_front & ~mom.touches_border & (mom.m00 >= cp.min_area) & ~drop
     m00 = np.where(valid, mom.m00, 1.0)
@@ -234,10 +233,14 @@ class TagMeas(NamedTuple):
     sigma: np.ndarray
 
 
-def tag_measure(cp: CameraParams, tag_size: float, c: np.ndarray, att_true: np.ndarray, att_meas: np.ndarray,
-                pc: np.ndarray, heading: np.ndarray, noise: np.ndarray) -> TagMeas:
-    """One frame of tag detection; ``noise (N, 4)`` standard normals for x, y, z and yaw."""
-    M = cam_to_world(att_true[:, 0], att_true[:, 1], att_true[:, 2])
+def tag_measure(cp: CameraParams, tag_size: float, c: np.ndarray, M: np.ndarray, att_true: np.ndarray,
+                att_meas: np.ndarray, pc: np.ndarray, heading: np.ndarray, noise: np.ndarray) -> TagMeas:
+    """One frame of tag detection; ``M (N, 3, 3)`` true camera->world rotation, ``att_* (N, 3)`` true and IMU
+    attitude; ``noise (N, 4)`` standard normals for x, y, z and yaw."""
+    n = c.shape[0]
+    if not np.any(c[:, 2] - pc[:, 2] <= cp.tag_range):  # depth >= height for a downward camera: nobody in range
+        z = np.zeros(n)
+        return TagMeas(np.zeros((n, 3)), z, np.zeros(n, dtype=bool), z)
     hs = 0.5 * tag_size
     ch, sh = np.cos(heading), np.sin(heading)
     corners = np.empty((c.shape[0], 4, 3))

@@ -43,7 +43,7 @@ RULE_TABLE = np.array([
 IN_MFS = np.array([[-1, -1, 0], [-1, -0.25, 0], [-0.5, 0, 0.5], [0, 0.25, 1], [0, 1, 1]], dtype=float)
 OUT_MFS = np.array([[-1, -1, 0], [-1, -0.125, 0], [-0.5, 0, 0.5], [0, 0.125, 1], [0, 1, 1]], dtype=float)
 #: default scaling factors per axis: k_e (1/m, 1/rad), k_de (s/m, s/rad), k_u (m/s, rad/s)
-SCALES = np.array([[0.5, 1.0, 1.5], [0.5, 1.0, 1.5], [0.5, 1.0, 1.0], [0.5, 1.0, 0.5]])
+SCALES = np.array([[1.0, 1.0, 1.5], [1.0, 1.0, 1.5], [1.0, 1.0, 1.0], [0.5, 1.0, 0.5]])
 N_AXIS = 3 + 45
 N_THETA = 4 * N_AXIS
 THETA_NAMES = tuple(

@@ -28,7 +28,7 @@ import numpy as np
 class FilterParams:
     """accel_psd (m^2/s^3) process noise; v0 (m/s) initial velocity std; gate (sigma) innovation gate (0 = off)."""
 
-    accel_psd: float = 0.5
+    accel_psd: float = 0.05
     v0: float = 1.0
     gate: float = 5.0
 
@@ -68,6 +68,8 @@ def update(fs: FilterState, z: np.ndarray, sigma: np.ndarray, valid: np.ndarray,
 
     Uninitialised filters are initialised from a valid measurement instead. Measurements whose normalised
     innovation exceeds ``fp.gate`` on any axis are rejected (outliers)."""
+    if not np.any(valid):
+        return fs
     sigma = np.broadcast_to(sigma.reshape(sigma.shape[0], -1), z.shape)
     R = np.zeros(z.shape + (3,))
     R[:, [0, 1, 2], [0, 1, 2]] = sigma * sigma
@@ -77,7 +79,7 @@ def update(fs: FilterState, z: np.ndarray, sigma: np.ndarray, valid: np.ndarray,
     if fp.gate > 0:
         d = np.diagonal(S, axis1=1, axis2=2)
         ok &= (np.abs(y) <= fp.gate * np.sqrt(d)).all(1)
-    K = np.linalg.solve(S, fs.P[:, :3, :]).transpose(0, 2, 1)  # P H^T S^-1, S symmetric: (N, 6, 3)
+    K = fs.P[:, :, :3] @ inv3(S)  # P H^T S^-1: (N, 6, 3)
     x = fs.x + np.einsum("nij,nj->ni", K, y)
     IKH = np.broadcast_to(np.eye(6), fs.P.shape).copy()
     IKH[:, :, :3] -= K
@@ -93,6 +95,18 @@ def update(fs: FilterState, z: np.ndarray, sigma: np.ndarray, valid: np.ndarray,
         x = np.where(new_init[:, None], x0, x)
         P = np.where(new_init[:, None, None], P0, P)
     return FilterState(x, P, fs.init | valid)
+
+
+def inv3(A: np.ndarray) -> np.ndarray:
+    """Inverse of a stack of 3x3 matrices (N, 3, 3) by the adjugate (np.linalg is slow on tiny batches)."""
+    a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
+    d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
+    g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
+    co = np.stack([e * i - f * h, c * h - b * i, b * f - c * e,
+                   f * g - d * i, a * i - c * g, c * d - a * f,
+                   d * h - e * g, b * g - a * h, a * e - b * d], axis=1).reshape(-1, 3, 3)
+    det = a * co[:, 0, 0] + b * co[:, 1, 0] + c * co[:, 2, 0]
+    return co / det[:, None, None]
 
 
 def cov_norm(fs: FilterState) -> np.ndarray:

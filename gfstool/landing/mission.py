@@ -6,7 +6,8 @@
     TRACK longer than seek_timeout, more than max_retries aborts, or t > t_max  -->  FAILED
 
 ``TRACK`` is the thesis's concurrent container of ``SEEK`` (waypoint flight to the rover's reported position at
-the search altitude, handled by the flight controller) and ``COV_MONITOR`` (which ends TRACK once the filter is
+the search altitude, handled by the flight controller; once the filter tracks the pad the waypoint is the
+filter's estimate of the pad) and ``COV_MONITOR`` (which ends TRACK once the filter is
 tracking and the Frobenius norm of its position covariance stays below ``cov_enter`` for ``cov_hold`` s), as in
 smach's Concurrence; we log it as one mode. ``APPROACH.LAND`` is the two modes APPROACH (FLC/PID centre the
 vehicle at ``approach_alt`` above the pad) and LAND (descend, still centring; the motors are cut when the estimated
@@ -32,7 +33,7 @@ class MissionParams:
     """Thresholds and timings (s, m, m^2, m/s)."""
 
     arm_time: float = 1.0
-    search_alt: float = 4.0       # m above ground, TRACK/ABORT altitude
+    search_alt: float = 6.0       # m above ground, TRACK/ABORT altitude
     wp_gain: float = 0.8          # 1/s, waypoint flight: v = wp_gain * position error, capped at wp_speed
     wp_speed: float = 2.0         # m/s
     cov_enter: float = 0.01       # m^2, COV_MONITOR threshold
@@ -41,7 +42,7 @@ class MissionParams:
     approach_alt: float = 1.5     # m above the pad
     prox_xy: float = 0.1          # m, APPROACH -> LAND when the estimated horizontal offset is below this
     prox_v: float = 0.25          # m/s, ... and the estimated relative speed below this
-    land_target: float = 0.0      # m above the pad, LAND altitude reference
+    land_target: float = -0.2     # m above the pad, LAND reference (below the deck so the sink does not stall)
     cutoff: float = 0.25          # m, estimated camera height above the pad at which the motors are cut
     lost_timeout: float = 1.0     # s without a measurement -> lost track
     cov_abort: float = 0.25       # m^2

@@ -29,6 +29,7 @@ from gfstool.landing import kalman as kf
 from gfstool.landing import mission as msm
 from gfstool.landing import platform as plat
 from gfstool.landing import vehicle as veh
+from gfstool.landing.frames import cam_to_world
 from gfstool.landing.controllers import FuzzyParams, PidParams, decode_theta, flc, pid
 from gfstool.landing.vehicle import G
 
@@ -259,9 +260,10 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
             fs = kf.predict(fs, F, Gu, Q, imu.accel)
         if k % ce == 0:
             j = k // ce
-            vis = cam.vision_measure(cp, 2 * pp.radius, pp.radius, x.p, att, imu.att, pad.p, dr.cam_noise[si, j],
+            M = cam_to_world(x.roll, x.pitch, x.psi)
+            vis = cam.vision_measure(cp, 2 * pp.radius, pp.radius, x.p, M, imu.att, pad.p, dr.cam_noise[si, j],
                                      dr.cam_drop[si, j], cfg.imu.att_noise)
-            tag = cam.tag_measure(cp, pp.tag_size, x.p, att, imu.att, pad.p, pad.heading, dr.tag_noise[si, j])
+            tag = cam.tag_measure(cp, pp.tag_size, x.p, M, att, imu.att, pad.p, pad.heading, dr.tag_noise[si, j])
             vis_ok, tag_ok = vis.valid & ~done, tag.valid & ~done
             fs = kf.update(fs, tag.r, tag.sigma, tag_ok, cfg.filter)
             fs = kf.update(fs, vis.r, vis.sigma, vis_ok, cfg.filter)
@@ -302,7 +304,9 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
             r_sp = np.zeros(N)
             trk = mode == msm.TRACK
             if np.any(trk):
-                wp = np.concatenate([pad.p[:, :2] + gps, np.full((N, 1), mp.search_alt)], axis=1)
+                # SEEK: fly to the rover's reported position; once the filter tracks the pad, to its estimate
+                goal = np.where(tracked[:, None], x.p[:, :2] + r_hat[:, :2], pad.p[:, :2] + gps)
+                wp = np.concatenate([goal, np.full((N, 1), mp.search_alt)], axis=1)
                 v_sp = np.where(trk[:, None], _wp_velocity(mp, x.p, wp), v_sp)
             ab = mode == msm.ABORT
             if np.any(ab):
@@ -363,7 +367,11 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
         contact = (ms.mode == msm.LAND) & ~done & (x.p[:, 2] - cfg.gear - pad.p[:, 2] <= 0.0)
         land(contact, t + dt, np.zeros(N))
 
-    mode_log[kc:] = mode_log[kc - 1] if kc > 0 else msm.FAILED
+    unfinished = ~done
+    if np.any(unfinished):  # horizon reached
+        ms = msm.MissionState(np.where(unfinished, msm.FAILED, ms.mode).astype(np.int8), ms.t_enter,
+                              ms.cov_since, ms.retries)
+        mode_log[kc - 1] = ms.mode
     shape = (P, S)
     metrics = {
         "success": success.reshape(shape), "landed": landed.reshape(shape), "offset": offset.reshape(shape),
