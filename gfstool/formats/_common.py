@@ -1,0 +1,198 @@
+"""Helpers shared by the interchange formats: a flat rule list, number formatting, the ``gfstool:``
+metadata comment, and turning parsed pieces into a validated ``FisSpec`` (errors name ``source:line``).
+
+Every format writes rules one by one, so a ``RuleGrid`` is expanded here into explicit rules in grid-cell
+order (cells whose outputs are all ``none`` are dropped). ``normalize`` gives the spec a reader gets back.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import ValidationError
+
+from gfstool.errors import ExportError, ParseError
+from gfstool.spec.base import format_loc
+from gfstool.spec.fis import FisSpec, RuleGrid, term_index
+
+
+@dataclass(frozen=True)
+class FlatRule:
+    """One rule with positional indices: ``ante`` (input index, term index, negated), ``cons`` (output
+    index, term index); connective ``and``/``or``; weight."""
+
+    ante: tuple[tuple[int, int, bool], ...]
+    cons: tuple[tuple[int, int], ...]
+    connective: str
+    weight: float
+
+
+def flat_rules(spec: FisSpec) -> list[FlatRule]:
+    """The rules of ``spec`` as ``FlatRule``s (grid cells in row-major order, empty cells dropped)."""
+    out: list[FlatRule] = []
+    if isinstance(spec.rules, RuleGrid):
+        grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
+        sizes = [len(v.terms) for v in spec.inputs]
+        for cell in range(math.prod(sizes)):
+            idx, rem = [], cell
+            for s in reversed(sizes):
+                idx.append(rem % s)
+                rem //= s
+            idx.reverse()
+            cons = []
+            for o, var in enumerate(spec.outputs):
+                c = grid[var.name][cell]
+                k = -1 if (isinstance(c, str) and c.lower() == "none") else term_index(var, c)
+                if k >= 0:
+                    cons.append((o, k))
+            if cons:
+                out.append(FlatRule(tuple((i, j, False) for i, j in enumerate(idx)), tuple(cons), "and", 1.0))
+        return out
+    in_pos = {v.name: i for i, v in enumerate(spec.inputs)}
+    out_pos = {v.name: i for i, v in enumerate(spec.outputs)}
+    for rule in spec.rules:
+        ante = []
+        for var, term in rule.if_.items():
+            t = term.strip()
+            if t.lower() == "any":
+                continue
+            neg = t.lower().startswith("not ")
+            if neg:
+                t = t[4:].strip()
+            i = in_pos[var]
+            ante.append((i, term_index(spec.inputs[i], t), neg))
+        ante.sort()
+        cons = sorted((out_pos[var], term_index(spec.outputs[out_pos[var]], term)) for var, term in rule.then.items())
+        conn = rule.connective if len(ante) > 1 else "and"
+        out.append(FlatRule(tuple(ante), tuple(cons), conn, float(rule.weight)))
+    return out
+
+
+def rule_dict(spec_inputs: list[dict], spec_outputs: list[dict], rule: FlatRule) -> dict[str, Any]:
+    """A FlatRule as the mapping form of ``RuleSpec`` (variables given as plain dicts with names/terms)."""
+    ante = {spec_inputs[i]["name"]: ("not " if neg else "") + spec_inputs[i]["terms"][j]["name"]
+            for i, j, neg in rule.ante}
+    cons = {spec_outputs[o]["name"]: spec_outputs[o]["terms"][k]["name"] for o, k in rule.cons}
+    return {"if": ante, "then": cons, "connective": rule.connective, "weight": rule.weight}
+
+
+def normalize(spec: FisSpec) -> FisSpec:
+    """The spec as any rule-by-rule format gives it back: explicit rules (grid expanded, ``any`` clauses
+    and single-clause connectives dropped, clauses in input order), every output ``default`` explicit."""
+    data = spec.model_dump(by_alias=True)
+    for v, var in zip(data["outputs"], spec.outputs):
+        v["default"] = var.default_value
+    data["rules"] = [rule_dict(data["inputs"], data["outputs"], r) for r in flat_rules(spec)]
+    return FisSpec.model_validate(data)
+
+
+def num(x: float) -> str:
+    """Shortest text that reads back as the same float: ``1``, ``-0.5``, ``0.1``, ``1e-07``."""
+    x = float(x)
+    if not math.isfinite(x):
+        raise ExportError(f"cannot write the non-finite number {x}")
+    if x == int(x) and abs(x) < 1e15:
+        return str(int(x))
+    return repr(x)
+
+
+def parse_num(text: str, source: str, line: int, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ParseError(f"{source}:{line}: expected a number for {what}, got {text!r}") from None
+    return v
+
+
+# ---- gfstool metadata comment: settings a format cannot carry, e.g. "gfstool: resolution=201 default.u=0"
+META_FIELDS = ("and", "or", "implication", "aggregation", "defuzzification", "resolution", "exact_centroid",
+               "clip_inputs")
+_META_RE = re.compile(r"gfstool:\s*(.*)$")
+
+
+def meta_items(spec: FisSpec, carried: set[str], defaults_carried: bool) -> list[str]:
+    """``key=value`` items for the FIS-level settings (and explicit output defaults) a format does not carry,
+    only where they differ from the FisSpec defaults."""
+    data = spec.model_dump(by_alias=True)
+    fresh = FisSpec.model_fields
+    items = []
+    for key in META_FIELDS:
+        if key in carried:
+            continue
+        field = "and_" if key == "and" else "or_" if key == "or" else key
+        if data[key] != fresh[field].default:
+            v = data[key]
+            items.append(f"{key}={str(v).lower() if isinstance(v, bool) else v}")
+    if not defaults_carried:
+        for var in spec.outputs:
+            if var.default is not None:
+                items.append(f"default.{var.name}={num(var.default)}")
+    return items
+
+
+def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
+    """Apply a metadata comment body (``gfstool: k=v ...``) to spec data; False if it is no such comment."""
+    m = _META_RE.search(text)
+    if not m:
+        return False
+    for item in m.group(1).split():
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ParseError(f"{source}:{line}: expected key=value in the gfstool comment, got {item!r}")
+        if key.startswith("default."):
+            name = key[len("default."):]
+            data.setdefault("_defaults", {})[name] = parse_num(value, source, line, key)
+        elif key in ("resolution",):
+            data[key] = int(parse_num(value, source, line, key))
+        elif key in ("exact_centroid", "clip_inputs"):
+            if value not in ("true", "false"):
+                raise ParseError(f"{source}:{line}: expected true or false for {key}, got {value!r}")
+            data[key] = value == "true"
+        elif key in META_FIELDS:
+            data[key] = value
+        else:
+            raise ParseError(f"{source}:{line}: unknown gfstool setting {key!r}; known: {', '.join(META_FIELDS)}, default.<output>")
+    return True
+
+
+def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | None = None) -> FisSpec:
+    """Validate parsed data into a FisSpec. Metadata defaults (``_defaults``) are applied to outputs.
+    Validation errors become one ParseError naming ``source:line`` of the offending part when known."""
+    data = dict(data)
+    defaults = data.pop("_defaults", {})
+    for var in data.get("outputs", []):
+        if var["name"] in defaults:
+            var["default"] = defaults.pop(var["name"])
+    if defaults:
+        raise ParseError(f"{source}: gfstool comment sets a default for unknown output(s) {sorted(defaults)}")
+    try:
+        return FisSpec.model_validate(data)
+    except ValidationError as exc:
+        msgs = []
+        for err in exc.errors(include_url=False):
+            loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p.startswith("function-"))))
+            msg = err["msg"].removeprefix("Value error, ")
+            mark = re.match(r"^@@(.*?)@@ ?", msg)
+            if mark:
+                import json
+
+                loc = loc + tuple(json.loads(mark.group(1)))
+                msg = msg[mark.end():]
+            line = None
+            if line_of:
+                probe = loc
+                while probe and probe not in line_of:
+                    probe = probe[:-1]
+                line = line_of.get(probe)
+            where = f"{source}:{line}" if line else source
+            msgs.append(f"{where}: {format_loc(loc)}: {msg}")
+        raise ParseError("\n".join(msgs)) from None
+
+
+def ident(name: str, source: str, line: int, what: str) -> str:
+    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", name):
+        raise ParseError(f"{source}:{line}: expected an identifier for {what}, got {name!r}")
+    return name

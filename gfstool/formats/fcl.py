@@ -1,0 +1,465 @@
+"""IEC 61131-7 Fuzzy Control Language (``.fcl``) in two dialects (see docs/formats.md and formats-notes):
+
+* ``dialect="iec"`` (default): upper-case keywords, ``(* *)`` comments, input ``RANGE`` after the VAR
+  declaration (jFuzzyLogic's place), ``RANGE`` last in DEFUZZIFY, ``ACCU`` in the RULEBLOCK, conclusions
+  joined with ``,``, every statement ended by ``;``.
+* ``dialect="fuzzylite"``: what fuzzylite 6 / pyfuzzylite read: ``//`` comments, ``RANGE`` first in
+  FUZZIFY/DEFUZZIFY, ``ACCU`` in DEFUZZIFY, rules in fuzzylite's own lower-case grammar
+  (``if e is N and de is Z then u is N and g is H``).
+
+Membership functions are written in the points form: ``tri``/``trap`` as 3/4 points, a vertical edge at a
+range end as a held end point (``trap [lo lo c d]`` -> ``(lo, 1) (c, 1) (d, 0)``: FCL readers hold the end
+values beyond the listed points). Sugeno constants are singletons (``TERM z := 0.5;``, METHOD COGS).
+Terms without a points form (gauss, gbell, sigmoid, linear, a vertical edge inside the range) are refused.
+``from_string`` reads both dialects (keywords case-insensitive; also the class forms ``TRIAN``, ``TRAPE``,
+``GAUSS``, ``GBELL``, ``SIGM`` and fuzzylite's ``Triangle``, ``Trapezoid``, ``Gaussian``, ``Bell``,
+``Sigmoid``). Settings without an FCL keyword (resolution, exact_centroid, clip_inputs) travel in a
+``gfstool:`` comment.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from typing import Any
+
+from gfstool.errors import ExportError, ParseError
+from gfstool.formats._common import build_spec, flat_rules, meta_items, meta_parse, num
+from gfstool.spec.fis import FisSpec
+
+NAME = "fcl"
+SUFFIXES = (".fcl",)
+IMPORTABLE = True
+DESCRIPTION = "IEC 61131-7 Fuzzy Control Language (dialect iec | fuzzylite)"
+DIALECTS = ("iec", "fuzzylite")
+
+_AND = {"min": "MIN", "prod": "PROD"}
+_OR = {"max": "MAX", "probor": "ASUM"}
+_ACCU = {"iec": {"max": "MAX"}, "fuzzylite": {"max": "MAX", "probor": "ASUM", "sum": "UnboundedSum"}}
+_METHOD = {"iec": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM"},
+           "fuzzylite": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM", "mom": "MM"}}
+
+
+def _points(var, t, is_input: bool, clip: bool) -> str:
+    lo, hi = var.range
+    where = f"{var.name}.{t.name}"
+    if t.type == "constant":
+        return num(t.params[0])
+    if t.type not in ("tri", "trap"):
+        raise ExportError(f"fcl: term {where} ({t.type}) has no FCL points form; only tri, trap and (Sugeno) "
+                          "constant terms can be written")
+    a, b, c, d = (t.params[0], t.params[1], t.params[1], t.params[2]) if t.type == "tri" else t.params
+    pts = []
+    if a == b:
+        if a > lo or (is_input and not clip):
+            raise ExportError(f"fcl: term {where} has a vertical edge at {num(a)} inside the range (or inputs are "
+                              "not clipped): a points list holds its end values, so it cannot be written")
+    else:
+        pts.append((a, 0))
+    pts.append((b, 1))
+    if t.type == "trap":
+        pts.append((c, 1))
+    if c == d:
+        if d < hi or (is_input and not clip):
+            raise ExportError(f"fcl: term {where} has a vertical edge at {num(d)} inside the range (or inputs are "
+                              "not clipped): a points list holds its end values, so it cannot be written")
+    else:
+        pts.append((d, 0))
+    return " ".join(f"({num(x)}, {m})" for x, m in pts)
+
+
+def to_string(spec: FisSpec, dialect: str = "iec") -> str:
+    """The spec as FCL in ``dialect`` (``iec`` or ``fuzzylite``). Raises ExportError naming what the dialect
+    cannot express."""
+    if dialect not in DIALECTS:
+        raise ExportError(f"fcl: unknown dialect {dialect!r}; expected one of {DIALECTS}")
+    iec = dialect == "iec"
+    sugeno = spec.type == "sugeno"
+    rules = flat_rules(spec)
+    for v in spec.outputs:
+        for t in v.terms:
+            if t.type == "linear":
+                raise ExportError(f"fcl: term {v.name}.{t.name} is a Sugeno linear consequent; FCL has singletons only")
+    if sugeno:
+        method = {"wtaver": "COGS", "wtsum": "COGSS"}[spec.defuzzification]
+        if iec and spec.defuzzification == "wtsum":
+            raise ExportError("fcl: defuzzification wtsum has no IEC METHOD (COGSS is a fuzzylite extension)")
+        if iec:
+            hits = Counter((o, k) for r in rules for o, k in r.cons)
+            shared = [f"{spec.outputs[o].name}.{spec.outputs[o].terms[k].name}" for (o, k), c in hits.items() if c > 1]
+            if shared:
+                raise ExportError(f"fcl: singleton(s) {', '.join(shared)} are the conclusion of several rules; IEC "
+                                  "accumulates them (MAX/BSUM/NSUM) before COGS, gfstool sums rule by rule")
+    else:
+        if spec.defuzzification not in _METHOD[dialect]:
+            raise ExportError(f"fcl: defuzzification {spec.defuzzification!r} has no {dialect} FCL METHOD")
+        method = _METHOD[dialect][spec.defuzzification]
+        if spec.aggregation not in _ACCU[dialect]:
+            raise ExportError(f"fcl: aggregation {spec.aggregation!r} has no {dialect} FCL ACCU "
+                              f"(available: {', '.join(_ACCU[dialect])})")
+    carried = {"and", "or", "defuzzification"} | (set() if sugeno else {"implication", "aggregation"})
+    meta = meta_items(spec, carried, defaults_carried=True)
+    comment = (lambda s: f"(* {s} *)") if iec else (lambda s: f"// {s}")
+    lines = [comment("gfstool: " + " ".join(meta))] if meta else []
+    lines += [f"FUNCTION_BLOCK {spec.name}", "", "VAR_INPUT"]
+    for v in spec.inputs:
+        rng = f" RANGE := ({num(v.range[0])} .. {num(v.range[1])});" if iec else ""
+        lines.append(f"    {v.name} : REAL;{rng}")
+    lines += ["END_VAR", "", "VAR_OUTPUT"] + [f"    {v.name} : REAL;" for v in spec.outputs] + ["END_VAR", ""]
+    for v in spec.inputs:
+        lines.append(f"FUZZIFY {v.name}")
+        if not iec:
+            lines.append(f"    RANGE := ({num(v.range[0])} .. {num(v.range[1])});")
+        lines += [f"    TERM {t.name} := {_points(v, t, True, spec.clip_inputs)};" for t in v.terms]
+        lines += ["END_FUZZIFY", ""]
+    for v in spec.outputs:
+        lines.append(f"DEFUZZIFY {v.name}")
+        rng = f"    RANGE := ({num(v.range[0])} .. {num(v.range[1])});"
+        if not iec:
+            lines.append(rng)
+        lines += [f"    TERM {t.name} := {_points(v, t, False, True)};" for t in v.terms]
+        lines.append(f"    METHOD : {method};")
+        if not iec and not sugeno:
+            lines.append(f"    ACCU : {_ACCU[dialect][spec.aggregation]};")
+        lines.append(f"    DEFAULT := {num(v.default_value)};")
+        if iec:
+            lines.append(rng)
+        lines += ["END_DEFUZZIFY", ""]
+    lines += ["RULEBLOCK rules", f"    AND : {_AND[spec.and_]};", f"    OR : {_OR[spec.or_]};"]
+    if not sugeno:
+        lines.append(f"    ACT : {_AND[spec.implication]};")
+    if iec:
+        lines.append(f"    ACCU : {'MAX' if sugeno else _ACCU[dialect][spec.aggregation]};")
+    kw = (lambda w: w.upper()) if iec else (lambda w: w)
+    for n, r in enumerate(rules, 1):
+        ante = f" {kw(r.connective)} ".join(
+            f"{spec.inputs[i].name} {kw('is')} {kw('not') + ' ' if neg else ''}{spec.inputs[i].terms[j].name}"
+            for i, j, neg in r.ante)
+        cons = (", " if iec else " and ").join(
+            f"{spec.outputs[o].name} {kw('is')} {spec.outputs[o].terms[k].name}" for o, k in r.cons)
+        w = f" {kw('with')} {num(r.weight)}" if r.weight != 1.0 else ""
+        lines.append(f"    RULE {n} : {kw('if')} {ante} {kw('then')} {cons}{w};")
+    lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------------------------------- reading
+_TOKEN = re.compile(r"\s*(?:(:=)|(\.\.)|([-+]?(?:\d+(?:\.(?!\.)\d*)?|\.\d+)(?:[eE][-+]?\d+)?)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
+_COMMENT = re.compile(r"\(\*.*?\*\)|/\*.*?\*/|//[^\n]*|#[^\n]*", re.S)
+
+
+class _Tokens:
+    def __init__(self, text: str, source: str, data: dict[str, Any]):
+        self.source = source
+        toks: list[tuple[str, str, int]] = []
+
+        def blank(m: re.Match) -> str:
+            body = m.group(0)
+            line = text.count("\n", 0, m.start()) + 1
+            inner = body[2:-2] if body.startswith(("(*", "/*")) else body.lstrip("/#")
+            meta_parse(inner, source, line, data)
+            return re.sub(r"[^\n]", " ", body)
+
+        clean = _COMMENT.sub(blank, text)
+        for n, line in enumerate(clean.split("\n"), 1):
+            pos = 0
+            while pos < len(line):
+                m = _TOKEN.match(line, pos)
+                if not m or m.end() == pos:
+                    break
+                pos = m.end()
+                kind = ("sym" if m.group(1) or m.group(2) or m.group(5) else "num" if m.group(3) else "id")
+                value = m.group(1) or m.group(2) or m.group(3) or m.group(4) or m.group(5)
+                if value.strip():
+                    toks.append((kind, value, n))
+        self.toks = toks
+        self.i = 0
+
+    def peek(self, k: int = 0) -> tuple[str, str, int]:
+        j = self.i + k
+        return self.toks[j] if j < len(self.toks) else ("eof", "<end of file>", self.toks[-1][2] if self.toks else 1)
+
+    def line(self) -> int:
+        return self.peek()[2]
+
+    def is_kw(self, word: str, k: int = 0) -> bool:
+        kind, value, _ = self.peek(k)
+        return kind == "id" and value.upper() == word
+
+    def next(self) -> tuple[str, str, int]:
+        t = self.peek()
+        self.i += 1
+        return t
+
+    def fail(self, expected: str) -> ParseError:
+        kind, value, line = self.peek()
+        return ParseError(f"{self.source}:{line}: expected {expected}, got {value!r}")
+
+    def kw(self, word: str) -> int:
+        if not self.is_kw(word):
+            raise self.fail(word)
+        return self.next()[2]
+
+    def sym(self, s: str) -> None:
+        if self.peek()[1] != s:
+            raise self.fail(repr(s))
+        self.next()
+
+    def opt_sym(self, s: str) -> bool:
+        if self.peek()[1] == s:
+            self.next()
+            return True
+        return False
+
+    def ident(self, what: str) -> str:
+        kind, value, _ = self.peek()
+        if kind != "id":
+            raise self.fail(what)
+        self.next()
+        return value
+
+    def number(self, what: str) -> float:
+        kind, value, _ = self.peek()
+        if kind != "num":
+            raise self.fail(what)
+        self.next()
+        return float(value)
+
+    def range(self) -> list[float]:
+        self.kw("RANGE")
+        self.sym(":=")
+        self.sym("(")
+        lo = self.number("the range minimum")
+        self.sym("..")
+        hi = self.number("the range maximum")
+        self.sym(")")
+        self.opt_sym(";")
+        return [lo, hi]
+
+
+_CLASSES = {"TRIAN": ("tri", 3, (0, 1, 2)), "TRIANGLE": ("tri", 3, (0, 1, 2)), "TRAPE": ("trap", 4, (0, 1, 2, 3)),
+            "TRAPEZOID": ("trap", 4, (0, 1, 2, 3)), "GAUSS": ("gauss", 2, (1, 0)), "GAUSSIAN": ("gauss", 2, (1, 0)),
+            "GBELL": ("gbell", 3, (0, 1, 2)), "BELL": ("gbell", 3, (1, 2, 0)), "SIGM": ("sigmoid", 2, (0, 1)),
+            "SIGMOID": ("sigmoid", 2, (1, 0))}
+
+
+def _from_points(pts: list[tuple[float, float]], where: str, source: str, line: int) -> tuple[str, list[float]]:
+    xs = [x for x, _ in pts]
+    mus = tuple(m for _, m in pts)
+    if any(a > b for a, b in zip(xs, xs[1:])):
+        raise ParseError(f"{source}:{line}: points of term {where} must have increasing x")
+    patterns = {(0, 1, 0): lambda: ("tri", xs), (0, 1, 1, 0): lambda: ("trap", xs),
+                (1, 1, 0): lambda: ("trap", [xs[0]] + xs), (0, 1, 1): lambda: ("trap", xs + [xs[-1]]),
+                (1, 0): lambda: ("tri", [xs[0]] + xs), (0, 1): lambda: ("tri", xs + [xs[-1]]),
+                (1, 1): lambda: ("trap", [xs[0], xs[0], xs[1], xs[1]])}
+    if mus not in patterns:
+        raise ParseError(f"{source}:{line}: points of term {where} have memberships {list(mus)}; expected a "
+                         "triangle (0 1 0), a trapezoid (0 1 1 0) or a shoulder ((1 1 0), (0 1 1), (1 0), (0 1))")
+    return patterns[mus]()
+
+
+def _term(tk: _Tokens, var: str) -> dict[str, Any]:
+    line = tk.kw("TERM")
+    name = tk.ident("a term name")
+    tk.sym(":=")
+    where = f"{var}.{name}"
+    if tk.peek()[0] == "num":
+        value = tk.number("a singleton value")
+        tk.opt_sym(";")
+        return {"name": name, "type": "constant", "params": [value], "_line": line}
+    if tk.peek()[0] == "id":
+        cls = tk.ident("a membership function").upper()
+        if cls not in _CLASSES:
+            raise ParseError(f"{tk.source}:{line}: membership function {cls!r} of {where} is not supported; expected "
+                             f"points, a singleton or one of {sorted(_CLASSES)}")
+        kind, k, order = _CLASSES[cls]
+        args = [tk.number(f"a {cls} parameter") for _ in range(k)]
+        tk.opt_sym(";")
+        return {"name": name, "type": kind, "params": [args[j] for j in order], "_line": line}
+    pts = []
+    while tk.opt_sym("("):
+        x = tk.number("a point's x")
+        tk.sym(",")
+        mu = tk.number("a point's membership")
+        tk.sym(")")
+        pts.append((x, mu))
+    if not pts:
+        raise tk.fail(f"points '(x, mu) ...', a singleton or a membership function for {where}")
+    tk.opt_sym(";")
+    kind, params = _from_points(pts, where, tk.source, line)
+    return {"name": name, "type": kind, "params": params, "_line": line}
+
+
+_STOP = {"RULE", "END_RULEBLOCK", "AND", "OR", "ACT", "ACCU"}
+
+
+def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int]:
+    line = tk.kw("RULE")
+    if tk.peek()[0] == "num":
+        tk.next()
+    tk.sym(":")
+    tk.kw("IF")
+    ante: dict[str, str] = {}
+    conns = set()
+    while True:
+        if tk.peek()[1] == "(":
+            raise ParseError(f"{tk.source}:{tk.line()}: parenthesised conditions are not supported")
+        var = tk.ident("an input variable")
+        if var not in inputs:
+            raise ParseError(f"{tk.source}:{tk.line()}: unknown input variable {var!r}; inputs are {list(inputs)}")
+        tk.kw("IS")
+        neg = False
+        if tk.is_kw("NOT"):
+            tk.next()
+            neg = True
+        term = tk.ident("a term name")
+        if var in ante:
+            raise ParseError(f"{tk.source}:{line}: input {var!r} appears twice in one rule")
+        ante[var] = ("not " if neg else "") + term
+        if tk.is_kw("AND") or tk.is_kw("OR"):
+            conns.add(tk.next()[1].lower())
+            continue
+        break
+    if len(conns) > 1:
+        raise ParseError(f"{tk.source}:{line}: a rule mixing AND and OR is not supported")
+    tk.kw("THEN")
+    cons: dict[str, str] = {}
+    while True:
+        var = tk.ident("an output variable")
+        if var not in outputs:
+            raise ParseError(f"{tk.source}:{tk.line()}: unknown output variable {var!r}; outputs are {list(outputs)}")
+        tk.kw("IS")
+        cons[var] = tk.ident("a term name")
+        if tk.opt_sym(",") or (tk.is_kw("AND") and tk.peek(1)[0] == "id" and tk.peek(1)[1] in outputs):
+            if tk.is_kw("AND"):
+                tk.next()
+            continue
+        break
+    weight = 1.0
+    if tk.is_kw("WITH"):
+        tk.next()
+        weight = tk.number("the rule weight")
+    if not tk.opt_sym(";") and not any(tk.is_kw(w) for w in _STOP):
+        raise tk.fail("';' or the next rule")
+    return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}, line
+
+
+_T_IN = {"MIN": "min", "PROD": "prod"}
+_S_IN = {"MAX": "max", "ASUM": "probor"}
+_ACCU_IN = {"MAX": "max", "ASUM": "probor", "UNBOUNDEDSUM": "sum", "SUM": "sum"}
+_METHOD_IN = {"COG": "centroid", "COA": "bisector", "LM": "som", "RM": "lom", "MM": "mom", "COGS": "wtaver",
+              "COGSS": "wtsum"}
+
+
+def _choice(tk: _Tokens, table: dict[str, str], what: str, data: dict, field: str, line_of: dict) -> None:
+    line = tk.line()
+    tk.opt_sym(":")
+    word = tk.ident(what).upper()
+    if word not in table:
+        raise ParseError(f"{tk.source}:{line}: {what} {word!r} is not supported; expected one of {sorted(table)}")
+    if field in data and data[field] != table[word] and field in ("aggregation", "defuzzification"):
+        raise ParseError(f"{tk.source}:{line}: outputs with different {field} are not supported (FIS-wide in gfstool)")
+    data[field] = table[word]
+    line_of[(field,)] = line
+    tk.opt_sym(";")
+
+
+def from_string(text: str, source: str = "<string>") -> FisSpec:
+    """Read FCL in either dialect. Errors name ``source:line``."""
+    data: dict[str, Any] = {}
+    tk = _Tokens(text, source, data)
+    line_of: dict[tuple, int] = {}
+    tk.kw("FUNCTION_BLOCK")
+    data["name"] = tk.ident("the function block name") if tk.peek()[0] == "id" and not tk.is_kw("VAR_INPUT") else "fis"
+    decl: dict[str, dict[str, dict[str, Any]]] = {"inputs": {}, "outputs": {}}
+    rules: list[dict[str, Any]] = []
+    while not tk.is_kw("END_FUNCTION_BLOCK"):
+        if tk.is_kw("VAR_INPUT") or tk.is_kw("VAR_OUTPUT"):
+            field = "inputs" if tk.next()[1].upper() == "VAR_INPUT" else "outputs"
+            while not tk.is_kw("END_VAR"):
+                line = tk.line()
+                name = tk.ident("a variable declaration 'name : REAL;'")
+                tk.sym(":")
+                tk.ident("a data type")
+                tk.opt_sym(";")
+                decl[field][name] = {"name": name, "terms": [], "_line": line}
+                if tk.is_kw("RANGE"):
+                    decl[field][name]["range"] = tk.range()
+            tk.next()
+        elif tk.is_kw("FUZZIFY") or tk.is_kw("DEFUZZIFY"):
+            field = "inputs" if tk.next()[1].upper() == "FUZZIFY" else "outputs"
+            end = "END_FUZZIFY" if field == "inputs" else "END_DEFUZZIFY"
+            line = tk.line()
+            name = tk.ident("a variable name")
+            if name not in decl[field]:
+                raise ParseError(f"{source}:{line}: {name!r} is not declared in VAR_{field[:-1].upper()}PUT")
+            var = decl[field][name]
+            while not tk.is_kw(end):
+                if tk.is_kw("TERM"):
+                    var["terms"].append(_term(tk, name))
+                elif tk.is_kw("RANGE"):
+                    var["range"] = tk.range()
+                elif field == "outputs" and tk.is_kw("METHOD"):
+                    tk.next()
+                    _choice(tk, _METHOD_IN, "METHOD", data, "defuzzification", line_of)
+                elif field == "outputs" and tk.is_kw("ACCU"):
+                    tk.next()
+                    _choice(tk, _ACCU_IN, "ACCU", data, "aggregation", line_of)
+                elif field == "outputs" and tk.is_kw("DEFAULT"):
+                    tk.next()
+                    tk.sym(":=")
+                    if tk.is_kw("NC") or tk.is_kw("NAN"):
+                        tk.next()
+                    else:
+                        var["default"] = tk.number("the DEFAULT value")
+                    tk.opt_sym(";")
+                else:
+                    raise tk.fail(f"TERM, RANGE{', METHOD, ACCU, DEFAULT' if field == 'outputs' else ''} or {end}")
+            tk.next()
+        elif tk.is_kw("RULEBLOCK"):
+            tk.next()
+            if tk.peek()[0] == "id" and tk.peek()[1].upper() not in _STOP:
+                tk.next()
+            while not tk.is_kw("END_RULEBLOCK"):
+                if tk.is_kw("AND"):
+                    tk.next()
+                    _choice(tk, _T_IN, "AND", data, "and", line_of)
+                elif tk.is_kw("OR"):
+                    tk.next()
+                    _choice(tk, _S_IN, "OR", data, "or", line_of)
+                elif tk.is_kw("ACT"):
+                    tk.next()
+                    _choice(tk, _T_IN, "ACT", data, "implication", line_of)
+                elif tk.is_kw("ACCU"):
+                    tk.next()
+                    _choice(tk, _ACCU_IN, "ACCU", data, "aggregation", line_of)
+                elif tk.is_kw("RULE"):
+                    rule, line = _rule(tk, decl["inputs"], decl["outputs"])
+                    line_of[("rules", len(rules))] = line
+                    rules.append(rule)
+                else:
+                    raise tk.fail("AND, OR, ACT, ACCU, RULE or END_RULEBLOCK")
+            tk.next()
+        else:
+            raise tk.fail("VAR_INPUT, VAR_OUTPUT, FUZZIFY, DEFUZZIFY, RULEBLOCK or END_FUNCTION_BLOCK")
+    sugeno = any(t["type"] == "constant" for v in decl["outputs"].values() for t in v["terms"])
+    data["type"] = "sugeno" if sugeno else "mamdani"
+    for field in ("inputs", "outputs"):
+        out = []
+        for i, v in enumerate(decl[field].values()):
+            line_of[(field, i)] = v.pop("_line")
+            for j, t in enumerate(v["terms"]):
+                line_of[(field, i, "terms", j)] = t.pop("_line")
+            if "range" not in v:
+                xs = [x for t in v["terms"] for x in t["params"] if t["type"] in ("tri", "trap", "constant")]
+                if not xs:
+                    raise ParseError(f"{source}:{line_of[(field, i)]}: variable {v['name']!r} has no RANGE and no "
+                                     "points to infer it from")
+                v["range"] = [min(xs), max(xs)]
+            out.append(v)
+        data[field] = out
+    data["rules"] = rules
+    return build_spec(data, source, line_of)
+
+
+__all__ = ["NAME", "SUFFIXES", "IMPORTABLE", "DESCRIPTION", "DIALECTS", "to_string", "from_string"]

@@ -1,0 +1,337 @@
+"""fuzzylite's FuzzyLite Language (``.fll``), read by fuzzylite 6 and pyfuzzylite 8.
+
+Mapping: ``clip_inputs`` -> ``lock-range`` of every input; output ``default`` -> ``default``; ``resolution``
+-> ``Centroid <resolution>`` (and the other integral defuzzifiers); operators -> ``conjunction``,
+``disjunction``, ``implication``, ``aggregation`` (``sum`` is fuzzylite's ``UnboundedSum``, ``probor`` its
+``AlgebraicSum``). Sugeno outputs use ``Constant``/``Linear`` terms with ``WeightedAverage``/``WeightedSum``
+``TakagiSugeno``, ``aggregation: none`` and ``implication: none`` (each rule contributes w*z, as in
+gfstool). Consequents are joined with ``and``. Settings FLL has no key for (``exact_centroid``; Sugeno's
+unused implication/aggregation) go into a ``# gfstool: ...`` comment that ``from_string`` applies.
+
+Note: fuzzylite integrates the centroid with the midpoint rule on ``resolution`` cells while gfstool sums
+``resolution`` samples including both ends, so values agree to O((hi - lo) / resolution), not exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+from gfstool.errors import ExportError, ParseError
+from gfstool.formats._common import build_spec, flat_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.spec.fis import FisSpec
+
+NAME = "fll"
+SUFFIXES = (".fll",)
+IMPORTABLE = True
+DESCRIPTION = "fuzzylite FuzzyLite Language"
+
+_TNORM = {"min": "Minimum", "prod": "AlgebraicProduct"}
+_SNORM = {"max": "Maximum", "probor": "AlgebraicSum", "sum": "UnboundedSum"}
+_DEFUZZ = {"centroid": "Centroid", "bisector": "Bisector", "mom": "MeanOfMaximum", "som": "SmallestOfMaximum",
+           "lom": "LargestOfMaximum", "wtaver": "WeightedAverage", "wtsum": "WeightedSum"}
+_TNORM_IN = {v: k for k, v in _TNORM.items()}
+_SNORM_IN = {v: k for k, v in _SNORM.items()}
+_DEFUZZ_IN = {v: k for k, v in _DEFUZZ.items()}
+
+
+def _term(t, n_in: int) -> str:
+    p = [num(x) for x in t.params]
+    if t.type == "tri":
+        body = f"Triangle {' '.join(p)}"
+    elif t.type == "trap":
+        body = f"Trapezoid {' '.join(p)}"
+    elif t.type == "gauss":
+        body = f"Gaussian {p[1]} {p[0]}"
+    elif t.type == "gbell":
+        body = f"Bell {p[2]} {p[0]} {p[1]}"
+    elif t.type == "sigmoid":
+        body = f"Sigmoid {p[1]} {p[0]}"
+    elif t.type == "constant":
+        body = f"Constant {p[0]}"
+    else:
+        body = f"Linear {' '.join(p)}"
+    return f"  term: {t.name} {body}"
+
+
+def to_string(spec: FisSpec) -> str:
+    """The spec as FLL. Raises ExportError for Mamdani ``wtaver`` (fuzzylite's WeightedAverage of Mamdani
+    terms is Tsukamoto-style, not gfstool's average of MF centres)."""
+    sugeno = spec.type == "sugeno"
+    if not sugeno and spec.defuzzification == "wtaver":
+        raise ExportError("fll: Mamdani defuzzification 'wtaver' (weighted average of MF centres) has no fuzzylite "
+                          "equivalent (fuzzylite's WeightedAverage needs Takagi-Sugeno or Tsukamoto terms)")
+    carried = {"and", "or", "defuzzification", "clip_inputs"}
+    if not sugeno:
+        carried |= {"implication", "aggregation", "resolution"}
+    meta = meta_items(spec, carried, defaults_carried=True)
+    lines = []
+    if meta:
+        lines.append("# gfstool: " + " ".join(meta))
+    lines.append(f"Engine: {spec.name}")
+    n_in = len(spec.inputs)
+    for v in spec.inputs:
+        lines += [f"InputVariable: {v.name}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
+                  f"  lock-range: {'true' if spec.clip_inputs else 'false'}"]
+        lines += [_term(t, n_in) for t in v.terms]
+    for v in spec.outputs:
+        defuzz = (f"{_DEFUZZ[spec.defuzzification]} TakagiSugeno" if sugeno
+                  else f"{_DEFUZZ[spec.defuzzification]} {spec.resolution}")
+        lines += [f"OutputVariable: {v.name}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
+                  "  lock-range: false", f"  aggregation: {'none' if sugeno else _SNORM[spec.aggregation]}",
+                  f"  defuzzifier: {defuzz}", f"  default: {num(v.default_value)}", "  lock-previous: false"]
+        lines += [_term(t, n_in) for t in v.terms]
+    lines += ["RuleBlock: rules", "  enabled: true", f"  conjunction: {_TNORM[spec.and_]}",
+              f"  disjunction: {_SNORM[spec.or_]}",
+              f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
+    for r in flat_rules(spec):
+        ante = f" {r.connective} ".join(
+            f"{spec.inputs[i].name} is {'not ' if neg else ''}{spec.inputs[i].terms[j].name}" for i, j, neg in r.ante)
+        cons = " and ".join(f"{spec.outputs[o].name} is {spec.outputs[o].terms[k].name}" for o, k in r.cons)
+        text = f"  rule: if {ante} then {cons}"
+        if r.weight != 1.0:
+            text += f" with {num(r.weight)}"
+        lines.append(text)
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------------------------------- reading
+_INPUT_KEYS = {"enabled", "range", "lock-range", "term", "description"}
+_OUTPUT_KEYS = _INPUT_KEYS | {"aggregation", "accumulation", "defuzzifier", "default", "lock-previous",
+                              "lock-valid"}
+_BLOCK_KEYS = {"enabled", "conjunction", "disjunction", "implication", "activation", "rule", "description"}
+
+
+def _parse_term(value: str, source: str, n: int, n_in: int) -> dict[str, Any]:
+    tok = value.split()
+    if len(tok) < 2:
+        raise ParseError(f"{source}:{n}: expected 'term: <name> <Class> <parameters...>', got {value!r}")
+    name, cls, args = tok[0], tok[1], [parse_num(x, source, n, f"a {tok[1]} parameter") for x in tok[2:]]
+    ident(name, source, n, "a term name")
+    shapes = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2, "Constant": 1}
+    if cls == "Linear":
+        if len(args) != n_in + 1:
+            raise ParseError(f"{source}:{n}: Linear takes n_inputs + 1 = {n_in + 1} coefficients, got {len(args)}")
+        return {"name": name, "type": "linear", "params": args}
+    if cls not in shapes:
+        raise ParseError(f"{source}:{n}: term class {cls!r} is not supported; expected one of "
+                         f"{sorted(shapes) + ['Linear']}")
+    k = shapes[cls]
+    if len(args) == k + 1 and cls != "Constant":
+        if args[-1] != 1.0:
+            raise ParseError(f"{source}:{n}: term height {num(args[-1])} is not supported (only 1)")
+        args = args[:-1]
+    if len(args) != k:
+        raise ParseError(f"{source}:{n}: {cls} takes {k} parameters, got {len(args)}")
+    if cls == "Triangle":
+        return {"name": name, "type": "tri", "params": args}
+    if cls == "Trapezoid":
+        return {"name": name, "type": "trap", "params": args}
+    if cls == "Gaussian":
+        return {"name": name, "type": "gauss", "params": [args[1], args[0]]}
+    if cls == "Bell":
+        return {"name": name, "type": "gbell", "params": [args[1], args[2], args[0]]}
+    if cls == "Sigmoid":
+        return {"name": name, "type": "sigmoid", "params": [args[1], args[0]]}
+    return {"name": name, "type": "constant", "params": args}
+
+
+_WORD = re.compile(r"\S+")
+
+
+def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> dict[str, Any]:
+    tok = text.split()
+    if not tok or tok[0] != "if":
+        raise ParseError(f"{source}:{n}: expected a rule starting with lower-case 'if', got {text!r}")
+    if "(" in text or ")" in text:
+        raise ParseError(f"{source}:{n}: parenthesised antecedents are not supported: {text!r}")
+    try:
+        then = tok.index("then")
+    except ValueError:
+        raise ParseError(f"{source}:{n}: expected 'then' in rule {text!r}") from None
+    weight = 1.0
+    cons_tok = tok[then + 1:]
+    if "with" in cons_tok:
+        w = cons_tok.index("with")
+        if w != len(cons_tok) - 2:
+            raise ParseError(f"{source}:{n}: expected 'with <weight>' at the end of rule {text!r}")
+        weight = parse_num(cons_tok[-1], source, n, "the rule weight")
+        cons_tok = cons_tok[:w]
+
+    def clauses(words: list[str], joiners: tuple[str, ...], what: str) -> tuple[list[list[str]], set[str]]:
+        parts, cur, seen = [], [], set()
+        for word in words:
+            if word in joiners:
+                parts.append(cur)
+                cur = []
+                seen.add(word)
+            else:
+                cur.append(word)
+        parts.append(cur)
+        for p in parts:
+            if len(p) < 3 or p[1] != "is":
+                raise ParseError(f"{source}:{n}: expected '<variable> is [not] <term>' in the {what}, got "
+                                 f"{' '.join(p)!r}")
+        return parts, seen
+
+    ante_parts, conns = clauses(tok[1:then], ("and", "or"), "antecedent")
+    if len(conns) > 1:
+        raise ParseError(f"{source}:{n}: a rule mixing 'and' and 'or' is not supported: {text!r}")
+    ante: dict[str, str] = {}
+    for p in ante_parts:
+        var, hedges, term = p[0], p[2:-1], p[-1]
+        if var not in inputs:
+            raise ParseError(f"{source}:{n}: unknown input variable {var!r}; inputs are {list(inputs)}")
+        if any(h != "not" for h in hedges) or len(hedges) > 1:
+            raise ParseError(f"{source}:{n}: hedge(s) {' '.join(hedges)!r} not supported; only 'not'")
+        if var in ante:
+            raise ParseError(f"{source}:{n}: input {var!r} appears twice in one rule")
+        ante[var] = ("not " if hedges else "") + term
+    cons_parts, _ = clauses(cons_tok, ("and",), "consequent")
+    cons: dict[str, str] = {}
+    for p in cons_parts:
+        if len(p) != 3:
+            raise ParseError(f"{source}:{n}: hedges in consequents are not supported: {' '.join(p)!r}")
+        if p[0] not in outputs:
+            raise ParseError(f"{source}:{n}: unknown output variable {p[0]!r}; outputs are {list(outputs)}")
+        cons[p[0]] = p[2]
+    return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+
+
+def from_string(text: str, source: str = "<string>") -> FisSpec:
+    """Read FLL. Errors name ``source:line``."""
+    data: dict[str, Any] = {"inputs": [], "outputs": []}
+    line_of: dict[tuple, int] = {}
+    block: dict[str, Any] | None = None
+    kind = None
+    per_output: dict[str, list[tuple[str, int]]] = {"aggregation": [], "defuzzifier": []}
+    locks: list[tuple[bool, int]] = []
+    rule_lines: list[tuple[str, int]] = []
+    block_seen = False
+    for n, raw in enumerate(text.splitlines(), 1):
+        body, _, comment = raw.partition("#")
+        if comment:
+            meta_parse(comment, source, n, data)
+        s = body.strip()
+        if not s:
+            continue
+        key, sep, value = s.partition(":")
+        if not sep:
+            raise ParseError(f"{source}:{n}: expected 'key: value', got {s!r}")
+        key, value = key.strip(), value.strip()
+        if key == "Engine":
+            data["name"] = ident(value or "fis", source, n, "the engine name")
+            continue
+        if key in ("InputVariable", "OutputVariable"):
+            kind = "inputs" if key == "InputVariable" else "outputs"
+            block = {"name": ident(value, source, n, "a variable name"), "terms": [], "_line": n}
+            line_of[(kind, len(data[kind]))] = n
+            data[kind].append(block)
+            continue
+        if key == "RuleBlock":
+            if block_seen:
+                raise ParseError(f"{source}:{n}: a second RuleBlock is not supported (gfstool has one rule base)")
+            block_seen, kind, block = True, "rules", None
+            continue
+        if kind is None:
+            raise ParseError(f"{source}:{n}: expected Engine:, InputVariable:, OutputVariable: or RuleBlock: "
+                             f"before {key!r}")
+        allowed = {"inputs": _INPUT_KEYS, "outputs": _OUTPUT_KEYS, "rules": _BLOCK_KEYS}[kind]
+        if key not in allowed:
+            raise ParseError(f"{source}:{n}: unknown key {key!r} here; expected one of {sorted(allowed)}")
+        if key in ("description", "lock-previous", "lock-valid", "activation"):
+            if key == "activation" and value.split()[:1] not in ([], ["General"]):
+                raise ParseError(f"{source}:{n}: activation {value!r} is not supported; expected General")
+            continue
+        if key == "enabled":
+            if value != "true":
+                raise ParseError(f"{source}:{n}: disabled components are not supported; expected 'enabled: true'")
+            continue
+        if kind == "rules":
+            if key == "rule":
+                rule_lines.append((value, n))
+            elif key in ("conjunction", "disjunction", "implication"):
+                table = _SNORM_IN if key == "disjunction" else _TNORM_IN
+                field = {"conjunction": "and", "disjunction": "or", "implication": "implication"}[key]
+                if value in ("none", ""):
+                    continue
+                if value not in table:
+                    raise ParseError(f"{source}:{n}: {key} {value!r} is not supported; expected one of {sorted(table)}")
+                data[field] = table[value]
+                line_of[(field,)] = n
+            continue
+        if block is None:  # pragma: no cover - keys are filtered by kind above
+            raise ParseError(f"{source}:{n}: {key!r} outside a variable")
+        vpath = (kind, len(data[kind]) - 1)
+        if key == "range":
+            parts = value.split()
+            if len(parts) != 2:
+                raise ParseError(f"{source}:{n}: expected 'range: <min> <max>', got {value!r}")
+            block["range"] = [parse_num(x, source, n, "range") for x in parts]
+            line_of[vpath + ("range",)] = n
+        elif key == "lock-range":
+            if value not in ("true", "false"):
+                raise ParseError(f"{source}:{n}: expected true or false, got {value!r}")
+            if kind == "inputs":
+                locks.append((value == "true", n))
+        elif key == "term":
+            n_in = len(data["inputs"]) if kind == "outputs" else 0
+            line_of[vpath + ("terms", len(block["terms"]))] = n
+            block["terms"].append(_parse_term(value, source, n, n_in))
+        elif key == "default":
+            d = parse_num(value, source, n, "default")
+            if not math.isnan(d):
+                block["default"] = d
+        elif key in ("aggregation", "accumulation"):
+            per_output["aggregation"].append((value, n))
+        elif key == "defuzzifier":
+            per_output["defuzzifier"].append((value, n))
+    if "name" not in data:
+        raise ParseError(f"{source}:1: expected 'Engine: <name>'")
+    for kind in ("inputs", "outputs"):
+        for v in data[kind]:
+            if "range" not in v:
+                raise ParseError(f"{source}:{v['_line']}: variable {v['name']!r} has no 'range:'")
+            v.pop("_line")
+    sugeno = any(t["type"] in ("constant", "linear") for v in data["outputs"] for t in v["terms"])
+    data["type"] = "sugeno" if sugeno else "mamdani"
+    for key, values in per_output.items():
+        if len({v for v, _ in values}) > 1:
+            raise ParseError(f"{source}:{values[1][1]}: outputs with different {key}s are not supported "
+                             "(gfstool's setting is FIS-wide)")
+    if len({v for v, _ in locks}) > 1:
+        raise ParseError(f"{source}:{locks[-1][1]}: inputs with different lock-range are not supported "
+                         "(gfstool's clip_inputs is FIS-wide)")
+    if locks:
+        data["clip_inputs"] = locks[0][0]
+    if per_output["aggregation"]:
+        value, n = per_output["aggregation"][0]
+        if value != "none":
+            if value not in _SNORM_IN:
+                raise ParseError(f"{source}:{n}: aggregation {value!r} is not supported; expected one of "
+                                 f"{sorted(_SNORM_IN)} or none")
+            data["aggregation"] = _SNORM_IN[value]
+    if per_output["defuzzifier"]:
+        value, n = per_output["defuzzifier"][0]
+        parts = value.split()
+        if not parts or parts[0] not in _DEFUZZ_IN:
+            raise ParseError(f"{source}:{n}: defuzzifier {value!r} is not supported; expected one of {sorted(_DEFUZZ_IN)}")
+        data["defuzzification"] = _DEFUZZ_IN[parts[0]]
+        line_of[("defuzzification",)] = n
+        if len(parts) > 1 and parts[0] not in ("WeightedAverage", "WeightedSum"):
+            r = parse_num(parts[1], source, n, "the defuzzifier resolution")
+            data["resolution"] = int(r)
+            line_of[("resolution",)] = n
+        elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic"):
+            raise ParseError(f"{source}:{n}: {parts[0]} type {parts[1]!r} is not supported; expected TakagiSugeno")
+    inputs = {v["name"]: v for v in data["inputs"]}
+    outputs = {v["name"]: v for v in data["outputs"]}
+    data["rules"] = []
+    for value, n in rule_lines:
+        line_of[("rules", len(data["rules"]))] = n
+        data["rules"].append(_parse_rule(value, source, n, inputs, outputs))
+    return build_spec(data, source, line_of)
+
+
+__all__ = ["NAME", "SUFFIXES", "IMPORTABLE", "DESCRIPTION", "to_string", "from_string"]

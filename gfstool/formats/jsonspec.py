@@ -1,0 +1,44 @@
+"""JSON: the FisSpec itself (``model_dump`` with the YAML key names), exact in both directions.
+
+``from_string`` reads the same structure as the YAML spec (a bare FIS or one under ``fis:``); JSON is
+parsed by the YAML loader (JSON is YAML 1.2) so that validation errors name the line of the field.
+"""
+
+from __future__ import annotations
+
+import json
+
+from gfstool.errors import ParseError, SpecError
+from gfstool.spec.base import validate
+from gfstool.spec.fis import FisSpec
+from gfstool.spec.yamlload import loads_yaml
+
+NAME = "json"
+SUFFIXES = (".json",)
+IMPORTABLE = True
+DESCRIPTION = "the FisSpec as JSON (exact)"
+
+
+def to_string(spec: FisSpec, indent: int = 2) -> str:
+    """The spec as JSON: every field, including defaults, with YAML key names (``and``, ``or``, ``if``)."""
+    return json.dumps(spec.model_dump(mode="json", by_alias=True), indent=indent) + "\n"
+
+
+def from_string(text: str, source: str = "<string>") -> FisSpec:
+    """Read a FIS from JSON. Syntax errors become ParseError naming ``source:line``."""
+    try:
+        json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ParseError(f"{source}:{exc.lineno}: JSON syntax error: {exc.msg} (column {exc.colno})") from None
+    try:
+        data, lines = loads_yaml(text, source)
+    except SpecError as exc:  # pragma: no cover - valid JSON is valid YAML
+        raise ParseError(str(exc)) from None
+    if isinstance(data, dict) and "fis" in data and "inputs" not in data:
+        return validate(FisSpec, data["fis"], lines, ("fis",))
+    if not isinstance(data, dict):
+        raise ParseError(f"{source}:1: expected a JSON object with the FIS fields (name, inputs, outputs, rules)")
+    return validate(FisSpec, data, lines)
+
+
+__all__ = ["NAME", "SUFFIXES", "IMPORTABLE", "DESCRIPTION", "to_string", "from_string"]
