@@ -151,3 +151,20 @@ def test_cost_spec_validation():
         CostSpec.model_validate({"terms": {"Tz": 1}})
     with pytest.raises(SimulationError):
         WeightedCost("bad", (("Tz", 1.0),))
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+# Powers of two scale exactly, so ties in |y| (flat, settled tails) cannot be broken differently by rounding.
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([0.125, 0.5, 2.0, 8.0]), st.sampled_from([-1.0, 1.0]))
+def test_time_metrics_invariant_under_amplitude_scaling(seed, c, sign):
+    y = _traces(seed, 1)[0]
+    m1 = step_metrics(y, T)
+    m2 = step_metrics(sign * c * y, T)
+    for name in ("Ts", "Tr", "Tp", "overshoot"):
+        assert float(getattr(m2, name)) == pytest.approx(float(getattr(m1, name)), rel=1e-9, abs=1e-9), name
+    assert float(m2.Mp) == pytest.approx(c * float(m1.Mp), rel=1e-12)
+    assert float(m2.FV) == pytest.approx(sign * c * float(m1.FV), rel=1e-12)
