@@ -254,3 +254,23 @@ def test_evaluate_batched_shapes_and_consistency():
     assert out["success_rate"][0] == 1.0
     with pytest.raises(SimulationError):
         evaluate(np.full((1, ctl.N_THETA), np.nan), seeds=[1], kinds=["static"])
+
+
+def test_spec_file_matches_defaults_and_rejects_unknown_keys(tmp_path):
+    from pathlib import Path
+
+    from gfstool.errors import SpecError
+    from gfstool.landing.spec import load_landing
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_landing(root / "specs" / "landing.yaml")
+    ref = LandingConfig()
+    for part in ("vehicle", "pad", "camera", "imu", "filter", "mission", "pid", "cost"):
+        assert getattr(cfg, part) == getattr(ref, part), part
+    assert cfg.scenarios == ref.scenarios
+    np.testing.assert_allclose(cfg.fuzzy.theta, ref.fuzzy.theta)
+    assert (cfg.dt, cfg.camera_every, cfg.control_every) == (ref.dt, ref.camera_every, ref.control_every)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenarios: {}\nmission:\n  cov_enter: 0.01\n  cov_entr: 0.02\n")
+    with pytest.raises(SpecError, match=r"bad.yaml:4: mission.cov_entr"):
+        load_landing(bad)
