@@ -1,0 +1,515 @@
+"""Compiled-speed FIS evaluation: a numba ``@njit`` scalar kernel over the ``CompiledFis`` arrays.
+
+``fis_eval(s, ip, op, cons, x, y, work)`` evaluates one individual at one point: ``s`` the structure
+(``fast_structure(compiled)``), ``ip (Mi, 4)``, ``op (Mo, K)``, ``cons (R, n_out)`` that individual's
+``FisParams`` rows, ``x (n_in,)`` in, ``y (n_out,)`` out, ``work`` a scratch buffer of ``s.ints[WORK]``
+floats. It has the semantics of ``gfstool.fis.evaluate`` for every operator and defuzzifier (grid paths and the
+exact piecewise-linear centroid) and is what closed-loop simulations call inside their right-hand side.
+
+``evaluate_fast(compiled, params, x (P, B, n_in)) -> (P, B, n_out)`` is the drop-in batched form (``prange``
+over the P*B points).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from gfstool.fis import compiled as C
+from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.membership import CONSTANT, GAUSS, GBELL, SIGMOID, TRAP, TRI
+
+# layout of FastFis.ints
+N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES = range(14)
+_NINTS = 14
+
+#: every kernel: numpy's float error model (x/0 is inf or nan, as in the numpy evaluator; it also lets LLVM
+#: optimise divisions, which the default 'python' model guards with a branch and an exception)
+_jit = nb.njit(cache=True, error_model="numpy")
+
+
+class FastFis(NamedTuple):
+    """Structure arrays of one FIS for the numba kernels (all contiguous, read-only by convention)."""
+
+    ints: np.ndarray  # (14,) int64, see the N_IN ... N_RULES indices
+    in_type: np.ndarray  # (Mi,)
+    in_var: np.ndarray  # (Mi,)
+    in_start: np.ndarray  # (n_in + 1,)
+    out_type: np.ndarray  # (Mo,)
+    out_start: np.ndarray  # (n_out + 1,)
+    ante: np.ndarray  # (R, n_in)
+    neg: np.ndarray  # (R, n_in) int64 0/1
+    conn: np.ndarray  # (R,)
+    weight: np.ndarray  # (R,)
+    in_range: np.ndarray  # (n_in, 2)
+    out_range: np.ndarray  # (n_out, 2)
+    default: np.ndarray  # (n_out,)
+    grid: np.ndarray  # (n_out, N) output universes, exactly np.linspace(lo, hi, N)
+
+
+_CACHE: "weakref.WeakKeyDictionary[CompiledFis, FastFis]" = weakref.WeakKeyDictionary()
+
+
+def fast_structure(compiled: CompiledFis) -> FastFis:
+    """The ``FastFis`` of a compiled FIS (cached per CompiledFis object)."""
+    got = _CACHE.get(compiled)
+    if got is not None:
+        return got
+    c = compiled
+    n_in, n_out, R = c.n_in, c.n_out, c.n_rules
+    kmax = int(np.max(c.out_sizes)) if n_out else 1
+    N = int(c.resolution)
+    exact = bool(c.exact_centroid and c.exact_ok)
+    # work: mu (Mi) | w (R) | act (kmax) | g (N) | muk (kmax) | lines m, k (2 * 2kmax) | cand (ncand)
+    ncand = 2 + 4 * kmax + 2 * kmax * kmax + 2 * kmax * (2 * kmax - 1)
+    work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8
+    ints = np.zeros(_NINTS, dtype=np.int64)
+    ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES]] = [
+        n_in, n_out, int(c.is_sugeno), c.and_op, c.or_op, c.imp_op, c.agg_op, c.defuzz_op, N, int(exact),
+        int(c.clip_inputs), kmax, work, R]
+    grid = np.stack([np.linspace(lo, hi, N) for lo, hi in c.out_range]) if n_out else np.zeros((0, N))
+    s = FastFis(
+        ints, np.ascontiguousarray(c.in_type, dtype=np.int64), np.ascontiguousarray(c.in_var, dtype=np.int64),
+        np.ascontiguousarray(c.in_start, dtype=np.int64), np.ascontiguousarray(c.out_type, dtype=np.int64),
+        np.ascontiguousarray(c.out_start, dtype=np.int64), np.ascontiguousarray(c.ante, dtype=np.int64),
+        np.ascontiguousarray(c.neg, dtype=np.int64), np.ascontiguousarray(c.conn, dtype=np.int64),
+        np.ascontiguousarray(c.weight, dtype=np.float64), np.ascontiguousarray(c.in_range, dtype=np.float64),
+        np.ascontiguousarray(c.out_range, dtype=np.float64), np.ascontiguousarray(c.default, dtype=np.float64),
+        np.ascontiguousarray(grid, dtype=np.float64),
+    )
+    _CACHE[compiled] = s
+    return s
+
+
+def fast_params(params: FisParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contiguous float64/int64 copies of ``FisParams`` (in_params, out_params, cons) for the kernels."""
+    return (np.ascontiguousarray(params.in_params, dtype=np.float64),
+            np.ascontiguousarray(params.out_params, dtype=np.float64),
+            np.ascontiguousarray(params.cons, dtype=np.int64))
+
+
+# ------------------------------------------------------------------------------------------ kernels
+
+@_jit
+def trap_mu(x, a, b, c, d):
+    """Trapezoid membership with the shoulder convention of ``membership.trapezoid``."""
+    if b > a:
+        rise = (x - a) / (b - a)
+    else:
+        rise = 1.0 if x >= a else 0.0
+    if d > c:
+        fall = (d - x) / (d - c)
+    else:
+        fall = 1.0 if x <= d else 0.0
+    v = min(rise, fall)
+    if v < 0.0:
+        return 0.0
+    if v > 1.0:
+        return 1.0
+    return v
+
+
+@_jit
+def mf_mu(kind, prm, j, x):
+    """Membership of MF ``j`` (parameter row ``prm[j]``) at ``x``. Rows are indexed, not sliced: array views
+    in a hot loop cost reference counting."""
+    if kind == TRI:
+        return trap_mu(x, prm[j, 0], prm[j, 1], prm[j, 1], prm[j, 2])
+    if kind == TRAP:
+        return trap_mu(x, prm[j, 0], prm[j, 1], prm[j, 2], prm[j, 3])
+    if kind == GAUSS:
+        z = (x - prm[j, 1]) / prm[j, 0]
+        return math.exp(-0.5 * z * z)
+    if kind == GBELL:
+        return 1.0 / (1.0 + abs((x - prm[j, 2]) / prm[j, 0]) ** (2.0 * prm[j, 1]))
+    if kind == SIGMOID:
+        return 1.0 / (1.0 + math.exp(-prm[j, 0] * (x - prm[j, 1])))
+    return math.nan
+
+
+@_jit
+def _centre(kind, prm, j):
+    if kind == TRI:
+        return prm[j, 1]
+    if kind == TRAP:
+        return 0.5 * (prm[j, 1] + prm[j, 2])
+    if kind == GAUSS:
+        return prm[j, 1]
+    if kind == GBELL:
+        return prm[j, 2]
+    return prm[j, 1]  # sigmoid
+
+
+@_jit
+def _probor_step(acc, m):
+    """Accumulate log(1 - m) for the probabilistic OR ``-expm1(sum log1p(-m))``."""
+    return acc + math.log1p(-min(m, 1.0))
+
+
+@_jit
+def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w):
+    """mu of every input MF into work[o_mu:], rule strengths (weight included) into work[o_w:]."""
+    n_in = ints[N_IN]
+    Mi = in_type.shape[0]
+    for j in range(Mi):
+        v = in_var[j]
+        xv = x[v]
+        if ints[CLIP]:
+            xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
+        work[o_mu + j] = mf_mu(in_type[j], ip, j, xv)
+    and_prod = ints[AND_OP] == C.AND_PROD
+    or_prob = ints[OR_OP] == C.OR_PROBOR
+    R = ante.shape[0]
+    for r in range(R):
+        is_or = conn[r] == 1
+        acc = 0.0 if is_or else 1.0
+        for i in range(n_in):
+            a = ante[r, i]
+            if a < 0:
+                continue
+            m = work[o_mu + in_start[i] + a]
+            if neg[r, i]:
+                m = 1.0 - m
+            if is_or:
+                if or_prob:
+                    acc = _probor_step(acc, m)
+                else:
+                    acc = max(acc, m)
+            elif and_prod:
+                acc = acc * m
+            else:
+                acc = min(acc, m)
+        if is_or and or_prob:
+            acc = -math.expm1(acc)
+        work[o_w + r] = acc * weight[r]
+
+
+@_jit
+def _isort(a, o, n):
+    """Insertion sort of a[o:o+n] in place."""
+    for i in range(o + 1, o + n):
+        v = a[i]
+        j = i - 1
+        while j >= o and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
+@_jit
+def _corners(kind, prm, j):
+    if kind == TRI:
+        return prm[j, 0], prm[j, 1], prm[j, 1], prm[j, 2]
+    return prm[j, 0], prm[j, 1], prm[j, 2], prm[j, 3]
+
+
+@_jit
+def _g_exact(x, s0, K, out_type, op, work, o_act, imp_prod):
+    g = 0.0
+    for k in range(K):
+        h = work[o_act + k]
+        if h <= 0.0:
+            continue
+        a, b, c, d = _corners(out_type[s0 + k], op, s0 + k)
+        mu = trap_mu(x, a, b, c, d)
+        v = h * mu if imp_prod else min(h, mu)
+        if v > g:
+            g = v
+    return g
+
+
+@_jit
+def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_lk, o_c):
+    """Exact centroid of max_k imp(act_k, mu_k) on [lo, hi]; see ``evaluate.exact_centroid``: g is piecewise
+    linear with kinks among the MF corners, edge x activation-level crossings and edge x edge crossings, so
+    two interior evaluations per piece integrate it exactly. Only MFs with act_k > 0 contribute (a zero
+    activation gives a zero set). Returns (value, empty)."""
+    work[o_c] = lo
+    work[o_c + 1] = hi
+    n = 2
+    ne = 0
+    for k in range(K):
+        h = work[o_act + k]
+        if h <= 0.0:
+            continue
+        a, b, c, d = _corners(out_type[s0 + k], op, s0 + k)
+        if lo < a < hi:
+            work[o_c + n] = a
+            n += 1
+        if lo < b < hi:
+            work[o_c + n] = b
+            n += 1
+        if lo < c < hi:
+            work[o_c + n] = c
+            n += 1
+        if lo < d < hi:
+            work[o_c + n] = d
+            n += 1
+        sc = h if imp_prod else 1.0
+        if b > a:
+            m = sc / (b - a)
+            work[o_lm + ne] = m
+            work[o_lk + ne] = -m * a
+            ne += 1
+        if d > c:
+            m = -sc / (d - c)
+            work[o_lm + ne] = m
+            work[o_lk + ne] = -m * d
+            ne += 1
+    for e in range(ne):
+        me = work[o_lm + e]
+        ke = work[o_lk + e]
+        for k in range(K):
+            h = work[o_act + k]
+            if h <= 0.0:
+                continue
+            z = (h - ke) / me
+            if lo < z < hi:
+                work[o_c + n] = z
+                n += 1
+        for e2 in range(e + 1, ne):
+            dm = me - work[o_lm + e2]
+            if dm != 0.0:
+                z = (work[o_lk + e2] - ke) / dm
+                if lo < z < hi:
+                    work[o_c + n] = z
+                    n += 1
+    _isort(work, o_c, n)
+    area = 0.0
+    moment = 0.0
+    for i in range(n - 1):
+        x0 = work[o_c + i]
+        L = work[o_c + i + 1] - x0
+        if not (L > 0.0):
+            continue
+        g1 = _g_exact(x0 + 0.25 * L, s0, K, out_type, op, work, o_act, imp_prod)
+        g3 = _g_exact(x0 + 0.75 * L, s0, K, out_type, op, work, o_act, imp_prod)
+        mid = 0.5 * (g1 + g3)
+        slope = (g3 - g1) / (0.5 * L)
+        xm = x0 + 0.5 * L
+        area += mid * L
+        moment += L * (xm * mid + slope * L * L / 12.0)
+    if not (area > 0.0):
+        return 0.0, True
+    return moment / area, False
+
+
+@_jit
+def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
+                 o_lm, o_lk, o_c):
+    s0 = out_start[o]
+    K = out_start[o + 1] - s0
+    R = ints[N_RULES]
+    agg = ints[AGG_OP]
+    imp_prod = ints[IMP_OP] == C.IMP_PROD
+    defz = ints[DEFUZZ]
+    # per-term activation: max (or sum) over the rules whose consequent is that term
+    for k in range(K):
+        work[o_act + k] = 0.0
+    use_sum = agg != C.AGG_MAX
+    for r in range(R):
+        k = cons[r, o]
+        if k < 0:
+            continue
+        if use_sum:
+            work[o_act + k] += work[o_w + r]
+        elif work[o_w + r] > work[o_act + k]:
+            work[o_act + k] = work[o_w + r]
+    if defz == C.WTAVER:
+        tot = 0.0
+        num = 0.0
+        for k in range(K):
+            a = work[o_act + k]
+            tot += a
+            num += a * _centre(out_type[s0 + k], op, s0 + k)
+        if not (tot > 0.0):
+            return 0.0, True
+        return num / tot, False
+    if ints[EXACT]:
+        return _exact_centroid(out_type, op, s0, K, out_range[o, 0], out_range[o, 1], imp_prod, work,
+                               o_act, o_lm, o_lk, o_c)
+    N = ints[RES]
+    general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
+    for n in range(N):
+        yn = grid[o, n]
+        for k in range(K):
+            work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
+        v = 0.0
+        if not general:
+            for k in range(K):
+                a = work[o_act + k]
+                mk = work[o_muk + k]
+                cl = a * mk if imp_prod else min(a, mk)
+                if agg == C.AGG_MAX:
+                    if cl > v:
+                        v = cl
+                else:
+                    v += cl
+        else:
+            for r in range(R):
+                k = cons[r, o]
+                if k < 0:
+                    continue
+                wr = work[o_w + r]
+                mk = work[o_muk + k]
+                im = wr * mk if imp_prod else min(wr, mk)
+                if agg == C.AGG_SUM:
+                    v += im
+                else:
+                    v = _probor_step(v, im)
+            if agg != C.AGG_SUM:
+                v = -math.expm1(v)
+        work[o_g + n] = v
+    area = 0.0
+    for n in range(N):
+        area += work[o_g + n]
+    if not (area > 0.0):
+        return 0.0, True
+    if defz == C.CENTROID:
+        num = 0.0
+        for n in range(N):
+            num += work[o_g + n] * grid[o, n]
+        return num / area, False
+    if defz == C.BISECTOR:
+        cum = 0.0
+        for n in range(N):
+            cum += work[o_g + n]
+            work[o_g + n] = cum
+        half = 0.5 * work[o_g + N - 1]
+        for n in range(N):
+            if work[o_g + n] >= half:
+                return grid[o, n], False
+        return grid[o, 0], False
+    gmax = work[o_g]
+    for n in range(1, N):
+        if work[o_g + n] > gmax:
+            gmax = work[o_g + n]
+    thr = gmax * (1 - 1e-12)
+    if defz == C.MOM:
+        cnt = 0
+        acc = 0.0
+        for n in range(N):
+            if work[o_g + n] >= thr:
+                cnt += 1
+                acc += grid[o, n]
+        return acc / max(cnt, 1), False
+    if defz == C.SOM:
+        for n in range(N):
+            if work[o_g + n] >= thr:
+                return grid[o, n], False
+        return grid[o, 0], False
+    for n in range(N - 1, -1, -1):  # LOM
+        if work[o_g + n] >= thr:
+            return grid[o, n], False
+    return grid[o, N - 1], False
+
+
+@_jit
+def _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x):
+    n_in = ints[N_IN]
+    s0 = out_start[o]
+    kw = op.shape[1]
+    tot = 0.0
+    num = 0.0
+    for r in range(ints[N_RULES]):
+        k = cons[r, o]
+        if k < 0:
+            continue
+        j = s0 + k
+        if out_type[j] == CONSTANT:
+            z = op[j, kw - 1]
+        else:
+            z = 0.0
+            for i in range(n_in):
+                xv = x[i]
+                if ints[CLIP]:
+                    xv = min(max(xv, in_range[i, 0]), in_range[i, 1])
+                z += xv * op[j, i]
+            z += op[j, kw - 1]
+        wr = work[o_w + r]
+        tot += wr
+        num += wr * z
+    if not (tot > 0.0):
+        return 0.0, True
+    if ints[DEFUZZ] == C.WTSUM:
+        return num, False
+    return num / tot, False
+
+
+@_jit
+def fis_eval(s, ip, op, cons, x, y, work):
+    """One individual at one point: ``x (n_in,)`` -> ``y (n_out,)`` (written). Returns the number of outputs
+    that no rule fired (they take their default). ``work``: at least ``s.ints[WORK]`` floats."""
+    ints = s.ints
+    kmax = ints[KMAX]
+    o_w = s.in_type.shape[0]
+    o_act = o_w + ints[N_RULES]
+    o_g = o_act + kmax
+    o_muk = o_g + ints[RES]
+    o_lm = o_muk + kmax
+    o_lk = o_lm + 2 * kmax
+    o_c = o_lk + 2 * kmax
+    _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
+            0, o_w)
+    n_empty = 0
+    for o in range(ints[N_OUT]):
+        if ints[SUGENO]:
+            v, empty = _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, o_w, x)
+        else:
+            v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
+                                    o_act, o_g, o_muk, o_lm, o_lk, o_c)
+        if empty:
+            y[o] = s.default[o]
+            n_empty += 1
+        else:
+            y[o] = v
+    return n_empty
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _eval_batch(s, ip, op, cons, x, y, nchunk):
+    P, B = x.shape[0], x.shape[1]
+    n = P * B
+    for ci in nb.prange(nchunk):
+        work = np.empty(s.ints[WORK])
+        lo = ci * n // nchunk
+        hi = (ci + 1) * n // nchunk
+        for f in range(lo, hi):
+            p = f // B
+            b = f - p * B
+            fis_eval(s, ip[p], op[p], cons[p], x[p, b], y[p, b], work)
+
+
+def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
+    """``x (P, B, n_in)`` -> ``y (P, B, n_out)``, equal to ``gfstool.fis.evaluate`` (to rounding).
+
+    ``params`` None uses the spec's own parameters; ``x`` may be ``(B, n_in)`` when P = 1 (then ``(B, n_out)``
+    is returned), or ``(1, B, n_in)`` broadcast to every individual.
+    """
+    c = compiled
+    x = np.asarray(x, dtype=float)
+    squeeze = x.ndim == 2
+    if squeeze:
+        x = x[None]
+    if x.ndim != 3 or x.shape[-1] != c.n_in:
+        raise ValueError(f"x must be (P, B, {c.n_in}), got {x.shape}")
+    if params is None:
+        params = c.params(x.shape[0])
+    P = params.size
+    if x.shape[0] != P:
+        x = np.broadcast_to(x, (P,) + x.shape[1:])
+    x = np.ascontiguousarray(x)
+    B = x.shape[1]
+    y = np.empty((P, B, c.n_out))
+    if P * B:
+        _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
+    if squeeze and P == 1:
+        return y[0]
+    return y
+
+
+__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "mf_mu", "trap_mu"]
