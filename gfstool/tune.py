@@ -19,7 +19,7 @@ import io
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -87,20 +87,28 @@ class TuneResult:
     ga: GeneticAlgorithm
     case: Any
     problem: Any
+    executor: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
+        ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
+        if "scheduler" in self.executor:
+            ex["scheduler"] = self.executor["scheduler"]
         return _jsonable({"best_cost": self.best_cost, "generations": self.generations,
                           "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
-                          "status": self.status, "metrics": self.best_metrics})
+                          "status": self.status, **ex, "metrics": self.best_metrics})
 
 
-def _prepare_dir(out: Path, force: bool) -> None:
+def _prepare_dir(out: Path, force: bool, clear: bool = True) -> None:
+    """Refuse a non-empty ``out`` without ``force``; with ``clear``, remove the old run files and create ``out``."""
     if out.exists() and not out.is_dir():
         raise RunDirError(f"{out}: exists and is not a directory")
     if out.exists() and any(out.iterdir()):
         if not force:
             raise RunDirError(f"{out}: run directory exists; use --resume {out} to continue it or --force to "
                               "overwrite it")
+    if not clear:
+        return
+    if out.exists():
         for name in (CHECKPOINT, RUN_JSON, HISTORY, BEST_FIS):
             try:
                 (out / name).unlink()
@@ -124,11 +132,16 @@ def run_tune(
     generations: int | None = None,
     population: int | None = None,
     workers: int | None = None,
+    executor: str | None = None,
+    scheduler: str | None = None,
     resume: bool = False,
     force: bool = False,
     on_generation: Callable[[GeneticAlgorithm], None] | None = None,
 ) -> TuneResult:
-    """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used)."""
+    """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).
+
+    ``executor``/``workers``/``scheduler``: where the population is evaluated (``make_executor``); results do not
+    depend on it, so a run may be resumed on another executor. run.json records it under "executor"."""
     out_dir = Path(out)
     run_info: dict[str, Any]
     if resume:
@@ -156,7 +169,7 @@ def run_tune(
             if population is not None:  # the thesis proportions are scaled to the new size (GaSpec)
                 data["ga"].pop("composition", None)
             exp = Experiment(exp.path, data, exp.lines, exp.overrides + extra)
-        _prepare_dir(out_dir, force)
+        _prepare_dir(out_dir, force, clear=False)  # fail early; cleared once the executor is up
         run_info = {}
 
     case = exp.load_case()
@@ -196,6 +209,7 @@ def run_tune(
             "best_cost": _jsonable(ga.best_cost),
             "best_genes": None if best_x is None else _jsonable(best_x),
             "wall_s": round(wall0 + time.perf_counter() - t0, 3),
+            "executor": ex.describe(),
         })
         if status_now == "finished":
             info["best_metrics"] = _best_metrics(problem, best_x)
@@ -218,12 +232,14 @@ def run_tune(
             text = yaml.safe_dump({"fis": fis.model_dump(by_alias=True, exclude_none=True)}, sort_keys=False)
         _atomic_write(out_dir / BEST_FIS, text)
 
-    executor = make_executor(workers)
+    ex = make_executor(executor, workers, scheduler)
     try:
+        if not resume:
+            _prepare_dir(out_dir, force)
         save(status)
         while not ga.done:
             X = ga.ask()
-            result = executor.map_chunks(problem.evaluate, X)
+            result = ex.map_chunks(problem.evaluate, X)
             ga.tell(result["cost"])
             save_checkpoint(out_dir / CHECKPOINT, ga.state_dict())
             _atomic_write(out_dir / HISTORY, history_csv(ga))
@@ -237,10 +253,10 @@ def run_tune(
         save("interrupted")
         raise
     finally:
-        executor.close()
+        ex.close()
     info = json.loads((out_dir / RUN_JSON).read_text())
     return TuneResult(str(out_dir), ga.best_cost, info.get("best_metrics", {}), ga.generation, ga.evaluations,
-                      float(info["wall_s"]), status, ga, case, problem)
+                      float(info["wall_s"]), status, ga, case, problem, info.get("executor", {}))
 
 
 def default_out_dir(exp: Experiment) -> str:

@@ -32,7 +32,12 @@ def register(app: typer.Typer) -> None:
         set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a spec field: PATH=VALUE."),
         resume: Optional[str] = typer.Option(None, "--resume", help="Continue the run in this directory."),
         force: bool = typer.Option(False, "--force", help="Overwrite an existing run directory."),
-        workers: int = typer.Option(1, "--workers", help="Evaluate the population in N processes."),
+        workers: int = typer.Option(1, "--workers", help="Evaluate the population in N processes "
+                                    "(--executor process, the default for N > 1) or N dask-local workers."),
+        executor: Optional[str] = typer.Option(None, "--executor", help="Where to evaluate: local | process | "
+                                               "dask (needs --scheduler) | dask-local (a LocalCluster of N workers)."),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, "
+                                                "tcp://HOST:8786 (--executor dask)."),
         cost: Optional[str] = typer.Option(None, "--cost", help="Named cost of the spec (sets cost=NAME)."),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
     ) -> None:
@@ -48,6 +53,8 @@ def register(app: typer.Typer) -> None:
             raise SpecError("give a SPEC to tune, or --resume DIR")
         if workers < 1:
             raise SpecError(f"--workers must be >= 1, got {workers}")
+        if scheduler and executor is None:
+            executor = "dask"  # --scheduler alone means the dask executor; make_executor checks the rest
         overrides = list(set_ or [])
         if cost:
             overrides.append(f"cost={cost}")
@@ -74,7 +81,8 @@ def register(app: typer.Typer) -> None:
         try:
             with progress:
                 result = run_tune(exp, out_dir, seed=seed, generations=generations, population=population,
-                                  workers=workers, resume=bool(resume), force=force, on_generation=on_generation)
+                                  workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
+                                  force=force, on_generation=on_generation)
         except KeyboardInterrupt:
             console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
                           f"continue with: gfstool tune --resume {out_dir}")
@@ -90,8 +98,9 @@ def register(app: typer.Typer) -> None:
         t = Table(title=f"tune {out_dir}")
         t.add_column("quantity")
         t.add_column("value", justify="right")
-        for k in ("best_cost", "generations", "evaluations", "wall_s"):
-            t.add_row(k, _fmt(summary[k]))
+        for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler"):
+            if k in summary:
+                t.add_row(k, _fmt(summary[k]))
         for k, v in (summary.get("metrics") or {}).items():
             if k != "cost":
                 t.add_row(k, _fmt(v))

@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
-from gfstool.errors import SimulationError
+from gfstool.errors import SimulationError, SpecError
 
 Result = np.ndarray | dict[str, np.ndarray]
 EvalFn = Callable[[np.ndarray], Any]
@@ -72,6 +72,9 @@ class SerialExecutor:
         k = 1 if self.chunk_size is None else -(-n // max(1, int(self.chunk_size)))
         return _concat([_check(fn(X[a:b]), b - a) for a, b in split_rows(n, k)])
 
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "local", "workers": 1}
+
     def close(self) -> None:
         pass
 
@@ -117,6 +120,9 @@ class ProcessExecutor:
             raise SimulationError(f"a worker process died while evaluating the population: {exc}") from None
         return _concat([_check(p, b - a) for p, (a, b) in zip(parts, ranges)])
 
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "process", "workers": self.workers}
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
@@ -129,6 +135,43 @@ class ProcessExecutor:
         self.close()
 
 
-def make_executor(workers: int | None) -> SerialExecutor | ProcessExecutor:
-    """SerialExecutor for workers None/0/1, else ProcessExecutor(workers)."""
-    return SerialExecutor() if not workers or int(workers) <= 1 else ProcessExecutor(int(workers))
+EXECUTORS = ("local", "process", "dask", "dask-local")
+
+
+def make_executor(kind: str | int | None = None, workers: int | None = None, scheduler: str | None = None) -> Any:
+    """An executor by kind: "local" (this process), "process" (``workers`` processes), "dask" (the cluster at
+    ``scheduler``), "dask-local" (a LocalCluster of ``workers`` one-thread processes). ``kind`` None: "local" for
+    workers None/0/1, else "process" (an int ``kind`` is the legacy ``make_executor(workers)``). Dask is imported
+    only for the dask kinds."""
+    if kind is None or isinstance(kind, int):
+        workers = kind if isinstance(kind, int) else workers
+        if not workers or int(workers) <= 1:
+            kind, workers = "local", None
+        else:
+            kind = "process"
+    if kind not in EXECUTORS:
+        raise SpecError(f"unknown executor {kind!r} (--executor): expected one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and kind != "dask":
+        raise SpecError(f"a scheduler address (--scheduler) is only used by the dask executor, not {kind!r}")
+    if kind == "dask":
+        if not scheduler:
+            raise SpecError("the dask executor needs a scheduler address, e.g. --scheduler tcp://HOST:8786")
+        if workers is not None and int(workers) != 1:
+            raise SpecError("the dask executor uses the cluster's workers (start them with `dask worker "
+                            "ADDRESS --nworkers N`): give no --workers")
+        from gfstool.ga.dask_executor import DaskExecutor
+
+        return DaskExecutor(scheduler)
+    n = 1 if workers is None else int(workers)
+    if n < 1:
+        raise SpecError(f"workers must be >= 1, got {n}")
+    if kind == "local":
+        if n != 1:
+            raise SpecError(f"the local executor runs in this process; use the process executor (--executor "
+                            f"process) for {n} workers")
+        return SerialExecutor()
+    if kind == "process":
+        return ProcessExecutor(n)
+    from gfstool.ga.dask_executor import DaskExecutor
+
+    return DaskExecutor.local(n)
