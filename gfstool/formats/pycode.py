@@ -1,0 +1,86 @@
+"""Python code export: one self-contained file (standard library only) with ``evaluate(inputs) -> outputs``.
+
+The file embeds ``gfstool.formats._pyengine`` (an operation-by-operation mirror of
+``gfstool.fis.evaluate``: same grid, same exact centroid, same reduction order) and the FIS as a data
+literal with every float written exactly (``repr``). Run as a script it reads one input vector per line
+(whitespace-separated) from stdin and prints the outputs. Export-only.
+"""
+
+from __future__ import annotations
+
+import inspect
+import pprint
+
+from gfstool import __version__
+from gfstool.fis.compiled import compile_fis
+from gfstool.formats import _pyengine
+from gfstool.spec.fis import FisSpec
+
+NAME = "python"
+SUFFIXES = (".py",)
+IMPORTABLE = False
+DESCRIPTION = "self-contained Python code, standard library only (export only)"
+
+
+def fis_data(spec: FisSpec) -> dict:
+    """The plain-data tables the embedded engine reads (from the compiled arrays)."""
+    c = compile_fis(spec)
+
+    def terms(types, params, start, n):
+        return [[(int(types[m]), [float(v) for v in params[m]]) for m in range(int(start[i]), int(start[i + 1]))]
+                for i in range(n)]
+
+    return {
+        "name": spec.name,
+        "inputs": [v.name for v in spec.inputs],
+        "outputs": [v.name for v in spec.outputs],
+        "n_in": c.n_in, "n_out": c.n_out, "sugeno": bool(c.is_sugeno), "clip": bool(c.clip_inputs),
+        "in_range": [[float(a), float(b)] for a, b in c.in_range],
+        "out_range": [[float(a), float(b)] for a, b in c.out_range],
+        "default": [float(v) for v in c.default],
+        "in_terms": terms(c.in_type, c.in_params, c.in_start, c.n_in),
+        "out_terms": terms(c.out_type, c.out_params, c.out_start, c.n_out),
+        "ante": c.ante.tolist(), "neg": c.neg.tolist(), "conn": c.conn.tolist(),
+        "weight": [float(v) for v in c.weight], "cons": c.cons.tolist(),
+        "and_op": c.and_op, "or_op": c.or_op, "imp_op": c.imp_op, "agg_op": c.agg_op, "defuzz_op": c.defuzz_op,
+        "resolution": c.resolution, "exact": bool(c.exact_centroid and c.exact_ok),
+    }
+
+
+def to_string(spec: FisSpec) -> str:
+    """A Python module defining ``evaluate(inputs) -> list[float]`` for ``spec``."""
+    data = fis_data(spec)
+    engine = inspect.getsource(_pyengine)
+    engine = engine.split('"""', 2)[2].lstrip("\n")  # drop the engine's own docstring
+    ins = ", ".join(data["inputs"])
+    outs = ", ".join(data["outputs"])
+    return f'''"""FIS {spec.name!r} exported by gfstool {__version__}: evaluate([{ins}]) -> [{outs}].
+
+Standard library only; outputs equal gfstool.fis.evaluate on the same FIS (same grid of
+{data["resolution"]} points, same exact centroid, same order of floating-point reductions).
+Run as a script: one input vector per line on stdin, one output vector per line on stdout.
+"""
+
+{engine}
+
+FIS = {pprint.pformat(data, width=110, compact=True, sort_dicts=False)}
+
+INPUTS = {data["inputs"]!r}
+OUTPUTS = {data["outputs"]!r}
+
+
+def evaluate(inputs):
+    """[{ins}] -> [{outs}] (floats)."""
+    return evaluate_fis(FIS, inputs)
+
+
+if __name__ == "__main__":
+    import sys
+
+    for _line in sys.stdin:
+        if _line.strip():
+            print(" ".join(repr(v) for v in evaluate([float(t) for t in _line.split()])))
+'''
+
+
+__all__ = ["NAME", "SUFFIXES", "IMPORTABLE", "DESCRIPTION", "to_string", "fis_data"]
