@@ -484,6 +484,19 @@ def _eval_batch(s, ip, op, cons, x, y, nchunk):
             fis_eval(s, ip[p], op[p], cons[p], x[p, b], y[p, b], work)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _eval_serial(s, ip, op, cons, x, y):
+    P, B = x.shape[0], x.shape[1]
+    work = np.empty(s.ints[WORK])
+    for p in range(P):
+        for b in range(B):
+            fis_eval(s, ip[p], op[p], cons[p], x[p, b], y[p, b], work)
+
+
+#: below this many points one thread is faster than waking the thread pool (P = 20, B = 1 is the GA hot path)
+SERIAL_BELOW = 2048
+
+
 def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
     """``x (P, B, n_in)`` -> ``y (P, B, n_out)``, equal to ``gfstool.fis.evaluate`` (to rounding).
 
@@ -505,8 +518,10 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     x = np.ascontiguousarray(x)
     B = x.shape[1]
     y = np.empty((P, B, c.n_out))
-    if P * B:
+    if P * B >= SERIAL_BELOW:
         _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
+    elif P * B:
+        _eval_serial(fast_structure(c), *fast_params(params), x, y)
     if squeeze and P == 1:
         return y[0]
     return y
