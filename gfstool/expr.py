@@ -206,14 +206,24 @@ def _build(node: ast.AST) -> _Fn:
         f1 = _NP_FUNCS[name]
         return lambda env: f1(*[a(env) for a in args])
     if name == "min":
-        return lambda env: _reduce(np.minimum, [a(env) for a in args])
+        return lambda env: _reduce(_min, [a(env) for a in args])
     if name == "max":
-        return lambda env: _reduce(np.maximum, [a(env) for a in args])
+        return lambda env: _reduce(_max, [a(env) for a in args])
     if name == "clip":
         x, lo, hi = args
-        return lambda env: np.minimum(np.maximum(x(env), lo(env)), hi(env))
+        return lambda env: _min(_max(x(env), lo(env)), hi(env))
     c, a, b = args  # where
     return lambda env: np.where(np.asarray(c(env)) != 0, a(env), b(env))
+
+
+def _min(a, b):
+    """Python's min(a, b): a unless b < a (ties and nan as in Python, unlike np.minimum)."""
+    return np.where(np.less(b, a), b, a)
+
+
+def _max(a, b):
+    """Python's max(a, b): a unless b > a."""
+    return np.where(np.greater(b, a), b, a)
 
 
 def _reduce(f, vals: list) -> np.ndarray:
@@ -282,14 +292,24 @@ class _Emitter:
         self.array = mode == "array"
         self.rename = rename
 
+    def _number(self, v: float) -> str:
+        # array mode: numpy scalars, so that constant sub-expressions follow numpy too (1.0 / 0.0 is inf)
+        return f"np.float64({v!r})" if self.array else repr(v)
+
+    @staticmethod
+    def _minmax(name: str, a: str, b: str) -> str:
+        """Python's min/max semantics (a unless b is smaller/larger) with numpy: np.where, not np.minimum."""
+        op = "<" if name == "min" else ">"
+        return f"np.where(({b}) {op} ({a}), {b}, {a})"
+
     def emit(self, node: ast.AST) -> str:
         if isinstance(node, ast.Constant):
-            return repr(float(node.value))
+            return self._number(float(node.value))
         if isinstance(node, ast.Name):
             if node.id in self.rename:
                 return f"({self.rename[node.id]})"
             if node.id in CONSTANTS:
-                return repr(CONSTANTS[node.id])
+                return self._number(CONSTANTS[node.id])
             return node.id
         if isinstance(node, ast.BinOp):
             return f"({self.emit(node.left)} {_BINOPS[type(node.op)]} {self.emit(node.right)})"
@@ -298,14 +318,14 @@ class _Emitter:
         if isinstance(node, ast.Compare):
             vals = [self.emit(node.left)] + [self.emit(c) for c in node.comparators]
             cmps = [f"({vals[k]} {_CMPOPS[type(op)]} {vals[k + 1]})" for k, op in enumerate(node.ops)]
-            if len(cmps) == 1:
-                return cmps[0]
+            # comparisons are floats 0/1, as in Expr (numpy would make a bool, and ufuncs of bools
+            # give float16 or fail)
             if self.array:
                 out = cmps[0]
                 for c in cmps[1:]:
                     out = f"np.logical_and({out}, {c})"
-                return out
-            return "(" + " and ".join(cmps) + ")"
+                return f"np.asarray({out}, dtype=np.float64)"
+            return f"float({' and '.join(cmps)})"
         assert isinstance(node, ast.Call)  # guaranteed by _validate
         name = node.func.id  # type: ignore[attr-defined]
         args = [self.emit(a) for a in node.args]
@@ -315,15 +335,14 @@ class _Emitter:
         if name in ("min", "max"):
             if not self.array:
                 return f"{name}({', '.join(args)})"
-            fn = "np.minimum" if name == "min" else "np.maximum"
             out = args[0]
             for a in args[1:]:
-                out = f"{fn}({out}, {a})"
+                out = self._minmax(name, out, a)
             return out
         if name == "clip":
             x, lo, hi = args
             if self.array:
-                return f"np.minimum(np.maximum({x}, {lo}), {hi})"
+                return self._minmax("min", self._minmax("max", x, lo), hi)
             return f"min(max({x}, {lo}), {hi})"
         c, a, b = args  # where
         if self.array:
@@ -335,11 +354,15 @@ def to_python_source(text: str, names: Iterable[str], *, mode: Literal["scalar",
                      rename: Mapping[str, str] | None = None) -> str:
     """Validate ``text`` and emit an equivalent Python expression as source.
 
-    ``mode="scalar"`` uses ``math`` functions, builtin ``min``/``max`` and ``a if c else b`` (good for a
-    numba ``njit`` of floats); ``mode="array"`` uses ``np`` ufuncs (``np.where``, ``np.minimum``...).
+    ``mode="scalar"`` uses ``math`` functions, builtin ``min``/``max``/``float`` and ``a if c else b``
+    (good for a numba ``njit`` of floats); ``mode="array"`` uses ``np`` ufuncs and ``np.where`` (min and
+    max keep Python's tie and nan rules: ``min(a, b)`` is a unless b < a); pass float values. Comparisons give 0.0 / 1.0 in both modes.
+    Scalar mode follows Python (or numba) float semantics: plain Python raises on sqrt(-1) or 1/0 and
+    gives a complex for (-8) ** (1/3); numba's default error model raises ZeroDivisionError on 1/0.
     The emitted code needs ``math`` and ``np`` (numpy) in its globals. ``rename`` maps a name to the
     source that replaces it (e.g. ``{"x2": "x[1]"}``); it is the caller's code, inserted in parentheses.
-    Numbers are emitted as floats, so the result is float arithmetic as with ``Expr.__call__``.
+    Numbers are emitted as floats (``np.float64`` in array mode), so the result is float arithmetic as
+    with ``Expr.__call__``.
     """
     expr = compile_expr(text, names)
     if rename:

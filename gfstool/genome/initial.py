@@ -66,24 +66,32 @@ def derive_initial(genome: "Genome") -> tuple[np.ndarray, float]:
     named_cols = np.array(list(genome.named.values()), dtype=np.int64)
     free_cols = named_cols[sp.lower[named_cols] < sp.upper[named_cols]] if named_cols.size else named_cols
 
-    def raw(xx: np.ndarray) -> list[np.ndarray]:
-        X = xx[None]
+    def residuals(Z: np.ndarray) -> np.ndarray:
+        """(k, n_free) candidate named genes -> (k, n_residuals), one vectorized decode for all k."""
+        X = np.repeat(x[None], Z.shape[0], axis=0)
+        X[:, free_cols] = Z
         env = genome._env(X)
-        return [genome._slot_raw(slot, X, env)[0] for slot, _, _ in fitted]
+        return np.concatenate([(genome._slot_raw(slot, X, env) - t) / w for slot, t, w in fitted], axis=1)
 
     if fitted and free_cols.size and any(isinstance(s, Expr) for slot, _, _ in fitted for s in slot.sources):
-        def residual(z: np.ndarray) -> np.ndarray:
-            xx = x.copy()
-            xx[free_cols] = z
-            return np.concatenate([(v - t) / w for v, (_, t, w) in zip(raw(xx), fitted)])
+        lo, hi = sp.lower[free_cols], sp.upper[free_cols]
+        step = 1e-7 * (hi - lo)
 
-        res = least_squares(residual, x[free_cols], bounds=(sp.lower[free_cols], sp.upper[free_cols]),
+        def residual(z: np.ndarray) -> np.ndarray:
+            return residuals(z[None])[0]
+
+        def jacobian(z: np.ndarray) -> np.ndarray:  # forward differences, stepping inwards at a bound
+            h = np.where(z + step <= hi, step, -step)
+            Z = np.vstack([z, z + np.diag(h)])
+            R = residuals(Z)
+            return ((R[1:] - R[0]) / h[:, None]).T
+
+        res = least_squares(residual, x[free_cols], jac=jacobian, bounds=(lo, hi),
                             method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15)
         z = np.clip(res.x, sp.lower[free_cols], sp.upper[free_cols])
         # trf approaches an active bound only asymptotically: snap genes within 1e-6 of a bound onto it
         # when that does not make the fit worse
         best = float(np.sum(residual(z) ** 2))
-        lo, hi = sp.lower[free_cols], sp.upper[free_cols]
         for k in range(z.size):
             for b in (lo[k], hi[k]):
                 if 0 < abs(z[k] - b) <= 1e-6 * (hi[k] - lo[k]):

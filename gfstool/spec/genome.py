@@ -46,12 +46,14 @@ class TermTemplate(StrictModel):
     @classmethod
     def _short_form(cls, data: Any) -> Any:
         if isinstance(data, (list, tuple)):
+            _check_points(data, ())
             return {"points": list(data)}
         if isinstance(data, dict) and "points" not in data:
             shapes = [k for k in data if k in SHAPES]
             if len(data) != 1 or len(shapes) != 1:
                 raise ValueError(f"a term template is a list of points or one shape {{tri: [...]}}, "
                                  f"got keys {list(data)}")
+            _check_points(data[shapes[0]], (shapes[0],))
             return {"type": shapes[0], "points": data[shapes[0]]}
         return data
 
@@ -62,14 +64,12 @@ class TermTemplate(StrictModel):
             raise ValueError(f"unknown shape {v!r}; shapes are {', '.join(SHAPES)}")
         return v
 
-    @field_validator("points", mode="before")
-    @classmethod
-    def _no_bools(cls, v: Any) -> Any:
-        if isinstance(v, list):
-            for i, p in enumerate(v):
-                if isinstance(p, bool) or p is None:
-                    raise field_error((i,), f"a point is a number or an expression string, got {p!r}")
-        return v
+
+def _check_points(points: Any, path: tuple[Any, ...]) -> None:
+    if isinstance(points, (list, tuple)):
+        for i, p in enumerate(points):
+            if isinstance(p, bool) or p is None:
+                raise field_error(path + (i,), f"a point is a number or an expression string, got {p!r}")
 
 
 def _bounds(name: str, v: tuple[float, float], path: tuple[Any, ...]) -> None:
