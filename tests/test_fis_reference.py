@@ -5,8 +5,8 @@ floating-point operations (numpy reductions vs Python loops, ``1 - prod(1 - m)``
 ``a + b - ab``), i.e. by a few ulps of the values involved. Centroid, wtaver and wtsum are continuous in those
 values, so ``|y - y_ref| <= 1e-9 * scale`` (scale = max(1, |range| of the output, |y|); sugeno linear
 consequents can exceed the range). Bisector, mom, som and lom pick grid points by comparisons; an ulp can
-flip a tie, so for them we also accept a result at most one grid step away when, and only when, the
-reference's own decision was a near-tie (checked by re-running the reference on a grid shifted by 1e-9).
+flip a tie, so on a mismatch we accept the vectorized value only if the reference gives exactly that value
+when its tie-breaking threshold moves by 1e-9 relative (``defuzz_grid(half=...)`` / ``at_max=...``).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gfstool.fis import compile_fis, evaluate, evaluate_with_info
-from gfstool.fis.reference import evaluate_scalar
+from gfstool.fis.reference import aggregated_sets, defuzz_grid, evaluate_scalar
 from strategies import fis_inputs, fis_params, fis_specs, spec_with_params
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -30,21 +30,27 @@ def _scale(spec, y):
     return np.maximum.reduce([np.ones_like(lo), np.abs(lo), np.abs(hi), y])
 
 
+def _tie_values(spec, x, o) -> list[float]:
+    """The values the reference's grid defuzzifier gives output ``o`` when its tie-breaking thresholds move
+    by 1e-9 relative (bisector: half of the area; mom/som/lom: the at-maximum band)."""
+    ys, g = aggregated_sets(spec, x)[o]
+    d = spec.defuzzification
+    if d == "bisector":
+        return [defuzz_grid(d, ys, g, half=0.5 * (1 + e)) for e in (-1e-9, 1e-9)]
+    return [defuzz_grid(d, ys, g, at_max=m) for m in (0.0, 1e-9)]
+
+
 def _check(spec, y, x):
     """y (B, n_out) from the vectorized path vs the reference on each row of x."""
     for b in range(x.shape[0]):
         ref = np.array(evaluate_scalar(spec, x[b]))
         assert np.all(np.isfinite(y[b])), (x[b], y[b])
         tol = 1e-9 * _scale(spec, ref)
-        if spec.type == "mamdani" and spec.defuzzification in ("bisector", "mom", "som", "lom"):
-            steps = np.array([(o.range[1] - o.range[0]) / (spec.resolution - 1) for o in spec.outputs])
-            bad = np.abs(y[b] - ref) > tol
-            if np.any(bad):
-                # near-tie: the reference itself moves when its inputs move by 1e-9 relative
-                shifted = np.array(evaluate_scalar(spec, x[b] * (1 + 1e-9) + 1e-12))
-                moved = np.abs(shifted - ref) > tol
-                ok = ~bad | (moved & (np.abs(y[b] - ref) <= steps * 1.000001))
-                assert np.all(ok), (x[b], y[b], ref)
+        bad = np.abs(y[b] - ref) > tol
+        if np.any(bad) and spec.type == "mamdani" and spec.defuzzification in ("bisector", "mom", "som", "lom"):
+            for o in np.flatnonzero(bad):
+                alts = [v for v in _tie_values(spec, x[b], o) if v is not None]
+                assert any(abs(y[b][o] - v) <= tol[o] for v in alts), (x[b], o, y[b], ref, alts)
             continue
         np.testing.assert_allclose(y[b], ref, rtol=0, atol=tol.max(), err_msg=str(x[b]))
 

@@ -22,9 +22,13 @@ def mu(term: TermSpec, x: float) -> float:
             return 1.0
         return (d - x) / (d - c)
     if term.type == "gauss":
-        return math.exp(-((x - p[1]) ** 2) / (2 * p[0] ** 2))
+        z = (x - p[1]) / p[0]
+        return 0.0 if abs(z) > 1e150 else math.exp(-0.5 * z * z)  # z * z would overflow (OverflowError)
     if term.type == "gbell":
-        return 1.0 / (1.0 + abs((x - p[2]) / p[0]) ** (2 * p[1]))
+        try:
+            return 1.0 / (1.0 + abs((x - p[2]) / p[0]) ** (2 * p[1]))
+        except OverflowError:  # the power overflows: mu underflows to 0
+            return 0.0
     if term.type == "sigmoid":
         z = -p[0] * (x - p[1])
         return 0.0 if z > 700 else 1.0 / (1.0 + math.exp(z))
@@ -76,8 +80,8 @@ def _centre(t: TermSpec) -> float:
             "gbell": lambda: p[2], "sigmoid": lambda: p[1]}[t.type]()
 
 
-def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[float]:
-    """One input vector -> one output vector, by loops over rules and a grid of ``resolution`` points."""
+def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[str, int]]]]:
+    """(inputs by name after clipping, [(rule strength incl. weight, consequents)])."""
     xs = {}
     for v, xv in zip(spec.inputs, x):
         xv = float(xv)
@@ -100,6 +104,64 @@ def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[f
                 for v in vals:
                     w = w + v - w * v
         fired.append((w * weight, cons))
+    return xs, fired
+
+
+def _aggregated(spec: FisSpec, o, rules) -> tuple[list[float], list[float]]:
+    """Output grid and aggregated Mamdani set of output ``o`` for ``rules`` [(strength, term index)]."""
+    lo, hi = o.range
+    n = spec.resolution
+    ys = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    g = []
+    for y in ys:
+        agg = 0.0
+        for w, k in rules:
+            m = mu(o.terms[k], y)
+            v = min(w, m) if spec.implication == "min" else w * m
+            if spec.aggregation == "max":
+                agg = max(agg, v)
+            elif spec.aggregation == "sum":
+                agg += v
+            else:
+                agg = agg + v - agg * v
+        g.append(agg)
+    return ys, g
+
+
+def defuzz_grid(d: str, ys: list[float], g: list[float], half: float = 0.5, at_max: float = 1e-12) -> float | None:
+    """Defuzzify a set sampled on grid ``ys``; None when it is empty. ``half`` (bisector: first point where the
+    running sum reaches ``half`` of the total) and ``at_max`` (mom/som/lom: points within this relative
+    distance of the maximum) let tests move the tie-breaking thresholds."""
+    area = sum(g)
+    if area <= 0:
+        return None
+    if d == "centroid":
+        return sum(y * gi for y, gi in zip(ys, g)) / area
+    if d == "bisector":
+        acc = 0.0
+        for y, gi in zip(ys, g):
+            acc += gi
+            if acc >= half * area:
+                return y
+        return ys[-1]
+    gmax = max(g)
+    at = [y for y, gi in zip(ys, g) if gi >= gmax * (1 - at_max)]
+    return {"mom": sum(at) / len(at), "som": at[0], "lom": at[-1]}[d]
+
+
+def aggregated_sets(spec: FisSpec, x) -> list[tuple[list[float], list[float]] | None]:
+    """Per output, the (grid, aggregated set) that a grid defuzzifier sees (None for Sugeno/wtaver)."""
+    xs, fired = _fire(spec, x)
+    out = []
+    for o in spec.outputs:
+        rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
+        out.append(None if spec.type == "sugeno" or spec.defuzzification == "wtaver" else _aggregated(spec, o, rules))
+    return out
+
+
+def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[float]:
+    """One input vector -> one output vector, by loops over rules and a grid of ``resolution`` points."""
+    xs, fired = _fire(spec, x)
     out = []
     for o in spec.outputs:
         rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
@@ -122,38 +184,7 @@ def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[f
             den = sum(acts)
             out.append(o.default_value if den <= 0 else sum(a * _centre(t) for a, t in zip(acts, o.terms)) / den)
             continue
-        lo, hi = o.range
-        n = spec.resolution
-        ys = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
-        g = []
-        for y in ys:
-            agg = 0.0
-            for w, k in rules:
-                m = mu(o.terms[k], y)
-                v = min(w, m) if spec.implication == "min" else w * m
-                if spec.aggregation == "max":
-                    agg = max(agg, v)
-                elif spec.aggregation == "sum":
-                    agg += v
-                else:
-                    agg = agg + v - agg * v
-            g.append(agg)
-        area = sum(g)
-        if area <= 0:
-            out.append(o.default_value)
-            continue
-        d = spec.defuzzification
-        if d == "centroid":
-            out.append(sum(y * gi for y, gi in zip(ys, g)) / area)
-        elif d == "bisector":
-            acc = 0.0
-            for y, gi in zip(ys, g):
-                acc += gi
-                if acc >= 0.5 * area:
-                    out.append(y)
-                    break
-        else:
-            gmax = max(g)
-            at = [y for y, gi in zip(ys, g) if gi >= gmax * (1 - 1e-12)]
-            out.append({"mom": sum(at) / len(at), "som": at[0], "lom": at[-1]}[d])
+        ys, g = _aggregated(spec, o, rules)
+        value = defuzz_grid(spec.defuzzification, ys, g)
+        out.append(o.default_value if value is None else value)
     return out
