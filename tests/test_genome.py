@@ -392,3 +392,19 @@ def test_decode_rejects_wrong_shapes():
         g.decode(np.zeros((3, 6)))
     with pytest.raises(SpecError, match="one genome"):
         g.to_fis_spec(np.zeros((2, 7)))
+
+
+def test_cart_reduction_with_otrap_zero_evaluates_like_the_hand_tuned_fis():
+    """Widen oTrap's range to include 0: the reduction then is the hand-tuned FIS (trap b == c is the tri)."""
+    data, lines = load_yaml(REPO / "specs" / "cart_genome.yaml")
+    data["genome"]["genes"]["oTrap"] = [0, 0.95]
+    g = build_genome(validate(GenomeSpec, data["genome"]), cart_fis())
+    x0 = g.initial_genes()
+    np.testing.assert_allclose(x0[0], [0.15, 49.95, 0.1, 0.2792, 0.2792, 0.0, 1.0], atol=1e-9)
+    assert g.initial_error < 1e-12
+    pts = np.stack(np.meshgrid(np.linspace(0, 100.1, 41), np.linspace(-1, 1, 41)), -1).reshape(1, -1, 2)
+    pts = np.concatenate([pts, [[[99.95, 0.1], [50.0, -0.1], [49.9, 0.2], [100.05, -0.05]]]], axis=1)
+    hand = compile_fis(cart_fis())
+    want = evaluate(hand, hand.params(1), pts)
+    got = evaluate(g.compiled, g.decode(x0), pts)
+    np.testing.assert_allclose(got, want, atol=1e-9)
