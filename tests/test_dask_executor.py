@@ -15,9 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 distributed = pytest.importorskip("distributed")
 
+from gfstool.cli.main import app  # noqa: E402
 from gfstool.errors import SimulationError, SpecError  # noqa: E402
 from gfstool.experiment import CASES, load_experiment  # noqa: E402
 from gfstool.ga.dask_executor import DaskExecutor  # noqa: E402
@@ -49,7 +51,7 @@ def client(cluster):
 
 
 def _rows_fn(X):
-    return np.asarray(X)[:, 0] * 2.0 + np.arange(len(X)) * 0.0
+    return np.asarray(X)[:, 0] * 2.0
 
 
 def _dict_fn(X):
@@ -91,7 +93,8 @@ def test_chunk_errors_are_retried_then_raised(cluster):
 
 def _spec(tmp_path: Path, sleep: float = 0.0, generations: int = 12) -> Path:
     p = tmp_path / "toy.yaml"
-    p.write_text(f"case: toy\nname: toy\nsleep: {sleep}\nga:\n  seed: 7\n  termination: {{generations: {generations}}}\n")
+    p.write_text(f"case: toy\nname: toy\nsleep: {sleep}\nga:\n  seed: 7\n"
+                 f"  termination: {{generations: {generations}}}\n")
     return p
 
 
@@ -175,7 +178,7 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
     spec = _spec(tmp_path, generations=2)
     addr = f"tcp://127.0.0.1:{_free_port()}"
     old = tmp_path / "old"
-    assert _cli("tune", spec, "--out", old).returncode == 0
+    run_tune(load_experiment(str(spec)), str(old))
     before = (old / "best.fis").read_text()
     t0 = time.time()
     r = _cli("tune", spec, "--out", old, "--force", "--executor", "dask", "--scheduler", addr,
@@ -187,9 +190,33 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
     assert (old / "best.fis").read_text() == before, "--force must not delete the old run before connecting"
 
 
+def test_ctrl_c_on_the_dask_executor_saves_and_is_quiet(cluster, tmp_path):
+    spec = _spec(tmp_path, sleep=0.2, generations=50)
+    out = tmp_path / "run"
+    e = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    p = subprocess.Popen([sys.executable, "-c", TOY_CLI, "tune", str(spec), "--out", str(out), "--scheduler",
+                          cluster.scheduler_address], env=e, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while time.time() - t0 < 60:  # wait for a whole generation, then interrupt the next one
+        try:
+            if json.loads((out / "run.json").read_text()).get("generation", 0) >= 1:
+                break
+        except (FileNotFoundError, json.JSONDecodeError):
+            pass
+        assert p.poll() is None, p.communicate()
+        time.sleep(0.02)
+    time.sleep(0.1)
+    p.send_signal(signal.SIGINT)
+    _, stderr = p.communicate(timeout=30)
+    assert p.returncode == 130, stderr
+    assert "Traceback" not in stderr and "never retrieved" not in stderr, stderr
+    assert f"gfstool tune --resume {out}" in stderr
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
+
+
 def test_cli_dask_local_matches_local(tmp_path):
     spec = _spec(tmp_path, generations=5)
-    assert _cli("tune", spec, "--out", tmp_path / "local").returncode == 0
+    run_tune(load_experiment(str(spec)), str(tmp_path / "local"))
     r = _cli("tune", spec, "--out", tmp_path / "dl", "--executor", "dask-local", "--workers", 2, "--json")
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
@@ -212,8 +239,11 @@ def test_executor_choice_errors(tmp_path):
     assert make_executor("process", 2).describe() == {"kind": "process", "workers": 2}
     assert make_executor(None, 1).describe() == {"kind": "local", "workers": 1}
     spec = _spec(tmp_path, generations=1)
-    r = _cli("tune", spec, "--out", tmp_path / "r", "--executor", "dask")
-    assert r.returncode == 2 and "--scheduler tcp://HOST:8786" in r.stderr and "Traceback" not in r.stderr
+    r = CliRunner().invoke(app, ["tune", str(spec), "--out", str(tmp_path / "r"), "--executor", "dask"])
+    assert r.exit_code == 2 and "--scheduler tcp://HOST:8786" in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())
+    r = CliRunner().invoke(app, ["tune", str(spec), "--out", str(tmp_path / "r"), "--executor", "nope"])
+    assert r.exit_code == 2 and "expected one of" in r.output
 
 
 def test_dask_not_installed_says_how_to_install(monkeypatch):

@@ -144,8 +144,8 @@ class DaskExecutor:
         ranges = split_rows(n, self.chunks or max(1, threads))
         distributed = _distributed()
         futures = [self.client.submit(fn, X[a:b], pure=False, retries=self.retries) for a, b in ranges]
-        try:
-            parts = self.client.gather(futures)
+        try:  # one result() per chunk, not client.gather: an interrupted gather leaves noisy orphan tasks behind
+            parts = [f.result() for f in futures]
         except GfsError:
             raise
         except distributed.KilledWorker as exc:
