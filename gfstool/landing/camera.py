@@ -238,7 +238,7 @@ def tag_measure(cp: CameraParams, tag_size: float, c: np.ndarray, M: np.ndarray,
     """One frame of tag detection; ``M (N, 3, 3)`` true camera->world rotation, ``att_* (N, 3)`` true and IMU
     attitude; ``noise (N, 4)`` standard normals for x, y, z and yaw."""
     n = c.shape[0]
-    if not np.any(c[:, 2] - pc[:, 2] <= cp.tag_range):  # depth >= height for a downward camera: nobody in range
+    if not np.any(((pc - c) ** 2).sum(1) <= cp.tag_range ** 2):  # depth <= distance: nobody can be in range
         z = np.zeros(n)
         return TagMeas(np.zeros((n, 3)), z, np.zeros(n, dtype=bool), z)
     hs = 0.5 * tag_size

@@ -162,11 +162,20 @@ def _wp_velocity(mp: msm.MissionParams, p: np.ndarray, target: np.ndarray) -> np
     return v
 
 
+#: trajectory keys of ``LandingResult.traj`` (float (T_c, P, S, 3) unless noted)
+TRAJ_KEYS = ("p_vehicle", "p_pad", "r_est", "r_true", "v_sp", "att", "z_vision", "z_tag")
+
+
 def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str, int]],
              theta: np.ndarray | None = None, record: bool = False, estimate: str | None = None,
-             draws: Draws | None = None) -> LandingResult:
+             draws: Draws | None = None, backend: str = "fast") -> LandingResult:
     """Run P x S landings. ``controller`` 'pid' (P = 1) or 'fuzzy' (``theta (P, N_THETA)``, default: the
-    config's hand-tuned FLC). ``estimate`` overrides the controller's 'raw' / 'filter' error source."""
+    config's hand-tuned FLC). ``estimate`` overrides the controller's 'raw' / 'filter' error source.
+
+    ``backend``: 'fast' (the fused numba kernel, ``gfstool.landing.kernel``) or 'numpy' (the lockstep array
+    reference). Both give the same results to rounding (tests/test_landing_fast.py)."""
+    if backend not in ("fast", "numpy"):
+        raise SimulationError(f"backend must be 'fast' or 'numpy', got {backend!r}")
     if controller not in ("pid", "fuzzy"):
         raise SimulationError(f"controller must be 'pid' or 'fuzzy', got {controller!r}")
     scenarios = list(scenarios)
@@ -187,6 +196,9 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
         est = estimate or cfg.pid.estimate
     if est not in ("raw", "filter"):
         raise SimulationError(f"estimate must be 'raw' or 'filter', got {est!r}")
+    if backend == "fast":
+        return _simulate_fast(cfg, controller, scenarios, dr, P, flc_p if controller == "fuzzy" else None,
+                              gains if controller == "pid" else None, est, record)
     N = P * S
     si = np.tile(np.arange(S), P)
     vp, mp, cp, pp = cfg.vehicle, cfg.mission, cfg.camera, cfg.pad
@@ -230,13 +242,14 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
     mode_log = np.full((n_ctrl, N), msm.FAILED, dtype=np.int8)
     t_ctrl = np.arange(n_ctrl) * dtc
     if record:
-        keys3 = ("p_vehicle", "p_pad", "r_est", "r_true", "v_sp")
-        traj = {k: np.full((n_ctrl, N, 3), np.nan) for k in keys3}
+        traj = {k: np.full((n_ctrl, N, 3), np.nan) for k in TRAJ_KEYS}
         traj.update({k: np.zeros((n_ctrl, N), dtype=bool) for k in ("vision", "tag")})
         traj["cov"] = np.full((n_ctrl, N), np.nan)
-        traj["att"] = np.full((n_ctrl, N, 3), np.nan)
+        logged_final = np.zeros(N, dtype=bool)
     vis_ok = np.zeros(N, dtype=bool)
     tag_ok = np.zeros(N, dtype=bool)
+    vis_r = np.zeros((N, 3))
+    tag_r = np.zeros((N, 3))
 
     def land(mask: np.ndarray, t: float, drop: np.ndarray) -> None:
         nonlocal ms
@@ -265,6 +278,7 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
                                      dr.cam_drop[si, j], cfg.imu.att_noise)
             tag = cam.tag_measure(cp, pp.tag_size, x.p, M, att, imu.att, pad.p, pad.heading, dr.tag_noise[si, j])
             vis_ok, tag_ok = vis.valid & ~done, tag.valid & ~done
+            vis_r, tag_r = vis.r, tag.r
             fs = kf.update(fs, tag.r, tag.sigma, tag_ok, cfg.filter)
             fs = kf.update(fs, vis.r, vis.sigma, vis_ok, cfg.filter)
             got = vis_ok | tag_ok
@@ -330,9 +344,6 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
                 v_sp = np.where(flying[:, None], u[:, :3], v_sp)
                 r_sp = np.where(flying, u[:, 3], r_sp)
                 effort += np.where(flying, (u[:, :3] ** 2).sum(1) * dtc, 0.0)
-                lost_now = flying & (t - last_meas > cfg.loss_gap)
-                losses += lost_now & ~was_lost
-                was_lost = lost_now
                 h_est = height if est == "filter" else raw_e[:, 2]
                 cut = (mode == msm.LAND) & (h_est <= mp.cutoff) & ~done
                 if np.any(cut):
@@ -340,21 +351,28 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
                     vz = x.v[:, 2] - pad.v[:, 2]
                     drop = (vz + np.sqrt(vz * vz + 2 * G * h_gear)) / G
                     land(cut, t, drop)
+            lost_now = flying & (t - last_meas > cfg.loss_gap)  # per run: reset whenever not flying
+            losses += lost_now & ~was_lost
+            was_lost = lost_now
             failed = (ms.mode == msm.FAILED) & ~done
             done |= failed
             mode_log[kc] = ms.mode
-            if record:
-                live = ~done | failed | (ms.mode == msm.LANDED)
-                traj["p_vehicle"][kc] = x.p
-                traj["p_pad"][kc] = pad.p
-                traj["r_est"][kc] = np.where(fs.init[:, None], fs.x[:, :3], np.nan)
-                traj["r_true"][kc] = pad.p - x.p
-                traj["v_sp"][kc] = v_sp
-                traj["vision"][kc] = vis_ok
-                traj["tag"][kc] = tag_ok
-                traj["cov"][kc] = np.where(fs.init, cov, np.nan)
-                traj["att"][kc] = att
-                del live
+            if record:  # rows up to and including each run's terminal row (NaN / False afterwards)
+                lv = ~logged_final
+                lv3 = lv[:, None]
+                nan3 = np.full((N, 3), np.nan)
+                traj["p_vehicle"][kc] = np.where(lv3, x.p, nan3)
+                traj["p_pad"][kc] = np.where(lv3, pad.p, nan3)
+                traj["r_est"][kc] = np.where(lv3 & fs.init[:, None], fs.x[:, :3], nan3)
+                traj["r_true"][kc] = np.where(lv3, pad.p - x.p, nan3)
+                traj["v_sp"][kc] = np.where(lv3, v_sp, nan3)
+                traj["att"][kc] = np.where(lv3, att, nan3)
+                traj["z_vision"][kc] = np.where(lv3 & vis_ok[:, None], vis_r, nan3)
+                traj["z_tag"][kc] = np.where(lv3 & tag_ok[:, None], tag_r, nan3)
+                traj["vision"][kc] = vis_ok & lv
+                traj["tag"][kc] = tag_ok & lv
+                traj["cov"][kc] = np.where(lv & fs.init, cov, np.nan)
+                logged_final |= done
             kc += 1
             if np.all(done):
                 break
@@ -382,6 +400,65 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
     if record:
         out_traj = {k: v[:kc].reshape((kc, P, S) + v.shape[2:]) for k, v in traj.items()}
     return LandingResult(metrics, mode_log[:kc].reshape(kc, P, S), t_ctrl[:kc], scenarios, out_traj)
+
+
+def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Draws, P: int, flc_p, gains,
+                   est: str, record: bool) -> LandingResult:
+    """The fused numba kernel (``gfstool.landing.kernel``) on the same draws as the numpy path."""
+    from gfstool.fis.membership import trapezoid
+    from gfstool.landing import kernel
+    from gfstool.landing.controllers import RULE_TABLE
+
+    S = len(scenarios)
+    N = P * S
+    T = n_ticks(cfg)
+    n_ctrl = (T - 1) // cfg.control_every + 1
+    cv = kernel.pack_config(cfg, controller, float(dr.motion.seg_dt))
+    ints = np.array([T, cfg.camera_every, cfg.control_every, 1 if est == "filter" else 0,
+                     1 if controller == "fuzzy" else 0, 1 if record else 0], dtype=np.int64)
+    ygrid = np.linspace(-1.0, 1.0, 201)
+    if controller == "fuzzy":
+        sc, emf, dmf, umf = (np.ascontiguousarray(a, dtype=float) for a in flc_p)
+        um = umf[..., None, :]  # (P, 4, 5, 1, 3)
+        uo = np.ascontiguousarray(trapezoid(ygrid, um[..., 0], um[..., 1], um[..., 1], um[..., 2]))
+        gains = np.zeros((S, 4, 3))
+    else:
+        sc = np.zeros((1, 4, 3))
+        emf = dmf = np.zeros((1, 4, 5, 3))
+        uo = np.zeros((1, 4, 5, ygrid.size))
+        gains = np.ascontiguousarray(gains, dtype=float)
+    out_f = np.zeros((N, 3))
+    out_i = np.zeros((N, 6), dtype=np.int64)
+    mode_log = np.zeros((n_ctrl, N), dtype=np.int8)
+    if record:
+        rec = np.full((9, n_ctrl, N, 3), np.nan)
+        rec_b = np.zeros((2, n_ctrl, N), dtype=np.bool_)
+    else:
+        rec = np.zeros((9, 1, 1, 3))
+        rec_b = np.zeros((2, 1, 1), dtype=np.bool_)
+    c = np.ascontiguousarray
+    kernel.run_batch(N, S, cv, ints, c(dr.p0, dtype=float), c(dr.psi0, dtype=float), c(dr.gps, dtype=float),
+                     c(dr.motion.speed, dtype=float), c(dr.motion.heading0, dtype=float),
+                     c(dr.motion.yaw_rates, dtype=float), c(dr.wind), c(dr.imu_noise), c(dr.imu_bias),
+                     c(dr.cam_noise), c(dr.cam_drop), c(dr.tag_noise), gains, sc, emf, dmf, uo, ygrid,
+                     c(RULE_TABLE, dtype=np.int64), out_f, out_i, mode_log, rec, rec_b)
+    kc = int(out_i[:, 5].max())
+    shape = (P, S)
+    metrics = {
+        "success": out_i[:, 0].astype(bool).reshape(shape), "landed": out_i[:, 1].astype(bool).reshape(shape),
+        "offset": out_f[:, 0].reshape(shape), "time": out_f[:, 1].reshape(shape), "effort": out_f[:, 2].reshape(shape),
+        "track_losses": out_i[:, 2].reshape(shape), "aborts": out_i[:, 3].reshape(shape),
+        "final_mode": out_i[:, 4].reshape(shape),
+    }
+    traj = None
+    if record:
+        traj = {k: rec[i, :kc].reshape((kc, P, S, 3)) for i, k in enumerate(
+            ("p_vehicle", "p_pad", "r_est", "r_true", "v_sp", "att", "z_vision", "z_tag"))}
+        traj["cov"] = rec[8, :kc, :, 0].reshape(kc, P, S)
+        traj["vision"] = rec_b[0, :kc].reshape(kc, P, S)
+        traj["tag"] = rec_b[1, :kc].reshape(kc, P, S)
+    t_ctrl = np.arange(kc) * (cfg.dt * cfg.control_every)
+    return LandingResult(metrics, mode_log[:kc].reshape(kc, P, S), t_ctrl, list(scenarios), traj)
 
 
 def run_cost(cfg: LandingConfig, metrics: dict) -> np.ndarray:

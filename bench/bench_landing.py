@@ -1,0 +1,58 @@
+"""Landings per second: the numpy lockstep reference vs the fused numba kernel, side by side.
+
+    /work/venv/bin/python bench/bench_landing.py [--sizes 1,9,90] [--controllers pid,fuzzy]
+
+N runs = (kind, seed) scenarios over static / moving / uncertain; the kernel's compile time (first call, or
+numba's on-disk cache) is excluded by a warm-up call and reported separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from gfstool.landing.sim import LandingConfig, simulate
+
+
+def scen(n: int) -> list[tuple[str, int]]:
+    kinds = ("static", "moving", "uncertain")
+    return [(kinds[i % 3], 1000 + i) for i in range(n)]
+
+
+def timed(cfg, ctl, sc, backend, theta=None) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    res = simulate(cfg, ctl, sc, theta=theta, backend=backend)
+    dt = time.perf_counter() - t0
+    flight = np.nanmean(np.where(res.metrics["landed"], res.metrics["time"], 90.0))
+    return dt, flight
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="1,9,90")
+    ap.add_argument("--controllers", default="pid,fuzzy")
+    ap.add_argument("--numpy-max", type=int, default=30, help="largest N run on the (slow) numpy path")
+    args = ap.parse_args()
+    cfg = LandingConfig()
+    t0 = time.perf_counter()
+    simulate(cfg, "fuzzy", scen(1), backend="fast")
+    simulate(cfg, "pid", scen(1), backend="fast")
+    print(f"kernel warm-up (compile or cache load): {time.perf_counter() - t0:.1f} s")
+    print(f"{'controller':>10} {'N':>5} {'flight s':>9} {'numpy s':>9} {'numpy/s':>9} {'fast s':>8} {'fast/s':>9} "
+          f"{'speed-up':>8}")
+    for ctl in args.controllers.split(","):
+        for n in (int(s) for s in args.sizes.split(",")):
+            sc = scen(n)
+            tf, flight = timed(cfg, ctl, sc, "fast")
+            if n <= args.numpy_max:
+                tn, _ = timed(cfg, ctl, sc, "numpy")
+                ns, nr, su = f"{tn:9.2f}", f"{n / tn:9.2f}", f"{tn / tf:7.0f}x"
+            else:
+                ns = nr = su = f"{'-':>9}"
+            print(f"{ctl:>10} {n:5d} {flight:9.1f} {ns} {nr} {tf:8.3f} {n / tf:9.1f} {su:>8}")
+
+
+if __name__ == "__main__":
+    main()
