@@ -44,7 +44,8 @@ def rl60(spec):
 def test_spec_loads(spec):
     assert list(spec.conditions) == ["approach", "degraded", "subsonic", "supersonic"]
     assert spec.conditions["approach"].tf.den == [230.6, 2508, 2161, 1406, 63.04, 32.01]
-    assert set(spec.controllers) == {"root_locus", "pid_bossert"}
+    assert set(spec.controllers) == {"root_locus", "pid_bossert", "pid_ga", "fuzzy_pid"}
+    assert spec.selected_cost == "original"
     assert costs_of(spec)["modified"].terms == (("Ts", 1.0), ("overshoot_frac", 3.0), ("Tr", 1.0), ("Tp", 1.0))
 
 
@@ -137,18 +138,18 @@ def test_pid_ga_problem(spec):
 
 
 def test_spec_errors(tmp_path, spec):
-    bad = default_spec_path().read_text().replace("cost: modified", "cost: nope")
+    bad = default_spec_path().read_text().replace("cost: original ", "cost: nope ")
     p = tmp_path / "f4.yaml"
     p.write_text(bad)
-    with pytest.raises(SpecError, match="pid_ga.cost"):
+    with pytest.raises(SpecError, match=r"f4.yaml:\d+: cost: unknown cost 'nope'"):
         load_f4(p)
     with pytest.raises(SpecError, match="unknown F-4 condition"):
         compile_f4(spec, conditions=["cruise"])
     with pytest.raises(SpecError, match="whole number"):
         compile_f4(spec, horizon=1.0001)
     p.write_text(default_spec_path().read_text().replace("k: 0.5", "k: 0.5\n    kp: 1"))
-    # (gfstool.spec.base currently keeps the union tag in the path: controllers.root_locus.gain.kp)
-    with pytest.raises(SpecError, match=r"f4.yaml:\d+: controllers\.root_locus(\.gain)?\.kp: Extra inputs"):
+    # the union tag (gain) is not part of the path
+    with pytest.raises(SpecError, match=r"f4.yaml:\d+: controllers\.root_locus\.kp: Extra inputs"):
         load_f4(p)
 
 
@@ -238,22 +239,60 @@ fuzzy_pid:
 """
 
 
-def test_fuzzy_pid_section_three_fis(tmp_path, spec):
+def _spec_file(tmp_path, edit):
+    """specs/f4.yaml loaded as data, edited by ``edit(data)``, written to a temporary file."""
+    import yaml
+
+    data = yaml.safe_load(default_spec_path().read_text())
+    edit(data)
     p = tmp_path / "f4.yaml"
-    p.write_text(default_spec_path().read_text() + _THREE_FIS_YAML)
-    sp = load_f4(p)
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def _three(data):
+    data.pop("genome")
+    data["fuzzy_pid"] = yaml_load(_THREE_FIS_YAML)["fuzzy_pid"]
+
+
+def yaml_load(text):
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def test_fuzzy_pid_section_three_fis(tmp_path, spec):
+    sp = load_f4(_spec_file(tmp_path, _three))
     case = compile_f4(sp, conditions=["degraded"], horizon=3.0)
     fuzzy = simulate(case, fuzzy_pid_controller(sp.fuzzy_pid, case), 1)
     fixed = simulate(case, named_controller(sp, "pid_bossert", case), 1)
     np.testing.assert_allclose(fuzzy.y, fixed.y, rtol=1e-9, atol=1e-12)
+    # the named fuzzy_pid controller uses the section too
+    named = simulate(case, named_controller(sp, "fuzzy_pid", case), 1)
+    np.testing.assert_array_equal(named.y, fuzzy.y)
 
 
 def test_fuzzy_pid_section_validation(tmp_path):
-    bad = default_spec_path().read_text() + _THREE_FIS_YAML.replace("arrangement: three", "arrangement: mimo")
-    p = tmp_path / "f4.yaml"
-    p.write_text(bad)
-    with pytest.raises(SpecError, match="fuzzy_pid: .*needs fis"):
-        load_f4(p)
+    def mimo_with_three(data):
+        _three(data)
+        data["fuzzy_pid"]["arrangement"] = "mimo"
+
+    with pytest.raises(SpecError, match="fuzzy_pid: fis_kp is not used by arrangement 'mimo'"):
+        load_f4(_spec_file(tmp_path, mimo_with_three))
+
+    def no_fis(data):
+        data.pop("genome")
+        data.pop("fis")
+
+    with pytest.raises(SpecError, match="fuzzy_pid: arrangement 'mimo' needs fis"):
+        load_f4(_spec_file(tmp_path, no_fis))
+
+    def genome_three(data):
+        _three(data)
+        data["genome"] = {"rules": True}
+
+    with pytest.raises(SpecError, match="genome: the genome applies to the mimo"):
+        load_f4(_spec_file(tmp_path, genome_three))
 
 
 def test_final_value_reference_setting(tmp_path):

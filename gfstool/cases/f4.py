@@ -33,9 +33,11 @@ from gfstool.errors import SimulationError, SpecError
 from gfstool.metrics.cost import CostSpec, WeightedCost, weighted_cost
 from gfstool.metrics.step import StepMetrics, step_metrics
 from gfstool.plants.linear import LinearPlant, LinearPlantSpec, compile_linear
-from gfstool.fis import FisParams, compile_fis
-from gfstool.spec.base import StrictModel, validate
+from gfstool.fis import CompiledFis, FisParams, compile_fis
+from gfstool.spec.base import StrictModel, field_error, validate
 from gfstool.spec.fis import FisSpec
+from gfstool.spec.ga import GaSpec
+from gfstool.spec.genome import GenomeSpec
 from gfstool.spec.yamlload import load_yaml
 
 # --------------------------------------------------------------------------------------------- spec
@@ -54,6 +56,7 @@ class F4Settings(StrictModel):
     reference: float = 1.0
     divergence_bound: float = Field(default=1000.0, gt=0)
     final_value: Literal["last", "reference"] = "last"
+    engine: Literal["auto", "numpy", "fast"] = "auto"
 
     @model_validator(mode="after")
     def _steps(self) -> F4Settings:
@@ -69,6 +72,7 @@ class GainControllerSpec(StrictModel):
 
     type: Literal["gain"]
     k: float
+    horizon: float | None = Field(default=None, gt=0)
     description: str = ""
 
 
@@ -82,20 +86,27 @@ class PidControllerSpec(StrictModel):
     n_filter: float | None = Field(default=None, gt=0)
     anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
     tracking_time: float | None = Field(default=None, gt=0)
+    horizon: float | None = Field(default=None, gt=0)
     description: str = ""
 
 
-ControllerSpec = Annotated[Union[GainControllerSpec, PidControllerSpec], Field(discriminator="type")]
-
-
 class PidGaSpec(StrictModel):
-    """PID gains as three genes ``(kp, ki, kd)`` tuned on ``cost`` over ``conditions``."""
+    """PID gains as three genes ``(kp, ki, kd)`` tuned by the GA on ``cost`` (default: the spec's ``cost``)
+    over ``conditions``. ``population``/``generations`` size the GA (the rest of its settings, and the seed
+    unless ``seed`` is given, come from the spec's ``ga:`` section). ``gains``: skip the GA and use these."""
 
+    type: Literal["pid_ga"] = "pid_ga"
     bounds: dict[Literal["kp", "ki", "kd"], tuple[float, float]] = {"kp": (0, 20), "ki": (0, 5), "kd": (0, 10)}
-    cost: str = "modified"
+    cost: str | None = None
     conditions: list[str] = ["approach"]
+    population: int = Field(default=20, ge=2)
+    generations: int = Field(default=50, ge=0)
+    seed: int | None = Field(default=None, ge=0)
+    gains: tuple[float, float, float] | None = None
     n_filter: float | None = Field(default=None, gt=0)
     anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
+    horizon: float | None = Field(default=None, gt=0)
+    description: str = ""
 
     @model_validator(mode="after")
     def _bounds(self) -> PidGaSpec:
@@ -107,9 +118,21 @@ class PidGaSpec(StrictModel):
         return self
 
 
+class FuzzyPidControllerSpec(StrictModel):
+    """The fuzzy PID of the ``fuzzy_pid:`` section (its FIS: the spec's own, a tuned one from ``--fis``)."""
+
+    type: Literal["fuzzy_pid"]
+    horizon: float | None = Field(default=None, gt=0)
+    description: str = ""
+
+
+ControllerSpec = Annotated[Union[GainControllerSpec, PidControllerSpec, PidGaSpec, FuzzyPidControllerSpec],
+                           Field(discriminator="type")]
+
+
 class FuzzyPidSpec(StrictModel):
     """Fuzzy gain scheduling. ``arrangement: mimo`` takes ``fis`` (3 inputs e, e_int, e_der -> 3 outputs Kp,
-    Ki, Kd); ``arrangement: three`` takes ``fis_kp`` (e -> Kp), ``fis_ki`` ((e, e_int) -> Ki) and ``fis_kd``
+    Ki, Kd; default: the spec's top-level ``fis:``, the GA template); ``arrangement: three`` takes ``fis_kp`` (e -> Kp), ``fis_ki`` ((e, e_int) -> Ki) and ``fis_kd``
     ((e, e_der) -> Kd). Signals enter as ``(v + in_offset) / in_scale``; outputs are scaled by ``out_scale``."""
 
     arrangement: Literal["mimo", "three"]
@@ -134,6 +157,8 @@ class FuzzyPidSpec(StrictModel):
                     raise ValueError(f"{key} is not used by arrangement {self.arrangement!r}")
                 continue
             if f is None:
+                if key == "fis":
+                    continue  # the spec's top-level fis: (checked by F4Spec)
                 raise ValueError(f"arrangement {self.arrangement!r} needs {key}")
             n_in, n_out = need[key]
             if (len(f.inputs), len(f.outputs)) != (n_in, n_out):
@@ -142,26 +167,82 @@ class FuzzyPidSpec(StrictModel):
         return self
 
 
+class TrainSpec(StrictModel):
+    """What the fuzzy-PID GA (``gfstool tune``) simulates: the design condition(s) only, by default."""
+
+    conditions: list[str] = ["approach"]
+
+
+class SweepSpec(StrictModel):
+    """``simulate --sweep degradation=LO:HI:N``: plants with coefficients ``base + d (toward - base)``."""
+
+    base: str = "approach"
+    toward: str = "degraded"
+
+
 class F4Spec(StrictModel):
-    """The ``specs/f4.yaml`` document (the fuzzy-PID GA section is to come with ``gfstool.genome``)."""
+    """The ``specs/f4.yaml`` document: plants, named controllers and costs, and the fuzzy-PID GA sections
+    (``fis:`` template, ``genome:``, ``ga:``; ``cost:`` names the cost the GA minimizes)."""
 
     case: Literal["f4"]
+    name: str = ""
     description: str = ""
     settings: F4Settings = F4Settings()
     conditions: dict[str, LinearPlantSpec] = Field(min_length=1)
     controllers: dict[str, ControllerSpec] = {}
     costs: dict[str, CostSpec] = {}
-    pid_ga: PidGaSpec | None = None
+    cost: str | None = None
     fuzzy_pid: FuzzyPidSpec | None = None
+    fis: FisSpec | None = None
+    genome: GenomeSpec | None = None
+    ga: GaSpec | None = None
+    train: TrainSpec = TrainSpec()
+    sweep: SweepSpec = SweepSpec()
+
+    @property
+    def selected_cost(self) -> str:
+        """The cost the GAs minimize: ``cost:``, else ``original`` if defined, else the first."""
+        if self.cost is not None:
+            return self.cost
+        return "original" if "original" in self.costs else next(iter(self.costs))
+
+    def fuzzy_fis(self) -> FisSpec | None:
+        """The FIS of the mimo arrangement (``fuzzy_pid.fis`` or the top-level ``fis:``)."""
+        if self.fuzzy_pid is None or self.fuzzy_pid.arrangement != "mimo":
+            return None
+        return self.fuzzy_pid.fis if self.fuzzy_pid.fis is not None else self.fis
 
     @model_validator(mode="after")
     def _refs(self) -> F4Spec:
-        if self.pid_ga is not None:
-            if self.pid_ga.cost not in self.costs:
-                raise ValueError(f"pid_ga.cost {self.pid_ga.cost!r} is not one of costs: {sorted(self.costs)}")
-            for c in self.pid_ga.conditions:
-                if c not in self.conditions:
-                    raise ValueError(f"pid_ga.conditions: unknown condition {c!r}")
+        if self.cost is not None and self.cost not in self.costs:
+            raise field_error(("cost",), f"unknown cost {self.cost!r}; costs: {', '.join(self.costs) or '(none)'}")
+        for name, c in self.controllers.items():
+            if isinstance(c, PidGaSpec):
+                if c.cost is not None and c.cost not in self.costs:
+                    raise field_error(("controllers", name, "cost"),
+                                      f"unknown cost {c.cost!r}; costs: {', '.join(self.costs)}")
+                for i, cond in enumerate(c.conditions):
+                    if cond not in self.conditions:
+                        raise field_error(("controllers", name, "conditions", i), f"unknown condition {cond!r}")
+            if isinstance(c, FuzzyPidControllerSpec) and self.fuzzy_pid is None:
+                raise field_error(("controllers", name), "a fuzzy_pid controller needs the fuzzy_pid: section")
+        fz = self.fuzzy_pid
+        if fz is not None and fz.arrangement == "mimo":
+            f = self.fuzzy_fis()
+            if f is None:
+                raise field_error(("fuzzy_pid",), "arrangement 'mimo' needs fis (here or the top-level fis:)")
+            if (len(f.inputs), len(f.outputs)) != (3, 3):
+                raise field_error(("fis",), f"the mimo fuzzy PID needs 3 inputs (e, e_int, e_der) and 3 outputs "
+                                            f"(Kp, Ki, Kd), got {len(f.inputs)} and {len(f.outputs)}")
+        for i, cond in enumerate(self.train.conditions):
+            if cond not in self.conditions:
+                raise field_error(("train", "conditions", i), f"unknown condition {cond!r}")
+        for key in ("base", "toward"):
+            if getattr(self.sweep, key) not in self.conditions:
+                raise field_error(("sweep", key), f"unknown condition {getattr(self.sweep, key)!r}")
+        if self.genome is not None and (fz is None or fz.arrangement != "mimo"):
+            raise field_error(("genome",), "the genome applies to the mimo fuzzy PID (fuzzy_pid.arrangement: "
+                                           "mimo); write the three-FIS arrangement as one FIS with a rule list")
         return self
 
 
@@ -203,7 +284,16 @@ def compile_f4(spec: F4Spec, *, conditions: Sequence[str] | None = None, dt: flo
     for n in names:
         if n not in spec.conditions:
             raise SpecError(f"unknown F-4 condition {n!r}; known: {', '.join(spec.conditions)}")
-    plant = compile_linear({n: spec.conditions[n] for n in names}, dt)
+    return compile_plants(spec, {n: spec.conditions[n] for n in names}, dt=dt, horizon=horizon)
+
+
+def compile_plants(spec: F4Spec, plants: dict[str, LinearPlantSpec], *, dt: float | None = None,
+                   horizon: float | None = None) -> F4Case:
+    """Like ``compile_f4`` for plants that are not the spec's conditions (e.g. a degradation sweep)."""
+    st = spec.settings
+    dt = st.dt if dt is None else dt
+    horizon = st.horizon if horizon is None else horizon
+    plant = compile_linear(plants, dt)
     if not plant.strictly_proper:
         raise SimulationError("the closed loop needs strictly proper plants (D = 0): no algebraic loop")
     n_steps = int(round(horizon / dt))
@@ -240,10 +330,52 @@ class SimResult:
         return step_metrics(self.y, self.t, ref=self.reference, u=self.u, **kw)
 
 
-def simulate(case: F4Case, controller: Controller, P: int) -> SimResult:
-    """Run ``P`` individuals on every condition of ``case`` in lockstep."""
+def simulate(case: F4Case, controller: Controller, P: int, *, engine: str = "numpy") -> SimResult:
+    """Run ``P`` individuals on every condition of ``case`` in lockstep.
+
+    ``engine``: ``numpy`` (this module's loop, the reference), ``fast`` (the fused numba kernel; SimulationError
+    where it does not apply) or ``auto``.
+    """
+    if engine not in ("numpy", "fast", "auto"):
+        raise SimulationError(f"engine must be numpy, fast or auto, got {engine!r}")
+    if engine != "numpy":
+        res = simulate_fast(case, controller, P)
+        if res is not None:
+            return res
+        if engine == "fast":
+            raise SimulationError(f"the fast engine does not apply to this controller: {fast_unsupported(controller)}")
+    return _simulate_numpy(case, controller, P)[0]
+
+
+def simulate_gains(case: F4Case, controller: Controller, P: int, *, engine: str = "auto"
+                   ) -> tuple[SimResult, np.ndarray]:
+    """Like ``simulate`` and also the gains ``(P, S, T, 3)`` (Kp, Ki, Kd) the controller used at each step."""
+    if engine != "numpy" and fast_unsupported(controller) is None:
+        return _simulate_fused(case, controller, P, record_gains=True)
+    return _simulate_numpy(case, controller, P, record_gains=True)
+
+
+class _GainRecorder:
+    def __init__(self, fn):
+        self.fn, self.rows = fn, []
+
+    def __call__(self, e, e_int, e_der):
+        g = tuple(np.broadcast_to(np.asarray(v, dtype=float), np.shape(e)) for v in self.fn(e, e_int, e_der))
+        self.rows.append(np.stack(g, axis=-1))
+        return g
+
+
+def _simulate_numpy(case: F4Case, controller: Controller, P: int, record_gains: bool = False
+                    ) -> tuple[SimResult, np.ndarray | None]:
     plant = case.plant
     S, T = plant.n_conditions, case.t.shape[0]
+    rec = None
+    if record_gains:
+        if isinstance(controller, ScheduledPidController):
+            rec = _GainRecorder(controller.gains_fn)
+            controller = ScheduledPidController(rec, controller.cfg)
+        else:
+            kp, ki, kd = _fixed_gains(controller, (P, S))
     r = case.reference
     x = plant.initial_state(P)
     ys = np.empty((P, S, T))
@@ -270,7 +402,73 @@ def simulate(case: F4Case, controller: Controller, P: int) -> SimResult:
             us[..., k] = u
             u_prev = u
             x = np.einsum("snm,psm->psn", plant.Ad, x) + plant.Bd * u[..., None]
-    return SimResult(plant.names, case.t, ys, us, div, limited / T, r, case.final_value)
+    res = SimResult(plant.names, case.t, ys, us, div, limited / T, r, case.final_value)
+    gains = None
+    if record_gains:
+        if rec is not None:
+            gains = np.stack(rec.rows, axis=2)
+        else:
+            gains = np.broadcast_to(np.stack([kp, ki, kd], axis=-1)[:, :, None, :], (P, S, T, 3))
+    return res, gains
+
+
+def _fixed_gains(controller: Controller, shape: tuple[int, int]):
+    if isinstance(controller, GainController):
+        return as_ps(controller.k, shape), np.zeros(shape), np.zeros(shape)
+    if isinstance(controller, PidController):
+        return tuple(as_ps(g, shape) for g in (controller.kp, controller.ki, controller.kd))
+    raise SimulationError(f"not a fixed-gain controller: {type(controller).__name__}")
+
+
+def fast_unsupported(controller: Controller) -> str | None:
+    """Why the fused kernel cannot run ``controller`` (None when it can)."""
+    from gfstool.controllers.fused import fis_unsupported
+
+    if isinstance(controller, GainController):
+        return None
+    if isinstance(controller, (PidController, ScheduledPidController)):
+        if controller.cfg.anti_windup == "backcalc":
+            return "back-calculation anti-windup"
+        if isinstance(controller, PidController):
+            return None
+        g = controller.gains_fn
+        if not isinstance(g, FuzzyGains):
+            return "a gains function that is not a FuzzyGains"
+        if len(g.blocks) != 1:
+            return "several FISs (write the three-FIS arrangement as one FIS with a rule list)"
+        return fis_unsupported(g.blocks[0].fis)
+    return f"controller type {type(controller).__name__}"
+
+
+def simulate_fast(case: F4Case, controller: Controller, P: int) -> SimResult | None:
+    """The fused-kernel simulation, or None when the controller is not covered (see ``fast_unsupported``)."""
+    if fast_unsupported(controller) is not None:
+        return None
+    return _simulate_fused(case, controller, P)[0]
+
+
+def _simulate_fused(case: F4Case, controller: Controller, P: int, record_gains: bool = False
+                    ) -> tuple[SimResult, np.ndarray | None]:
+    from gfstool.controllers.fused import run_loop
+
+    plant = case.plant
+    S, T = plant.n_conditions, case.t.shape[0]
+    if isinstance(controller, GainController):
+        cfg = PidConfig(case.dt, None, "none", None, np.asarray(plant.u_lo), np.asarray(plant.u_hi))
+    else:
+        cfg = controller.cfg  # type: ignore[union-attr]
+    if isinstance(controller, ScheduledPidController):
+        g: FuzzyGains = controller.gains_fn  # type: ignore[assignment]
+        b = g.blocks[0]
+        out = run_loop(plant, T, case.reference, case.divergence_bound, cfg, fis=b.fis, params=b.params,
+                       in_sig=b.inputs, out_gain=b.outputs, in_offset=g.in_offset, in_scale=g.in_scale,
+                       out_scale=g.out_scale, P=P, record_gains=record_gains)
+    else:
+        gains = np.stack(_fixed_gains(controller, (P, S)), axis=-1)
+        out = run_loop(plant, T, case.reference, case.divergence_bound, cfg, gains=gains,
+                       record_gains=record_gains)
+    ys, us, div, lim, grec = out
+    return SimResult(plant.names, case.t, ys, us, div, lim, case.reference, case.final_value), grec
 
 
 # ------------------------------------------------------------------------------------- controllers
@@ -283,25 +481,46 @@ def pid_config(case: F4Case, *, n_filter: float | None = None, anti_windup: str 
                      np.asarray(case.plant.u_lo), np.asarray(case.plant.u_hi))
 
 
-def named_controller(spec: F4Spec, name: str, case: F4Case) -> Controller:
-    """One of ``spec.controllers`` bound to the case's step and limits."""
+def named_controller(spec: F4Spec, name: str, case: F4Case, *, gains: Sequence[float] | None = None,
+                     fis_params: FisParams | None = None) -> Controller:
+    """One of ``spec.controllers`` bound to the case's step and limits.
+
+    A ``pid_ga`` controller needs its tuned ``gains`` (``tune_pid_ga``) unless the spec fixes them; a
+    ``fuzzy_pid`` one uses ``fis_params`` (None: the spec's own FIS).
+    """
     if name not in spec.controllers:
         raise SpecError(f"unknown controller {name!r}; known: {', '.join(spec.controllers)}")
     c = spec.controllers[name]
     if isinstance(c, GainControllerSpec):
         return GainController(c.k)
-    return PidController(c.kp, c.ki, c.kd, pid_config(case, n_filter=c.n_filter, anti_windup=c.anti_windup,
-                                                      tracking_time=c.tracking_time))
+    if isinstance(c, PidControllerSpec):
+        return PidController(c.kp, c.ki, c.kd, pid_config(case, n_filter=c.n_filter, anti_windup=c.anti_windup,
+                                                          tracking_time=c.tracking_time))
+    if isinstance(c, PidGaSpec):
+        g = gains if gains is not None else c.gains
+        if g is None:
+            raise SpecError(f"controller {name!r} (pid_ga) has no gains: tune them first (tune_pid_ga)")
+        return PidController(float(g[0]), float(g[1]), float(g[2]),
+                             pid_config(case, n_filter=c.n_filter, anti_windup=c.anti_windup))
+    if spec.fuzzy_pid is None:  # unreachable after validation
+        raise SpecError(f"controller {name!r} needs the fuzzy_pid: section")
+    return fuzzy_pid_controller(spec.fuzzy_pid, case, fis_params, fis=spec.fuzzy_fis())
 
 
 def fuzzy_pid_controller(fz: FuzzyPidSpec, case: F4Case,
-                         params: FisParams | Sequence[FisParams | None] | None = None) -> ScheduledPidController:
+                         params: FisParams | Sequence[FisParams | None] | None = None, *,
+                         fis: FisSpec | CompiledFis | None = None) -> ScheduledPidController:
     """The FIS-backed gain-scheduled PID of ``fz``. ``params``: one ``FisParams`` (mimo) or three (kp, ki, kd),
-    each with ``P`` individuals or 1; None uses the spec's own FIS parameters."""
+    each with ``P`` individuals or 1; None uses the spec's own FIS parameters. ``fis``: the mimo FIS when
+    ``fz.fis`` is not given (the spec's top-level ``fis:``), or a compiled structure for ``params``."""
     if fz.arrangement == "mimo":
         if params is not None and not isinstance(params, FisParams):
             raise SimulationError("the mimo arrangement takes one FisParams")
-        blocks = mimo_arrangement(compile_fis(fz.fis), params)  # type: ignore[arg-type]
+        f = fis if fis is not None else fz.fis
+        if f is None:
+            raise SimulationError("the mimo arrangement needs a FIS")
+        compiled = f if isinstance(f, CompiledFis) else compile_fis(f)
+        blocks = mimo_arrangement(compiled, params)  # type: ignore[arg-type]
     else:
         ps = (None, None, None) if params is None else tuple(params)  # type: ignore[arg-type]
         blocks = three_fis_arrangement(compile_fis(fz.fis_kp), compile_fis(fz.fis_ki),  # type: ignore[arg-type]
@@ -353,7 +572,7 @@ def closed_loop_radius(case: F4Case, kp, ki, kd, cfg: PidConfig) -> np.ndarray:
 
 
 def pid_evaluator(case: F4Case, cost: WeightedCost, *, n_filter: float | None = None,
-                  anti_windup: str = "clamp") -> Callable[[np.ndarray], np.ndarray]:
+                  anti_windup: str = "clamp", engine: str = "auto") -> Callable[[np.ndarray], np.ndarray]:
     """``evaluate(gains (P, 3)) -> cost (P,)``: PID gains ``(kp, ki, kd)`` as genes (the ``pid_ga`` path).
 
     Fixed-gain loops that are unstable by their closed-loop spectral radius (> 1 + 1e-9, exact for plants
@@ -366,7 +585,7 @@ def pid_evaluator(case: F4Case, cost: WeightedCost, *, n_filter: float | None = 
         g = np.asarray(gains, dtype=float)
         if g.ndim != 2 or g.shape[1] != 3:
             raise SimulationError(f"PID genes must be (P, 3), got {g.shape}")
-        res = simulate(case, PidController(g[:, 0], g[:, 1], g[:, 2], cfg), g.shape[0])
+        res = simulate(case, PidController(g[:, 0], g[:, 1], g[:, 2], cfg), g.shape[0], engine=engine)
         m = res.metrics()
         if not case.plant.limited:
             unstable = closed_loop_radius(case, g[:, 0], g[:, 1], g[:, 2], cfg) > 1 + 1e-9
@@ -376,19 +595,51 @@ def pid_evaluator(case: F4Case, cost: WeightedCost, *, n_filter: float | None = 
     return evaluate
 
 
-def pid_ga_problem(spec: F4Spec) -> tuple[Any, Callable[[np.ndarray], np.ndarray]]:
-    """``(GeneSpace, evaluate)`` for ``spec.pid_ga``; the GA wiring is left to the caller."""
+def pid_ga_problem(spec: F4Spec, name: str = "pid_ga", *, engine: str | None = None
+                   ) -> tuple[Any, Callable[[np.ndarray], np.ndarray]]:
+    """``(GeneSpace, evaluate)`` for the ``pid_ga`` controller ``name``; the GA wiring is left to the caller."""
     from gfstool.ga.space import GeneSpace
 
-    if spec.pid_ga is None:
-        raise SpecError("the spec has no pid_ga section")
-    ga = spec.pid_ga
-    case = compile_f4(spec, conditions=ga.conditions)
-    lo = [ga.bounds[k][0] for k in ("kp", "ki", "kd")]
-    hi = [ga.bounds[k][1] for k in ("kp", "ki", "kd")]
+    c = spec.controllers.get(name)
+    if not isinstance(c, PidGaSpec):
+        raise SpecError(f"the spec has no pid_ga controller {name!r}")
+    case = compile_f4(spec, conditions=c.conditions)
+    lo = [c.bounds[k][0] for k in ("kp", "ki", "kd")]
+    hi = [c.bounds[k][1] for k in ("kp", "ki", "kd")]
     space = GeneSpace(np.array(lo), np.array(hi), names=("kp", "ki", "kd"))
-    cost = costs_of(spec)[ga.cost]
-    return space, pid_evaluator(case, cost, n_filter=ga.n_filter, anti_windup=ga.anti_windup)
+    cost = costs_of(spec)[c.cost or spec.selected_cost]
+    return space, pid_evaluator(case, cost, n_filter=c.n_filter, anti_windup=c.anti_windup,
+                                engine=engine or spec.settings.engine)
+
+
+def tune_pid_ga(spec: F4Spec, name: str = "pid_ga", *, seed: int | None = None) -> tuple[np.ndarray, float, Any]:
+    """Tune the ``pid_ga`` controller ``name`` with the GA: ``(gains (3,), best cost, GeneticAlgorithm)``.
+
+    The GA's settings are the spec's ``ga:`` section (seed included, unless ``seed`` or the controller's
+    ``seed`` is given) with the controller's ``population`` and ``generations``; the cost is the controller's
+    ``cost`` or the spec's ``cost``. Fixed ``gains`` in the spec are returned as they are.
+    """
+    from gfstool.ga.engine import GeneticAlgorithm
+
+    c = spec.controllers.get(name)
+    if not isinstance(c, PidGaSpec):
+        raise SpecError(f"the spec has no pid_ga controller {name!r}")
+    space, evaluate = pid_ga_problem(spec, name)
+    if c.gains is not None:
+        g = np.asarray(c.gains, dtype=float)
+        return g, float(evaluate(g[None])[0]), None
+    base = spec.ga.model_dump() if spec.ga is not None else {}
+    base.pop("composition", None)
+    base["population"] = c.population
+    base.setdefault("termination", {})
+    base["termination"] = dict(base["termination"], generations=c.generations)
+    s = seed if seed is not None else (c.seed if c.seed is not None else base.get("seed", 1))
+    base["seed"] = s
+    ga = GeneticAlgorithm(space, GaSpec.model_validate(base))
+    ga.run(evaluate)
+    if ga.best_x is None:
+        raise SimulationError(f"{name}: every PID the GA tried failed (unstable or never settled)")
+    return np.asarray(ga.best_x, dtype=float), float(ga.best_cost), ga
 
 
 def metrics_table(result: SimResult, p: int = 0) -> dict[str, dict[str, float]]:
@@ -406,7 +657,8 @@ def default_spec_path() -> Path:
 
 
 __all__ = [
-    "F4Case", "F4Settings", "F4Spec", "SimResult", "closed_loop_radius", "compile_f4", "costs_of",
-    "default_spec_path", "evaluate_cost", "fuzzy_pid_controller", "load_f4", "metrics_table", "named_controller", "pid_config",
-    "pid_evaluator", "pid_ga_problem", "simulate",
+    "F4Case", "F4Settings", "F4Spec", "SimResult", "closed_loop_radius", "compile_f4", "compile_plants", "costs_of",
+    "default_spec_path", "evaluate_cost", "fast_unsupported", "fuzzy_pid_controller", "load_f4", "metrics_table",
+    "named_controller", "pid_config", "pid_evaluator", "pid_ga_problem", "simulate", "simulate_fast",
+    "simulate_gains", "tune_pid_ga",
 ]

@@ -225,3 +225,26 @@ def continuous_poles(spec: LinearPlantSpec) -> np.ndarray:
     """Poles of the continuous model, sorted by real part (largest first)."""
     p = np.asarray(spec.continuous().poles())
     return p[np.argsort(-p.real, kind="stable")]
+
+
+def interpolate_tf(base: LinearPlantSpec, toward: LinearPlantSpec, d: float, description: str = "") -> LinearPlantSpec:
+    """The plant whose transfer-function coefficients are ``base + d (toward - base)``.
+
+    For the F-4 conditions this is linear in the stability derivatives: C_m_alpha and C_m_q enter only the
+    pitching-moment row of the longitudinal equations, and a determinant is linear in any one row, so every
+    numerator and denominator coefficient is affine in them. ``d = 1`` is ``toward`` (the 50 % degraded
+    case), ``d = 2`` is 100 % less C_m_alpha and C_m_q, ``d < 0`` is a stiffer aircraft. Both plants must be
+    ``tf`` plants with coefficient lists of equal lengths (pad with leading zeros otherwise).
+    """
+    if base.tf is None or toward.tf is None:
+        raise SpecError("interpolation needs two tf plants")
+    out = {}
+    for key in ("num", "den"):
+        a = np.asarray(getattr(base.tf, key), dtype=float)
+        b = np.asarray(getattr(toward.tf, key), dtype=float)
+        n = max(a.size, b.size)
+        a = np.concatenate([np.zeros(n - a.size), a])
+        b = np.concatenate([np.zeros(n - b.size), b])
+        out[key] = [float(v) for v in a + float(d) * (b - a)]
+    return LinearPlantSpec(type="linear", description=description, tf=TfSpec(**out),
+                           saturation=base.saturation, rate_limit=base.rate_limit)

@@ -43,19 +43,51 @@ def field_error(path: tuple[Any, ...], msg: str) -> ValueError:
     return ValueError(f"@@{json.dumps(list(path))}@@ {msg}")
 
 
-def _data_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
-    # pydantic inserts discriminator tags and 'function-after' markers into loc; drop them so the
-    # path matches the YAML data.
-    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function-"))))
+_MISSING = object()
+
+
+def _data_loc(loc: tuple[Any, ...], data: Any = _MISSING) -> tuple[Any, ...]:
+    """The error location as a path into the data: pydantic inserts union tags (discriminator values such as
+    ``gain``, callable tags such as ``[grid]``, member names of plain unions) and ``function-after`` markers
+    into ``loc``; drop them. With ``data`` (the validated input) a part that is not a key of the mapping it
+    would index is a tag (unless it is the last part: a missing field); without it, the markers alone."""
+    out: list[Any] = []
+    node = data
+    for i, p in enumerate(loc):
+        if isinstance(p, str) and ("[" in p or p.startswith("function-")):
+            continue
+        if node is _MISSING:
+            out.append(p)
+            continue
+        if isinstance(node, dict):
+            if p in node:
+                node = node[p]
+                out.append(p)
+            elif i == len(loc) - 1:
+                out.append(p)
+                node = _MISSING
+            # else: a union tag, not a key of the data
+            continue
+        if isinstance(node, (list, tuple)) and isinstance(p, int) and -len(node) <= p < len(node):
+            node = node[p]
+            out.append(p)
+            continue
+        if isinstance(p, str) and not isinstance(node, (list, tuple)):
+            continue  # a scalar has no keys: a plain union's member name (e.g. 'float')
+        out.append(p)
+        node = _MISSING
+    return tuple(out)
 
 
 def validation_error_to_spec_error(
-    exc: ValidationError, lines: LineMap | None, prefix: tuple[Any, ...] = ()
+    exc: ValidationError, lines: LineMap | None, prefix: tuple[Any, ...] = (), data: Any = _MISSING
 ) -> SpecError:
-    """One SpecError whose message has one ``file:line: path: msg`` line per pydantic error."""
+    """One SpecError whose message has one ``file:line: path: msg`` line per pydantic error.
+
+    ``data``: the input that was validated, so that union tags can be told from keys (see ``_data_loc``)."""
     msgs = []
     for err in exc.errors(include_url=False):
-        loc = prefix + _data_loc(tuple(err["loc"]))
+        loc = prefix + _data_loc(tuple(err["loc"]), data)
         msg = err["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
@@ -73,4 +105,4 @@ def validate(model: type[M], data: Any, lines: LineMap | None = None, prefix: tu
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise validation_error_to_spec_error(exc, lines, prefix) from None
+        raise validation_error_to_spec_error(exc, lines, prefix, data) from None
