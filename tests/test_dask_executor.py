@@ -73,6 +73,15 @@ def test_map_chunks_equals_serial(cluster):
         np.testing.assert_array_equal(ex.map_chunks(_rows_fn, X), SerialExecutor().map_chunks(_rows_fn, X))
 
 
+def test_workers_with_another_gfstool_version_are_refused(cluster, monkeypatch):
+    import gfstool
+
+    monkeypatch.setattr(gfstool, "__version__", "0.0.0-client")
+    with DaskExecutor(cluster) as ex:
+        with pytest.raises(SimulationError, match=r"runs gfstool \S+, this client 0.0.0-client"):
+            ex.map_chunks(_rows_fn, np.ones((4, 2)))
+
+
 def _raise_once(X):  # fails on the first try on each worker process, succeeds on the retry
     import builtins
 
