@@ -197,6 +197,10 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
     assert f"cannot reach the dask scheduler at {addr}" in r.stderr and "Traceback" not in r.stderr
     assert r.stderr.count("\n") == 1, r.stderr
     assert (old / "best.fis").read_text() == before, "--force must not delete the old run before connecting"
+    with pytest.raises(SpecError, match="invalid dask scheduler address 'http://h:1'.*expected tcp://HOST:PORT"):
+        DaskExecutor("http://h:1")
+    with pytest.raises(SpecError, match="missing port"):
+        make_executor("dask", None, "nohost")
 
 
 def test_ctrl_c_on_the_dask_executor_saves_and_is_quiet(cluster, tmp_path):

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.errors import GfsError, SimulationError
+from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga.executor import EvalFn, Result, _check, _concat, split_rows
 
 INSTALL_HINT = "pip install 'gfstool[dask]'"
@@ -66,6 +66,12 @@ class DaskExecutor:
             self.client = target
         else:
             name = target if isinstance(target, str) else getattr(target, "scheduler_address", repr(target))
+            if isinstance(target, str):
+                try:
+                    distributed.comm.get_address_host_port(target)
+                except ValueError as exc:
+                    raise SpecError(f"invalid dask scheduler address {target!r}: {exc}; expected "
+                                    "tcp://HOST:PORT") from None
             try:
                 kw = {} if timeout is None else {"timeout": timeout}
                 self.client = distributed.Client(target, set_as_default=False, **kw)
