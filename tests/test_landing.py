@@ -263,7 +263,7 @@ def test_spec_file_matches_defaults_and_rejects_unknown_keys(tmp_path):
     from gfstool.landing.spec import load_landing
 
     root = Path(__file__).resolve().parents[1]
-    cfg = load_landing(root / "specs" / "landing.yaml")
+    cfg = load_landing(root / "specs" / "landing.yaml", key="landing")
     ref = LandingConfig()
     for part in ("vehicle", "pad", "camera", "imu", "filter", "mission", "pid", "cost"):
         assert getattr(cfg, part) == getattr(ref, part), part
