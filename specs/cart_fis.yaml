@@ -6,7 +6,7 @@ fis:
   name: cart
   inputs:
     - name: x2
-      range: [0, 100.1]
+      range: [0, 101]   # wider than VeryClose (99.9, 100, 100.1) so a GA-widened VeryClose is never clipped
       terms:
         - {name: Far, trap: [0, 0, 49.8, 50.1]}
         - {name: Close, trap: [49.8, 50.1, 99.9, 100]}

@@ -129,8 +129,8 @@ def test_cart_decode_follows_the_printed_formulas(data):
     z, o = np.zeros(5), np.ones(5)
     np.testing.assert_allclose(p.in_params[:, 0], np.stack([z, z, c - i1, c + i1], 1))
     np.testing.assert_allclose(p.in_params[:, 1], np.stack([c - i1, c + i1, 99.9 * o, 100 * o], 1))
-    # VeryClose's right foot 100 + iTriBase1 is clipped into the universe [0, 100.1]
-    np.testing.assert_allclose(p.in_params[:, 2, :3], np.stack([100 - tb1, 100 * o, np.minimum(100 + tb1, 100.1)], 1))
+    # VeryClose's right foot 100 + iTriBase1 stays inside the universe [0, 101] (clipped only beyond it)
+    np.testing.assert_allclose(p.in_params[:, 2, :3], np.stack([100 - tb1, 100 * o, np.minimum(100 + tb1, 101)], 1))
     np.testing.assert_allclose(p.in_params[:, 3], np.stack([-6 * o, -6 * o, -i2, z], 1))
     np.testing.assert_allclose(p.in_params[:, 4, :3], np.stack([-tb2, z, tb2], 1))
     np.testing.assert_allclose(p.in_params[:, 5], np.stack([z, i2, 6 * o, 6 * o], 1))
@@ -280,7 +280,7 @@ def test_free_rules_scales_layout_and_initial():
     assert names[-2:] == ("e", "u")
     x2 = [i for i, n in enumerate(names) if n.startswith("x2.")]
     np.testing.assert_array_equal(g.space.lower[x2], 0)
-    np.testing.assert_array_equal(g.space.upper[x2], 100.1)
+    np.testing.assert_array_equal(g.space.upper[x2], 101)
     # initial genes: the spec's own points, rule base and unit scales
     x0 = g.initial_genes()[0]
     assert g.initial_error == 0
