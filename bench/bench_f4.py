@@ -1,0 +1,76 @@
+"""F-4 fuzzy-PID tune speed: the numpy-FIS lockstep loop against the fused numba kernel.
+
+    /work/venv/bin/python bench/bench_f4.py [--population 20] [--generations 50] [--numpy-generations 2]
+
+Prints, side by side, one generation's evaluation time on the approach condition (15 s horizon, dt 0.003 s)
+for both engines, then a whole tune of population x generations through ``gfstool.tune.run_tune`` on the
+fast path (the numpy tune is extrapolated from --numpy-generations whole generations, or run in full with
+--full-numpy). Numba compilation is warmed up first and reported separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import numpy as np
+
+from gfstool.cases.f4 import default_spec_path
+from gfstool.experiment import load_experiment
+from gfstool.tune import run_tune
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--population", type=int, default=20)
+    ap.add_argument("--generations", type=int, default=50)
+    ap.add_argument("--numpy-generations", type=int, default=2)
+    ap.add_argument("--full-numpy", action="store_true")
+    ap.add_argument("--seed", type=int, default=3)
+    a = ap.parse_args()
+    P, G = a.population, a.generations
+
+    def exp_for(engine: str):
+        return load_experiment(str(default_spec_path()), [f"settings.engine={engine}"])
+
+    case = exp_for("fast").load_case()
+    prob = case.problem()
+    X = prob.repair(prob.space.sample(np.random.default_rng(0), P))
+    t = time.perf_counter()
+    prob.evaluate(X[:1])
+    compile_s = time.perf_counter() - t
+    t = time.perf_counter()
+    c_fast = prob.evaluate(X)["cost"]
+    fast_gen = time.perf_counter() - t
+    prob_np = exp_for("numpy").load_case().problem()
+    t = time.perf_counter()
+    c_np = prob_np.evaluate(X)["cost"]
+    np_gen = time.perf_counter() - t
+    same = np.array_equal(np.isfinite(c_np), np.isfinite(c_fast)) and np.allclose(
+        c_np[np.isfinite(c_np)], c_fast[np.isfinite(c_fast)], rtol=1e-9)
+
+    with tempfile.TemporaryDirectory() as d:
+        r = run_tune(exp_for("fast"), f"{d}/fast", seed=a.seed, generations=G, population=P)
+        fast_tune, fast_best = r.wall_s, r.best_cost
+        if a.full_numpy:
+            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=G, population=P)
+            np_tune, np_note = r2.wall_s, f"measured, best {r2.best_cost:.4g}"
+        else:
+            g = a.numpy_generations
+            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=g, population=P)
+            np_tune = r2.wall_s / (g + 1) * (G + 1)
+            np_note = f"extrapolated from {g + 1} evaluated generations"
+
+    print(f"F-4 fuzzy PID, approach, 15 s horizon, dt 0.003 s (5001 samples), {prob.genome.compiled.n_rules} rules, "
+          f"{prob.space.size} genes; numba compile/cache load {compile_s:.2f} s")
+    print(f"{'':34s} {'numpy FIS loop':>16s} {'fused kernel':>14s} {'speed-up':>9s}")
+    print(f"{'one generation of ' + str(P):34s} {np_gen:14.3f} s {fast_gen:12.3f} s {np_gen / fast_gen:8.0f}x")
+    print(f"{f'tune {P} x {G} (run_tune, seed {a.seed})':34s} {np_tune:14.1f} s {fast_tune:12.1f} s "
+          f"{np_tune / fast_tune:8.0f}x")
+    print(f"numpy tune: {np_note}; fast tune best cost {fast_best:.4g}; costs equal on both engines: {same}")
+    print(f"target: tune {P} x {G} under 30 s: {'met' if fast_tune < 30 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
