@@ -218,14 +218,12 @@ class LandingCase:
         beats = {}
         for k in kinds:
             t, h, p = res["tuned"][k], res["hand"][k], res["pid"][k]
-            sr = t["success_rate"] >= max(h["success_rate"], p["success_rate"])
-            p95 = t["offset_p95"] is not None and all(o is None or t["offset_p95"] < o
-                                                      for o in (h["offset_p95"], p["offset_p95"]))
-            beats[k] = {"success_rate": bool(sr), "offset_p95": bool(p95)}
+            beats[k] = {"success_rate": _verdict(t["success_rate"], [h["success_rate"], p["success_rate"]], True),
+                        "offset_p95": _verdict(t["offset_p95"], [h["offset_p95"], p["offset_p95"]], False)}
         data = {"heldout": {k: {c: res[c][k] for c in res} for k in kinds}, "beats": beats,
                 "seeds": {"start": seeds[0], "count": len(seeds)}}
-        tables = [_table(f"held-out {k}: {len(seeds)} seeds (tuned beats both: success "
-                         f"{'yes' if beats[k]['success_rate'] else 'no'}, p95 {'yes' if beats[k]['offset_p95'] else 'no'})",
+        tables = [_table(f"held-out {k}: {len(seeds)} seeds (tuned vs best of hand/PID: success "
+                         f"{beats[k]['success_rate']}, p95 {beats[k]['offset_p95']})",
                          {c: res[c][k] for c in res}, None) for k in kinds]
         return Report(data, tables, ["held-out seeds are disjoint from the training seeds (tuning.train_seeds)"])
 
@@ -240,6 +238,19 @@ class LandingCase:
             raise GfsError("landing figures are not available in this build (gfstool.plotting.landing_plots)") \
                 from None
         return landing_plots.plot_case(self, out_dir, fis=fis, run_dir=run_dir, formats=formats)
+
+
+def _verdict(t, others, higher_better: bool) -> str:
+    """'better' / 'tie' / 'worse' of the tuned value against the best of the others (None = no value)."""
+    vals = [o for o in others if o is not None]
+    if t is None:
+        return "worse"
+    if not vals:
+        return "better"
+    best = max(vals) if higher_better else min(vals)
+    if t == best:
+        return "tie"
+    return "better" if (t > best) == higher_better else "worse"
 
 
 def _fmt(v) -> Any:
