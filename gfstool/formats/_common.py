@@ -45,7 +45,7 @@ def flat_rules(spec: FisSpec) -> list[FlatRule]:
             cons = []
             for o, var in enumerate(spec.outputs):
                 c = grid[var.name][cell]
-                k = -1 if (isinstance(c, str) and c.lower() == "none") else term_index(var, c)
+                k = -1 if (c == -1 or (isinstance(c, str) and c.lower() == "none")) else term_index(var, c)
                 if k >= 0:
                     cons.append((o, k))
             if cons:

@@ -71,6 +71,17 @@ def _centre(kind, p):
     return p[2]
 
 
+def _log1m(v):
+    """log1p(-min(v, 1)) with -inf at 1 (numpy's value)."""
+    v = v if v < 1.0 else 1.0
+    return -math.inf if v == 1.0 else math.log1p(-v)
+
+
+def _probor_end(s):
+    """-expm1(s): the probabilistic OR of memberships whose log1p(-m) sum to s (gfstool's _probor)."""
+    return 1.0 if s == -math.inf else -math.expm1(s)
+
+
 def _div(a, b):
     """a / b with IEEE results (inf/nan) instead of exceptions."""
     if b == 0.0 or b != b:
@@ -184,10 +195,10 @@ def evaluate_fis(D, inputs):
                 for v in m:
                     r = v if v > r else r
             else:
-                r = 1.0
+                r = 0.0
                 for v in m:
-                    r *= 1.0 - v
-                r = 1.0 - r
+                    r += _log1m(v)
+                r = _probor_end(r)
         w.append(r * weight)
     out = []
     for o in range(D["n_out"]):
@@ -254,14 +265,11 @@ def _mamdani(D, o, w, terms, cons, K):
             g.append(best)
     else:
         for yv in y:
-            res = 0.0 if agg == 1 else 1.0
+            res = 0.0
             for wi, c in zip(w, cons):
                 mu = _mu(terms[c][0], terms[c][1], yv) if c >= 0 else 0.0
                 wr = wi if c >= 0 else 0.0
                 v = (wr if wr < mu else mu) if imp == 0 else wr * mu
-                if agg == 1:
-                    res += v
-                else:
-                    res *= 1.0 - v
-            g.append(res if agg == 1 else 1.0 - res)
+                res += v if agg == 1 else _log1m(v)
+            g.append(res if agg == 1 else _probor_end(res))
     return _defuzz_grid(D["defuzz_op"], y, g)

@@ -47,6 +47,12 @@ static double psum(const double *a, int n)
     return psum(a, n2) + psum(a + n2, n - n2);
 }
 
+static double log1m(double v)
+{
+    /* log1p(-min(v, 1)); -inf at 1. Probabilistic OR is -expm1(sum log1m(m)), as gfstool computes it */
+    return log1p(-(v < 1.0 ? v : 1.0));
+}
+
 static double trap(double x, double a, double b, double c, double d)
 {
     double rise = (b > a) ? (x - a) / (b - a) : (x >= a ? 1.0 : 0.0);
@@ -201,7 +207,7 @@ void @NAME@_eval(const double *in, double *out)
 #endif
     }
     for (r = 0; r < NR; r++) {
-        double acc = conn[r] == 0 ? 1.0 : (OR_OP == 0 ? 0.0 : 1.0);
+        double acc = conn[r] == 0 ? 1.0 : 0.0;
         for (i = 0; i < NI; i++) {
             double v;
             if (ante[r][i] < 0) continue;
@@ -210,10 +216,10 @@ void @NAME@_eval(const double *in, double *out)
             if (conn[r] == 0) {
                 if (AND_OP == 0) acc = v < acc ? v : acc; else acc *= v;
             } else {
-                if (OR_OP == 0) acc = v > acc ? v : acc; else acc *= 1.0 - v;
+                if (OR_OP == 0) acc = v > acc ? v : acc; else acc += log1m(v);
             }
         }
-        if (conn[r] == 1 && OR_OP == 1) acc = 1.0 - acc;
+        if (conn[r] == 1 && OR_OP == 1) acc = -expm1(acc);
         w[r] = acc * weight[r];
     }
     for (o = 0; o < NO; o++) {
@@ -275,15 +281,15 @@ void @NAME@_eval(const double *in, double *out)
                     else best += v;
                 }
 #else
-                best = AGG == 1 ? 0.0 : 1.0;
+                best = 0.0;
                 for (r = 0; r < NR; r++) {
                     int c = cons[r][o];
                     double u = c >= 0 ? mu(out_type[s0 + c], out_params[s0 + c], y[n]) : 0.0;
                     double wv = c >= 0 ? w[r] : 0.0;
                     double v = IMP == 0 ? (wv < u ? wv : u) : wv * u;
-                    if (AGG == 1) best += v; else best *= 1.0 - v;
+                    if (AGG == 1) best += v; else best += log1m(v);
                 }
-                if (AGG != 1) best = 1.0 - best;
+                if (AGG != 1) best = -expm1(best);
 #endif
                 g[n] = best;
             }
