@@ -111,6 +111,22 @@ def test_unreadable_text_rule(tmp_path):
     _assert_names(msg, tmp_path, _line_of(text, "when hot"), "fis.rules[1]", "expected 'if")
 
 
+def test_text_rule_naming_an_input_twice(tmp_path):
+    """'a is L and a is H' used to keep only the last clause silently."""
+    text = GOOD.replace("    grid: [Off, Low, High]\n", "").replace(
+        "  rules:\n", "  rules:\n    - if temperature is Cool and temperature is Hot then speed is Off\n")
+    msg = _error(tmp_path, text)
+    _assert_names(msg, tmp_path, _line_of(text, "Cool and"), "fis.rules[0]", "appears twice")
+
+
+@pytest.mark.parametrize("name", ["any", "None", "NOT"])
+def test_reserved_term_names(tmp_path, name):
+    """A term named any / none would be read as "input unused" / "empty cell" in rules and grids."""
+    text = GOOD.replace("{name: Warm,", f"{{name: {name},")
+    msg = _error(tmp_path, text)
+    _assert_names(msg, tmp_path, _line_of(text, f"name: {name},"), "fis.inputs[0].terms[1].name", "reserved")
+
+
 def test_grid_length_wrong(tmp_path):
     text = GOOD.replace("grid: [Off, Low, High]", "grid: [Off, Low]")
     msg = _error(tmp_path, text)

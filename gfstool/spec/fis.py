@@ -36,6 +36,8 @@ SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear")
 #: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS
 N_PARAMS = {"tri": 3, "trap": 4, "gauss": 2, "gbell": 3, "sigmoid": 2, "constant": 1}
 SUGENO_SHAPES = ("constant", "linear")
+#: words with a meaning in rules and grids, so not usable as term names (compared case-insensitively)
+RESERVED_TERMS = ("any", "none", "not")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -72,6 +74,8 @@ class TermSpec(StrictModel):
     @field_validator("name")
     @classmethod
     def _name(cls, v: str) -> str:
+        if v.lower() in RESERVED_TERMS:
+            raise ValueError(f"term name {v!r} is reserved (rules use any / not, grids use none)")
         return _check_identifier(v, "term name")
 
     @model_validator(mode="after")
@@ -162,12 +166,16 @@ class RuleSpec(StrictModel):
             c = _CLAUSE_RE.match(part)
             if not c:
                 raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [not] <term>'")
+            if c.group("var") in ante:
+                raise ValueError(f"input {c.group('var')!r} appears twice in {data!r}")
             ante[c.group("var")] = ("not " if c.group("not") else "") + c.group("term")
         cons: dict[str, str] = {}
         for part in re.split(r"\s*,\s*|\s+and\s+", m.group("cons"), flags=re.I):
             c = _CLAUSE_RE.match(part)
             if not c or c.group("not"):
                 raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is <term>'")
+            if c.group("var") in cons:
+                raise ValueError(f"output {c.group('var')!r} appears twice in {data!r}")
             cons[c.group("var")] = c.group("term")
         out: dict[str, Any] = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and"}
         if m.group("w") is not None:
