@@ -470,18 +470,44 @@ def fis_eval(s, ip, op, cons, x, y, work):
     return n_empty
 
 
+@_jit
+def private_copy(s):
+    """A copy of the structure arrays for one thread. Threads that share arrays also share their reference
+    counts: every view or attribute access is an atomic increment on one cache line, and two threads
+    contending for it ran a closed-loop simulation 70x slower than one thread alone."""
+    return FastFis(s.ints.copy(), s.in_type.copy(), s.in_var.copy(), s.in_start.copy(), s.out_type.copy(),
+                   s.out_start.copy(), s.ante.copy(), s.neg.copy(), s.conn.copy(), s.weight.copy(),
+                   s.in_range.copy(), s.out_range.copy(), s.default.copy(), s.grid.copy())
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _eval_batch(s, ip, op, cons, x, y, nchunk):
     P, B = x.shape[0], x.shape[1]
     n = P * B
     for ci in nb.prange(nchunk):
-        work = np.empty(s.ints[WORK])
+        sp = private_copy(s)
+        work = np.empty(sp.ints[WORK])
+        xb = np.empty(x.shape[2])
+        yb = np.empty(y.shape[2])
         lo = ci * n // nchunk
         hi = (ci + 1) * n // nchunk
+        pc = -1
+        ipp = ip[0].copy()
+        opp = op[0].copy()
+        cp = cons[0].copy()
         for f in range(lo, hi):
             p = f // B
             b = f - p * B
-            fis_eval(s, ip[p], op[p], cons[p], x[p, b], y[p, b], work)
+            if p != pc:
+                ipp = ip[p].copy()
+                opp = op[p].copy()
+                cp = cons[p].copy()
+                pc = p
+            for i in range(xb.shape[0]):
+                xb[i] = x[p, b, i]
+            fis_eval(sp, ipp, opp, cp, xb, yb, work)
+            for o in range(yb.shape[0]):
+                y[p, b, o] = yb[o]
 
 
 @nb.njit(cache=True, error_model="numpy")

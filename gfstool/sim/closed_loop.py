@@ -1,0 +1,171 @@
+"""Closed loop FIS -> ODE plant at compiled speed: the spec of the integrator and the batched entry point.
+
+``simulate(fis, params (P), plant, sim, wiring, monitor)`` runs P simulations in parallel (numba ``prange``),
+one per individual, with the numba kernels of ``gfstool.sim.kernel``. See ``gfstool.sim.reference`` for the
+plain scipy path the tests compare it against.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Mapping, Sequence, Union
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from gfstool.errors import SimulationError, SpecError
+from gfstool.expr import compile_expr
+from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.fast import fast_params, fast_structure
+from gfstool.plants.ode import CompiledPlant
+from gfstool.sim import kernel as kn
+from gfstool.sim.rk import TABLEAU
+from gfstool.spec.base import StrictModel
+
+
+class SimSpec(StrictModel):
+    """How the closed loop is integrated.
+
+    method: ``dop853`` (default; adaptive 8th order, controller inside every stage: continuous-time control),
+    ``rk45`` (Dormand-Prince 5(4), likewise), ``rk4`` (fixed step ``dt``, controller in every stage) or ``zoh``
+    (controller sampled every ``dt`` s and held; DOP853 integrates the plant in between).
+    rtol/atol: tolerances of the adaptive methods (scipy's meaning). t_end: horizon in s, a number or an
+    expression of the plant params (e.g. ``horizon``). max_step: cap on adaptive steps (s).
+    """
+
+    method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
+    rtol: float = Field(default=1e-10, gt=0, lt=1)
+    atol: float = Field(default=1e-10, gt=0)
+    dt: float = Field(default=0.01, gt=0)
+    t_end: Union[float, str] = "horizon"
+    max_step: float = Field(default=math.inf, gt=0)
+    max_steps: int = Field(default=20_000_000, ge=1)
+
+    @field_validator("t_end")
+    @classmethod
+    def _t_end(cls, v: float | str) -> float | str:
+        if isinstance(v, (int, float)) and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"t_end must be a positive number of seconds, got {v}")
+        return v
+
+    def horizon(self, plant: CompiledPlant) -> float:
+        """t_end in s, evaluated against the plant params."""
+        if isinstance(self.t_end, (int, float)):
+            return float(self.t_end)
+        env = dict(zip(plant.param_names, plant.params))
+        value = float(compile_expr(self.t_end, list(env))(env))
+        if not (math.isfinite(value) and value > 0):
+            raise SpecError(f"sim.t_end = {self.t_end!r} evaluates to {value}; it must be a positive time")
+        return value
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """FIS input i reads plant state ``in_idx[i]``; FIS output o drives plant input ``out_idx[o]`` (-1: unused).
+    Plant inputs no FIS output drives are ``u_default`` (then saturated)."""
+
+    in_idx: np.ndarray
+    out_idx: np.ndarray
+    u_default: np.ndarray
+
+    @classmethod
+    def by_name(cls, fis: CompiledFis, plant: CompiledPlant, inputs: Mapping[str, str] | None = None,
+                outputs: Mapping[str, str] | None = None) -> "Wiring":
+        """Map FIS variables to plant states/inputs by name (``inputs``: FIS input -> state; ``outputs``: FIS
+        output -> plant input; both default to equal names)."""
+        spec = fis.spec
+        inputs = dict(inputs or {})
+        outputs = dict(outputs or {})
+        in_idx = []
+        for v in spec.inputs:
+            state = inputs.get(v.name, v.name)
+            if state not in plant.states:
+                raise SpecError(f"FIS input {v.name!r} reads plant state {state!r}, but the states are "
+                                f"{list(plant.states)}")
+            in_idx.append(plant.states.index(state))
+        out_idx = []
+        for v in spec.outputs:
+            target = outputs.get(v.name, v.name)
+            if target not in plant.inputs:
+                raise SpecError(f"FIS output {v.name!r} drives plant input {target!r}, but the inputs are "
+                                f"{list(plant.inputs)}")
+            out_idx.append(plant.inputs.index(target))
+        return cls(np.array(in_idx, dtype=np.int64), np.array(out_idx, dtype=np.int64),
+                   np.zeros(plant.n_inputs))
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """What the kernel watches: settling of state ``track`` within ``band`` of ``target`` (last time
+    outside), and the stop rule: any state of ``stop_idx`` above ``stop_limit`` ends the run."""
+
+    track: int = -1
+    target: float = 0.0
+    band: float = math.inf
+    stop_idx: Sequence[int] = ()
+    stop_limit: float = math.inf
+
+
+@dataclass
+class LoopResult:
+    """Per individual (P,): status (kernel.ST_*), t_stop (time reached), t_out (last time outside the band;
+    t_end if it ends outside), counters; x_final, x_max (P, n); effort (P, n_u) = integral of |u| dt;
+    trajectories (list of (T_p, 1 + n + n_u) arrays t, x, u) when recorded."""
+
+    status: np.ndarray
+    t_stop: np.ndarray
+    t_out: np.ndarray
+    nfev: np.ndarray
+    nstep: np.ndarray
+    nrej: np.ndarray
+    x_final: np.ndarray
+    x_max: np.ndarray
+    effort: np.ndarray
+    t_end: float
+    trajectories: list[np.ndarray] = field(default_factory=list)
+
+
+def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: SimSpec, wiring: Wiring,
+             monitor: Monitor = Monitor(), *, plant_params: np.ndarray | None = None,
+             x0: np.ndarray | None = None, record: int = 0) -> LoopResult:
+    """P closed-loop simulations (one per individual of ``params``) with the numba kernels.
+
+    plant_params (P, n_p) and x0 (P, n) default to the plant's own; ``record`` > 0 keeps up to that many
+    accepted steps per individual (t, x, u) for plots.
+    """
+    if plant.rhs_numba is None:
+        raise SimulationError("a 'python' plant has no compiled right-hand side; use gfstool.sim.reference")
+    P = params.size
+    n, nu = plant.n_states, plant.n_inputs
+    # writable C copies: a read-only array is another numba type, i.e. another compilation
+    PP = np.array(np.broadcast_to(plant.params if plant_params is None else plant_params,
+                                  (P, len(plant.params))), dtype=np.float64, order="C")
+    X0 = np.array(np.broadcast_to(plant.x0 if x0 is None else x0, (P, n)), dtype=np.float64, order="C")
+    t_end = sim.horizon(plant)
+    cf = np.zeros(kn.C_N)
+    cf[[kn.C_RTOL, kn.C_ATOL, kn.C_DT, kn.C_TEND, kn.C_MAXSTEP, kn.C_TARGET, kn.C_BAND, kn.C_STOP]] = [
+        sim.rtol, sim.atol, sim.dt, t_end, sim.max_step, monitor.target, monitor.band, monitor.stop_limit]
+    ci = np.zeros(kn.I_N, dtype=np.int64)
+    ci[[kn.I_METHOD, kn.I_TRACK, kn.I_AUTONOMOUS, kn.I_MAXSTEPS]] = [
+        kn.METHODS[sim.method], monitor.track, int(plant.autonomous), sim.max_steps]
+    RES = np.zeros((P, kn.R_N))
+    YMAX = np.zeros((P, n))
+    YFIN = np.zeros((P, n))
+    EFF = np.zeros((P, nu))
+    REC = np.zeros((P, max(int(record), 0), 1 + n + nu))
+    NREC = np.zeros(P, dtype=np.int64)
+    ip, op, cons = fast_params(params)
+    batch = kn.batch_kernel(plant.rhs_numba)
+    batch(fast_structure(fis), ip, op, cons, wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
+          np.ascontiguousarray(wiring.u_default, dtype=np.float64), PP, X0, TABLEAU, cf, ci,
+          np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC)
+    return LoopResult(
+        status=RES[:, kn.R_STATUS].astype(np.int64), t_stop=RES[:, kn.R_TSTOP], t_out=RES[:, kn.R_TOUT],
+        nfev=RES[:, kn.R_NFEV].astype(np.int64), nstep=RES[:, kn.R_NSTEP].astype(np.int64),
+        nrej=RES[:, kn.R_NREJ].astype(np.int64), x_final=YFIN, x_max=YMAX, effort=EFF, t_end=t_end,
+        trajectories=[REC[p, :NREC[p]].copy() for p in range(P)] if record else [],
+    )
+
+
+__all__ = ["LoopResult", "Monitor", "SimSpec", "Wiring", "simulate"]

@@ -1,0 +1,549 @@
+"""Numba closed-loop integrators: a FIS controller driving an ODE plant, one simulation per individual.
+
+Methods (``M_*``): ``dop853`` and ``rk45`` are scipy's adaptive embedded Runge-Kutta pairs, ported step for
+step (same tableau, error norm, step control and initial step as ``solve_ivp``), with the controller evaluated
+inside every stage (continuous-time control); ``rk4`` is the classic fixed-step method, controller in every
+stage; ``zoh`` samples the controller every ``dt`` and holds it while DOP853 integrates the plant between
+samples (a sampled-data controller with an essentially exact plant).
+
+Monitors run on every accepted step (t0, y0, f0) -> (t1, y1, f1), using the step's dense output (DOP853's
+7th-order interpolant, a cubic Hermite otherwise) only where it can matter:
+- band settling: the last time ``|target - y[track]| > band`` (crossings refined by bisection);
+- running maximum of every state (interior maxima refined where they could exceed the maximum so far);
+- stop limit: a state of ``stop_idx`` above ``stop_limit`` ends the run (status ``ST_BREACH``);
+- exact rest: an autonomous plant whose derivative is exactly zero at a step point stays there forever,
+  so the run ends (status ``ST_REST``) with the rest of the trajectory known;
+- effort: integral of |u| per plant input, by the method's own quadrature weights.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from gfstool.fis.fast import fis_eval, private_copy
+from gfstool.sim.rk import (DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER,
+                            RK45_STAGES, SAFETY)
+
+M_DOP853, M_RK45, M_RK4, M_ZOH = 0, 1, 2, 3
+METHODS = {"dop853": M_DOP853, "rk45": M_RK45, "rk4": M_RK4, "zoh": M_ZOH}
+# result vector layout
+R_STATUS, R_T, R_TOUT, R_NFEV, R_NSTEP, R_NREJ, R_TSTOP, R_EVENTS = range(8)
+R_N = 8
+ST_OK, ST_BREACH, ST_REST, ST_SMALL_STEP, ST_NONFINITE, ST_MAX_STEPS = range(6)
+STATUS_NAMES = {ST_OK: "ok", ST_BREACH: "breach", ST_REST: "rest", ST_SMALL_STEP: "step too small",
+                ST_NONFINITE: "non-finite state", ST_MAX_STEPS: "too many steps"}
+# float config layout
+C_RTOL, C_ATOL, C_DT, C_TEND, C_MAXSTEP, C_TARGET, C_BAND, C_STOP = range(8)
+C_N = 8
+# int config layout
+I_METHOD, I_TRACK, I_AUTONOMOUS, I_MAXSTEPS = range(4)
+I_N = 4
+
+_jit = nb.njit(error_model="numpy")  # specialised per plant right-hand side, hence not cached
+
+
+@_jit
+def _control(ctl, y, u):
+    """u = saturate(FIS(y[in_idx])) scattered to the plant inputs out_idx (others take u_def)."""
+    s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
+    for i in range(in_idx.shape[0]):
+        xin[i] = y[in_idx[i]]
+    fis_eval(s, ip, op, cons, xin, yout, work)
+    for j in range(u.shape[0]):
+        u[j] = u_def[j]
+    for o in range(out_idx.shape[0]):
+        if out_idx[o] >= 0:
+            u[out_idx[o]] = yout[o]
+    for j in range(u.shape[0]):
+        u[j] = min(max(u[j], u_lo[j]), u_hi[j])
+
+
+@_jit
+def _f(rhs, ctl, pp, t, y, dy, u, hold, uh):
+    """Closed-loop derivative dy at (t, y); u receives the input used (held uh when ``hold``)."""
+    if hold:
+        for j in range(u.shape[0]):
+            u[j] = uh[j]
+    else:
+        _control(ctl, y, u)
+    rhs(t, y, u, pp, dy)
+
+
+@_jit
+def _rms(v, n):
+    acc = 0.0
+    for i in range(n):
+        acc += v[i] * v[i]
+    return math.sqrt(acc / n)
+
+
+@_jit
+def _initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
+    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4). One extra evaluation."""
+    n = y0.shape[0]
+    length = abs(t_bound - t0)
+    if length == 0.0:
+        return 0.0
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d0 += (y0[i] / sc) ** 2
+        d1 += (f0[i] / sc) ** 2
+    d0 = math.sqrt(d0 / n)
+    d1 = math.sqrt(d1 / n)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, length)
+    for i in range(n):
+        y1[i] = y0[i] + h0 * f0[i]
+    _f(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
+    d2 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d2 += ((f1[i] - f0[i]) / sc) ** 2
+    d2 = math.sqrt(d2 / n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
+    return min(100 * h0, h1, length, max_step)
+
+
+@_jit
+def _stages(rhs, ctl, pp, t, y, h, A, C, K, U, s_from, s_to, ytmp, hold, uh):
+    """Stages s_from..s_to-1 of an explicit RK step (K[0] and U[0] hold f and u at (t, y))."""
+    n = y.shape[0]
+    for s in range(s_from, s_to):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            ytmp[i] = y[i] + acc * h
+        _f(rhs, ctl, pp, t + C[s] * h, ytmp, K[s], U[s], hold, uh)
+
+
+@_jit
+def _dense_eval(F, y0, i, x):
+    """Component i of the dense output at x in [0, 1] (scipy's Dop853DenseOutput nesting)."""
+    m = F.shape[0]
+    v = 0.0
+    for k in range(m):
+        v += F[m - 1 - k, i]
+        if k % 2 == 0:
+            v *= x
+        else:
+            v *= 1.0 - x
+    return v + y0[i]
+
+
+@_jit
+def _max_on_step(F, y0, i):
+    """Maximum of component i of the interpolant on [0, 1]: coarse scan then golden-section refinement."""
+    best = -np.inf
+    kb = 0
+    for k in range(17):
+        v = _dense_eval(F, y0, i, k / 16.0)
+        if v > best:
+            best = v
+            kb = k
+    a = max(0.0, (kb - 1) / 16.0)
+    b = min(1.0, (kb + 1) / 16.0)
+    g = 0.6180339887498949
+    c = b - g * (b - a)
+    d = a + g * (b - a)
+    fc = _dense_eval(F, y0, i, c)
+    fd = _dense_eval(F, y0, i, d)
+    for _ in range(50):
+        if fc > fd:
+            b = d
+            d = c
+            fd = fc
+            c = b - g * (b - a)
+            fc = _dense_eval(F, y0, i, c)
+        else:
+            a = c
+            c = d
+            fc = fd
+            d = a + g * (b - a)
+            fd = _dense_eval(F, y0, i, d)
+    return max(best, fc, fd)
+
+
+@_jit
+def _crossing(F, y0, i, target, band):
+    """x in [0, 1] where |target - y_i(x)| comes within band (outside at 0, inside at 1): bisection."""
+    a = 0.0
+    b = 1.0
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        if abs(target - _dense_eval(F, y0, i, m)) > band:
+            a = m
+        else:
+            b = m
+    return b
+
+
+@_jit
+def _hermite(F, y0, y1, f0, f1, h):
+    n = y0.shape[0]
+    for i in range(n):
+        dy = y1[i] - y0[i]
+        F[0, i] = dy
+        F[1, i] = h * f0[i] - dy
+        F[2, i] = 2 * dy - h * (f1[i] + f0[i])
+        for k in range(3, F.shape[0]):
+            F[k, i] = 0.0
+
+
+@_jit
+def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effort, rec):
+    """One closed-loop simulation from x0 over [0, cf[C_TEND]]. Fills res (R_N,), ymax, yfin (n,), effort
+    (n_u,) and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
+    A, B, C, E3, E5, D, A45, B45, C45, E45 = tab
+    method = ci[I_METHOD]
+    track = ci[I_TRACK]
+    autonomous = ci[I_AUTONOMOUS] != 0
+    max_steps = ci[I_MAXSTEPS]
+    rtol = cf[C_RTOL]
+    atol = cf[C_ATOL]
+    dt = cf[C_DT]
+    t_end = cf[C_TEND]
+    max_step = cf[C_MAXSTEP]
+    target = cf[C_TARGET]
+    band = cf[C_BAND]
+    stop_limit = cf[C_STOP]
+    n = x0.shape[0]
+    nu = effort.shape[0]
+    adaptive = method != M_RK4
+    if method == M_RK45:
+        Am, Cm, ns, order = A45, C45, RK45_STAGES, RK45_ERR_ORDER
+    else:
+        Am, Cm, ns, order = A, C, DOP853_STAGES, DOP853_ERR_ORDER
+    expo = -1.0 / (order + 1)
+    K = np.zeros((16, n))
+    U = np.zeros((16, nu))
+    F = np.zeros((7, n))
+    y = x0.copy()
+    ynew = np.empty(n)
+    ytmp = np.empty(n)
+    y1 = np.empty(n)
+    f1 = np.empty(n)
+    u1 = np.empty(nu)
+    uh = np.zeros(nu)
+    for r in range(R_N):
+        res[r] = 0.0
+    for j in range(nu):
+        effort[j] = 0.0
+    for i in range(n):
+        ymax[i] = y[i]
+    nfev = 0
+    nstep = 0
+    nrej = 0
+    nev = 0
+    status = ST_OK
+    t = 0.0
+    t_out = 0.0  # last time outside the band
+    hold = method == M_ZOH
+    # f and u at the start
+    if hold:
+        _control(ctl, y, uh)
+    _f(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+    nfev += 1
+    if track >= 0 and abs(target - y[track]) > band:
+        t_out = 0.0
+    nrec = 0
+    if rec.shape[0] > 0:
+        rec[0, 0] = t
+        for i in range(n):
+            rec[0, 1 + i] = y[i]
+        for j in range(nu):
+            rec[0, 1 + n + j] = U[0, j]
+        nrec = 1
+    h_abs = 0.0
+    if adaptive:
+        t_first = min(t_end, dt) if hold else t_end
+        h_abs = _initial_step(rhs, ctl, pp, t, y, K[0], t_first, max_step, order, rtol, atol, hold, uh,
+                              y1, f1, u1)
+        nfev += 1
+    n_sample = 1
+    t_sample = dt if hold else t_end  # end of the current zoh hold interval
+    while t < t_end:
+        # ---- exact rest: an autonomous plant with zero derivative never moves again
+        if autonomous:
+            rest = True
+            for i in range(n):
+                if K[0, i] != 0.0:
+                    rest = False
+                    break
+            if rest and not hold:
+                status = ST_REST
+                break
+        t_bound = min(t_sample, t_end) if hold else t_end
+        # ---- one accepted step (t, y, K[0]) -> (t_new, ynew, K[ns])
+        if not adaptive:
+            h = min(dt, t_end - t)
+            if t + h >= t_end - 1e-12 * t_end:
+                h = t_end - t
+            # classic RK4, stages in K[0..3]
+            for i in range(n):
+                ytmp[i] = y[i] + 0.5 * h * K[0, i]
+            _f(rhs, ctl, pp, t + 0.5 * h, ytmp, K[1], U[1], False, uh)
+            for i in range(n):
+                ytmp[i] = y[i] + 0.5 * h * K[1, i]
+            _f(rhs, ctl, pp, t + 0.5 * h, ytmp, K[2], U[2], False, uh)
+            for i in range(n):
+                ytmp[i] = y[i] + h * K[2, i]
+            _f(rhs, ctl, pp, t + h, ytmp, K[3], U[3], False, uh)
+            for i in range(n):
+                ynew[i] = y[i] + h / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+            _f(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], False, uh)
+            nfev += 4
+            for j in range(nu):
+                effort[j] += h / 6.0 * (abs(U[0, j]) + 2.0 * abs(U[1, j]) + 2.0 * abs(U[2, j]) + abs(U[3, j]))
+            t_new = t + h
+        else:
+            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+            if h_abs > max_step:
+                h_abs = max_step
+            elif h_abs < min_step:
+                h_abs = min_step
+            accepted = False
+            rejected = False
+            h = 0.0
+            t_new = t
+            while not accepted:
+                if h_abs < min_step:
+                    status = ST_SMALL_STEP
+                    break
+                h = h_abs
+                t_new = t + h
+                if t_new > t_bound:
+                    t_new = t_bound
+                h = t_new - t
+                h_abs = abs(h)
+                _stages(rhs, ctl, pp, t, y, h, Am, Cm, K, U, 1, ns, ytmp, hold, uh)
+                for i in range(n):
+                    acc = 0.0
+                    if method == M_RK45:
+                        for j in range(ns):
+                            acc += K[j, i] * B45[j]
+                    else:
+                        for j in range(ns):
+                            acc += K[j, i] * B[j]
+                    ynew[i] = y[i] + h * acc
+                _f(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], hold, uh)
+                nfev += ns
+                finite = True
+                for i in range(n):
+                    if not math.isfinite(ynew[i]):
+                        finite = False
+                if not finite:
+                    status = ST_NONFINITE
+                    break
+                # error norm (scipy's, per method)
+                if method == M_RK45:
+                    en = 0.0
+                    for i in range(n):
+                        sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+                        e = 0.0
+                        for j in range(ns + 1):
+                            e += K[j, i] * E45[j]
+                        en += (e * h / sc) ** 2
+                    en = math.sqrt(en / n)
+                else:
+                    e5 = 0.0
+                    e3 = 0.0
+                    for i in range(n):
+                        sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+                        a5 = 0.0
+                        a3 = 0.0
+                        for j in range(ns + 1):
+                            a5 += K[j, i] * E5[j]
+                            a3 += K[j, i] * E3[j]
+                        e5 += (a5 / sc) ** 2
+                        e3 += (a3 / sc) ** 2
+                    if e5 == 0.0 and e3 == 0.0:
+                        en = 0.0
+                    else:
+                        en = abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+                if en < 1.0:
+                    if en == 0.0:
+                        factor = MAX_FACTOR
+                    else:
+                        factor = min(MAX_FACTOR, SAFETY * en ** expo)
+                    if rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    accepted = True
+                else:
+                    h_abs *= max(MIN_FACTOR, SAFETY * en ** expo)
+                    rejected = True
+                    nrej += 1
+            if status != ST_OK:
+                break
+            if method == M_RK45:
+                for j in range(nu):
+                    acc = 0.0
+                    for k in range(ns):
+                        acc += B45[k] * abs(U[k, j])
+                    effort[j] += h * acc
+            else:
+                for j in range(nu):
+                    acc = 0.0
+                    for k in range(ns):
+                        acc += B[k] * abs(U[k, j])
+                    effort[j] += h * acc
+        nstep += 1
+        if nstep > max_steps:
+            status = ST_MAX_STEPS
+            break
+        # ---- monitors on the accepted step
+        have_dense = False
+        for i in range(n):
+            f0i = K[0, i]
+            f1i = K[ns, i]
+            top = max(y[i], ynew[i])
+            if f0i > 0.0 and f1i < 0.0 and top + 0.25 * h * (f0i - f1i) > ymax[i]:
+                if not have_dense:
+                    if method == M_DOP853 or method == M_ZOH:
+                        _stages(rhs, ctl, pp, t, y, h, A, C, K, U, ns + 1, 16, ytmp, hold, uh)
+                        nfev += 3
+                        for k in range(n):
+                            dy = ynew[k] - y[k]
+                            F[0, k] = dy
+                            F[1, k] = h * K[0, k] - dy
+                            F[2, k] = 2 * dy - h * (K[ns, k] + K[0, k])
+                            for r in range(4):
+                                acc = 0.0
+                                for j in range(16):
+                                    acc += D[r, j] * K[j, k]
+                                F[3 + r, k] = h * acc
+                    else:
+                        _hermite(F, y, ynew, K[0], K[ns], h)
+                    have_dense = True
+                    nev += 1
+                top = max(top, _max_on_step(F, y, i))
+            if top > ymax[i]:
+                ymax[i] = top
+        if track >= 0:
+            out0 = abs(target - y[track]) > band
+            out1 = abs(target - ynew[track]) > band
+            if out1:
+                t_out = t_new
+            elif out0:
+                if not have_dense:
+                    _hermite(F, y, ynew, K[0], K[ns], h)
+                    if method == M_DOP853 or method == M_ZOH:
+                        _stages(rhs, ctl, pp, t, y, h, A, C, K, U, ns + 1, 16, ytmp, hold, uh)
+                        nfev += 3
+                        for k in range(n):
+                            for r in range(4):
+                                acc = 0.0
+                                for j in range(16):
+                                    acc += D[r, j] * K[j, k]
+                                F[3 + r, k] = h * acc
+                    have_dense = True
+                    nev += 1
+                t_out = t + h * _crossing(F, y, track, target, band)
+        # ---- advance
+        t = t_new
+        for i in range(n):
+            y[i] = ynew[i]
+            K[0, i] = K[ns, i]
+        for j in range(nu):
+            U[0, j] = U[ns, j]
+        if nrec < rec.shape[0]:
+            rec[nrec, 0] = t
+            for i in range(n):
+                rec[nrec, 1 + i] = y[i]
+            for j in range(nu):
+                rec[nrec, 1 + n + j] = U[0, j]
+            nrec += 1
+        breach = False
+        for k in range(stop_idx.shape[0]):
+            if ymax[stop_idx[k]] > stop_limit:
+                breach = True
+        if breach:
+            status = ST_BREACH
+            break
+        if hold and t >= t_bound and t < t_end:
+            # new sample: the controller sees the state, the input is held until the next sample
+            _control(ctl, y, uh)
+            _f(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+            nfev += 1
+            n_sample += 1
+            t_sample = n_sample * dt
+            if autonomous:
+                rest = True
+                for i in range(n):
+                    if K[0, i] != 0.0:
+                        rest = False
+                        break
+                if rest:
+                    status = ST_REST
+                    break
+    if status == ST_REST:
+        # the state is constant from here on: the band decision and the effort follow in closed form
+        if track >= 0 and abs(target - y[track]) > band:
+            t_out = t_end
+        for j in range(nu):
+            effort[j] += abs(U[0, j]) * (t_end - t)
+    elif status == ST_OK and track >= 0 and abs(target - y[track]) > band:
+        t_out = t_end
+    res[R_STATUS] = status
+    res[R_T] = t
+    res[R_TOUT] = t_out
+    res[R_NFEV] = nfev
+    res[R_NSTEP] = nstep
+    res[R_NREJ] = nrej
+    res[R_TSTOP] = t
+    res[R_EVENTS] = nev
+    for i in range(n):
+        yfin[i] = y[i]
+    return nrec
+
+
+_BATCH: dict = {}
+
+
+def batch_kernel(rhs):
+    """The parallel kernel for one plant right-hand side (compiled once per rhs)."""
+    got = _BATCH.get(rhs)
+    if got is not None:
+        return got
+
+    @nb.njit(parallel=True, error_model="numpy")
+    def batch(s, IP, OP, CONS, in_idx, out_idx, u_lo, u_hi, u_def, PP, X0, tab, cf, ci, stop_idx,
+              RES, YMAX, YFIN, EFF, REC, NREC):
+        P = IP.shape[0]
+        n_in = in_idx.shape[0]
+        for p in nb.prange(P):
+            # private copies of everything: shared arrays share reference counts, and the atomic traffic
+            # on them between threads costs far more than the copies (see fis.fast.private_copy)
+            sp = private_copy(s)
+            xin = np.empty(n_in)
+            yout = np.empty(out_idx.shape[0])
+            work = np.empty(sp.ints[12])
+            ctl = (sp, IP[p].copy(), OP[p].copy(), CONS[p].copy(), in_idx.copy(), out_idx.copy(), u_lo.copy(),
+                   u_hi.copy(), u_def.copy(), xin, yout, work)
+            tp = (tab[0].copy(), tab[1].copy(), tab[2].copy(), tab[3].copy(), tab[4].copy(), tab[5].copy(),
+                  tab[6].copy(), tab[7].copy(), tab[8].copy(), tab[9].copy())
+            res = np.zeros(RES.shape[1])
+            ymax = np.zeros(YMAX.shape[1])
+            yfin = np.zeros(YFIN.shape[1])
+            eff = np.zeros(EFF.shape[1])
+            rec = np.zeros((REC.shape[1], REC.shape[2]))
+            nr = simulate_one(rhs, ctl, PP[p].copy(), X0[p].copy(), tp, cf.copy(), ci.copy(), stop_idx.copy(),
+                              res, ymax, yfin, eff, rec)
+            NREC[p] = nr
+            RES[p] = res
+            YMAX[p] = ymax
+            YFIN[p] = yfin
+            EFF[p] = eff
+            REC[p] = rec
+
+    _BATCH[rhs] = batch
+    return batch
