@@ -138,9 +138,11 @@ def _sk_mf(fuzz, t, u: np.ndarray) -> np.ndarray:
     raise ValueError(t.type)
 
 
-def to_skfuzzy(spec: FisSpec, n_universe: int = 2001):
-    """A scikit-fuzzy ``ControlSystem`` equivalent to ``spec`` (see the module notes), universes of
-    ``n_universe`` points."""
+def to_skfuzzy(spec: FisSpec, n_universe: int = 2001, n_input_universe: int | None = None):
+    """A scikit-fuzzy ``ControlSystem`` equivalent to ``spec`` (see the module notes): output universes of
+    ``n_universe`` points, input universes of ``n_input_universe`` (default the same). Input memberships are
+    interpolated on the input grid, so MF corners off that grid (or MFs narrower than a few steps) are
+    misread: give a grid that contains the corners."""
     if not skfuzzy_supports(spec):
         raise ValueError("scikit-fuzzy has min implication and max aggregation only (Mamdani)")
     import skfuzzy as fuzz
@@ -148,7 +150,7 @@ def to_skfuzzy(spec: FisSpec, n_universe: int = 2001):
 
     ants, cons = {}, {}
     for v in spec.inputs:
-        u = np.linspace(v.range[0], v.range[1], n_universe)
+        u = np.linspace(v.range[0], v.range[1], n_input_universe or n_universe)
         a = ctrl.Antecedent(u, v.name)
         for t in v.terms:
             a[t.name] = _sk_mf(fuzz, t, u)
