@@ -232,12 +232,26 @@ class LandingCase:
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
-        try:
-            from gfstool.plotting import landing_plots  # written by the plotting engineer
-        except ImportError:
-            raise GfsError("landing figures are not available in this build (gfstool.plotting.landing_plots)") \
-                from None
-        return landing_plots.plot_case(self, out_dir, fis=fis, run_dir=run_dir, formats=formats)
+        """Figures 4.7-4.9/4.12-4.13, top view and mode timeline for PID and the FLC (a run's tuned FLC when
+        ``run_dir`` or ``fis`` is given), on the first evaluation seed of every evaluation scenario."""
+        from gfstool.landing.sim import simulate as simulate_landing
+        from gfstool.plotting import landing_plots
+
+        header = None
+        if run_dir is not None:
+            from pathlib import Path
+
+            from gfstool.notation import read_header
+
+            best = Path(run_dir) / "best.fis"
+            if best.exists():
+                header = read_header(best.read_text())
+        theta, _ = self.theta_from(fis, header)
+        seed = self.spec.evaluation.seeds.seeds()[0]
+        scen = [(k, seed) for k in self.eval_kinds]
+        results = {"pid": simulate_landing(self.cfg, "pid", scen, record=True),
+                   "fuzzy": simulate_landing(self.cfg, "fuzzy", scen, theta=theta[None, :], record=True)}
+        return landing_plots.landing_figures(results, out_dir, formats)
 
 
 def _verdict(t, others, higher_better: bool) -> str:

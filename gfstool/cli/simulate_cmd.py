@@ -48,9 +48,12 @@ def register(app: typer.Typer) -> None:
         from gfstool.io import load_fis
 
         fis_spec = None
+        options: dict = {}
         if fis:
             loaded = load_fis(fis)
             fis_spec = loaded.spec
+            if loaded.header:
+                options["fis_header"] = loaded.header
             if spec is None:
                 spec = loaded.source_spec
                 if spec is None:
@@ -59,7 +62,6 @@ def register(app: typer.Typer) -> None:
             raise SpecError("give a SPEC (or --fis FILE whose header names its spec)")
         exp = load_experiment(spec, list(set_ or []))
         case = exp.load_case()
-        options = {}
         if sweep:
             options["sweep"] = sweep
             options["out"] = out
