@@ -71,6 +71,14 @@ def flat_rules(spec: FisSpec) -> list[FlatRule]:
     return out
 
 
+def export_rules(spec: FisSpec, fmt: str) -> list[FlatRule]:
+    """``flat_rules`` for an exporter; a rule grid whose cells are all ``none`` leaves no rule to write."""
+    rules = flat_rules(spec)
+    if not rules:
+        raise ExportError(f"{fmt}: the rule grid has only empty (none) cells; the format needs at least one rule")
+    return rules
+
+
 def rule_dict(spec_inputs: list[dict], spec_outputs: list[dict], rule: FlatRule) -> dict[str, Any]:
     """A FlatRule as the mapping form of ``RuleSpec`` (variables given as plain dicts with names/terms)."""
     ante = {spec_inputs[i]["name"]: ("not " if neg else "") + spec_inputs[i]["terms"][j]["name"]
@@ -142,7 +150,11 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         key, sep, value = item.partition("=")
         if not sep:
             raise ParseError(f"{source}:{line}: expected key=value in the gfstool comment, got {item!r}")
-        if key.startswith("default."):
+        if key == "shoulders":  # matlab: terms whose outer foot the writer moved outside the range
+            for entry in value.split(","):
+                term, _, sides = entry.partition(":")
+                data.setdefault("_shoulders", {})[term] = sides
+        elif key.startswith("default."):
             name = key[len("default."):]
             data.setdefault("_defaults", {})[name] = parse_num(value, source, line, key)
         elif key in ("resolution",):
@@ -163,6 +175,7 @@ def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | No
     Validation errors become one ParseError naming ``source:line`` of the offending part when known."""
     data = dict(data)
     defaults = data.pop("_defaults", {})
+    data.pop("_shoulders", None)
     for var in data.get("outputs", []):
         if var["name"] in defaults:
             var["default"] = defaults.pop(var["name"])

@@ -24,7 +24,7 @@ from collections import Counter
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, flat_rules, meta_items, meta_parse, num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
 from gfstool.spec.fis import FisSpec
 
 NAME = "fcl"
@@ -75,7 +75,7 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
         raise ExportError(f"fcl: unknown dialect {dialect!r}; expected one of {DIALECTS}")
     iec = dialect == "iec"
     sugeno = spec.type == "sugeno"
-    rules = flat_rules(spec)
+    rules = export_rules(spec, NAME)
     for v in spec.outputs:
         for t in v.terms:
             if t.type == "linear":
@@ -367,7 +367,8 @@ def _choice(tk: _Tokens, table: dict[str, str], what: str, data: dict, field: st
 def from_string(text: str, source: str = "<string>") -> FisSpec:
     """Read FCL in either dialect. Errors name ``source:line``."""
     data: dict[str, Any] = {}
-    tk = _Tokens(text, source, data)
+    meta: dict[str, Any] = {}  # gfstool comment: settings FCL does not carry; applied last
+    tk = _Tokens(text, source, meta)
     line_of: dict[tuple, int] = {}
     tk.kw("FUNCTION_BLOCK")
     data["name"] = tk.ident("the function block name") if tk.peek()[0] == "id" and not tk.is_kw("VAR_INPUT") else "fis"
@@ -459,6 +460,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             out.append(v)
         data[field] = out
     data["rules"] = rules
+    data.update(meta)
     return build_spec(data, source, line_of)
 
 

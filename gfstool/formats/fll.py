@@ -19,7 +19,7 @@ import re
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, flat_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
 from gfstool.spec.fis import FisSpec
 
 NAME = "fll"
@@ -85,7 +85,7 @@ def to_string(spec: FisSpec) -> str:
     lines += ["RuleBlock: rules", "  enabled: true", f"  conjunction: {_TNORM[spec.and_]}",
               f"  disjunction: {_SNORM[spec.or_]}",
               f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
-    for r in flat_rules(spec):
+    for r in export_rules(spec, NAME):
         ante = f" {r.connective} ".join(
             f"{spec.inputs[i].name} is {'not ' if neg else ''}{spec.inputs[i].terms[j].name}" for i, j, neg in r.ante)
         cons = " and ".join(f"{spec.outputs[o].name} is {spec.outputs[o].terms[k].name}" for o, k in r.cons)

@@ -18,7 +18,7 @@ from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, flat_rules, meta_items, meta_parse, num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
 from gfstool.spec.fis import FisSpec
 
 NAME = "fml"
@@ -89,7 +89,7 @@ def to_string(spec: FisSpec) -> str:
                                       else ("mamdaniRuleBase", "rule", "consequent", "then", "clause"))
     out.append(f'  <{base} name="rules" activationMethod="{_T[spec.implication]}" andMethod="{_T[spec.and_]}" '
                f'orMethod="{_S[spec.or_]}">')
-    for n, r in enumerate(flat_rules(spec), 1):
+    for n, r in enumerate(export_rules(spec, NAME), 1):
         out += [f'    <{rule} name="rule{n}" connector="{r.connective}" weight="{num(r.weight)}">', "      <antecedent>"]
         for i, j, neg in r.ante:
             mod = ' modifier="not"' if neg else ""

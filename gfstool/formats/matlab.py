@@ -7,8 +7,10 @@ go into a leading ``% gfstool: ...`` comment, which every reader skips and ``fro
 
 Shoulders: a vertical edge at the range end (``trap [lo lo c d]``, ``tri [lo lo c]``) is written with its
 outer foot moved outside the range (``[lo-(d-c) lo c d]``) because Octave demands A < B <= C < D; on the
-range the two are identical. ``from_string`` moves such a foot back (A < B == lo -> A = lo), so round
-trips are exact. Input MFs keep their vertical edges when ``clip_inputs`` is false (the moved foot would
+range the two are identical. The writer lists the terms it changed, with the side, in the comment
+(``% gfstool: shoulders=temperature.Cool:L,...``) and ``from_string`` moves exactly those feet back, so
+round trips are exact; a file without that comment is read as written.
+Input MFs keep their vertical edges when ``clip_inputs`` is false (the moved foot would
 change mu outside the range). A vertical edge inside the range is written as is (MATLAB and fuzzylite read
 it; Octave rejects it).
 
@@ -22,7 +24,7 @@ import re
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, flat_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
 from gfstool.spec.fis import N_PARAMS, FisSpec
 
 NAME = "matlab"
@@ -56,19 +58,19 @@ def _outward(t, lo: float, hi: float, move: bool) -> list[float]:
     return p
 
 
-def _inward(kind: str, p: list[float], lo: float, hi: float) -> list[float]:
-    """Undo ``_outward``: a foot outside the range next to a vertex on the range end moves onto it."""
-    if kind == "tri":
-        if p[0] < p[1] == lo:
-            p[0] = lo
-        if p[2] > p[1] == hi:
-            p[2] = hi
-    elif kind == "trap":
-        if p[0] < p[1] == lo:
-            p[0] = lo
-        if p[3] > p[2] == hi:
-            p[3] = hi
-    return p
+def _inward(kind: str, p: list[float], sides: str) -> list[float]:
+    """Undo ``_outward`` on the sides (``L``, ``R``) it moved: the foot returns onto its vertex."""
+    q = list(p)
+    if "L" in sides:
+        q[0] = q[1]
+    if "R" in sides:
+        q[-1] = q[-2]
+    return q
+
+
+def _moved_sides(t, lo: float, hi: float, move: bool) -> str:
+    new = _outward(t, lo, hi, move)
+    return ("L" if new[0] != t.params[0] else "") + ("R" if new[-1] != t.params[-1] else "")
 
 
 def to_string(spec: FisSpec) -> str:
@@ -76,9 +78,14 @@ def to_string(spec: FisSpec) -> str:
     if spec.type == "mamdani" and spec.defuzzification == "wtaver":
         raise ExportError("matlab: Mamdani defuzzification 'wtaver' (weighted average of MF centres) has no "
                           ".fis equivalent: MATLAB's wtaver is defined for Sugeno systems only")
-    rules = flat_rules(spec)
+    rules = export_rules(spec, NAME)
     lines = []
     meta = meta_items(spec, _CARRIED, defaults_carried=False)
+    moved = [f"{v.name}.{t.name}:{sides}" for kind, variables in (("in", spec.inputs), ("out", spec.outputs))
+             for v in variables for t in v.terms
+             if (sides := _moved_sides(t, *v.range, kind == "out" or spec.clip_inputs))]
+    if moved:
+        meta.append("shoulders=" + ",".join(moved))
     if meta:
         lines.append("% gfstool: " + " ".join(meta))
     lines += [
@@ -217,7 +224,6 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             line_of[(field,)] = system[key][1]
     n_in = _int(system["NumInputs"], source, "NumInputs")
     n_out = _int(system["NumOutputs"], source, "NumOutputs")
-    clip = data.get("clip_inputs", True)
     for kind_name, count, field in (("Input", n_in, "inputs"), ("Output", n_out, "outputs")):
         variables = []
         for i in range(1, count + 1):
@@ -252,8 +258,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                 if len(vals) < k or any(x != 0 for x in vals[k:]):
                     raise ParseError(f"{source}:{mn}: {mtype} takes {k} parameters, got [{ptext.strip()}]")
                 vals = vals[:k]
-                if field == "outputs" or clip:
-                    vals = _inward(t, vals, lo, hi)
+                sides = data.get("_shoulders", {}).get(f"{vname}.{label}", "")
+                if sides and t in ("tri", "trap"):
+                    vals = _inward(t, vals, sides)
                 line_of[vpath + ("terms", j - 1)] = mn
                 terms.append({"name": label, "type": t, "params": vals})
             extra = set(sec["mfs"]) - set(range(1, n_mfs + 1))
