@@ -139,6 +139,14 @@ def test_grid_index_out_of_range(tmp_path):
     _assert_names(msg, tmp_path, _line_of(text, "grid:"), "fis.rules.grid[2]", "out of range")
 
 
+@pytest.mark.parametrize("cell", ["true", "1.0"])
+def test_grid_bool_or_float_cell_rejected(tmp_path, cell):
+    """pydantic's lax int used to read YAML true as 1 and 1.0 as 1 silently."""
+    text = GOOD.replace("grid: [Off, Low, High]", f"grid: [Off, {cell}, High]")
+    msg = _error(tmp_path, text)
+    _assert_names(msg, tmp_path, _line_of(text, "grid:"), "fis.rules.grid[1]", "term name or an integer index")
+
+
 def test_grid_index_minus_one_is_no_rule(tmp_path):
     spec = _load(tmp_path, GOOD.replace("grid: [Off, Low, High]", "grid: [0, -1, none]"))
     assert compile_fis(spec).cons[:, 0].tolist() == [0, -1, -1]

@@ -197,6 +197,20 @@ class RuleGrid(StrictModel):
 
     grid: dict[str, list[Union[int, str]]] | list[Union[int, str]]
 
+    @field_validator("grid", mode="before")
+    @classmethod
+    def _no_bool_or_float_cells(cls, v: Any) -> Any:
+        # pydantic's lax int would read YAML true/false as 1/0 and 1.0 as 1: a cell is a term name or an index
+        groups = v.items() if isinstance(v, dict) else [(None, v)]
+        for name, cells in groups:
+            if not isinstance(cells, list):
+                continue
+            for k, c in enumerate(cells):
+                if isinstance(c, (bool, float)):
+                    path = (k,) if name is None else (name, k)
+                    raise field_error(path, f"a grid cell is a term name or an integer index, got {c!r}")
+        return v
+
 
 def _rules_kind(value: Any) -> str:
     return "[grid]" if isinstance(value, (dict, RuleGrid)) else "[list]"
