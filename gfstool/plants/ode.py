@@ -223,6 +223,11 @@ def _derived(spec, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 _RHS_CACHE: dict[str, Any] = {}
 
 
+@nb.njit(error_model="numpy")
+def _as_float(v):
+    return 1.0 if v else 0.0
+
+
 def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], bool]:
     names = spec.states + spec.inputs + list(spec.params) + ["t"]
     scalar = {s: f"x[{i}]" for i, s in enumerate(spec.states)}
@@ -248,7 +253,9 @@ def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], b
 
     fn = _RHS_CACHE.get(source)
     if fn is None:
-        namespace: dict[str, Any] = {"math": math, "np": np}
+        # the emitted source turns comparisons into float(bool); numba has no float(bool), so the
+        # namespace supplies one
+        namespace: dict[str, Any] = {"math": math, "np": np, "float": _as_float}
         exec(compile(source, f"<plant rhs {spec.states}>", "exec"), namespace)  # generated from the AST
         fn = nb.njit(error_model="numpy")(namespace["rhs"])
         _RHS_CACHE[source] = fn

@@ -45,7 +45,7 @@ I_N = 4
 _jit = nb.njit(error_model="numpy")  # specialised per plant right-hand side, hence not cached
 
 
-@_jit
+@nb.njit(error_model="numpy", inline="always")
 def _control(ctl, y, u):
     """u = saturate(FIS(y[in_idx])) scattered to the plant inputs out_idx (others take u_def)."""
     s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
@@ -61,7 +61,7 @@ def _control(ctl, y, u):
         u[j] = min(max(u[j], u_lo[j]), u_hi[j])
 
 
-@_jit
+@nb.njit(error_model="numpy", inline="always")
 def _f(rhs, ctl, pp, t, y, dy, u, hold, uh):
     """Closed-loop derivative dy at (t, y); u receives the input used (held uh when ``hold``)."""
     if hold:

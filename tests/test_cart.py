@@ -1,0 +1,151 @@
+"""The two-cart case: hand-tuned FIS numbers, fast == scipy reference, rigid-body limits, breach handling.
+
+Reference numbers (scipy DOP853, rtol 1e-10, numpy FIS, controller evaluated continuously):
+J 0.323193, t_f 32.30106 s, x2(500) 99.999909 m, x1_max - L = 0.22 mm, x2_max - L = 0.031 mm.
+(Thesis table 2.2: 32.303 s, 99.999821 m, 0.32328; the issue: 0.3232 and 32.301 s.)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gfstool.cases.cart import cart_trajectory, evaluate_cart, load_cart_case, rigid_body_limit
+from gfstool.fis import compile_fis
+from gfstool.sim import kernel as kn
+from gfstool.spec.base import validate
+from gfstool.spec.fis import FisSpec
+from gfstool.spec.yamlload import load_yaml
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def fis():
+    data, lines = load_yaml(REPO / "specs" / "cart_fis.yaml")
+    return compile_fis(validate(FisSpec, data["fis"], lines, ("fis",)))
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_cart_case(REPO / "specs" / "cart_plant.yaml")
+
+
+def _cost(case, **kw):
+    return type(case)(case.spec, case.plant, case.sim, case.cost.model_copy(update=kw))
+
+
+def _variants(fis, P, seed=3):
+    p = fis.params(P)
+    rng = np.random.default_rng(seed)
+    p.in_params[1:, 0, 2:4] += rng.uniform(-0.3, 0.3, (P - 1, 1))
+    p.in_params[1:, 1, 0:2] = p.in_params[1:, 0, 2:4]
+    p.in_params[1:, 4, [0, 2]] *= rng.uniform(0.7, 1.5, (P - 1, 1))
+    p.in_params[1:, 3, 2] = p.in_params[1:, 4, 0]
+    p.in_params[1:, 5, 1] = p.in_params[1:, 4, 2]
+    return p
+
+
+def test_rigid_body_limits():
+    t, J = rigid_body_limit(np.array([3.0, 6.0, 12.0, 20.0]))
+    np.testing.assert_allclose(J, [0.3219, 0.4553, 0.6438, 0.8312], atol=5e-5)
+    assert t[0] == pytest.approx(2 * np.sqrt(300) - np.sqrt(6))
+    assert t[0] == pytest.approx(32.19, abs=5e-3)  # the thesis's 32.19 s (17.32 s + 17.32 s - 2.45 s)
+
+
+def test_hand_tuned_continuous(fis, case):
+    m = evaluate_cart(fis, None, case)
+    assert m["status"][0] == kn.ST_OK and not m["breach"][0]
+    assert m["J"][0] == pytest.approx(0.323193, abs=2e-6)
+    assert m["t_f"][0] == pytest.approx(32.30106, abs=2e-5)
+    assert m["x2_final"][0] == pytest.approx(99.999909, abs=2e-6)
+    # the hand-tuned FIS touches the wall: cart 1 by ~0.2 mm, cart 2 by ~0.03 mm (inside the 1 mm tolerance)
+    assert 1.5e-4 < m["x1_max"][0] - 100 < 3e-4
+    assert 1.5e-5 < m["x2_max"][0] - 100 < 5e-5
+    assert m["limit_J"][0] == pytest.approx(0.32192, abs=1e-5)
+    assert m["J_ratio"][0] == pytest.approx(m["J"][0] / m["limit_J"][0])
+    assert 30 < m["effort"][0] < 40  # about 34.65 N s
+    # with no tolerance the touch is a breach, and a breach is a failure
+    strict = evaluate_cart(fis, None, _cost(case, breach_tolerance=0.0))
+    assert strict["breach"][0] and strict["J"][0] == np.inf and strict["status"][0] == kn.ST_BREACH
+
+
+def test_sampling_matters(fis, case):
+    """The issue's numbers: ZOH at 100 Hz J(eq 2.4) ~0.216 with both carts past the wall; RK4 at 0.01 s ~0.3197."""
+    full = _cost(case, stop_on_breach=False)
+    zoh = evaluate_cart(fis, None, full.with_sim(method="zoh", dt=0.01))
+    assert zoh["J_eq24"][0] == pytest.approx(0.216, abs=1e-3)
+    assert zoh["x1_max"][0] > 100.05 and zoh["x2_max"][0] > 100.05 and zoh["breach"][0]
+    assert zoh["J"][0] == np.inf  # eq 2.4 as printed rewards ending past the wall; J does not
+    rk4 = evaluate_cart(fis, None, full.with_sim(method="rk4", dt=0.01))
+    assert rk4["J_eq24"][0] == pytest.approx(0.3197, abs=1e-4)
+    # the adaptive 5(4) pair agrees with DOP853
+    rk45 = evaluate_cart(fis, None, case.with_sim(method="rk45"))
+    assert rk45["J"][0] == pytest.approx(0.323193, abs=1e-5)
+
+
+def test_breach_is_failure(fis, case):
+    p = fis.params(2)
+    p.in_params[1, 0, 2:4] = [70.0, 70.3]  # individual 1 brakes far too late
+    p.in_params[1, 1, 0:2] = [70.0, 70.3]
+    m = evaluate_cart(fis, p, case)
+    assert not m["breach"][0] and m["breach"][1]
+    assert m["J"][1] == np.inf and m["status"][1] == kn.ST_BREACH and np.isnan(m["t_f"][1])
+    full = evaluate_cart(fis, p, _cost(case, stop_on_breach=False))
+    assert full["J"][1] == np.inf and np.isfinite(full["J_eq24"][1])
+    assert full["J"][0] == pytest.approx(m["J"][0], abs=1e-12)
+
+
+def test_zero_force_rests_at_start(fis, case):
+    p = fis.params(1)
+    p.cons[:] = 1  # every rule says Zero: the carts never move
+    m = evaluate_cart(fis, p, case)
+    assert m["status"][0] == kn.ST_REST and m["nfev"][0] <= 2
+    assert m["t_f"][0] == 500.0 and m["x2_final"][0] == 0.0 and m["effort"][0] == 0.0
+    assert m["J"][0] == pytest.approx(5.0 + 200.0)
+
+
+def test_mass_override_reaches_limit(fis, case):
+    heavy = case.with_params(m1=4.0)
+    assert heavy.total_mass == 6.0
+    m = evaluate_cart(fis, None, heavy)
+    assert m["limit_J"][0] == pytest.approx(0.4553, abs=5e-5)
+    assert m["J"][0] > 0.4553 or m["J"][0] == np.inf
+
+
+def test_fast_equals_reference_short_horizon(fis, case):
+    """34 s covers the braking, the band crossing and the wall touches; three individuals. Both take the
+    same steps up to rounding, which drifts apart over hundreds of steps; what remains is the integration
+    error at rtol 1e-10 (at 1e-9 t_f differs by ~1e-5 s: cart 2 crosses 99 m at under 1 m/s)."""
+    short = case.with_params(horizon=34.0)
+    p = _variants(fis, 3)
+    fast = evaluate_cart(fis, p, short)
+    ref = evaluate_cart(fis, p, short, backend="reference")
+    for k, tol in (("t_f", 2e-6), ("x2_final", 2e-7), ("x1_max", 2e-7), ("x2_max", 2e-7)):
+        np.testing.assert_allclose(fast[k], ref[k], rtol=0, atol=tol, err_msg=k)
+    # effort: stage weights vs Gauss-Legendre on the dense output; |F| has kinks, so ~1e-6 relative
+    np.testing.assert_allclose(fast["effort"], ref["effort"], rtol=1e-5)
+    assert (fast["breach"] == ref["breach"]).all()
+
+
+@pytest.mark.slow
+def test_fast_equals_reference_full_horizon(fis, case):
+    fast = evaluate_cart(fis, None, case)
+    ref = evaluate_cart(fis, None, case, backend="reference")
+    assert ref["J"][0] == pytest.approx(0.323193, abs=2e-6)
+    assert ref["t_f"][0] == pytest.approx(32.30106, abs=2e-5)
+    for k, tol in (("J", 1e-6), ("t_f", 1e-5), ("x2_final", 1e-6), ("x1_max", 1e-7), ("x2_max", 1e-7)):
+        assert fast[k][0] == pytest.approx(ref[k][0], abs=tol), k
+    assert fast["effort"][0] == pytest.approx(ref["effort"][0], rel=1e-5)
+
+
+def test_trajectory(fis, case):
+    tr = cart_trajectory(fis, None, case)
+    assert list(tr) == ["t", "x1", "x2", "v1", "v2", "F"]
+    t = tr["t"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(500.0) and np.all(np.diff(t) > 0)
+    assert np.all(np.abs(tr["F"]) <= 1.0) and tr["F"][0] == pytest.approx(1.0)
+    i = np.searchsorted(t, 100.0)
+    assert abs(tr["x2"][i] - 100) < 1e-3 and abs(tr["v2"][i]) < 1e-3
