@@ -54,15 +54,18 @@ def main() -> None:
     t0 = time.perf_counter()
     evaluate_cart(c, c.params(1), case)
     print(f"fast: first call (compilation) {time.perf_counter() - t0:.1f} s")
-    best = np.inf
-    for _ in range(args.repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        m = evaluate_cart(c, params, case)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        best = min(best, wall)
-        print(f"fast: P={args.P}: {wall:.3f} s wall, {cpu:.3f} s cpu -> {args.P / wall:.1f} sims/s "
-              f"({np.mean(m['nfev']):.0f} rhs evaluations per run)")
-    print(f"fast: projected 20 x 50 tune (1000 runs): {1000 / (args.P / best):.1f} s wall")
+    for label, pop in (("hand-tuned x P (every run full length)", c.params(args.P)),
+                       ("jittered variants (some breach and stop early)", params)):
+        best = np.inf
+        for _ in range(args.repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            m = evaluate_cart(c, pop, case)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            best = min(best, wall)
+            print(f"fast, {label}: P={args.P}: {wall:.3f} s wall, {cpu:.3f} s cpu -> {args.P / wall:.1f} sims/s "
+                  f"({np.mean(m['nfev']):.0f} rhs evaluations per run, {int(m['breach'].sum())} breached)")
+        print(f"fast, {label}: projected 20 x 50 tune (1000 runs): {1000 / (args.P / best):.1f} s wall")
+    m = evaluate_cart(c, params, case)
     print(f"fast: hand-tuned J {m['J'][0]:.6f}, t_f {m['t_f'][0]:.4f} s, x2(500) {m['x2_final'][0]:.6f} m")
     if args.reference_runs > 0:
         sub = type(params)(params.in_params[:args.reference_runs], params.out_params[:args.reference_runs],
