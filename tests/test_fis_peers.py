@@ -20,6 +20,8 @@ Tolerances, from the sampling each side does (measured maxima over ~1000 random 
   pyfuzzylite finds the maximum by exact equality on midpoints, so two peaks of slightly different sampled
   height (e.g. prod implication, two triangles) give it one peak and us both: not comparable.
 - Sugeno wtaver/wtsum vs pyfuzzylite: the same arithmetic, 1e-9 relative.
+A set that is nonzero on at most 2 of our grid points (measure ~0 inside the range) may miss every
+pyfuzzylite midpoint, which then reports its default: accepted (checked on the reference's sampled set).
 Points where gfstool reports no rule firing are compared only as "ours is the default" (scikit-fuzzy raises or
 returns 0 there). scikit-fuzzy also loses its cut points when the firing strength is below ~1e-6 (its
 ``_interp_universe_fast`` on a set of height 1e-14 returns the wrong abscissae), so such points are skipped.
@@ -37,6 +39,7 @@ from hypothesis import strategies as st
 from fis_peers import fuzzylite_eval, skfuzzy_eval, to_fuzzylite, to_skfuzzy
 from gfstool.fis import compile_fis, evaluate_with_info
 from gfstool.fis.evaluate import firing
+from gfstool.fis.reference import aggregated_sets
 from strategies import fis_inputs, fis_specs
 
 pytest.importorskip("fuzzylite")
@@ -80,6 +83,12 @@ def test_mamdani_centroid_and_bisector_match_pyfuzzylite(data):
     else:
         tol = 0.5 * h if (spec.exact_centroid and c.exact_ok) else h
     ok = nf | (np.abs(y - theirs) <= tol)
+    # A set of measure ~0 in the range (e.g. tri(-0.003, 0, 0) on [0, 0.3]: only y = lo) is a point mass on
+    # our grid but misses every pyfuzzylite midpoint, which then reports its default: accept exactly that.
+    for b, o in zip(*np.nonzero(~ok)):
+        if theirs[b, o] == default[o]:
+            _, g = aggregated_sets(spec, x[b])[o]
+            ok[b, o] = np.count_nonzero(np.array(g) > 0) <= 2
     assert np.all(ok), (x, y, theirs, nf, tol)
 
 
