@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from gfstool.fis import compile_fis, evaluate
+from gfstool.formats._common import flat_rules
 from gfstool.formats import ccode, fcl, fll, matlab, pycode  # noqa: F401
 from strategies import fis_inputs, fis_specs
 from test_formats_helpers import (bundled_examples, export_or_refusal, fuzzylite_cli, inside_points, octave_evalfis, require, run_c,
@@ -141,13 +142,16 @@ def test_octave_readfis_evalfis(name, tmp_path):
 @_settings(6)
 @given(data=st.data())
 def test_octave_random_fis(data, tmp_path_factory):
-    """Octave's toolkit has no probor and demands A < B <= C < D; everything else as gfstool."""
+    """Octave's toolkit has no probor and demands A < B <= C < D; everything else as gfstool. Its
+    ``aggregate_output_mamdani`` applies ``max`` to a 1 x N row when a FIS has a single rule, which turns
+    the output set into a constant (a toolkit 0.4.6 bug, seen here), so at least two rules are drawn."""
     spec = data.draw(fis_specs(kind="mamdani", defuzzification="centroid", or_="max", aggregation=("max", "sum"),
                                input_shapes=("tri", "trap", "gauss"), output_shapes=("tri", "trap", "gauss"),
                                clip_inputs=True, n_inputs=(1, 2)))
     for v in spec.outputs:  # keep output sets resolvable on the grid (no set narrower than two steps)
         step = (v.range[1] - v.range[0]) / (spec.resolution - 1)
         assume(all((t.params[-1] - t.params[0] if t.type != "gauss" else t.params[0]) >= 2 * step for t in v.terms))
+    assume(len(flat_rules(spec)) >= 2)
     text = matlab.to_string(spec)
     for line in text.splitlines():
         if "trimf" in line or "trapmf" in line:
