@@ -1,6 +1,6 @@
 """C code export: one self-contained C99 file with ``void <name>_eval(const double *in, double *out)``.
 
-No dynamic allocation (work arrays are automatic, sized at export time: the grid needs 2 x resolution
+No dynamic allocation (work arrays are automatic, sized at export time: the grid needs 3 x resolution
 doubles of stack), only ``<math.h>`` (link with ``-lm``) and ``qsort`` from ``<stdlib.h>`` for the exact
 centroid. The code mirrors ``gfstool.fis.evaluate`` operation by operation (same membership formulas,
 same grid, same exact centroid, sequential reductions over rules/terms and numpy's pairwise summation
