@@ -1,0 +1,625 @@
+"""The generic closed-loop case (``case: ode``): tune a FIS controller on any plant written in YAML.
+
+Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
+
+    case: ode
+    plant:      an ODE plant (gfstool.plants.ode: states, inputs, params, derivatives, saturation, initial)
+    fis:        the controller's FIS;  genome: what the GA tunes (its scales: are names for the wiring)
+    controller:
+      gains:    {name: value}              named constants for the expressions
+      inputs:   {fis_input: expression}    of states, t, r, plant params, gains, scales
+      outputs:  {plant_input: expression}  of the FIS outputs and the same names; then saturated by the plant
+    reference:  {step: amplitude, at: 0} or {signal: expression of t and the params}
+    sim:        {method: rk4 | euler, dt, horizon, control_dt: null (continuous) | sample period}
+    cost:       {output: expression of states, terms: {metric: weight}, band, aggregate, bounds: {state: limit}}
+    scenarios:  {name: {params: {...}, initial: {...}, reference: {...}}}   (default: one, 'nominal')
+    ga:         the GA (gfstool.spec.ga)
+
+The P x S closed loops advance together in ``gfstool.sim.lockstep`` (the FIS by ``evaluate_fast`` per stage);
+the metrics are ``gfstool.sim.lockstep.Tracker``'s. A failed simulation (non-finite state or a ``cost.bounds``
+limit exceeded) costs +inf.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, Literal, Optional, Union
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from gfstool.cases.base import Report
+from gfstool.errors import SimulationError, SpecError
+from gfstool.expr import Expr, compile_expr, to_python_source  # noqa: F401
+from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
+from gfstool.fis.fast import evaluate_fast
+from gfstool.plants.ode import CompiledPlant, OdePlantSpec, PlantSpec, compile_plant
+from gfstool.sim.lockstep import BASE_METRICS, REASONS, LockstepResult, Tracker, lockstep, n_steps_of
+from gfstool.spec.base import StrictModel, field_error, validate
+from gfstool.spec.fis import FisSpec
+from gfstool.spec.genome import GenomeSpec
+
+Number = Union[float, str]
+RESERVED = ("t", "r", "pi")
+HEADER_KEY = "ode_scales"
+
+
+class ReferenceSpec(StrictModel):
+    """``step``: amplitude (number or expression of the params) from ``at`` s on; or ``signal``: r(t)."""
+
+    step: Optional[Number] = None
+    at: float = Field(default=0.0, ge=0)
+    signal: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _one(self) -> "ReferenceSpec":
+        if (self.step is None) == (self.signal is None):
+            raise ValueError("give exactly one of step: (an amplitude) and signal: (an expression of t)")
+        return self
+
+
+class ControllerSpec(StrictModel):
+    """How the FIS is wired to the plant."""
+
+    gains: dict[str, float] = Field(default_factory=dict)
+    inputs: dict[str, str]
+    outputs: dict[str, str]
+
+
+class LoopSimSpec(StrictModel):
+    """Fixed-step integration: ``horizon`` (s, number or expression of the params) in steps of ``dt``;
+    ``control_dt``: None = the controller in every RK stage (continuous), else its sample period (a multiple
+    of dt; zero-order hold)."""
+
+    method: Literal["rk4", "euler"] = "rk4"
+    dt: float = Field(gt=0)
+    horizon: Number
+    control_dt: Optional[float] = Field(default=None, gt=0)
+
+
+class CostSpec(StrictModel):
+    """A weighted sum of tracking metrics of ``output`` (y; e = r - y), aggregated over the scenarios."""
+
+    output: str
+    terms: dict[str, float] = Field(min_length=1)
+    band: float = Field(default=0.02, gt=0)
+    band_mode: Literal["relative", "absolute"] = "relative"
+    aggregate: Literal["mean", "max", "sum"] = "mean"
+    bounds: dict[str, Number] = Field(default_factory=dict)
+
+
+class ScenarioSpec(StrictModel):
+    """One closed-loop run per individual: plant param overrides, initial-state overrides, a reference."""
+
+    params: dict[str, float] = Field(default_factory=dict)
+    initial: dict[str, Number] = Field(default_factory=dict)
+    reference: Optional[ReferenceSpec] = None
+
+
+def metric_names(plant: OdePlantSpec | Any) -> list[str]:
+    return (list(BASE_METRICS) + [f"{k}.{u}" for k in ("effort", "energy") for u in plant.inputs]
+            + [f"max_abs.{x}" for x in plant.states])
+
+
+def _expr(text: Number, names: list[str], loc: tuple) -> Expr | None:
+    if isinstance(text, (int, float)):
+        return None
+    try:
+        return compile_expr(str(text), names)
+    except SpecError as exc:
+        raise field_error(loc, str(exc)) from None
+
+
+class CaseSpec(StrictModel):
+    """Top level of a ``case: ode`` experiment."""
+
+    case: Literal["ode"]
+    name: str = "ode"
+    description: str = ""
+    plant: PlantSpec
+    fis: FisSpec
+    genome: Optional[GenomeSpec] = None
+    ga: Optional[dict[str, Any]] = None
+    controller: ControllerSpec
+    reference: ReferenceSpec
+    sim: LoopSimSpec
+    cost: CostSpec
+    scenarios: dict[str, ScenarioSpec] = Field(default_factory=lambda: {"nominal": ScenarioSpec()})
+
+    @property
+    def scale_names(self) -> list[str]:
+        return list(self.genome.scales) if self.genome is not None else []
+
+    @model_validator(mode="after")
+    def _check(self) -> "CaseSpec":
+        pl = self.plant
+        params = list(pl.params)
+        fis_in = [v.name for v in self.fis.inputs]
+        fis_out = [v.name for v in self.fis.outputs]
+        taken = {n: "plant state" for n in pl.states}
+        taken.update({n: "plant input" for n in pl.inputs})
+        taken.update({n: "plant param" for n in params})
+        for kind, names in (("gains", list(self.controller.gains)), ("scales", self.scale_names)):
+            loc0 = ("controller", "gains") if kind == "gains" else ("genome", "scales")
+            for n in names:
+                if n in RESERVED or n in taken:
+                    what = "reserved (t time, r the reference, pi)" if n in RESERVED else f"a {taken[n]} name"
+                    raise field_error(loc0 + (n,), f"{n!r} is {what}")
+                taken[n] = "gain" if kind == "gains" else "scale"
+        for n in fis_out:
+            if n in taken:
+                raise field_error(("fis", "outputs"), f"FIS output {n!r} is also a {taken[n]} name")
+        for n, v in self.controller.gains.items():
+            if not math.isfinite(v):
+                raise field_error(("controller", "gains", n), f"gain {n} must be finite, got {v}")
+        base = list(pl.states) + params + list(self.controller.gains) + self.scale_names + ["t", "r"]
+        used: set[str] = set()
+        missing = [n for n in fis_in if n not in self.controller.inputs]
+        if missing:
+            raise field_error(("controller", "inputs"), f"no expression for FIS input(s) {missing}; the FIS "
+                              f"{self.fis.name!r} has inputs {fis_in}")
+        for name, text in self.controller.inputs.items():
+            if name not in fis_in:
+                raise field_error(("controller", "inputs", name), f"{name!r} is not an input of the FIS "
+                                  f"{self.fis.name!r}; its inputs are {fis_in}")
+            used.update(_expr(text, base, ("controller", "inputs", name)).names_used)  # type: ignore[union-attr]
+        missing = [n for n in pl.inputs if n not in self.controller.outputs]
+        if missing:
+            raise field_error(("controller", "outputs"), f"no expression for plant input(s) {missing}")
+        for name, text in self.controller.outputs.items():
+            if name not in pl.inputs:
+                raise field_error(("controller", "outputs", name), f"{name!r} is not a plant input; the plant "
+                                  f"inputs are {list(pl.inputs)}")
+            used.update(_expr(text, base + fis_out, ("controller", "outputs", name)).names_used)  # type: ignore[union-attr]
+        for n in self.scale_names:
+            if n not in used:
+                raise field_error(("genome", "scales", n), f"scale {n!r} is not used by any controller.inputs "
+                                  "or controller.outputs expression")
+        _expr(self.cost.output, list(pl.states) + params + ["t"], ("cost", "output"))
+        known = metric_names(pl)
+        for k, w in self.cost.terms.items():
+            if k not in known:
+                raise field_error(("cost", "terms", k), f"unknown metric {k!r}; metrics are {', '.join(known)}")
+            if not (math.isfinite(w) and w >= 0):
+                raise field_error(("cost", "terms", k), f"weight must be finite and >= 0, got {w}")
+        for k, b in self.cost.bounds.items():
+            if k not in pl.states:
+                raise field_error(("cost", "bounds", k), f"unknown state {k!r}; states are {list(pl.states)}")
+            _expr(b, params, ("cost", "bounds", k))
+        if not self.scenarios:
+            raise field_error(("scenarios",), "at least one scenario is needed (or leave scenarios: out)")
+        refs = [(("reference",), self.reference)] + [
+            (("scenarios", s, "reference"), sc.reference) for s, sc in self.scenarios.items() if sc.reference]
+        for loc, ref in refs:
+            if ref.signal is not None:
+                _expr(ref.signal, params + ["t"], loc + ("signal",))
+            else:
+                _expr(ref.step, params, loc + ("step",))  # type: ignore[arg-type]
+        for s, sc in self.scenarios.items():
+            for p in sc.params:
+                if p not in params:
+                    raise field_error(("scenarios", s, "params", p), f"unknown plant param {p!r}; params are "
+                                      f"{params}")
+            for x, v in sc.initial.items():
+                if x not in pl.states:
+                    raise field_error(("scenarios", s, "initial", x), f"unknown state {x!r}; states are "
+                                      f"{list(pl.states)}")
+                _expr(v, params, ("scenarios", s, "initial", x))
+        if isinstance(self.sim.horizon, str):
+            _expr(self.sim.horizon, params, ("sim", "horizon"))
+        elif not (math.isfinite(self.sim.horizon) and self.sim.horizon > 0):
+            raise field_error(("sim", "horizon"), f"horizon must be a positive time in s, got {self.sim.horizon}")
+        return self
+
+
+# ------------------------------------------------------------------------------------------ compiled
+
+
+def vector_function(texts: list[str], names: list[str], rename: dict[str, str], args: str):
+    """One numpy function ``f(<args>) -> (N, len(texts))`` evaluating several expressions at once, generated
+    from their validated trees (``gfstool.expr.to_python_source``, array mode; never the user's text).
+    ``rename`` maps names to the argument slices that hold them (e.g. ``{"omega": "X[:, 1]"}``); the first
+    argument's first axis is N."""
+    first = args.split(",")[0].strip()
+    body = [f"def f({args}):", f"    out = np.empty(({first}.shape[0], {len(texts)}))"]
+    for k, text in enumerate(texts):
+        body.append(f"    out[:, {k}] = {to_python_source(text, names, mode='array', rename=rename)}")
+    body.append("    return out")
+    namespace: dict[str, Any] = {"np": np}
+    exec(compile("\n".join(body) + "\n", "<gfstool ode case>", "exec"), namespace)  # from the AST only
+    return namespace["f"]
+
+
+def _compact(a: Any) -> Any:
+    """A per-simulation array that holds one value -> that float (cheaper in the hot loop)."""
+    a = np.asarray(a, dtype=float)
+    return float(a.flat[0]) if a.size and np.all(a == a.flat[0]) else a
+
+
+def _value(v: Number, env: dict[str, float]) -> float:
+    return float(v) if isinstance(v, (int, float)) else float(compile_expr(str(v), list(env))(env))
+
+
+@dataclass
+class Run:
+    """One batch: metrics {name: (P, S)}, cost (P,), per-trace cost (P, S), the loop result (N = P S),
+    and recorded y, r (K, P, S) when asked for."""
+
+    metrics: dict[str, np.ndarray]
+    trace_cost: np.ndarray
+    cost: np.ndarray
+    loop: LockstepResult
+    y: np.ndarray | None = None
+    r: np.ndarray | None = None
+
+
+class OdeLoop:
+    """The compiled closed loop of a spec: plant, scenarios, wiring expressions, metrics and cost."""
+
+    def __init__(self, spec: CaseSpec):
+        self.spec = spec
+        self.plant: CompiledPlant = compile_plant(spec.plant)
+        pl = spec.plant
+        self.states, self.inputs = tuple(pl.states), tuple(pl.inputs)
+        self.param_names = list(self.plant.param_names)
+        self.scenarios = list(spec.scenarios)
+        S = len(self.scenarios)
+        self.PS = np.zeros((S, len(self.param_names)))
+        self.x0 = np.zeros((S, len(self.states)))
+        self.u_lo = np.zeros((S, len(self.inputs)))
+        self.u_hi = np.zeros((S, len(self.inputs)))
+        self.bounds = np.full((S, len(self.states)), np.inf)
+        self.refs: list[ReferenceSpec] = []
+        for s, sc in enumerate(spec.scenarios.values()):
+            p = self.plant.with_params(**sc.params) if sc.params else self.plant
+            self.PS[s], self.u_lo[s], self.u_hi[s] = p.params, p.u_lo, p.u_hi
+            env = dict(zip(self.param_names, map(float, p.params)))
+            self.x0[s] = p.x0
+            for x, v in sc.initial.items():
+                self.x0[s, self.states.index(x)] = _value(v, env)
+            for x, b in spec.cost.bounds.items():
+                self.bounds[s, self.states.index(x)] = abs(_value(b, env))
+            self.refs.append(sc.reference or spec.reference)
+        horizons = {_value(spec.sim.horizon, dict(zip(self.param_names, map(float, row)))) for row in self.PS}
+        if len(horizons) != 1:
+            raise SpecError(f"sim.horizon = {spec.sim.horizon!r} differs between scenarios ({sorted(horizons)}); "
+                            "the lockstep loop needs one horizon")
+        self.t_end = horizons.pop()
+        if not (math.isfinite(self.t_end) and self.t_end > 0):
+            raise SpecError(f"sim.horizon = {spec.sim.horizon!r} evaluates to {self.t_end}; it must be > 0 s")
+        try:
+            n_steps_of(self.t_end, spec.sim.dt)
+            self.hold = 0 if spec.sim.control_dt is None else n_steps_of(spec.sim.control_dt, spec.sim.dt,
+                                                                         "sim.control_dt", "sim.dt")
+        except SimulationError as exc:
+            raise SpecError(str(exc)) from None
+        names = list(self.states) + self.param_names
+        base = names + list(spec.controller.gains) + spec.scale_names + ["t", "r"]
+        fis_out = [v.name for v in spec.fis.outputs]
+        self.in_names = [v.name for v in spec.fis.inputs]
+        self.fis_out = fis_out
+        # generated numpy functions; every user name becomes a slice of X (states), Y (FIS outputs) or an
+        # entry of C (params, gains, scales: a float or an (N,) array); t and r are arguments
+        self.const_names = self.param_names + list(spec.controller.gains) + spec.scale_names
+        rename = {x: f"X[:, {i}]" for i, x in enumerate(self.states)}
+        rename.update({c: f"C[{k}]" for k, c in enumerate(self.const_names)})
+        self.f_in = vector_function([spec.controller.inputs[n] for n in self.in_names], base,
+                                    {k: v for k, v in rename.items() if k in base}, "X, t, r, C")
+        rename_out = dict(rename, **{o: f"Y[:, {j}]" for j, o in enumerate(fis_out)})
+        self.f_out = vector_function([spec.controller.outputs[u] for u in self.inputs], base + fis_out,
+                                     rename_out, "X, Y, t, r, C")
+        self.f_y = vector_function([spec.cost.output], names + ["t"], {k: v for k, v in rename.items()
+                                                                        if k in names}, "X, t, C")
+
+    # -------------------------------------------------------------------------------- one batch
+
+    def run(self, fis: CompiledFis, params: FisParams, scales: dict[str, np.ndarray] | None = None,
+            record: int = 0) -> Run:
+        """P x S closed loops for the P individuals of ``params`` (``scales``: {name: (P,)}, default 1)."""
+        P, S = params.size, len(self.scenarios)
+        N = P * S
+        if fis.n_in != len(self.in_names) or [v.name for v in fis.spec.inputs] != self.in_names \
+                or [v.name for v in fis.spec.outputs] != self.fis_out:
+            raise SpecError(f"FIS {fis.spec.name!r} has inputs {[v.name for v in fis.spec.inputs]} and outputs "
+                            f"{[v.name for v in fis.spec.outputs]}; controller: wires {self.in_names} -> "
+                            f"{self.fis_out}")
+        rep = lambda a: np.repeat(np.asarray(a, dtype=float)[None], P, axis=0).reshape((N,) + np.shape(a)[1:])  # noqa: E731
+        env0: dict[str, Any] = {n: rep(self.PS[:, k]) for k, n in enumerate(self.param_names)}
+        env0.update({n: float(v) for n, v in self.spec.controller.gains.items()})
+        scales = dict(scales or {})
+        for n in self.spec.scale_names:
+            v = np.broadcast_to(np.asarray(scales.get(n, 1.0), dtype=float), (P,))
+            env0[n] = np.repeat(v, S)
+        penv = {n: env0[n] for n in self.param_names}
+        ref_fns = [self._reference(ref) for ref in self.refs]
+        same_ref = all(r is self.refs[0] for r in self.refs)
+        sidx = np.tile(np.arange(S), P)  # scenario of each simulation (N = P x S, individual-major)
+
+        def reference(t: float) -> np.ndarray:
+            if same_ref:
+                return np.broadcast_to(ref_fns[0](t, penv), (N,))
+            vals = np.stack([np.broadcast_to(f(t, penv), (N,)) for f in ref_fns])  # (S, N)
+            return vals[sidx, np.arange(N)]
+
+        u_lo, u_hi = rep(self.u_lo), rep(self.u_hi)
+
+        C = [_compact(env0[c]) for c in self.const_names]
+        f_in, f_out, f_y = self.f_in, self.f_out, self.f_y
+
+        def control(t: float, X: np.ndarray) -> np.ndarray:
+            r = reference(t)
+            y = evaluate_fast(fis, params, f_in(X, t, r, C).reshape(P, S, -1)).reshape(N, -1)
+            return np.minimum(np.maximum(f_out(X, y, t, r, C), u_lo), u_hi)
+
+        rhs = self._rhs(env0, P, S)
+
+        def output(t: float, X: np.ndarray) -> np.ndarray:
+            return f_y(X, t, C)[:, 0]
+
+        r_final = reference(self.t_end).copy()
+        sim = self.spec.sim
+        tracker = Tracker(output, reference, r_final, np.full(N, self.spec.cost.band), sim.dt,
+                          held=self.hold > 0, band_relative=self.spec.cost.band_mode == "relative")
+        loop = lockstep(rhs, control, rep(self.x0), t_end=self.t_end, dt=sim.dt, method=sim.method,
+                        hold=self.hold, bounds=rep(self.bounds), observe=tracker, record=record)
+        m = {k: v.reshape(P, S) for k, v in tracker.metrics(self.states, self.inputs).items()}
+        m["failed"] = loop.failed.reshape(P, S).astype(float)
+        per = self.trace_cost(m)
+        run = Run(m, per, self.aggregate(per), loop)
+        if record:
+            K = loop.t.shape[0]
+            run.y = np.stack([output(t, loop.X[k]) for k, t in enumerate(loop.t)]).reshape(K, P, S)
+            run.r = np.stack([reference(t) for t in loop.t]).reshape(K, P, S)
+        return run
+
+    def _reference(self, ref: ReferenceSpec):
+        if ref.signal is not None:
+            e = compile_expr(ref.signal, self.param_names + ["t"])
+            return lambda t, penv: e({**penv, "t": t})
+        amp = ref.step
+        e = None if isinstance(amp, (int, float)) else compile_expr(str(amp), self.param_names)
+        at = ref.at
+
+        def step(t: float, penv: dict) -> np.ndarray:
+            a = float(amp) if e is None else e(penv)  # type: ignore[arg-type]
+            return np.asarray(a if t >= at else 0.0 * np.asarray(a), dtype=float)
+        return step
+
+    def _rhs(self, env0: dict[str, Any], P: int, S: int):
+        N = P * S
+        if isinstance(self.spec.plant, OdePlantSpec):
+            pl = self.spec.plant
+            rename = {x: f"X[:, {i}]" for i, x in enumerate(self.states)}
+            rename.update({u: f"U[:, {j}]" for j, u in enumerate(self.inputs)})
+            rename.update({q: f"C[{k}]" for k, q in enumerate(self.param_names)})
+            dn = list(self.states) + list(self.inputs) + self.param_names + ["t"]
+            fn = vector_function([pl.derivatives[x] for x in self.states], dn, rename, "X, U, t, C")
+            C = [_compact(env0[q]) for q in self.param_names]
+            return lambda t, X, U: fn(X, U, t, C)
+        f = self.plant.rhs_numpy
+        groups = [(np.arange(N).reshape(P, S)[:, s], self.PS[s]) for s in range(S)]
+
+        def rhs_py(t: float, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+            out = np.empty_like(X)
+            for idx, p in groups:  # one call per scenario (its params), never per individual
+                out[idx] = f(t, X[idx], U[idx], p)
+            return out
+        return rhs_py
+
+    def trace_cost(self, m: dict[str, np.ndarray]) -> np.ndarray:
+        total = np.zeros_like(m["iae"])
+        for k, w in self.spec.cost.terms.items():
+            if w:
+                total = total + w * m[k]
+        return np.where((m["failed"] > 0) | ~np.isfinite(total), np.inf, total)
+
+    def aggregate(self, per: np.ndarray) -> np.ndarray:
+        how = self.spec.cost.aggregate
+        return per.max(axis=1) if how == "max" else per.sum(axis=1) if how == "sum" else per.mean(axis=1)
+
+
+# ------------------------------------------------------------------------------------------- problem
+
+
+class OdeProblem:
+    """GA problem: genes -> FisParams + scales -> P x S closed loops -> cost (P,). Picklable (the spec only)."""
+
+    def __init__(self, spec: CaseSpec):
+        if spec.genome is None or spec.genome.is_empty:
+            raise SpecError("genome: the spec has no genome section (what the GA tunes); see docs/ode_case.md")
+        self.spec = spec
+        self.space = self.genome.space
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.space = self.genome.space
+
+    @cached_property
+    def genome(self):
+        from gfstool.genome.template import build_genome
+
+        return build_genome(self.spec.genome, self.spec.fis)  # type: ignore[arg-type]
+
+    @cached_property
+    def loop(self) -> OdeLoop:
+        return OdeLoop(self.spec)
+
+    def run(self, X: np.ndarray, record: int = 0) -> Run:
+        X = np.asarray(X, dtype=float)
+        return self.loop.run(self.genome.compiled, self.genome.decode(X), self.genome.scales(X), record)
+
+    def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        run = self.run(X)
+        out = {"cost": run.cost}
+        for k in list(self.spec.cost.terms) + ["failed"]:
+            out[k] = run.metrics[k].mean(axis=1)
+        return out
+
+    def repair(self, X: np.ndarray) -> np.ndarray:
+        return self.genome.repair(X)
+
+    def initial(self) -> np.ndarray | None:
+        return self.genome.initial_genes()
+
+    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
+        return self.genome.to_fis_spec(np.asarray(x, dtype=float))
+
+    def fis_header(self, x: np.ndarray) -> dict[str, Any]:
+        sc = self.genome.scales(np.asarray(x, dtype=float)[None])
+        return {"case": "ode", HEADER_KEY: {k: float(v[0]) for k, v in sc.items()}}
+
+
+# ---------------------------------------------------------------------------------------------- case
+
+
+def _num(v: float) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+class OdeCase:
+    name = "ode"
+
+    def __init__(self, spec: CaseSpec, path: str = "<spec>"):
+        self.spec = spec
+        self.path = path
+        self.loop = OdeLoop(spec)
+
+    def problem(self) -> OdeProblem:
+        return OdeProblem(self.spec)
+
+    def scales_from(self, header: dict | None) -> tuple[dict[str, float], list[str]]:
+        """Scale values for a simulation: the FIS header's ``ode_scales`` (a tuned run's), else 1."""
+        names = self.spec.scale_names
+        got = dict((header or {}).get(HEADER_KEY) or {})
+        notes = []
+        if names and not got:
+            notes.append(f"scales {', '.join(names)} = 1 (no {HEADER_KEY} in the FIS header)")
+        out = {}
+        for n in names:
+            try:
+                out[n] = float(got.get(n, 1.0))
+            except (TypeError, ValueError):
+                raise SpecError(f"fis header: {HEADER_KEY}.{n} must be a number, got {got.get(n)!r}") from None
+        return out, notes
+
+    def run_fis(self, fis: FisSpec | None, scales: dict[str, float] | None = None, record: int = 0) -> Run:
+        spec = fis if fis is not None else self.spec.fis
+        c = compile_fis(spec)
+        sc = {k: np.array([v]) for k, v in (scales or {}).items()}
+        return self.loop.run(c, c.params(1), sc, record)
+
+    def summary(self, run: Run, p: int = 0) -> dict[str, Any]:
+        """JSON-able metrics of individual ``p``: cost, per-scenario metrics and failures."""
+        sc = {}
+        reasons = run.loop.reason.reshape(run.trace_cost.shape)
+        t_fail = run.loop.t_fail.reshape(run.trace_cost.shape)
+        for s, name in enumerate(self.loop.scenarios):
+            d = {k: _num(v[p, s]) for k, v in run.metrics.items() if k != "failed"}
+            d["failed"] = bool(run.metrics["failed"][p, s])
+            d["cost"] = _num(run.trace_cost[p, s])
+            if d["failed"]:
+                d["failure"] = f"{REASONS[int(reasons[p, s])]} at t = {t_fail[p, s]:.6g} s"
+            sc[name] = d
+        return {"cost": _num(run.cost[p]), "aggregate": self.spec.cost.aggregate,
+                "terms": dict(self.spec.cost.terms), "scenarios": sc}
+
+    def _rows(self, columns: dict[str, dict[str, Any]]) -> list[list[Any]]:
+        keys = ["cost"] + list(self.spec.cost.terms) + [k for k in ("iae", "overshoot", "settling_time",
+                                                                      "final_error", "effort")
+                                                         if k not in self.spec.cost.terms] + ["failed"]
+        rows = []
+        for k in keys:
+            row: list[Any] = [k]
+            for col in columns.values():
+                v = col.get(k)
+                row.append("-" if v is None else ("yes" if v is True else "no" if v is False else v))
+            rows.append(row)
+        return rows
+
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, fis_header: dict | None = None,
+                 **options: Any) -> Report:
+        if options.get("sweep"):
+            raise SpecError("--sweep is not available for the ode case")
+        if controller not in (None, "fis"):
+            raise SpecError(f"--controller {controller!r}: the ode case has one controller, fis (the spec's fis: "
+                            "or --fis FILE)")
+        scales, notes = self.scales_from(fis_header)
+        run = self.run_fis(fis, scales)
+        data = self.summary(run)
+        data.update({"case": "ode", "name": self.spec.name, "fis": (fis or self.spec.fis).name, "scales": scales,
+                     "sim": {"method": self.spec.sim.method, "dt": self.spec.sim.dt, "horizon": self.loop.t_end,
+                             "control_dt": self.spec.sim.control_dt}})
+        cols = {s: {**d} for s, d in data["scenarios"].items()}
+        tables = [(f"{self.spec.name}: FIS {data['fis']!r}, cost {_fmt_cost(data['cost'])} "
+                   f"({self.spec.cost.aggregate} over {len(cols)} scenario(s))",
+                   ["metric"] + list(cols), self._rows(cols))]
+        fails = [f"{s}: {d['failure']}" for s, d in cols.items() if d.get("failure")]
+        if fails:
+            notes.append("failed: " + "; ".join(fails))
+        notes.append(f"cost = {' + '.join(f'{w:g} {k}' for k, w in self.spec.cost.terms.items())} per scenario "
+                     f"(+inf on failure); {self.spec.sim.method}, dt {self.spec.sim.dt:g} s, horizon "
+                     f"{self.loop.t_end:g} s" + (f", controller sampled every {self.spec.sim.control_dt:g} s"
+                                                if self.spec.sim.control_dt else ", continuous controller"))
+        return Report(data, tables, notes)
+
+    def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
+        """The hand-written controller (spec fis:, scales 1) against the tuned one, per scenario."""
+        prob = self.problem()
+        before = self.summary(self.run_fis(None, {n: 1.0 for n in self.spec.scale_names}))
+        after = self.summary(prob.run(np.asarray(x, dtype=float)[None]))
+        cols = {}
+        for s in self.loop.scenarios:
+            cols[f"{s} before"] = before["scenarios"][s]
+            cols[f"{s} tuned"] = after["scenarios"][s]
+        b, a = before["cost"], after["cost"]
+        gain = None if b is None or a is None or b == 0 else 1.0 - a / b
+        data = {"before": before, "tuned": after, "scales": prob.fis_header(x)[HEADER_KEY],
+                "improvement": gain}
+        title = (f"{self.spec.name}: hand-written cost {_fmt_cost(b)} -> tuned {_fmt_cost(a)}"
+                 + (f" ({100 * gain:.1f} % lower)" if gain is not None else ""))
+        return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
+                      ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
+
+    def responses(self, fis: FisSpec | None, scales: dict[str, float], points: int = 1500) -> Run:
+        return self.run_fis(fis, scales, record=points)
+
+    def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
+             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+        from gfstool.plotting import ode_plots
+
+        header = None
+        if run_dir is not None:
+            from pathlib import Path
+
+            from gfstool.notation import read_header
+
+            best = Path(run_dir) / "best.fis"
+            if best.exists():
+                header = read_header(best.read_text())
+        return ode_plots.case_figures(self, out_dir, fis, header, run_dir, formats)
+
+
+def _fmt_cost(v: float | None) -> str:
+    return "inf" if v is None else f"{v:.6g}"
+
+
+def load_case(exp) -> OdeCase:
+    spec = validate(CaseSpec, exp.data, exp.lines)
+    if spec.genome is not None:
+        from gfstool.genome.template import build_genome
+
+        build_genome(spec.genome, spec.fis, lines=exp.lines)  # errors name genome.<field> and the line
+    if spec.ga is not None:
+        from gfstool.spec.ga import GaSpec
+
+        validate(GaSpec, spec.ga, exp.lines, ("ga",))
+    return OdeCase(spec, exp.path)
+
+
+__all__ = ["CaseSpec", "OdeCase", "OdeLoop", "OdeProblem", "Run", "load_case", "metric_names"]
