@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from gfstool.errors import SpecError
+from gfstool.files import read_text
 from gfstool import notation as thesis
 from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
@@ -70,8 +71,6 @@ def fis_from_yaml(text: str, source: str) -> FisSpec:
 
 def load_fis(path: str | os.PathLike[str]) -> LoadedFis:
     """Load a FIS from a file of any supported kind."""
-    from gfstool.cli.common import read_text
-
     p = Path(path)
     text = read_text(p)
     if not text.strip():

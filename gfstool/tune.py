@@ -28,6 +28,7 @@ import numpy as np
 from gfstool import __version__
 from gfstool.errors import RunDirError, SpecError
 from gfstool.experiment import Experiment, apply_overrides
+from gfstool.files import atomic_write_text
 from gfstool.ga.checkpoint import load_checkpoint, save_checkpoint
 from gfstool.ga.engine import HISTORY_FIELDS, GeneticAlgorithm
 from gfstool.ga.executor import make_executor
@@ -39,12 +40,6 @@ CHECKPOINT = "checkpoint.json"
 RUN_JSON = "run.json"
 HISTORY = "history.csv"
 BEST_FIS = "best.fis"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    from gfstool.cli.common import atomic_write_text
-
-    atomic_write_text(path, text)
 
 
 def _jsonable(v: Any) -> Any:
@@ -213,7 +208,7 @@ def run_tune(
         })
         if status_now == "finished":
             info["best_metrics"] = _best_metrics(problem, best_x)
-        _atomic_write(out_dir / RUN_JSON, json.dumps(_jsonable(info), indent=2) + "\n")
+        atomic_write_text(out_dir / RUN_JSON, json.dumps(_jsonable(info), indent=2) + "\n")
 
     def write_best() -> None:
         if ga.best_x is None:
@@ -230,7 +225,7 @@ def run_tune(
             import yaml
 
             text = yaml.safe_dump({"fis": fis.model_dump(by_alias=True, exclude_none=True)}, sort_keys=False)
-        _atomic_write(out_dir / BEST_FIS, text)
+        atomic_write_text(out_dir / BEST_FIS, text)
 
     ex = make_executor(executor, workers, scheduler)
     try:
@@ -242,7 +237,7 @@ def run_tune(
             result = ex.map_chunks(problem.evaluate, X)
             ga.tell(result["cost"])
             save_checkpoint(out_dir / CHECKPOINT, ga.state_dict())
-            _atomic_write(out_dir / HISTORY, history_csv(ga))
+            atomic_write_text(out_dir / HISTORY, history_csv(ga))
             write_best()
             save("running")
             if on_generation is not None:

@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gfstool.errors import RunDirError
+from gfstool.files import atomic_write_text
 
 _NONFINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
 
@@ -74,28 +74,10 @@ def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:
         text = json.dumps(to_jsonable(state), allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as exc:
         raise RunDirError(f"{path}: cannot serialize checkpoint: {exc}") from None
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        tmp = None
-        try:  # make the rename itself durable
-            dfd = os.open(path.parent, os.O_RDONLY)
-            try:
-                os.fsync(dfd)
-            finally:
-                os.close(dfd)
-        except OSError:
-            pass
+        atomic_write_text(path, text, make_parents=False)
     except OSError as exc:
         raise RunDirError(f"{path}: cannot write checkpoint: {exc.strerror or exc}") from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 

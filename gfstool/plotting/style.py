@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Iterable
+
+from gfstool.files import atomic_target
 
 PAPER_RC = {
     "figure.dpi": 110,
@@ -47,17 +48,8 @@ def save(fig, out_dir: str | os.PathLike[str], stem: str, formats: Iterable[str]
     paths = []
     for fmt in formats:
         target = out / f"{stem}.{fmt}"
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".{fmt}", dir=out)
-        os.close(fd)
-        try:
+        with atomic_target(target, suffix=f".{fmt}") as tmp:
             fig.savefig(tmp, format=fmt)
-            os.replace(tmp, target)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
         paths.append(str(target))
     import matplotlib.pyplot as plt
 

@@ -95,13 +95,8 @@ def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
 
 def load_yaml(path: str | os.PathLike[str]) -> tuple[Any, LineMap]:
     """Read and parse a YAML file; a missing or unreadable file is a SpecError."""
+    from gfstool.files import read_text
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"{p}: no such file") from None
-    except IsADirectoryError:
-        raise SpecError(f"{p}: is a directory, expected a YAML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{p}: cannot read: {exc}") from None
+    text = read_text(p, "YAML file")
     return loads_yaml(text, str(p))
