@@ -22,10 +22,17 @@ trees only (``gfstool.expr.to_python_source``), never from the user's text.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.util
 import math
+import os
 import re
+import sys
+import tempfile
+import types
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Annotated, Any, Callable, Literal, Mapping, Union
 
 import numba as nb
@@ -223,9 +230,59 @@ def _derived(spec, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 _RHS_CACHE: dict[str, Any] = {}
 
 
-@nb.njit(error_model="numpy")
+@nb.njit(error_model="numpy", cache=True)
 def _as_float(v):
     return 1.0 if v else 0.0
+
+
+#: header of a generated plant module; ``float`` is numba-able float(bool) (the emitted source turns
+#: comparisons into float(bool))
+PLANT_HEADER = ("import math\nimport numba as nb\nimport numpy as np\n"
+                "from gfstool.plants.ode import _as_float as float  # noqa: A001\n\n")
+RHS_DECORATOR = '@nb.njit(error_model="numpy", cache=True)\n'
+_MODULES: dict[str, Any] = {}
+
+
+def cache_dir() -> Path:
+    """Where generated kernel modules (and numba's on-disk cache of them) live: ``$GFSTOOL_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/gfstool/kernels`` (``~/.cache/gfstool/kernels``)."""
+    env = os.environ.get("GFSTOOL_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "gfstool" / "kernels"
+
+
+def generated_module(kind: str, source: str, key_extra: str = ""):
+    """Import generated Python ``source`` as a real module file, so that ``numba.njit(cache=True)`` works for
+    it across processes. The file is named by the SHA-256 of the source, ``key_extra`` (e.g. the sources of
+    the kernels it calls, whose compiled code numba links into the cached one) and the numba version; it is
+    written once (atomically) and never rewritten, so numba's cache stamp stays valid. Falls back to an
+    in-memory module (compiled every process) when the cache directory is not writable."""
+    key = hashlib.sha256("\0".join((source, key_extra, nb.__version__)).encode()).hexdigest()[:20]
+    name = f"gfstool_{kind}_{key}"
+    mod = _MODULES.get(name)
+    if mod is not None:
+        return mod
+    d = cache_dir()
+    path = d / f"{name}.py"
+    try:
+        if not path.exists():
+            d.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".py", dir=d)
+            with os.fdopen(fd, "w") as fh:
+                fh.write(source)
+            os.replace(tmp, path)
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)  # type: ignore[union-attr]
+    except OSError:
+        mod = types.ModuleType(name)
+        sys.modules[name] = mod
+        exec(compile(source.replace("cache=True", "cache=False"), f"<{name}>", "exec"), mod.__dict__)
+    _MODULES[name] = mod
+    return mod
 
 
 def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], bool]:
@@ -253,11 +310,7 @@ def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], b
 
     fn = _RHS_CACHE.get(source)
     if fn is None:
-        # the emitted source turns comparisons into float(bool); numba has no float(bool), so the
-        # namespace supplies one
-        namespace: dict[str, Any] = {"math": math, "np": np, "float": _as_float}
-        exec(compile(source, f"<plant rhs {spec.states}>", "exec"), namespace)  # generated from the AST
-        fn = nb.njit(error_model="numpy")(namespace["rhs"])
+        fn = generated_module("plant", PLANT_HEADER + source.replace("def rhs(", RHS_DECORATOR + "def rhs(", 1)).rhs
         _RHS_CACHE[source] = fn
     return source, fn, rhs_numpy, autonomous
 

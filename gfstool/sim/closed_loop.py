@@ -156,7 +156,7 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     REC = np.zeros((P, max(int(record), 0), 1 + n + nu))
     NREC = np.zeros(P, dtype=np.int64)
     ip, op, cons = fast_params(params)
-    batch = kn.batch_kernel(plant.rhs_numba)
+    batch = kn.batch_kernel_for(plant)
     batch(fast_structure(fis), ip, op, cons, wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
           np.ascontiguousarray(wiring.u_default, dtype=np.float64), PP, X0, TABLEAU, cf, ci,
           np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC)

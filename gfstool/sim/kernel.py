@@ -45,6 +45,7 @@ I_N = 4
 _jit = nb.njit(error_model="numpy")  # specialised per plant right-hand side, hence not cached
 
 
+# ---- BEGIN INTEGRATOR (copied into the generated per-plant module, with ``rhs`` a module global)
 @nb.njit(error_model="numpy", inline="always")
 def _control(ctl, y, u):
     """u = saturate(FIS(y[in_idx])) scattered to the plant inputs out_idx (others take u_def)."""
@@ -504,46 +505,97 @@ def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effor
     for i in range(n):
         yfin[i] = y[i]
     return nrec
+# ---- END INTEGRATOR
 
 
 _BATCH: dict = {}
 
+#: the parallel batch kernel, as source: generated into one module per plant together with the plant's rhs
+#: (``batch_module``), so that numba caches the whole specialised kernel on disk
+BATCH_SOURCE = '''
+@nb.njit(parallel=True, error_model="numpy", cache=True)
+def batch(s, IP, OP, CONS, in_idx, out_idx, u_lo, u_hi, u_def, PP, X0, tab, cf, ci, stop_idx,
+          RES, YMAX, YFIN, EFF, REC, NREC):
+    P = IP.shape[0]
+    n_in = in_idx.shape[0]
+    for p in nb.prange(P):
+        # private copies of everything: shared arrays share reference counts, and the atomic traffic
+        # on them between threads costs far more than the copies (see fis.fast.private_copy)
+        sp = private_copy(s)
+        xin = np.empty(n_in)
+        yout = np.empty(out_idx.shape[0])
+        work = np.empty(sp.ints[12])
+        ctl = (sp, IP[p].copy(), OP[p].copy(), CONS[p].copy(), in_idx.copy(), out_idx.copy(), u_lo.copy(),
+               u_hi.copy(), u_def.copy(), xin, yout, work)
+        tp = (tab[0].copy(), tab[1].copy(), tab[2].copy(), tab[3].copy(), tab[4].copy(), tab[5].copy(),
+              tab[6].copy(), tab[7].copy(), tab[8].copy(), tab[9].copy())
+        res = np.zeros(RES.shape[1])
+        ymax = np.zeros(YMAX.shape[1])
+        yfin = np.zeros(YFIN.shape[1])
+        eff = np.zeros(EFF.shape[1])
+        rec = np.zeros((REC.shape[1], REC.shape[2]))
+        nr = simulate_one(rhs, ctl, PP[p].copy(), X0[p].copy(), tp, cf.copy(), ci.copy(), stop_idx.copy(),
+                          res, ymax, yfin, eff, rec)
+        NREC[p] = nr
+        RES[p] = res
+        YMAX[p] = ymax
+        YFIN[p] = yfin
+        EFF[p] = eff
+        REC[p] = rec
+'''
+
+
+def _kernel_sources() -> str:
+    """The sources whose compiled code numba links into a generated batch kernel (part of its cache key:
+    numba's own cache only watches the generated file)."""
+    from pathlib import Path
+
+    from gfstool.fis import fast
+    from gfstool.plants import ode
+    from gfstool.sim import rk
+
+    return "\0".join(Path(m.__file__).read_text() for m in (fast, ode, rk)) + "\0" + Path(__file__).read_text()
+
+
+def _integrator_source() -> str:
+    """The integrator functions of this file with the right-hand side as the module global ``rhs`` rather than
+    an argument (a function argument is a dynamic global to numba, which then refuses to cache)."""
+    from pathlib import Path
+
+    text = Path(__file__).read_text()
+    body = text[text.index("# ---- BEGIN INTEGRATOR"):text.index("# ---- END INTEGRATOR")]
+    return body.replace("(rhs, ", "(").replace("@_jit\n", '@nb.njit(error_model="numpy", cache=True)\n')
+
+
+def batch_module(rhs_source: str):
+    """The generated, disk-cached module holding ``rhs`` (from the plant's ``def rhs`` source), the integrator
+    and ``batch``: importing it in a new process loads the compiled kernel from numba's cache."""
+    from gfstool.plants.ode import PLANT_HEADER, RHS_DECORATOR, generated_module
+
+    src = (PLANT_HEADER + "from gfstool.sim.kernel import *  # noqa: F403 (constants, fis_eval, private_copy)\n\n"
+           + rhs_source.replace("def rhs(", RHS_DECORATOR + "def rhs(", 1) + "\n\n" + _integrator_source()
+           + BATCH_SOURCE.replace("(rhs, ", "("))
+    return generated_module("kernel", src, _kernel_sources())
+
+
+def batch_kernel_for(plant):
+    """The parallel kernel for a compiled plant: disk-cached when the plant has generated source."""
+    if getattr(plant, "source", ""):
+        got = _BATCH.get(plant.source)
+        if got is None:
+            got = batch_module(plant.source).batch
+            _BATCH[plant.source] = got
+        return got
+    return batch_kernel(plant.rhs_numba)
+
 
 def batch_kernel(rhs):
-    """The parallel kernel for one plant right-hand side (compiled once per rhs)."""
+    """The parallel kernel for one plant right-hand side (compiled once per rhs, in memory only)."""
     got = _BATCH.get(rhs)
     if got is not None:
         return got
-
-    @nb.njit(parallel=True, error_model="numpy")
-    def batch(s, IP, OP, CONS, in_idx, out_idx, u_lo, u_hi, u_def, PP, X0, tab, cf, ci, stop_idx,
-              RES, YMAX, YFIN, EFF, REC, NREC):
-        P = IP.shape[0]
-        n_in = in_idx.shape[0]
-        for p in nb.prange(P):
-            # private copies of everything: shared arrays share reference counts, and the atomic traffic
-            # on them between threads costs far more than the copies (see fis.fast.private_copy)
-            sp = private_copy(s)
-            xin = np.empty(n_in)
-            yout = np.empty(out_idx.shape[0])
-            work = np.empty(sp.ints[12])
-            ctl = (sp, IP[p].copy(), OP[p].copy(), CONS[p].copy(), in_idx.copy(), out_idx.copy(), u_lo.copy(),
-                   u_hi.copy(), u_def.copy(), xin, yout, work)
-            tp = (tab[0].copy(), tab[1].copy(), tab[2].copy(), tab[3].copy(), tab[4].copy(), tab[5].copy(),
-                  tab[6].copy(), tab[7].copy(), tab[8].copy(), tab[9].copy())
-            res = np.zeros(RES.shape[1])
-            ymax = np.zeros(YMAX.shape[1])
-            yfin = np.zeros(YFIN.shape[1])
-            eff = np.zeros(EFF.shape[1])
-            rec = np.zeros((REC.shape[1], REC.shape[2]))
-            nr = simulate_one(rhs, ctl, PP[p].copy(), X0[p].copy(), tp, cf.copy(), ci.copy(), stop_idx.copy(),
-                              res, ymax, yfin, eff, rec)
-            NREC[p] = nr
-            RES[p] = res
-            YMAX[p] = ymax
-            YFIN[p] = yfin
-            EFF[p] = eff
-            REC[p] = rec
-
+    ns: dict = {"nb": nb, "np": np, "private_copy": private_copy, "simulate_one": simulate_one, "rhs": rhs}
+    exec(compile(BATCH_SOURCE.replace("cache=True", "cache=False"), "<gfstool batch kernel>", "exec"), ns)
+    batch = ns["batch"]
     _BATCH[rhs] = batch
     return batch
