@@ -520,7 +520,8 @@ class OdeCase:
         reasons = run.loop.reason.reshape(run.trace_cost.shape)
         t_fail = run.loop.t_fail.reshape(run.trace_cost.shape)
         for s, name in enumerate(self.loop.scenarios):
-            d = {k: _num(v[p, s]) for k, v in run.metrics.items() if k != "failed"}
+            d = {k: _num(v[p, s]) for k, v in run.metrics.items() if k not in ("failed", "settled")}
+            d["settled"] = bool(run.metrics["settled"][p, s])
             d["failed"] = bool(run.metrics["failed"][p, s])
             d["cost"] = _num(run.trace_cost[p, s])
             if d["failed"]:
