@@ -8,6 +8,12 @@ A run directory holds::
     best.fis         the best FIS so far, thesis notation with a '#' header naming the spec
     checkpoint.json  the complete GA state after the last whole generation (atomic)
 
+Memory: run.json's "memory" records the budget (``memory_budget_mb``, default 1 GiB), the Problem's optional
+``bytes_per_individual`` estimate, the row cap per chunk derived from them (``max_rows``: a population that would
+not fit is evaluated in several chunks, same result), and each generation's peak RSS of the evaluating
+process(es) (``peak_rss_mb`` per generation, see ``gfstool.ga.executor``); ``peak_rss_mb`` at the top level and in
+the summary is the largest of them.
+
 Resume reloads the checkpoint and the recorded spec, and continues: the random state is part of the checkpoint,
 so the resumed run ends with the same best FIS and history as an uninterrupted one (elapsed_s aside).
 """
@@ -26,12 +32,13 @@ from typing import Any, Callable
 import numpy as np
 
 from gfstool import __version__
-from gfstool.errors import RunDirError, SpecError
+from gfstool.errors import ExportError, RunDirError, SpecError
 from gfstool.experiment import Experiment, apply_overrides
 from gfstool.files import atomic_write_text
 from gfstool.ga.checkpoint import load_checkpoint, save_checkpoint
 from gfstool.ga.engine import HISTORY_FIELDS, GeneticAlgorithm
-from gfstool.ga.executor import make_executor
+from gfstool.ga.executor import (DEFAULT_MEMORY_BUDGET_MB, bytes_per_individual, concurrency, make_executor,
+                                 rows_for_budget)
 from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
 from gfstool.spec.yamlload import LineMap
@@ -83,14 +90,16 @@ class TuneResult:
     case: Any
     problem: Any
     executor: dict[str, Any] = field(default_factory=dict)
+    memory: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
         if "scheduler" in self.executor:
             ex["scheduler"] = self.executor["scheduler"]
+        mem = {k: self.memory.get(k) for k in ("peak_rss_mb", "memory_budget_mb", "max_rows")}
         return _jsonable({"best_cost": self.best_cost, "generations": self.generations,
                           "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
-                          "status": self.status, **ex, "metrics": self.best_metrics})
+                          "status": self.status, **ex, **mem, "metrics": self.best_metrics})
 
 
 def _prepare_dir(out: Path, force: bool, clear: bool = True) -> None:
@@ -132,11 +141,15 @@ def run_tune(
     resume: bool = False,
     force: bool = False,
     on_generation: Callable[[GeneticAlgorithm], None] | None = None,
+    memory_budget_mb: float | None = None,
 ) -> TuneResult:
     """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).
 
     ``executor``/``workers``/``scheduler``: where the population is evaluated (``make_executor``); results do not
-    depend on it, so a run may be resumed on another executor. run.json records it under "executor"."""
+    depend on it, so a run may be resumed on another executor. run.json records it under "executor".
+    ``memory_budget_mb``: memory the evaluation may use at once (all workers together; default: the run's
+    recorded budget when resuming, else 1024); with the Problem's ``bytes_per_individual`` it caps the rows of
+    a chunk. Results do not depend on it."""
     out_dir = Path(out)
     run_info: dict[str, Any]
     if resume:
@@ -191,6 +204,14 @@ def run_tune(
             "seed": ga_spec.seed,
             "genes": list(problem.space.names),
         }
+    if memory_budget_mb is None:
+        memory_budget_mb = float((run_info.get("memory") or {}).get("memory_budget_mb", DEFAULT_MEMORY_BUDGET_MB))
+    if not memory_budget_mb > 0:
+        raise SpecError(f"--memory-budget must be > 0 MB, got {memory_budget_mb:g}")
+    per_row = bytes_per_individual(problem)
+    peaks: list[float | None] = list((run_info.get("memory") or {}).get("peak_rss_mb_per_generation", []))
+    peaks = peaks[:len(ga.history)]  # a resumed run keeps the generations of its checkpoint
+    memory: dict[str, Any] = {}
     t0 = time.perf_counter()
     status = "running"
 
@@ -205,6 +226,8 @@ def run_tune(
             "best_genes": None if best_x is None else _jsonable(best_x),
             "wall_s": round(wall0 + time.perf_counter() - t0, 3),
             "executor": ex.describe(),
+            "memory": memory,
+            "peak_rss_mb": memory.get("peak_rss_mb"),
         })
         if status_now == "finished":
             info["best_metrics"] = _best_metrics(problem, best_x)
@@ -221,13 +244,24 @@ def run_tune(
             extra.update(problem.fis_header(ga.best_x))
         try:
             text = thesis.to_file_text(fis, exp.path, extra)
-        except Exception:  # noqa: BLE001 - not expressible as a thesis string: keep the YAML form
-            import yaml
+        except ExportError:  # not expressible as a thesis string (e.g. Gaussian MFs): the YAML form
+            from gfstool.io import fis_to_yaml
 
-            text = yaml.safe_dump({"fis": fis.model_dump(by_alias=True, exclude_none=True)}, sort_keys=False)
+            text = fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
         atomic_write_text(out_dir / BEST_FIS, text)
 
     ex = make_executor(executor, workers, scheduler)
+    ex.max_rows = rows_for_budget(per_row, memory_budget_mb, concurrency(ex))
+
+    def note_memory() -> None:
+        known = [v for v in peaks if v is not None]
+        memory.update({"memory_budget_mb": memory_budget_mb, "bytes_per_individual": per_row,
+                       "max_rows": ex.max_rows, "chunks_last_generation": getattr(ex, "last_chunks", None),
+                       "peak_rss_kind": getattr(ex, "peak_rss_kind", None),
+                       "peak_rss_mb": round(max(known), 1) if known else None,
+                       "peak_rss_mb_per_generation": [None if v is None else round(v, 1) for v in peaks]})
+
+    note_memory()
     try:
         if not resume:
             _prepare_dir(out_dir, force)
@@ -236,6 +270,8 @@ def run_tune(
             X = ga.ask()
             result = ex.map_chunks(problem.evaluate, X)
             ga.tell(result["cost"])
+            peaks.append(getattr(ex, "last_peak_rss_mb", None))
+            note_memory()
             save_checkpoint(out_dir / CHECKPOINT, ga.state_dict())
             atomic_write_text(out_dir / HISTORY, history_csv(ga))
             write_best()
@@ -251,7 +287,8 @@ def run_tune(
         ex.close()
     info = json.loads((out_dir / RUN_JSON).read_text())
     return TuneResult(str(out_dir), ga.best_cost, info.get("best_metrics", {}), ga.generation, ga.evaluations,
-                      float(info["wall_s"]), status, ga, case, problem, info.get("executor", {}))
+                      float(info["wall_s"]), status, ga, case, problem, info.get("executor", {}),
+                      info.get("memory", {}))
 
 
 def default_out_dir(exp: Experiment) -> str:
