@@ -23,6 +23,7 @@ limit exceeded) costs +inf.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal, Optional, Union
@@ -611,7 +612,12 @@ def _fmt_cost(v: float | None) -> str:
 
 
 def load_case(exp) -> OdeCase:
-    spec = validate(CaseSpec, exp.data, exp.lines)
+    try:
+        spec = validate(CaseSpec, exp.data, exp.lines)
+    except SpecError as exc:
+        # gfstool.spec.base keeps the union tag of ``plant`` (type: ode|python) in the path of an error raised
+        # by the plant's own model validator ('plant.ode.derivatives.i'); the YAML has no such key
+        raise SpecError(re.sub(r"(: plant)\.(?:ode|python)(?=[.:\[])", r"\1", str(exc))) from None
     if spec.genome is not None:
         from gfstool.genome.template import build_genome
 
