@@ -40,6 +40,10 @@ def register(app: typer.Typer) -> None:
                                                 "tcp://HOST:8786 (--executor dask)."),
         cost: Optional[str] = typer.Option(None, "--cost", help="Named cost of the spec (sets cost=NAME)."),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+        memory_budget: Optional[float] = typer.Option(None, "--memory-budget", metavar="MB", help="Memory the "
+                                                      "evaluation may use at once, all workers together (default "
+                                                      "1024, or the run's when resuming): a population that "
+                                                      "would not fit is evaluated in chunks."),
     ) -> None:
         """Tune a controller with the genetic algorithm."""
         from gfstool.experiment import load_experiment
@@ -82,7 +86,7 @@ def register(app: typer.Typer) -> None:
             with progress:
                 result = run_tune(exp, out_dir, seed=seed, generations=generations, population=population,
                                   workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
-                                  force=force, on_generation=on_generation)
+                                  force=force, on_generation=on_generation, memory_budget_mb=memory_budget)
         except KeyboardInterrupt:
             console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
                           f"continue with: gfstool tune --resume {out_dir}")
@@ -98,8 +102,9 @@ def register(app: typer.Typer) -> None:
         t = Table(title=f"tune {out_dir}")
         t.add_column("quantity")
         t.add_column("value", justify="right")
-        for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler"):
-            if k in summary:
+        for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler",
+                  "peak_rss_mb", "memory_budget_mb", "max_rows"):
+            if summary.get(k) is not None:
                 t.add_row(k, _fmt(summary[k]))
         for k, v in (summary.get("metrics") or {}).items():
             if k != "cost":

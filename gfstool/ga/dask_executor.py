@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from gfstool.errors import GfsError, SimulationError, SpecError
-from gfstool.ga.executor import EvalFn, Result, _check, _concat, split_rows
+from gfstool.ga.executor import EvalFn, Result, _check, _concat, measured_call, plan_rows
 
 INSTALL_HINT = "pip install 'gfstool[dask]'"
 
@@ -86,6 +86,10 @@ class DaskExecutor:
             self.close()
             raise SimulationError(f"lost the dask scheduler at {self.address}: {exc}") from None
         self.max_workers = len(self._nthreads)
+        self.max_rows: int | None = None  # memory cap on a chunk's rows (gfstool.ga.executor notes)
+        self.last_peak_rss_mb: float | None = None
+        self.peak_rss_kind: str | None = None
+        self.last_chunks = 0
 
     @classmethod
     def local(cls, workers: int, chunks: int | None = None, **kwargs: Any) -> "DaskExecutor":
@@ -147,9 +151,11 @@ class DaskExecutor:
         if n == 0:
             return _check(fn(X), 0)
         threads = sum(self._workers().values())
-        ranges = split_rows(n, self.chunks or max(1, threads))
+        ranges = plan_rows(n, self.chunks or max(1, threads), self.max_rows)
+        self.last_chunks = len(ranges)
         distributed = _distributed()
-        futures = [self.client.submit(fn, X[a:b], pure=False, retries=self.retries) for a, b in ranges]
+        futures = [self.client.submit(measured_call, fn, X[a:b], pure=False, retries=self.retries)
+                   for a, b in ranges]
         try:  # one result() per chunk, not client.gather: an interrupted gather leaves noisy orphan tasks behind
             parts = [f.result() for f in futures]
         except GfsError:
@@ -161,7 +167,9 @@ class DaskExecutor:
                                   f"{type(exc).__name__}: {exc}") from None
         finally:
             self.client.cancel(futures)
-        return _concat([_check(p, b - a) for p, (a, b) in zip(parts, ranges)])
+        self.last_peak_rss_mb = max(p[1] for p in parts) / 2 ** 20
+        self.peak_rss_kind = parts[0][2]
+        return _concat([_check(p[0], b - a) for p, (a, b) in zip(parts, ranges)])
 
     def describe(self) -> dict[str, Any]:
         """What run.json records: kind, scheduler, workers and threads seen at the last call, most workers seen."""

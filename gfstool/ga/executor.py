@@ -4,11 +4,22 @@
 Executors split the rows into contiguous chunks, call ``fn`` on each and concatenate in row order (each dict key
 separately), so ``ProcessExecutor(k).map_chunks(fn, X)`` equals ``SerialExecutor().map_chunks(fn, X)`` whenever
 ``fn`` evaluates rows independently.
+
+Memory: an executor's ``max_rows`` (None: no limit) caps the rows of one chunk; the rows are then split into
+more chunks than workers (queued), so a population that would not fit is evaluated in pieces with the same
+result. ``rows_for_budget`` derives it from a Problem's optional ``bytes_per_individual`` estimate and a memory
+budget. After each ``map_chunks``, ``last_peak_rss_mb`` is the peak resident set size (MiB) of the process(es)
+that evaluated it: the largest over the evaluating processes of that process's peak during its chunk
+(``/proc/self/status`` VmHWM, reset before each chunk through ``/proc/self/clear_refs``; where the reset is not
+available, ``resource.getrusage`` ru_maxrss, the process's lifetime peak; ``peak_rss_kind`` says which).
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
+import resource
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable, Mapping, Protocol
@@ -58,11 +69,92 @@ def split_rows(n: int, chunks: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
-class SerialExecutor:
-    """Evaluate in this process, in chunks of at most ``chunk_size`` rows (None: all at once)."""
+def plan_rows(n: int, chunks: int, max_rows: int | None = None) -> list[tuple[int, int]]:
+    """``split_rows(n, k)`` with k the larger of ``chunks`` and the number of chunks of at most ``max_rows``."""
+    k = max(1, int(chunks))
+    if max_rows is not None and n > 0:
+        k = max(k, -(-n // max(1, int(max_rows))))
+    return split_rows(n, k)
 
-    def __init__(self, chunk_size: int | None = None) -> None:
+
+DEFAULT_MEMORY_BUDGET_MB = 1024.0
+
+
+def bytes_per_individual(problem: Any) -> float | None:
+    """A Problem's optional estimate of the memory one individual's evaluation needs (bytes): an attribute or a
+    method ``bytes_per_individual``; None when it has none (or it is not a positive number)."""
+    v = getattr(problem, "bytes_per_individual", None)
+    if callable(v):
+        v = v()
+    try:
+        v = float(v) if v is not None else None
+    except (TypeError, ValueError):
+        raise SpecError(f"bytes_per_individual must be a number of bytes, got {v!r}") from None
+    return v if v is not None and math.isfinite(v) and v > 0 else None
+
+
+def rows_for_budget(per_row_bytes: float | None, budget_mb: float | None, concurrent: int = 1) -> int | None:
+    """Rows per chunk so that ``concurrent`` chunks in flight at once (one per worker) need at most
+    ``budget_mb`` MiB: ``floor(budget / (concurrent * per_row_bytes))``, at least 1. None (no limit) when either
+    is unknown."""
+    if per_row_bytes is None or budget_mb is None:
+        return None
+    if budget_mb <= 0:
+        raise SpecError(f"the memory budget must be > 0 MiB, got {budget_mb:g}")
+    return max(1, int(budget_mb * 2 ** 20 // (max(1, int(concurrent)) * per_row_bytes)))
+
+
+def concurrency(executor: Any) -> int:
+    """How many chunks an executor evaluates at once (its worker processes or threads)."""
+    d = executor.describe() if hasattr(executor, "describe") else {}
+    return max(1, int(d.get("threads") or d.get("workers") or 1))
+
+
+_CLEAR_REFS = "/proc/self/clear_refs"
+
+
+def reset_peak_rss() -> str:
+    """Reset this process's peak RSS (Linux >= 4.0); returns the measure ``peak_rss_bytes`` will give:
+    "vmhwm" (peak since this reset) or "ru_maxrss" (lifetime peak: no reset available)."""
+    try:
+        with open(_CLEAR_REFS, "w") as fh:
+            fh.write("5")
+        return "vmhwm"
+    except OSError:
+        return "ru_maxrss"
+
+
+def peak_rss_bytes(kind: str = "vmhwm") -> int:
+    """Peak resident set size of this process in bytes (VmHWM, or ru_maxrss when ``kind`` says so)."""
+    if kind == "vmhwm":
+        try:
+            with open("/proc/self/status") as fh:
+                for line in fh:
+                    if line.startswith("VmHWM:"):
+                        return int(line.split()[1]) * 1024
+        except OSError:
+            pass
+    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(r) if sys.platform == "darwin" else int(r) * 1024  # bytes on macOS, KiB on Linux
+
+
+def measured_call(fn: EvalFn, X: np.ndarray) -> tuple[Any, int, str]:
+    """``fn(X)`` and the peak RSS (bytes) of this process while it ran, and which measure that is."""
+    kind = reset_peak_rss()
+    result = fn(X)
+    return result, peak_rss_bytes(kind), kind
+
+
+class SerialExecutor:
+    """Evaluate in this process, in chunks of at most ``chunk_size`` rows (None: all at once); ``max_rows``
+    (the memory cap, see the module notes) caps them further."""
+
+    def __init__(self, chunk_size: int | None = None, max_rows: int | None = None) -> None:
         self.chunk_size = chunk_size
+        self.max_rows = max_rows
+        self.last_peak_rss_mb: float | None = None
+        self.peak_rss_kind: str | None = None
+        self.last_chunks = 0
 
     def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result:
         X = np.asarray(X)
@@ -70,7 +162,12 @@ class SerialExecutor:
         if n == 0:
             return _check(fn(X), 0)
         k = 1 if self.chunk_size is None else -(-n // max(1, int(self.chunk_size)))
-        return _concat([_check(fn(X[a:b]), b - a) for a, b in split_rows(n, k)])
+        ranges = plan_rows(n, k, self.max_rows)
+        self.last_chunks = len(ranges)
+        kind = reset_peak_rss()
+        parts = [_check(fn(X[a:b]), b - a) for a, b in ranges]
+        self.last_peak_rss_mb, self.peak_rss_kind = peak_rss_bytes(kind) / 2 ** 20, kind
+        return _concat(parts)
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "local", "workers": 1}
@@ -99,6 +196,10 @@ class ProcessExecutor:
         methods = multiprocessing.get_all_start_methods()
         self.mp_context = mp_context or ("forkserver" if "forkserver" in methods else "spawn")
         self._pool: ProcessPoolExecutor | None = None
+        self.max_rows: int | None = None
+        self.last_peak_rss_mb: float | None = None
+        self.peak_rss_kind: str | None = None
+        self.last_chunks = 0
 
     def _get_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -111,14 +212,17 @@ class ProcessExecutor:
         n = X.shape[0]
         if n == 0:
             return _check(fn(X), 0)
-        ranges = split_rows(n, self.chunks)
+        ranges = plan_rows(n, self.chunks, self.max_rows)
+        self.last_chunks = len(ranges)
         try:
-            futures = [self._get_pool().submit(fn, X[a:b]) for a, b in ranges]
-            parts = [f.result() for f in futures]
+            futures = [self._get_pool().submit(measured_call, fn, X[a:b]) for a, b in ranges]
+            done = [f.result() for f in futures]
         except BrokenProcessPool as exc:
             self.close()
             raise SimulationError(f"a worker process died while evaluating the population: {exc}") from None
-        return _concat([_check(p, b - a) for p, (a, b) in zip(parts, ranges)])
+        self.last_peak_rss_mb = max(d[1] for d in done) / 2 ** 20
+        self.peak_rss_kind = done[0][2]
+        return _concat([_check(d[0], b - a) for d, (a, b) in zip(done, ranges)])
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "process", "workers": self.workers}
