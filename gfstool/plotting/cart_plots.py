@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.plotting.fis_plots import plot_partition, surface_figure
+from gfstool.fis.membership import CODES, membership
+from gfstool.plotting.fis_plots import surface_figure
 from gfstool.plotting.history import history_figures, read_history
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
 from gfstool.spec.fis import FisSpec
@@ -37,12 +38,15 @@ def force_figure(runs: dict[str, dict[str, np.ndarray]], t_max: float = 60.0):
     ax.set_ylabel("force F (N)")
     ax.set_title("Control force on cart 2")
     ax.legend(frameon=False, loc="lower left")
-    t_sw = min(float(tr["t"][np.argmax(tr["F"] < 0.99)]) for tr in runs.values())
-    az.set_xlim(max(t_sw - 1.0, 0.0), t_max)
+    t_rel = []
+    for tr in runs.values():
+        braking = np.flatnonzero(tr["F"] < -0.99)
+        t_rel.append(float(tr["t"][braking[-1]]) if braking.size else 0.0)
+    az.set_xlim(max(min(t_rel) - 2.0, 0.0), min(max(t_rel) + 15.0, t_max))
     az.set_ylim(-1.1, 1.1)
     az.set_xlabel("time t (s)")
     az.set_ylabel("force F (N)")
-    az.set_title("Braking and damping (zoom)")
+    az.set_title("End of braking and damping of the spring mode (zoom)")
     fig.tight_layout()
     return fig
 
@@ -90,6 +94,22 @@ def positions_figure(runs: dict[str, dict[str, np.ndarray]], L: float, band: flo
     return fig
 
 
+def _draw_partition(ax, var, xlim: tuple[float, float]):
+    """The MFs of ``var`` on ``xlim``, sampled finely and at every breakpoint (so peaks are drawn exactly)."""
+    lo, hi = xlim
+    pts = [v for t in var.terms for v in t.params if lo <= v <= hi]
+    x = np.unique(np.concatenate([np.linspace(lo, hi, 2001), pts]))
+    for i, t in enumerate(var.terms):
+        p = np.zeros(4)
+        p[: len(t.params)] = t.params
+        ax.plot(x, membership(CODES[t.type], p, x), color=f"C{i}", label=t.name)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(-0.02, 1.05)
+    unit = UNITS.get(var.name, "")
+    ax.set_xlabel(var.name + (f" ({unit})" if unit else ""))
+    ax.set_ylabel("membership")
+
+
 def partitions_figure(specs: dict[str, FisSpec], wall: float = 100.0):
     """MF partitions before and after tuning (fig 2.10): x2 (whole universe and the last metres), v2, F."""
     plt = pyplot()
@@ -102,12 +122,10 @@ def partitions_figure(specs: dict[str, FisSpec], wall: float = 100.0):
         by = {v.name: v for v in specs[label].inputs + specs[label].outputs}
         for r, (name, zoom, title) in enumerate(rows):
             ax = axes[r][c]
-            plot_partition(ax, by[name], UNITS.get(name, ""))
-            if zoom:
-                ax.set_xlim(*zoom)
+            _draw_partition(ax, by[name], zoom or tuple(by[name].range))
             ax.set_title(f"{title} ({label})")
-            ax.legend(loc="center left" if name == "x2" and zoom and zoom[0] > 90 else "center right",
-                      frameon=False, fontsize=6)
+            if c == len(labels) - 1:
+                ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False, fontsize=7)
     fig.tight_layout()
     return fig
 

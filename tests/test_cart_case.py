@@ -1,0 +1,157 @@
+"""``case: cart`` end to end: simulate (table 2.2), --json, --set, --fis best.fis, a golden seeded tune, plots.
+
+Golden values (why they are right: docs/cart.md, "Golden tests"):
+- hand-tuned FIS, DOP853 rtol = atol = 1e-10: J 0.3231927, t_f 32.301062 s. The scipy reference
+  (``solve_ivp`` DOP853 + the numpy FIS) gives the same to 5e-8 in J and 4e-8 s in t_f, and tightening the
+  tolerances to 1e-12 / 1e-14 moves J by 2e-9; the tolerances below (2e-7, 2e-6 s) are that integration error
+  with margin, far below the 1e-4 that separates the hand-tuned FIS from the thesis's table 2.2 (0.32328).
+- tests/golden/cart/: ``gfstool tune specs/cart.yaml --seed 1 --generations 3 --population 10
+  --set plant.params.horizon=60 --set genome.initial=false`` (same seed, same spec, same platform -> same
+  numbers; elapsed_s and the spec path in best.fis are dropped).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from gfstool.cli.main import app
+from gfstool.experiment import load_experiment
+from gfstool.spec.yamlload import load_yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SPEC = REPO / "specs" / "cart.yaml"
+GOLDEN = REPO / "tests" / "golden" / "cart"
+GOLDEN_ARGS = ["--seed", "1", "--generations", "3", "--population", "10", "--set", "plant.params.horizon=60",
+               "--set", "genome.initial=false"]
+J_HAND, TF_HAND = 0.3231927, 32.301062
+
+runner = CliRunner()
+
+
+def _json(result):
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_simulate_table_beside_thesis():
+    r = runner.invoke(app, ["simulate", str(SPEC)])
+    assert r.exit_code == 0, r.output
+    for text in ("32.301062", "0.3231927", "32.303", "99.999821", "0.32328", "0.32311", "0.3219"):
+        assert text in r.stdout
+
+
+def test_simulate_json_hand_tuned_golden():
+    d = _json(runner.invoke(app, ["simulate", str(SPEC), "--json"]))
+    for k in ("J", "t_f", "x2_final", "x1_max", "x2_max", "breach", "limit_J"):
+        assert k in d
+    assert d["J"] == pytest.approx(J_HAND, abs=2e-7)
+    assert d["t_f"] == pytest.approx(TF_HAND, abs=2e-6)
+    assert d["x2_final"] == pytest.approx(99.999909, abs=2e-6)
+    assert d["breach"] is False and d["status"] == "ok"
+    assert d["limit_J"] == pytest.approx(0.32192, abs=1e-5)  # 0.3219, not the printed 0.3191
+    # eq 2.4 recomputed from the reported t_f and x2(500)
+    assert d["J"] == pytest.approx(d["t_f"] / 100 + 2 * abs(100 - d["x2_final"]), rel=1e-12)
+
+
+def test_simulate_heavier_carts_breach_is_reported_not_a_number():
+    d = _json(runner.invoke(app, ["simulate", str(SPEC), "--json", "--set", "plant.params.m1=4",
+                                  "--set", "plant.params.m2=16"]))
+    assert d["params"]["m1"] == 4 and d["params"]["m2"] == 16
+    assert d["breach"] is True and d["J"] is None
+    assert d["limit_J"] == pytest.approx(0.8312, abs=5e-5)
+    r = runner.invoke(app, ["simulate", str(SPEC), "--set", "plant.params.m1=4", "--set", "plant.params.m2=16"])
+    assert r.exit_code == 0 and "breach" in r.stdout and "3.3240" in r.stdout  # thesis table 2.4 alongside
+
+
+def test_bad_override_is_one_line_error():
+    r = runner.invoke(app, ["simulate", str(SPEC), "--set", "plant.params.m1=-"])
+    assert r.exit_code != 0
+    r = runner.invoke(app, ["simulate", str(SPEC), "--set", "cart.wall=nope"])
+    assert r.exit_code != 0 and "nope" in r.output
+
+
+def test_partial_specs_agree_with_cart_yaml():
+    """specs/cart_{fis,plant,genome}.yaml are kept for the tests and benches that read them: same sections."""
+    full, _ = load_yaml(SPEC)
+    for name, keys in (("cart_fis.yaml", ["fis"]), ("cart_plant.yaml", ["plant", "sim", "cart"]),
+                       ("cart_genome.yaml", ["genome"])):
+        part, _ = load_yaml(REPO / "specs" / name)
+        for k in keys:
+            assert part[k] == full[k], (name, k)
+
+
+def test_problem_pickles_and_evaluates_population():
+    exp = load_experiment(str(SPEC), ["plant.params.horizon=60"])
+    problem = exp.load_case().problem()
+    x0 = problem.initial()
+    assert x0.shape == (1, 7)
+    X = np.vstack([x0, problem.repair(problem.space.sample(np.random.default_rng(0), 3))])
+    res = problem.evaluate(X)
+    again = pickle.loads(pickle.dumps(problem)).evaluate(X)
+    for k in res:
+        assert res[k].shape == (4,)
+        np.testing.assert_array_equal(res[k], again[k])
+    assert math.isfinite(res["cost"][0])
+    # the seed is the hand-tuned FIS but for oTrap = 0.05 (the range's floor; the hand-tuned force MFs are
+    # triangles, oTrap = 0): a different controller, J 0.32713 (docs/cart.md)
+    assert res["cost"][0] == pytest.approx(0.3271288, abs=2e-6)
+
+
+def _strip_elapsed(path: Path) -> list[list[str]]:
+    rows = list(csv.reader(path.open()))
+    i = rows[0].index("elapsed_s")
+    return [r[:i] + r[i + 1:] for r in rows]
+
+
+def test_golden_short_tune(tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["tune", str(SPEC), *GOLDEN_ARGS, "-o", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    assert _strip_elapsed(out / "history.csv") == list(csv.reader((GOLDEN / "history.csv").open()))
+    got = [ln for ln in (out / "best.fis").read_text().splitlines() if not ln.startswith("# spec:")]
+    assert got == (GOLDEN / "best.fis").read_text().splitlines()
+    # best.fis names its spec: simulate --fis alone works, on the plant it was tuned on (horizon 60 s)
+    d = _json(runner.invoke(app, ["simulate", "--fis", str(out / "best.fis"), "--json"]))
+    assert d["params"]["horizon"] == 60.0
+    hist = list(csv.DictReader((out / "history.csv").open()))
+    assert d["J"] == pytest.approx(float(hist[-1]["best"]), rel=1e-12)
+    # and plots: a run directory
+    r = runner.invoke(app, ["plot", str(out), "--format", "png"])
+    assert r.exit_code == 0, r.output
+    names = {Path(p).stem for p in r.stdout.split()}
+    assert {"cart_force", "cart_positions", "cart_history_best", "cart_history_mean", "cart_partitions",
+            "cart_surface_hand", "cart_surface_tuned"} <= names
+    for p in r.stdout.split():
+        assert Path(p).stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_full_tune_default_seed_beats_hand_tuned(tmp_path):
+    """The thesis GA, 20 x 50, default seed (docs/cart.md has the 10-seed distribution)."""
+    r = runner.invoke(app, ["tune", str(SPEC), "-o", str(tmp_path / "run"), "--json"])
+    d = _json(r)
+    assert d["best_cost"] <= 0.3271288 + 1e-9  # never worse than its seed
+
+
+@pytest.mark.slow
+def test_table_2_4_script(tmp_path):
+    import runpy
+    import sys
+
+    argv = sys.argv
+    sys.argv = ["table_2_4.py", "--out", str(tmp_path / "t24"), "--json", str(tmp_path / "t24.json")]
+    try:
+        with pytest.raises(SystemExit):
+            runpy.run_path(str(REPO / "scripts" / "table_2_4.py"), run_name="__main__")
+    finally:
+        sys.argv = argv
+    rows = json.loads((tmp_path / "t24.json").read_text())["rows"]
+    assert [r["limit_J"] for r in rows] == pytest.approx([0.3219, 0.4553, 0.6438, 0.8312], abs=5e-5)
