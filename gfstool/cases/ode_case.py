@@ -626,7 +626,14 @@ def load_case(exp) -> OdeCase:
         from gfstool.spec.ga import GaSpec
 
         validate(GaSpec, spec.ga, exp.lines, ("ga",))
-    return OdeCase(spec, exp.path)
+    try:
+        return OdeCase(spec, exp.path)
+    except SpecError as exc:  # a message that starts with a field path: add the file and line
+        msg = str(exc)
+        m = re.match(r"([a-z_]+(?:\.[A-Za-z_]\w*)*) ", msg)
+        if m is None or ":" in m.group(1):
+            raise
+        raise SpecError(f"{exp.lines.where(tuple(m.group(1).split('.')))}: {msg}") from None
 
 
 __all__ = ["CaseSpec", "OdeCase", "OdeLoop", "OdeProblem", "Run", "load_case", "metric_names"]
