@@ -402,3 +402,19 @@ def test_metrics_definitions_on_a_known_trajectory():
     assert m["settling_time"][0] == pytest.approx(-math.log(0.02), abs=dt)
     assert m["effort"][0] == pytest.approx(2.0 * T) and m["energy.u"][0] == pytest.approx(4.0 * T)
     assert m["final_error"][0] == pytest.approx(math.exp(-T))
+
+
+def test_cart_pole_example_simulates(repo):
+    rep = _case(str(repo / "examples" / "cart_pole.yaml")).simulate()
+    assert rep.data["cost"] == pytest.approx(8.67122, rel=1e-5)
+    assert not any(s["failed"] for s in rep.data["scenarios"].values())
+
+
+@pytest.mark.slow
+def test_dc_motor_full_tune_reproduces_the_readme(tmp_path, dc):
+    """examples/README.md: seed 1, 20 x 20 -> 0.336829 (about 10 s)."""
+    from gfstool.tune import run_tune
+
+    res = run_tune(load_experiment(dc), str(tmp_path / "dc"))
+    assert res.best_cost == pytest.approx(0.3368288, rel=1e-6)
+    assert res.evaluations == 360
