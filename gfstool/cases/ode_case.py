@@ -33,7 +33,7 @@ from pydantic import Field, model_validator
 
 from gfstool.cases.base import Report
 from gfstool.errors import SimulationError, SpecError
-from gfstool.expr import Expr, compile_expr, to_python_source  # noqa: F401
+from gfstool.expr import Expr, compile_expr, to_python_source
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
 from gfstool.fis.fast import evaluate_fast
 from gfstool.plants.ode import CompiledPlant, OdePlantSpec, PlantSpec, compile_plant
