@@ -29,6 +29,8 @@ sim:
   rtol: 1.0e-10
   atol: 1.0e-10
   t_end: horizon
+  tail: linear        # once the loop is quiet (|dx/dt| < tail_quiet), the rest in closed form (docs/cart.md)
+  tail_quiet: 1.0e-6
 
 cart:
   wall: L             # param holding the wall position (m)

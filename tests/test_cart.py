@@ -149,3 +149,22 @@ def test_trajectory(fis, case):
     assert np.all(np.abs(tr["F"]) <= 1.0) and tr["F"][0] == pytest.approx(1.0)
     i = np.searchsorted(t, 100.0)
     assert abs(tr["x2"][i] - 100) < 1e-3 and abs(tr["v2"][i]) < 1e-3
+
+
+def test_linear_tail_matches_full_integration(fis, case):
+    """sim.tail = linear (the rest of a quiet run in closed form) changes J by < 1e-8 against integrating the
+    whole horizon (measured: 3e-10 on these, 1e-9 over every individual of a tune; docs/cart.md), keeps the
+    breach decisions and t_f, and saves at least a third of the rhs evaluations."""
+    P = 12
+    params = _variants(fis, P)
+    full = evaluate_cart(fis, params, case)
+    tail = evaluate_cart(fis, params, case.with_sim(tail="linear"))
+    np.testing.assert_array_equal(full["breach"], tail["breach"])
+    ok = np.isfinite(full["J"])
+    assert ok.sum() >= 3
+    np.testing.assert_allclose(tail["J"][ok], full["J"][ok], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(tail["t_f"][ok], full["t_f"][ok], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tail["x2_max"], full["x2_max"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tail["effort"][ok], full["effort"][ok], rtol=1e-6)
+    assert (tail["status"][ok] == kn.ST_TAIL).all()
+    assert tail["nfev"][ok].sum() < 0.67 * full["nfev"][ok].sum()

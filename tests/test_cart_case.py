@@ -7,7 +7,9 @@ Golden values (why they are right: docs/cart.md, "Golden tests"):
   with margin, far below the 1e-4 that separates the hand-tuned FIS from the thesis's table 2.2 (0.32328).
 - tests/golden/cart/: ``gfstool tune specs/cart.yaml --seed 1 --generations 3 --population 10
   --set plant.params.horizon=60 --set genome.initial=false`` (same seed, same spec, same platform -> same
-  numbers; elapsed_s and the spec path in best.fis are dropped).
+  numbers; elapsed_s and the spec path in best.fis are dropped). Generation 0 is random (no seeding) so that
+  the best improves within 3 generations (1.588 -> 0.909 -> 0.569): the file checks the GA, the genome decode
+  and the simulations together, not just a copy of the seed.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ def test_simulate_json_hand_tuned_golden():
     assert d["J"] == pytest.approx(J_HAND, abs=2e-7)
     assert d["t_f"] == pytest.approx(TF_HAND, abs=2e-6)
     assert d["x2_final"] == pytest.approx(99.999909, abs=2e-6)
-    assert d["breach"] is False and d["status"] == "ok"
+    assert d["breach"] is False and d["status"] == "ok (linear tail)"
     assert d["limit_J"] == pytest.approx(0.32192, abs=1e-5)  # 0.3219, not the printed 0.3191
     # eq 2.4 recomputed from the reported t_f and x2(500)
     assert d["J"] == pytest.approx(d["t_f"] / 100 + 2 * abs(100 - d["x2_final"]), rel=1e-12)
@@ -85,7 +87,10 @@ def test_partial_specs_agree_with_cart_yaml():
                        ("cart_genome.yaml", ["genome"])):
         part, _ = load_yaml(REPO / "specs" / name)
         for k in keys:
-            assert part[k] == full[k], (name, k)
+            want = dict(full[k])
+            if k == "sim":  # cart.yaml adds the linearised tail (docs/cart.md); cart_plant.yaml integrates it all
+                assert want.pop("tail") == "linear" and want.pop("tail_quiet") == 1e-6
+            assert part[k] == want, (name, k)
 
 
 def test_problem_pickles_and_evaluates_population():

@@ -128,7 +128,7 @@ def _metrics(case: CartCase, r: LoopResult) -> dict[str, np.ndarray]:
     x_track_final = r.x_final[:, i_track]
     pos_max = np.stack([r.x_max[:, st.index(s)] for s in c.positions], axis=1)
     breach = pos_max.max(axis=1) > L + c.breach_tolerance
-    failed = (r.status != kn.ST_OK) & (r.status != kn.ST_REST) & (r.status != kn.ST_BREACH)
+    failed = ~np.isin(r.status, (kn.ST_OK, kn.ST_REST, kn.ST_BREACH, kn.ST_TAIL))
     t_f = r.t_out
     J_eq24 = t_f / c.time_scale + c.position_weight * (L - x_track_final)
     J = t_f / c.time_scale + c.position_weight * np.abs(L - x_track_final)

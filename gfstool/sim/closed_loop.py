@@ -32,6 +32,10 @@ class SimSpec(StrictModel):
     (controller sampled every ``dt`` s and held; DOP853 integrates the plant in between).
     rtol/atol: tolerances of the adaptive methods (scipy's meaning). t_end: horizon in s, a number or an
     expression of the plant params (e.g. ``horizon``). max_step: cap on adaptive steps (s).
+    tail: ``linear`` ends a run of an autonomous plant (dop853/rk45) in closed form once every component of
+    the closed-loop derivative is below ``tail_quiet`` (state units per s): the loop linearised there is
+    solved with matrix exponentials (``kernel._tail``; checks and measured error in docs/cart.md). ``none``
+    (default) integrates to t_end.
     """
 
     method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
@@ -41,6 +45,8 @@ class SimSpec(StrictModel):
     t_end: Union[float, str] = "horizon"
     max_step: float = Field(default=math.inf, gt=0)
     max_steps: int = Field(default=20_000_000, ge=1)
+    tail: Literal["none", "linear"] = "none"
+    tail_quiet: float = Field(default=1e-6, gt=0)
 
     @field_validator("t_end")
     @classmethod
@@ -144,11 +150,12 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     X0 = np.array(np.broadcast_to(plant.x0 if x0 is None else x0, (P, n)), dtype=np.float64, order="C")
     t_end = sim.horizon(plant)
     cf = np.zeros(kn.C_N)
-    cf[[kn.C_RTOL, kn.C_ATOL, kn.C_DT, kn.C_TEND, kn.C_MAXSTEP, kn.C_TARGET, kn.C_BAND, kn.C_STOP]] = [
-        sim.rtol, sim.atol, sim.dt, t_end, sim.max_step, monitor.target, monitor.band, monitor.stop_limit]
+    cf[[kn.C_RTOL, kn.C_ATOL, kn.C_DT, kn.C_TEND, kn.C_MAXSTEP, kn.C_TARGET, kn.C_BAND, kn.C_STOP,
+        kn.C_TAILQ]] = [sim.rtol, sim.atol, sim.dt, t_end, sim.max_step, monitor.target, monitor.band,
+                        monitor.stop_limit, sim.tail_quiet]
     ci = np.zeros(kn.I_N, dtype=np.int64)
-    ci[[kn.I_METHOD, kn.I_TRACK, kn.I_AUTONOMOUS, kn.I_MAXSTEPS]] = [
-        kn.METHODS[sim.method], monitor.track, int(plant.autonomous), sim.max_steps]
+    ci[[kn.I_METHOD, kn.I_TRACK, kn.I_AUTONOMOUS, kn.I_MAXSTEPS, kn.I_TAIL]] = [
+        kn.METHODS[sim.method], monitor.track, int(plant.autonomous), sim.max_steps, int(sim.tail == "linear")]
     RES = np.zeros((P, kn.R_N))
     YMAX = np.zeros((P, n))
     YFIN = np.zeros((P, n))

@@ -32,15 +32,21 @@ METHODS = {"dop853": M_DOP853, "rk45": M_RK45, "rk4": M_RK4, "zoh": M_ZOH}
 # result vector layout
 R_STATUS, R_T, R_TOUT, R_NFEV, R_NSTEP, R_NREJ, R_TSTOP, R_EVENTS = range(8)
 R_N = 8
-ST_OK, ST_BREACH, ST_REST, ST_SMALL_STEP, ST_NONFINITE, ST_MAX_STEPS = range(6)
+ST_OK, ST_BREACH, ST_REST, ST_SMALL_STEP, ST_NONFINITE, ST_MAX_STEPS, ST_TAIL = range(7)
 STATUS_NAMES = {ST_OK: "ok", ST_BREACH: "breach", ST_REST: "rest", ST_SMALL_STEP: "step too small",
-                ST_NONFINITE: "non-finite state", ST_MAX_STEPS: "too many steps"}
+                ST_NONFINITE: "non-finite state", ST_MAX_STEPS: "too many steps", ST_TAIL: "ok (linear tail)"}
 # float config layout
-C_RTOL, C_ATOL, C_DT, C_TEND, C_MAXSTEP, C_TARGET, C_BAND, C_STOP = range(8)
-C_N = 8
+C_RTOL, C_ATOL, C_DT, C_TEND, C_MAXSTEP, C_TARGET, C_BAND, C_STOP, C_TAILQ = range(9)
+C_N = 9
 # int config layout
-I_METHOD, I_TRACK, I_AUTONOMOUS, I_MAXSTEPS = range(4)
-I_N = 4
+I_METHOD, I_TRACK, I_AUTONOMOUS, I_MAXSTEPS, I_TAIL = range(5)
+I_N = 5
+#: tail: try the linearised tail every this many accepted steps once the state is quiet
+TAIL_EVERY = 32
+#: the tail's linear model is propagated in samples until its derivative has decayed below this fraction of
+#: the derivative at the switch, then jumps to t_end exactly; the model's derivative is checked against the
+#: true one there (relative error allowed, of |f0|)
+TAIL_DECAY, TAIL_CHECK, TAIL_MAX_SAMPLES = 1e-6, 1e-3, 20000
 
 _jit = nb.njit(error_model="numpy")  # specialised per plant right-hand side, hence not cached
 
@@ -200,6 +206,195 @@ def _hermite(F, y0, y1, f0, f1, h):
 
 
 @_jit
+def _expm(M):
+    """exp(M) of a small square matrix: scaling and squaring with a degree-18 Taylor polynomial
+    (||M / 2^s||_inf <= 0.5: truncation below 1e-22 relative)."""
+    m = M.shape[0]
+    nrm = 0.0
+    for i in range(m):
+        r = 0.0
+        for j in range(m):
+            r += abs(M[i, j])
+        nrm = max(nrm, r)
+    sq = 0
+    while nrm > 0.5:
+        nrm *= 0.5
+        sq += 1
+    A = M * (0.5 ** sq)
+    X = np.eye(m)
+    T = np.empty((m, m))
+    for k in range(18, 0, -1):
+        for i in range(m):
+            for j in range(m):
+                acc = 0.0
+                for q in range(m):
+                    acc += A[i, q] * X[q, j]
+                T[i, j] = acc / k
+        for i in range(m):
+            for j in range(m):
+                X[i, j] = T[i, j] + (1.0 if i == j else 0.0)
+    for _ in range(sq):
+        for i in range(m):
+            for j in range(m):
+                acc = 0.0
+                for q in range(m):
+                    acc += X[i, q] * X[q, j]
+                T[i, j] = acc
+        X[:, :] = T
+    return X
+
+
+@_jit
+def _tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_limit, ymax, effort, out):
+    """The rest of the run on the closed loop linearised at (t, y): d' = J d + f0, d = x - y, J by central
+    differences (u likewise: u = u0 + G d), solved exactly with matrix exponentials. The model is propagated in
+    samples of ``dt`` (monitors: maxima, band, stop limit, effort) until its derivative has decayed below
+    TAIL_DECAY |f0|, checked against the true closed-loop derivative there (TAIL_CHECK |f0|), then jumped to
+    t_end. Returns 0 (rejected: nothing changed), 1 (accepted: y = x(t_end), monitors updated) or 2 (accepted,
+    the stop limit was crossed at out[0]). out: [t_stop, t_out (-1: never outside the band), nfev]."""
+    n = y.shape[0]
+    nu = u0.shape[0]
+    uh = np.zeros(nu)
+    J = np.zeros((n, n))
+    G = np.zeros((nu, n))
+    yp = y.copy()
+    fp = np.empty(n)
+    fm = np.empty(n)
+    up = np.empty(nu)
+    um = np.empty(nu)
+    for k in range(n):
+        d = 1e-7 * max(1.0, abs(y[k]))
+        yp[k] = y[k] + d
+        _f(rhs, ctl, pp, t, yp, fp, up, False, uh)
+        yp[k] = y[k] - d
+        _f(rhs, ctl, pp, t, yp, fm, um, False, uh)
+        yp[k] = y[k]
+        for i in range(n):
+            J[i, k] = (fp[i] - fm[i]) / (2.0 * d)
+        for j in range(nu):
+            G[j, k] = (up[j] - um[j]) / (2.0 * d)
+    nfev = 2 * n
+    out[2] = nfev
+    fmax0 = 0.0
+    nrm = 0.0
+    for i in range(n):
+        fmax0 = max(fmax0, abs(f0[i]))
+        r = 0.0
+        for j in range(n):
+            r += abs(J[i, j])
+        nrm = max(nrm, r)
+    tau = t_end - t
+    if tau <= 0.0 or not (nrm < np.inf):
+        return 0
+    dt = min(0.05, 8.0 / max(nrm, 1e-300), tau)
+    m = n + 1
+    Mu = np.zeros((m, m))  # the augmented generator [[J, f0], [0, 0]] per unit time
+    for i in range(n):
+        for j in range(n):
+            Mu[i, j] = J[i, j]
+        Mu[i, n] = f0[i]
+    E = _expm(Mu * dt)
+    z = np.zeros(m)
+    z[n] = 1.0
+    zn = np.zeros(m)
+    ym = ymax.copy()
+    eff = np.zeros(nu)
+    ua = np.empty(nu)
+    for j in range(nu):
+        ua[j] = abs(u0[j])
+    t_out = -1.0
+    s = 0.0
+    x = np.empty(n)
+    decayed = False
+    for _ in range(TAIL_MAX_SAMPLES):
+        h = min(dt, tau - s)
+        if h < dt:
+            E = _expm(Mu * h)
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += E[i, j] * z[j]
+            zn[i] = acc
+        s += h
+        dmax = 0.0
+        for i in range(n):
+            acc = f0[i]
+            for j in range(n):
+                acc += J[i, j] * zn[j]
+            dmax = max(dmax, abs(acc))
+            x[i] = y[i] + zn[i]
+            if x[i] > ym[i]:
+                ym[i] = x[i]
+        for j in range(nu):
+            acc = u0[j]
+            for k in range(n):
+                acc += G[j, k] * zn[k]
+            v = abs(acc)
+            eff[j] += 0.5 * h * (ua[j] + v)
+            ua[j] = v
+        if track >= 0 and abs(target - x[track]) > band:
+            t_out = t + s
+        for k in range(stop_idx.shape[0]):
+            if ym[stop_idx[k]] > stop_limit:
+                for i in range(n):
+                    y[i] = x[i]
+                    ymax[i] = ym[i]
+                for j in range(nu):
+                    effort[j] += eff[j]
+                out[0] = t + s
+                out[1] = t_out
+                return 2
+        for i in range(m):
+            z[i] = zn[i]
+        if s >= tau:
+            decayed = dmax <= TAIL_DECAY * fmax0
+            break
+        if dmax <= TAIL_DECAY * fmax0:
+            decayed = True
+            break
+    if not decayed:
+        return 0
+    # the model against the true closed loop where it has decayed
+    _f(rhs, ctl, pp, t + s, x, fp, up, False, uh)
+    nfev += 1
+    out[2] = nfev
+    err = 0.0
+    for i in range(n):
+        acc = f0[i]
+        for j in range(n):
+            acc += J[i, j] * z[j]
+        err = max(err, abs(fp[i] - acc))
+    if not (err <= TAIL_CHECK * fmax0):
+        return 0
+    if s < tau:  # the rest in one exact jump (the motion left is below TAIL_DECAY of the switch's)
+        E = _expm(Mu * (tau - s))
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += E[i, j] * z[j]
+            zn[i] = acc
+        for j in range(nu):
+            eff[j] += ua[j] * (tau - s)
+        for i in range(n):
+            x[i] = y[i] + zn[i]
+            if x[i] > ym[i]:
+                ym[i] = x[i]
+        if track >= 0 and abs(target - x[track]) > band:
+            t_out = t_end
+    for i in range(n):
+        y[i] = x[i]
+        ymax[i] = ym[i]
+    for j in range(nu):
+        effort[j] += eff[j]
+    out[0] = t_end
+    out[1] = t_out
+    for k in range(stop_idx.shape[0]):
+        if ymax[stop_idx[k]] > stop_limit:
+            return 2
+    return 1
+
+
+@_jit
 def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effort, rec):
     """One closed-loop simulation from x0 over [0, cf[C_TEND]]. Fills res (R_N,), ymax, yfin (n,), effort
     (n_u,) and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
@@ -208,6 +403,10 @@ def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effor
     track = ci[I_TRACK]
     autonomous = ci[I_AUTONOMOUS] != 0
     max_steps = ci[I_MAXSTEPS]
+    tail_on = ci[I_TAIL] != 0
+    tail_quiet = cf[C_TAILQ]
+    last_try = 0
+    tail_out = np.zeros(3)
     rtol = cf[C_RTOL]
     atol = cf[C_ATOL]
     dt = cf[C_DT]
@@ -470,6 +669,28 @@ def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effor
         if breach:
             status = ST_BREACH
             break
+        # ---- linearised tail: once the state is quiet, the rest of the run in closed form
+        if tail_on and adaptive and not hold and autonomous and t < t_end and nstep - last_try >= TAIL_EVERY:
+            quiet = True
+            for i in range(n):
+                if not abs(K[0, i]) <= tail_quiet:
+                    quiet = False
+                    break
+            if quiet:
+                last_try = nstep
+                got = _tail(rhs, ctl, pp, t, y, K[0], U[0], t_end, track, target, band, stop_idx, stop_limit,
+                            ymax, effort, tail_out)
+                nfev += int(tail_out[2])
+                if got > 0:
+                    nev += 1
+                    if tail_out[1] >= 0.0:
+                        t_out = tail_out[1]
+                    t = tail_out[0]
+                    if got == 2:
+                        status = ST_BREACH
+                    else:
+                        status = ST_TAIL
+                    break
         if hold and t >= t_bound and t < t_end:
             # new sample: the controller sees the state, the input is held until the next sample
             _control(ctl, y, uh)
