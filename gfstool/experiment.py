@@ -177,7 +177,7 @@ def json_schema(which: str = "experiment") -> dict[str, Any]:
     schema: dict[str, Any] = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "gfstool spec",
-        "description": "A gfstool spec: a case study (case: cart|f4|landing) or a FIS alone (fis:).",
+        "description": "A gfstool spec: a case study (case: cart|f4|landing|ode) or a FIS alone (fis:).",
         "anyOf": schemas + [{"type": "object", "properties": {"fis": FisSpec.model_json_schema(by_alias=True)},
                              "required": ["fis"]}],
     }

@@ -46,6 +46,9 @@ def field_error(path: tuple[Any, ...], msg: str) -> ValueError:
 _MISSING = object()
 
 
+_SENTINEL = "\x00end"
+
+
 def _data_loc(loc: tuple[Any, ...], data: Any = _MISSING) -> tuple[Any, ...]:
     """The error location as a path into the data: pydantic inserts union tags (discriminator values such as
     ``gain``, callable tags such as ``[grid]``, member names of plain unions) and ``function-after`` markers
@@ -87,14 +90,17 @@ def validation_error_to_spec_error(
     ``data``: the input that was validated, so that union tags can be told from keys (see ``_data_loc``)."""
     msgs = []
     for err in exc.errors(include_url=False):
-        loc = prefix + _data_loc(tuple(err["loc"]), data)
         msg = err["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
         mark = _PATH_MARK.match(msg)
         if mark:
-            loc = loc + tuple(json.loads(mark.group(1)))
+            # raised by a model validator about a field below it: the model's own location is not a missing
+            # field, so a trailing union tag there is dropped too (the sentinel keeps it from being last)
+            loc = prefix + _data_loc(tuple(err["loc"]) + (_SENTINEL,), data)[:-1] + tuple(json.loads(mark.group(1)))
             msg = msg[mark.end():]
+        else:
+            loc = prefix + _data_loc(tuple(err["loc"]), data)
         where = lines.where(loc) if lines is not None else "<input>"
         msgs.append(f"{where}: {format_loc(loc)}: {msg}")
     return SpecError("\n".join(msgs))
