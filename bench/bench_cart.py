@@ -1,84 +1,116 @@
-"""Closed-loop two-cart simulations per second, numpy/scipy reference vs the numba fast path.
+"""Two-cart closed loop: numpy/scipy reference vs the numba fast path (full horizon and linearised tail), and
+the wall time of a full ``gfstool tune specs/cart.yaml`` (20 x 50, compile or cache load included).
 
-    python bench/bench_cart.py [--P 20] [--reference-runs 1] [--method dop853]
+    python bench/bench_cart.py [--P 20] [--reference-runs 1] [--repeat 3] [--tail-check 200] [--no-tune]
 
-Prints sims/s for a population of P hand-tuned-FIS variants (each individual's MFs jittered, so the runs
-differ) and the projected wall time of a 20 x 50 tune (1000 simulations of the full horizon). Also prints
-process CPU time: on a shared machine wall time includes waiting for a core.
+- closed-loop runs/s for P copies of the hand-tuned FIS (every run full length) and P random genomes of the
+  7-gene template (many breach and stop early, as in a GA population), for the reference (scipy DOP853 +
+  numpy FIS), the fast path integrating the whole horizon (``sim.tail: none``) and the fast path with the
+  linearised tail (``sim.tail: linear``, the spec's setting);
+- the tail check: J with and without the tail for ``--tail-check`` random genomes and the seed: largest
+  difference, breach decisions equal;
+- the tune: ``gfstool tune specs/cart.yaml`` in a fresh process (so import, kernel load or compilation,
+  and the run itself), wall time and best J.
+Wall times on a shared machine include waiting for a core; process CPU time is printed beside them.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from gfstool.cases.cart import evaluate_cart, load_cart_case
-from gfstool.fis import compile_fis
-from gfstool.spec.base import validate
-from gfstool.spec.fis import FisSpec
-from gfstool.spec.yamlload import load_yaml
-
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from gfstool.cases.cart import evaluate_cart  # noqa: E402
+from gfstool.experiment import load_experiment  # noqa: E402
+from gfstool.fis.compiled import FisParams  # noqa: E402
+
+SPEC = REPO / "specs" / "cart.yaml"
 
 
-def population(c, P: int, seed: int = 0):
-    """P variants of the hand-tuned FIS: position/velocity MF corners moved a little (sorted, in range)."""
-    params = c.params(P)
-    rng = np.random.default_rng(seed)
-    ip = params.in_params
-    ip[1:, 0, 2:4] += rng.uniform(-0.5, 0.5, (P - 1, 1))  # Far/Close boundary (center)
-    ip[1:, 1, 0:2] = ip[1:, 0, 2:4]
-    ip[1:, 4, [0, 2]] *= rng.uniform(0.5, 2.0, (P - 1, 1))  # Zero velocity base
-    return params
+def _timed(fn, repeat):
+    best_wall, best_cpu, out = np.inf, np.inf, None
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        best_wall = min(best_wall, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return best_wall, best_cpu, out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--P", type=int, default=20)
     ap.add_argument("--reference-runs", type=int, default=1)
-    ap.add_argument("--method", default="dop853")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--tail-check", type=int, default=200)
+    ap.add_argument("--no-tune", action="store_true")
     args = ap.parse_args()
-    data, lines = load_yaml(REPO / "specs" / "cart_fis.yaml")
-    c = compile_fis(validate(FisSpec, data["fis"], lines, ("fis",)))
-    case = load_cart_case(REPO / "specs" / "cart_plant.yaml").with_sim(method=args.method)
-    params = population(c, args.P)
-    print(f"two-cart closed loop, method {case.sim.method}, rtol {case.sim.rtol:g}, atol {case.sim.atol:g}, "
-          f"horizon {case.sim.horizon(case.plant):g} s; numba threads {numba.get_num_threads()}, "
+    study = load_experiment(str(SPEC)).load_case()
+    problem = study.problem()
+    g = problem.genome
+    case_tail = problem.case
+    case_full = case_tail.with_sim(tail="none")
+    print(f"two-cart closed loop, {case_tail.sim.method} rtol {case_tail.sim.rtol:g} atol {case_tail.sim.atol:g}, "
+          f"horizon {case_tail.sim.horizon(case_tail.plant):g} s; numba threads {numba.get_num_threads()}, "
           f"cpus {os.cpu_count()}, load {os.getloadavg()[0]:.1f}")
     t0 = time.perf_counter()
-    evaluate_cart(c, c.params(1), case)
-    print(f"fast: first call (compilation) {time.perf_counter() - t0:.1f} s")
-    for label, pop in (("hand-tuned x P (every run full length)", c.params(args.P)),
-                       ("jittered variants (some breach and stop early)", params)):
-        best = np.inf
-        for _ in range(args.repeat):
-            t0, c0 = time.perf_counter(), time.process_time()
-            m = evaluate_cart(c, pop, case)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            best = min(best, wall)
-            print(f"fast, {label}: P={args.P}: {wall:.3f} s wall, {cpu:.3f} s cpu -> {args.P / wall:.1f} sims/s "
-                  f"({np.mean(m['nfev']):.0f} rhs evaluations per run, {int(m['breach'].sum())} breached)")
-        print(f"fast, {label}: projected 20 x 50 tune (1000 runs): {1000 / (args.P / best):.1f} s wall")
-    m = evaluate_cart(c, params, case)
-    print(f"fast: hand-tuned J {m['J'][0]:.6f}, t_f {m['t_f'][0]:.4f} s, x2(500) {m['x2_final'][0]:.6f} m")
-    if args.reference_runs > 0:
-        sub = type(params)(params.in_params[:args.reference_runs], params.out_params[:args.reference_runs],
-                           params.cons[:args.reference_runs])
-        t0, c0 = time.perf_counter(), time.process_time()
-        r = evaluate_cart(c, sub, case, backend="reference")
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        rate = args.reference_runs / wall
-        print(f"reference (scipy {case.sim.method.upper()} + numpy FIS): {args.reference_runs} run(s) "
-              f"{wall:.1f} s wall, {cpu:.1f} s cpu -> {rate:.3f} sims/s; projected 20 x 50 tune "
-              f"{1000 / rate / 3600:.1f} h")
-        print(f"reference: hand-tuned J {r['J'][0]:.6f}, t_f {r['t_f'][0]:.4f} s; |fast - reference| J "
-              f"{abs(r['J'][0] - m['J'][0]):.2e}")
+    evaluate_cart(g.compiled, g.decode(problem.initial()), case_tail)
+    print(f"fast: first call (kernel from the disk cache, or compiled) {time.perf_counter() - t0:.1f} s")
+    rng = np.random.default_rng(0)
+    X_hand = np.repeat(problem.initial(), args.P, axis=0)
+    X_rand = problem.repair(problem.space.sample(rng, args.P))
+    pops = (("seed genome x P (full length)", X_hand), ("random genomes (GA-like, many breach)", X_rand))
+    print(f"{'population':40s} {'path':22s} {'wall s':>8s} {'cpu s':>7s} {'runs/s':>8s} {'rhs evals/run':>14s} "
+          f"{'1000 runs':>10s}")
+    for label, X in pops:
+        params = g.decode(X)
+        for path, case in (("fast, full horizon", case_full), ("fast, linear tail", case_tail)):
+            wall, cpu, m = _timed(lambda: evaluate_cart(g.compiled, params, case), args.repeat)
+            print(f"{label:40s} {path:22s} {wall:8.3f} {cpu:7.3f} {args.P / wall:8.1f} {np.mean(m['nfev']):14.0f} "
+                  f"{1000 * wall / args.P:9.1f}s")
+        if args.reference_runs > 0:
+            k = args.reference_runs
+            sub = FisParams(params.in_params[:k], params.out_params[:k], params.cons[:k])
+            wall, cpu, r = _timed(lambda: evaluate_cart(g.compiled, sub, case_full, backend="reference"), 1)
+            mf = evaluate_cart(g.compiled, sub, case_tail)
+            print(f"{label:40s} {'reference (scipy)':22s} {wall:8.3f} {cpu:7.3f} {k / wall:8.3f} {'':14s} "
+                  f"{1000 * wall / k / 3600:8.1f} h   |J fast(tail) - J ref| = "
+                  f"{np.nanmax(np.abs(np.where(np.isfinite(r['J']), r['J'] - mf['J'], 0.0))):.1e}")
+    if args.tail_check > 0:
+        X = np.vstack([problem.initial(), problem.repair(problem.space.sample(rng, args.tail_check))])
+        params = g.decode(X)
+        a = evaluate_cart(g.compiled, params, case_full)
+        b = evaluate_cart(g.compiled, params, case_tail)
+        ok = np.isfinite(a["J"])
+        dj = np.abs(a["J"][ok] - b["J"][ok])
+        print(f"tail check, {len(X)} genomes ({ok.sum()} finite J): max |J_tail - J_full| {dj.max():.2e}, "
+              f"median {np.median(dj):.1e}; breach decisions equal: {bool((a['breach'] == b['breach']).all())}; "
+              f"max |t_f| diff {np.max(np.abs(a['t_f'][ok] - b['t_f'][ok])):.1e} s; rhs evaluations "
+              f"{b['nfev'].sum() / a['nfev'].sum():.2f} of full")
+    if not args.no_tune:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            p = subprocess.run([sys.executable, "-m", "gfstool", "tune", str(SPEC), "-o", f"{tmp}/run", "--json"],
+                               capture_output=True, text=True, cwd=tmp)
+            wall = time.perf_counter() - t0
+            if p.returncode != 0:
+                print("tune failed:", p.stderr.strip().splitlines()[-1:])
+                return
+            d = json.loads(p.stdout)
+            print(f"tune: gfstool tune specs/cart.yaml (20 x 50, {d['evaluations']} evaluations) in a fresh process: "
+                  f"{wall:.1f} s wall (run itself {d['wall_s']:.1f} s); best J {d['best_cost']:.7f}; "
+                  f"load {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

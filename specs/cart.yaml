@@ -29,6 +29,7 @@ sim:
   rtol: 1.0e-10
   atol: 1.0e-10
   t_end: horizon
+  exact_hold: true    # while the FIS output is constant (bang-bang phases), exact steps of the linear plant
   tail: linear        # once the loop is quiet (|dx/dt| < tail_quiet), the rest in closed form (docs/cart.md)
   tail_quiet: 1.0e-6
 

@@ -168,3 +168,38 @@ def test_linear_tail_matches_full_integration(fis, case):
     np.testing.assert_allclose(tail["effort"][ok], full["effort"][ok], rtol=1e-6)
     assert (tail["status"][ok] == kn.ST_TAIL).all()
     assert tail["nfev"][ok].sum() < 0.67 * full["nfev"][ok].sum()
+
+
+def test_exact_hold_and_tail_against_tight_full_integration(fis, case):
+    """specs/cart.yaml's setting (exact steps while the FIS output is constant + linearised tail, rtol 1e-10)
+    against DOP853 over the whole horizon at rtol = atol = 1e-12: |dJ| < 2e-7 here (over 200 random genomes:
+    1.0e-6 at worst on a J = 20 run, median 5.5e-8, where plain DOP853 at 1e-10 has 7.6e-6 and 1.1e-7;
+    docs/cart.md), with the same breach decisions and at most a third of the rhs evaluations."""
+    params = _variants(fis, 12)
+    ref = evaluate_cart(fis, params, case.with_sim(rtol=1e-12, atol=1e-12))
+    fast = evaluate_cart(fis, params, case.with_sim(exact_hold=True, tail="linear"))
+    plain = evaluate_cart(fis, params, case)
+    np.testing.assert_array_equal(fast["breach"], ref["breach"])
+    ok = np.isfinite(ref["J"])
+    assert ok.sum() >= 3
+    np.testing.assert_allclose(fast["J"][ok], ref["J"][ok], rtol=0, atol=2e-7)
+    # t_f to 5e-7 s (5e-9 in J); plain DOP853 at 1e-10 is no closer (printed by -s)
+    print("t_f error: fast", np.abs(fast["t_f"][ok] - ref["t_f"][ok]).max(), "plain",
+          np.abs(plain["t_f"][ok] - ref["t_f"][ok]).max(), "J error: fast", np.abs(fast["J"][ok] - ref["J"][ok]).max(),
+          "plain", np.abs(plain["J"][ok] - ref["J"][ok]).max())
+    np.testing.assert_allclose(fast["t_f"][ok], ref["t_f"][ok], rtol=0, atol=5e-7)
+    # effort (integral of |F|) is a quadrature no step control watches: DOP853 at 1e-10, 1e-12 and 1e-13
+    # disagree on it by up to 1e-4 relative on these runs, whatever the method
+    np.testing.assert_allclose(fast["effort"][ok], ref["effort"][ok], rtol=1e-4)
+    assert fast["nfev"][ok].sum() < plain["nfev"][ok].sum() / 3
+
+
+def test_exact_hold_needs_an_affine_plant(fis, case):
+    from gfstool.errors import SpecError
+    from gfstool.plants.ode import compile_plant
+
+    spec = case.plant.spec.model_copy(update={"derivatives": {**case.plant.spec.derivatives,
+                                                              "v1": "K / m1 * (x2 - x1) ** 3"}})
+    bad = type(case)(case.spec, compile_plant(spec), case.sim.model_copy(update={"exact_hold": True}), case.cost)
+    with pytest.raises(SpecError, match="affine"):
+        evaluate_cart(fis, None, bad)

@@ -1,10 +1,11 @@
 """``case: cart`` end to end: simulate (table 2.2), --json, --set, --fis best.fis, a golden seeded tune, plots.
 
 Golden values (why they are right: docs/cart.md, "Golden tests"):
-- hand-tuned FIS, DOP853 rtol = atol = 1e-10: J 0.3231927, t_f 32.301062 s. The scipy reference
-  (``solve_ivp`` DOP853 + the numpy FIS) gives the same to 5e-8 in J and 4e-8 s in t_f, and tightening the
-  tolerances to 1e-12 / 1e-14 moves J by 2e-9; the tolerances below (2e-7, 2e-6 s) are that integration error
-  with margin, far below the 1e-4 that separates the hand-tuned FIS from the thesis's table 2.2 (0.32328).
+- hand-tuned FIS: J 0.3231927, t_f 32.301062 s, the converged value (DOP853 at rtol = atol = 1e-13 over
+  the whole horizon: 0.32319268, 32.3010621 s). specs/cart.yaml's setting (rtol 1e-10, exact hold, linear
+  tail) gives 0.32319260 (-9e-8), plain DOP853 at 1e-10 0.32319265 (-3e-8), the scipy reference (solve_ivp
+  DOP853 + numpy FIS) agrees with plain DOP853 to 5e-8. The tolerances below (2e-7 in J, 2e-6 s in t_f) are
+  that integration error with margin, far below the 9e-5 that separates it from table 2.2 (0.32328).
 - tests/golden/cart/: ``gfstool tune specs/cart.yaml --seed 1 --generations 3 --population 10
   --set plant.params.horizon=60 --set genome.initial=false`` (same seed, same spec, same platform -> same
   numbers; elapsed_s and the spec path in best.fis are dropped). Generation 0 is random (no seeding) so that
@@ -46,7 +47,7 @@ def _json(result):
 def test_simulate_table_beside_thesis():
     r = runner.invoke(app, ["simulate", str(SPEC)])
     assert r.exit_code == 0, r.output
-    for text in ("32.301062", "0.3231927", "32.303", "99.999821", "0.32328", "0.32311", "0.3219"):
+    for text in ("32.301062", "0.323192", "32.303", "99.999821", "0.32328", "0.32311", "0.3219"):
         assert text in r.stdout
 
 
@@ -89,7 +90,7 @@ def test_partial_specs_agree_with_cart_yaml():
         for k in keys:
             want = dict(full[k])
             if k == "sim":  # cart.yaml adds the linearised tail (docs/cart.md); cart_plant.yaml integrates it all
-                assert want.pop("tail") == "linear" and want.pop("tail_quiet") == 1e-6
+                assert want.pop("tail") == "linear" and want.pop("tail_quiet") == 1e-6 and want.pop("exact_hold")
             assert part[k] == want, (name, k)
 
 

@@ -35,7 +35,9 @@ class SimSpec(StrictModel):
     tail: ``linear`` ends a run of an autonomous plant (dop853/rk45) in closed form once every component of
     the closed-loop derivative is below ``tail_quiet`` (state units per s): the loop linearised there is
     solved with matrix exponentials (``kernel._tail``; checks and measured error in docs/cart.md). ``none``
-    (default) integrates to t_end.
+    (default) integrates to t_end. exact_hold: for a plant affine in its states (dx/dt = A x + b(u)), while
+    every FIS input stays where all its memberships are constant (so the FIS output is), the plant is stepped
+    exactly with matrix exponentials instead of the Runge-Kutta method (``kernel._exact_hold``).
     """
 
     method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
@@ -46,6 +48,7 @@ class SimSpec(StrictModel):
     max_step: float = Field(default=math.inf, gt=0)
     max_steps: int = Field(default=20_000_000, ge=1)
     tail: Literal["none", "linear"] = "none"
+    exact_hold: bool = False
     tail_quiet: float = Field(default=1e-6, gt=0)
 
     @field_validator("t_end")
@@ -132,6 +135,35 @@ class LoopResult:
     trajectories: list[np.ndarray] = field(default_factory=list)
 
 
+def state_matrices(plant: CompiledPlant, PP: np.ndarray) -> np.ndarray:
+    """A (P, n, n) with dx/dt = A x + b(u) for each params row; SpecError unless the plant is autonomous and
+    affine in its states (checked exactly at unit vectors and at two random points per params row)."""
+    if not plant.autonomous:
+        raise SpecError("sim.exact_hold needs an autonomous plant (no t in the derivatives)")
+    n, nu = plant.n_states, plant.n_inputs
+    rng = np.random.default_rng(0)
+    u_mid = np.where(np.isfinite(plant.u_lo) & np.isfinite(plant.u_hi), 0.5 * (plant.u_lo + plant.u_hi), 0.0)
+    out = np.empty((PP.shape[0], n, n))
+    cache: dict[bytes, np.ndarray] = {}
+    for k, p in enumerate(PP):
+        key = p.tobytes()
+        if key not in cache:
+            U = np.broadcast_to(u_mid, (n + 1, nu))
+            X = np.vstack([np.zeros(n), np.eye(n)])
+            F = plant.rhs_numpy(0.0, X, U, p)
+            A = (F[1:] - F[0]).T
+            Xr = rng.uniform(-100.0, 100.0, (2, n))
+            Ur = u_mid + rng.uniform(-1.0, 1.0, (2, nu))
+            got = plant.rhs_numpy(0.0, Xr, Ur, p) - plant.rhs_numpy(0.0, np.zeros((2, n)), Ur, p)
+            want = Xr @ A.T
+            if not np.all(np.isfinite(A)) or not np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max()):
+                raise SpecError("sim.exact_hold needs a plant affine in its states (dx/dt = A x + b(u)); "
+                                f"the derivatives of {list(plant.states)} are not")
+            cache[key] = A
+        out[k] = cache[key]
+    return np.ascontiguousarray(out)
+
+
 def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: SimSpec, wiring: Wiring,
              monitor: Monitor = Monitor(), *, plant_params: np.ndarray | None = None,
              x0: np.ndarray | None = None, record: int = 0) -> LoopResult:
@@ -163,10 +195,12 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     REC = np.zeros((P, max(int(record), 0), 1 + n + nu))
     NREC = np.zeros(P, dtype=np.int64)
     ip, op, cons = fast_params(params)
+    AMAT = state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n))
+    ci[kn.I_EXACT] = int(sim.exact_hold)
     batch = kn.batch_kernel_for(plant)
     batch(fast_structure(fis), ip, op, cons, wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
           np.ascontiguousarray(wiring.u_default, dtype=np.float64), PP, X0, TABLEAU, cf, ci,
-          np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC)
+          np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC, AMAT)
     return LoopResult(
         status=RES[:, kn.R_STATUS].astype(np.int64), t_stop=RES[:, kn.R_TSTOP], t_out=RES[:, kn.R_TOUT],
         nfev=RES[:, kn.R_NFEV].astype(np.int64), nstep=RES[:, kn.R_NSTEP].astype(np.int64),
@@ -175,4 +209,4 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     )
 
 
-__all__ = ["LoopResult", "Monitor", "SimSpec", "Wiring", "simulate"]
+__all__ = ["LoopResult", "Monitor", "SimSpec", "Wiring", "simulate", "state_matrices"]

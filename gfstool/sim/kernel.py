@@ -23,7 +23,8 @@ import math
 import numba as nb
 import numpy as np
 
-from gfstool.fis.fast import fis_eval, private_copy
+from gfstool.fis.fast import CLIP, fis_eval, private_copy
+from gfstool.fis.membership import TRAP, TRI
 from gfstool.sim.rk import (DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER,
                             RK45_STAGES, SAFETY)
 
@@ -39,8 +40,10 @@ STATUS_NAMES = {ST_OK: "ok", ST_BREACH: "breach", ST_REST: "rest", ST_SMALL_STEP
 C_RTOL, C_ATOL, C_DT, C_TEND, C_MAXSTEP, C_TARGET, C_BAND, C_STOP, C_TAILQ = range(9)
 C_N = 9
 # int config layout
-I_METHOD, I_TRACK, I_AUTONOMOUS, I_MAXSTEPS, I_TAIL = range(5)
-I_N = 5
+I_METHOD, I_TRACK, I_AUTONOMOUS, I_MAXSTEPS, I_TAIL, I_EXACT = range(6)
+I_N = 6
+#: exact hold: largest sample interval (s) and samples per 1/||A||
+HOLD_MAX_DT, HOLD_DT_NORM = 0.05, 8.0
 #: tail: try the linearised tail every this many accepted steps once the state is quiet
 TAIL_EVERY = 32
 #: the tail's linear model is propagated in samples until its derivative has decayed below this fraction of
@@ -245,6 +248,214 @@ def _expm(M):
 
 
 @_jit
+def _flat(ctl, y, lo, hi):
+    """True when every FIS input at state y lies strictly inside a piece where every one of its memberships is
+    constant (outside a tri/trap's support, on a trap's plateau, or clipped beyond the universe); lo, hi get
+    that piece per input. Then the FIS output is constant while the inputs stay in their pieces."""
+    s, ip = ctl[0], ctl[1]
+    in_idx = ctl[4]
+    clip = s.ints[CLIP] != 0
+    for i in range(in_idx.shape[0]):
+        v = y[in_idx[i]]
+        rlo = s.in_range[i, 0]
+        rhi = s.in_range[i, 1]
+        if clip and v > rhi:
+            lo[i] = rhi
+            hi[i] = np.inf
+            continue
+        if clip and v < rlo:
+            lo[i] = -np.inf
+            hi[i] = rlo
+            continue
+        lo[i] = -np.inf
+        hi[i] = np.inf
+        for j in range(s.in_start[i], s.in_start[i + 1]):
+            kind = s.in_type[j]
+            if kind == TRI:
+                a, b, c, d = ip[j, 0], ip[j, 1], ip[j, 1], ip[j, 2]
+            elif kind == TRAP:
+                a, b, c, d = ip[j, 0], ip[j, 1], ip[j, 2], ip[j, 3]
+            else:
+                return False
+            if v < a:
+                pl, ph = -np.inf, a
+            elif b < v < c:
+                pl, ph = b, c
+            elif v > d:
+                pl, ph = d, np.inf
+            else:
+                return False
+            lo[i] = max(lo[i], pl)
+            hi[i] = min(hi[i], ph)
+        if clip:
+            if lo[i] <= rlo:
+                lo[i] = -np.inf
+            if hi[i] >= rhi:
+                hi[i] = np.inf
+    return True
+
+
+@_jit
+def _exact_hold(ctl, A, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_limit, ymax, effort, rec, nrec,
+                out):
+    """Exact steps while the FIS output is constant: the plant is affine in x (x' = A x + b(u)), so with u held
+    x(t + s) = y + [exp(s [[A, f0], [0, 0]])]_{:n, n}. Sampled every dt (<= HOLD_MAX_DT, HOLD_DT_NORM/||A||);
+    it stops at the last sample before an FIS input could leave its constant piece (the samples must stay
+    inside it by the chord bound dt^2/8 * 2 max|input''|), before the band status of ``track`` changes, or
+    before a stop-limit state stops increasing (where a maximum could be). Updates y, ymax, effort and the
+    recorded rows; out = [t_new, samples, nrec]. Returns the number of samples taken (0: nothing changed)."""
+    n = y.shape[0]
+    nu = u0.shape[0]
+    in_idx = ctl[4]
+    n_in = in_idx.shape[0]
+    lo = np.empty(n_in)
+    hi = np.empty(n_in)
+    out[0] = t
+    out[1] = 0.0
+    out[2] = nrec
+    if not _flat(ctl, y, lo, hi):
+        return 0
+    nrm = 0.0
+    for i in range(n):
+        r = 0.0
+        for j in range(n):
+            r += abs(A[i, j])
+        nrm = max(nrm, r)
+    dt = min(HOLD_MAX_DT, HOLD_DT_NORM / max(nrm, 1e-300))
+    if t + dt > t_end:
+        return 0
+    m = n + 1
+    Mu = np.zeros((m, m))
+    for i in range(n):
+        for j in range(n):
+            Mu[i, j] = A[i, j]
+        Mu[i, n] = f0[i]
+    E = _expm(Mu * dt)
+    z = np.zeros(m)
+    z[n] = 1.0
+    zn = np.zeros(m)
+    dx = np.empty(n)
+    ddx = np.empty(n)
+    x = np.empty(n)
+    out0 = abs(target - y[track]) > band if track >= 0 else False
+    # |input''| at the start
+    acc_prev = np.zeros(n_in)
+    for i in range(n):
+        dx[i] = f0[i]
+    for i in range(n):
+        a = 0.0
+        for j in range(n):
+            a += A[i, j] * dx[j]
+        ddx[i] = a
+    for q in range(n_in):
+        acc_prev[q] = abs(ddx[in_idx[q]])
+    k = 0
+    while t + (k + 1) * dt <= t_end:
+        for i in range(m):
+            a = 0.0
+            for j in range(m):
+                a += E[i, j] * z[j]
+            zn[i] = a
+        for i in range(n):
+            a = f0[i]
+            for j in range(n):
+                a += A[i, j] * zn[j]
+            dx[i] = a
+            x[i] = y[i] + zn[i]
+        for i in range(n):
+            a = 0.0
+            for j in range(n):
+                a += A[i, j] * dx[j]
+            ddx[i] = a
+        ok = True
+        crossed = False
+        for q in range(n_in):
+            accq = abs(ddx[in_idx[q]])
+            margin = dt * dt * 0.25 * max(acc_prev[q], accq) + 1e-12 * (1.0 + abs(x[in_idx[q]]))
+            v = x[in_idx[q]]
+            if not (lo[q] + margin < v < hi[q] - margin):
+                ok = False
+                if not (lo[q] < v < hi[q]):
+                    crossed = True
+            acc_prev[q] = accq
+        other = False
+        if track >= 0 and (abs(target - x[track]) > band) != out0:
+            other = True
+        for q in range(stop_idx.shape[0]):
+            if not dx[stop_idx[q]] > 0.0 or x[stop_idx[q]] > stop_limit:
+                other = True
+        if not ok and crossed and not other:
+            # an input leaves its constant piece within this sample: end the hold on the breakpoint itself
+            # (bisection on the exact solution), so the Runge-Kutta steps start at the kink, not across it
+            a = 0.0
+            b = dt
+            za = z.copy()
+            zb = np.empty(m)
+            for _ in range(60):
+                c = 0.5 * (a + b)
+                Ec = _expm(Mu * c)
+                for i in range(m):
+                    acc = 0.0
+                    for j in range(m):
+                        acc += Ec[i, j] * z[j]
+                    zb[i] = acc
+                inside = True
+                for q in range(n_in):
+                    v = y[in_idx[q]] + zb[in_idx[q]]
+                    if not (lo[q] < v < hi[q]):
+                        inside = False
+                if inside:
+                    a = c
+                    for i in range(m):
+                        za[i] = zb[i]
+                else:
+                    b = c
+            if a > 0.0:
+                band_ok = True
+                if track >= 0:
+                    band_ok = (abs(target - (y[track] + za[track])) > band) == out0
+                if band_ok:
+                    for i in range(m):
+                        z[i] = za[i]
+                    for i in range(n):
+                        if y[i] + z[i] > ymax[i]:
+                            ymax[i] = y[i] + z[i]
+                    for j in range(nu):
+                        effort[j] += a * abs(u0[j])
+                    for i in range(n):
+                        y[i] = y[i] + z[i]
+                    out[0] = t + k * dt + a
+                    out[1] = k + 1
+                    out[2] = nrec
+                    return k + 1
+            break
+        if not ok or other:
+            break
+        k += 1
+        for i in range(m):
+            z[i] = zn[i]
+        for i in range(n):
+            if x[i] > ymax[i]:
+                ymax[i] = x[i]
+        for j in range(nu):
+            effort[j] += dt * abs(u0[j])
+        if nrec < rec.shape[0]:
+            rec[nrec, 0] = t + k * dt
+            for i in range(n):
+                rec[nrec, 1 + i] = x[i]
+            for j in range(nu):
+                rec[nrec, 1 + n + j] = u0[j]
+            nrec += 1
+    if k > 0:
+        for i in range(n):
+            y[i] = y[i] + z[i]
+    out[0] = t + k * dt
+    out[1] = k
+    out[2] = nrec
+    return k
+
+
+@_jit
 def _tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_limit, ymax, effort, out):
     """The rest of the run on the closed loop linearised at (t, y): d' = J d + f0, d = x - y, J by central
     differences (u likewise: u = u0 + G d), solved exactly with matrix exponentials. The model is propagated in
@@ -395,7 +606,7 @@ def _tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop
 
 
 @_jit
-def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effort, rec):
+def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effort, rec, amat):
     """One closed-loop simulation from x0 over [0, cf[C_TEND]]. Fills res (R_N,), ymax, yfin (n,), effort
     (n_u,) and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
     A, B, C, E3, E5, D, A45, B45, C45, E45 = tab
@@ -407,6 +618,8 @@ def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effor
     tail_quiet = cf[C_TAILQ]
     last_try = 0
     tail_out = np.zeros(3)
+    exact_on = ci[I_EXACT] != 0
+    hold_out = np.zeros(3)
     rtol = cf[C_RTOL]
     atol = cf[C_ATOL]
     dt = cf[C_DT]
@@ -481,6 +694,19 @@ def simulate_one(rhs, ctl, pp, x0, tab, cf, ci, stop_idx, res, ymax, yfin, effor
             if rest and not hold:
                 status = ST_REST
                 break
+        # ---- exact steps while the FIS output is constant (affine plant)
+        if exact_on and adaptive and not hold and autonomous:
+            kk = _exact_hold(ctl, amat, t, y, K[0], U[0], t_end, track, target, band, stop_idx, stop_limit,
+                             ymax, effort, rec, nrec, hold_out)
+            if kk > 0:
+                t = hold_out[0]
+                nrec = int(hold_out[2])
+                nstep += kk
+                nev += 1
+                _f(rhs, ctl, pp, t, y, K[0], U[0], False, uh)
+                nfev += 1
+                if t >= t_end:
+                    break
         t_bound = min(t_sample, t_end) if hold else t_end
         # ---- one accepted step (t, y, K[0]) -> (t_new, ynew, K[ns])
         if not adaptive:
@@ -736,7 +962,7 @@ _BATCH: dict = {}
 BATCH_SOURCE = '''
 @nb.njit(parallel=True, error_model="numpy", cache=True)
 def batch(s, IP, OP, CONS, in_idx, out_idx, u_lo, u_hi, u_def, PP, X0, tab, cf, ci, stop_idx,
-          RES, YMAX, YFIN, EFF, REC, NREC):
+          RES, YMAX, YFIN, EFF, REC, NREC, AMAT):
     P = IP.shape[0]
     n_in = in_idx.shape[0]
     for p in nb.prange(P):
@@ -756,7 +982,7 @@ def batch(s, IP, OP, CONS, in_idx, out_idx, u_lo, u_hi, u_def, PP, X0, tab, cf, 
         eff = np.zeros(EFF.shape[1])
         rec = np.zeros((REC.shape[1], REC.shape[2]))
         nr = simulate_one(rhs, ctl, PP[p].copy(), X0[p].copy(), tp, cf.copy(), ci.copy(), stop_idx.copy(),
-                          res, ymax, yfin, eff, rec)
+                          res, ymax, yfin, eff, rec, AMAT[p].copy())
         NREC[p] = nr
         RES[p] = res
         YMAX[p] = ymax
