@@ -5,10 +5,11 @@ the wall time of a full ``gfstool tune specs/cart.yaml`` (20 x 50, compile or ca
 
 - closed-loop runs/s for P copies of the hand-tuned FIS (every run full length) and P random genomes of the
   7-gene template (many breach and stop early, as in a GA population), for the reference (scipy DOP853 +
-  numpy FIS), the fast path integrating the whole horizon (``sim.tail: none``) and the fast path with the
-  linearised tail (``sim.tail: linear``, the spec's setting);
-- the tail check: J with and without the tail for ``--tail-check`` random genomes and the seed: largest
-  difference, breach decisions equal;
+  numpy FIS), the fast path as plain DOP853 over the whole horizon, with the exact hold, and with the exact
+  hold and the linearised tail (the spec's setting);
+- the check: J of the spec's setting (exact hold + linear tail) and of plain DOP853 over the whole horizon for
+  ``--tail-check`` random genomes and the seed: largest difference, breach decisions equal (against DOP853
+  at rtol 1e-12 see tests/test_cart.py and docs/cart.md);
 - the tune: ``gfstool tune specs/cart.yaml`` in a fresh process (so import, kernel load or compilation,
   and the run itself), wall time and best J.
 Wall times on a shared machine include waiting for a core; process CPU time is printed beside them.
@@ -59,8 +60,9 @@ def main() -> None:
     study = load_experiment(str(SPEC)).load_case()
     problem = study.problem()
     g = problem.genome
-    case_tail = problem.case
-    case_full = case_tail.with_sim(tail="none")
+    case_tail = problem.case  # the spec's setting: exact hold + linear tail
+    case_full = case_tail.with_sim(tail="none", exact_hold=False)  # plain DOP853 over the whole horizon
+    case_hold = case_tail.with_sim(tail="none")
     print(f"two-cart closed loop, {case_tail.sim.method} rtol {case_tail.sim.rtol:g} atol {case_tail.sim.atol:g}, "
           f"horizon {case_tail.sim.horizon(case_tail.plant):g} s; numba threads {numba.get_num_threads()}, "
           f"cpus {os.cpu_count()}, load {os.getloadavg()[0]:.1f}")
@@ -71,20 +73,21 @@ def main() -> None:
     X_hand = np.repeat(problem.initial(), args.P, axis=0)
     X_rand = problem.repair(problem.space.sample(rng, args.P))
     pops = (("seed genome x P (full length)", X_hand), ("random genomes (GA-like, many breach)", X_rand))
-    print(f"{'population':40s} {'path':22s} {'wall s':>8s} {'cpu s':>7s} {'runs/s':>8s} {'rhs evals/run':>14s} "
+    print(f"{'population':40s} {'path':24s} {'wall s':>8s} {'cpu s':>7s} {'runs/s':>8s} {'rhs evals/run':>14s} "
           f"{'1000 runs':>10s}")
     for label, X in pops:
         params = g.decode(X)
-        for path, case in (("fast, full horizon", case_full), ("fast, linear tail", case_tail)):
+        for path, case in (("fast, plain DOP853", case_full), ("fast, exact hold", case_hold),
+                           ("fast, hold + tail (spec)", case_tail)):
             wall, cpu, m = _timed(lambda: evaluate_cart(g.compiled, params, case), args.repeat)
-            print(f"{label:40s} {path:22s} {wall:8.3f} {cpu:7.3f} {args.P / wall:8.1f} {np.mean(m['nfev']):14.0f} "
+            print(f"{label:40s} {path:24s} {wall:8.3f} {cpu:7.3f} {args.P / wall:8.1f} {np.mean(m['nfev']):14.0f} "
                   f"{1000 * wall / args.P:9.1f}s")
         if args.reference_runs > 0:
             k = args.reference_runs
             sub = FisParams(params.in_params[:k], params.out_params[:k], params.cons[:k])
             wall, cpu, r = _timed(lambda: evaluate_cart(g.compiled, sub, case_full, backend="reference"), 1)
             mf = evaluate_cart(g.compiled, sub, case_tail)
-            print(f"{label:40s} {'reference (scipy)':22s} {wall:8.3f} {cpu:7.3f} {k / wall:8.3f} {'':14s} "
+            print(f"{label:40s} {'reference (scipy)':24s} {wall:8.3f} {cpu:7.3f} {k / wall:8.3f} {'':14s} "
                   f"{1000 * wall / k / 3600:8.1f} h   |J fast(tail) - J ref| = "
                   f"{np.nanmax(np.abs(np.where(np.isfinite(r['J']), r['J'] - mf['J'], 0.0))):.1e}")
     if args.tail_check > 0:
@@ -94,7 +97,7 @@ def main() -> None:
         b = evaluate_cart(g.compiled, params, case_tail)
         ok = np.isfinite(a["J"])
         dj = np.abs(a["J"][ok] - b["J"][ok])
-        print(f"tail check, {len(X)} genomes ({ok.sum()} finite J): max |J_tail - J_full| {dj.max():.2e}, "
+        print(f"check, {len(X)} genomes ({ok.sum()} finite J): max |J_spec - J_plain| {dj.max():.2e}, "
               f"median {np.median(dj):.1e}; breach decisions equal: {bool((a['breach'] == b['breach']).all())}; "
               f"max |t_f| diff {np.max(np.abs(a['t_f'][ok] - b['t_f'][ok])):.1e} s; rhs evaluations "
               f"{b['nfev'].sum() / a['nfev'].sum():.2f} of full")

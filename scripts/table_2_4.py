@@ -43,9 +43,15 @@ def main(argv=None) -> int:
     ap.add_argument("--generations", type=int, default=None)
     ap.add_argument("--population", type=int, default=None)
     ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--case", dest="cases", action="append", default=[],
+                    help="only this mass case, M1,M2 (repeatable; default: the four of table 2.4)")
     args = ap.parse_args(argv)
+    masses = [tuple(float(v) for v in c.split(",")) for c in args.cases] or MASSES
+    for mm in masses:
+        if mm not in THESIS_24:
+            ap.error(f"--case {mm}: table 2.4 has {', '.join(f'{a:g},{b:g}' for a, b in MASSES)}")
     rows = []
-    for m1, m2 in MASSES:
+    for m1, m2 in masses:
         sets = args.sets + [f"plant.params.m1={m1:g}", f"plant.params.m2={m2:g}"]
         exp = load_experiment(args.spec, sets)
         study = exp.load_case()
@@ -60,7 +66,7 @@ def main(argv=None) -> int:
         row = {"m1": m1, "m2": m2, "limit_J": limit, "ga_J": tuned["J"], "hand_J": hand["J"],
                "ga_error": None if tuned["J"] is None else tuned["J"] / limit - 1.0,
                "hand_error": None if hand["J"] is None else hand["J"] / limit - 1.0,
-               "hand_breach": hand["breach"], "hand_x_max_mm": 1e3 * (max(hand["x1_max"], hand["x2_max"]) - 100.0),
+               "hand_breach": hand["breach"],
                "ga_t_f": tuned["t_f"], "ga_x2_final": tuned["x2_final"], "tune_wall_s": wall,
                "run_dir": res.out, "genes": [float(v) for v in res.ga.best_x],
                "thesis": {"limit_J": th[0], "ga_J": th[1], "hand_J": th[2]}}
@@ -78,8 +84,7 @@ def main(argv=None) -> int:
     line("  thesis", [f"{r['thesis']['limit_J']:.4f}" + (" (sic)" if i == 0 else "") for i, r in enumerate(rows)])
     line("GA FIS", [_fmt(r["ga_J"]) for r in rows])
     line("  thesis", [f"{r['thesis']['ga_J']:.4f}" for r in rows])
-    line("Hand-tuned FIS", [_fmt(r["hand_J"]) + (f" ({r['hand_x_max_mm']:.2f} mm past)" if r["hand_breach"] else "")
-                            for r in rows])
+    line("Hand-tuned FIS", [_fmt(r["hand_J"]) for r in rows])
     line("  thesis", [f"{r['thesis']['hand_J']:.4f}" for r in rows])
     line("GA error", ["-" if r["ga_error"] is None else f"{100 * r['ga_error']:.2f} %" for r in rows])
     line("  thesis (vs its limits)", [f"{100 * (r['thesis']['ga_J'] / r['thesis']['limit_J'] - 1):.1f} %"
@@ -89,7 +94,8 @@ def main(argv=None) -> int:
     line("  thesis", [f"{100 * (r['thesis']['hand_J'] / r['thesis']['limit_J'] - 1):.1f} %" for r in rows])
     ok = all(r["ga_error"] is not None and r["ga_error"] <= CRITERION for r in rows)
     print("\n".join(lines))
-    print(f"\nGA within {100 * CRITERION:g} % of the rigid-body limit in all four cases: {'yes' if ok else 'NO'}")
+    print(f"\nGA within {100 * CRITERION:g} % of the rigid-body limit in every case: {'yes' if ok else 'NO'}"
+          f" (seed {args.seed if args.seed is not None else 'of the spec'})")
     print("limit: 2 sqrt(100 M) - sqrt(2 M) over 100 (M = m1 + m2); the thesis prints 0.3191 for 0.3219. "
           "breach: a cart went more than cart.breach_tolerance past the wall (J = inf).")
     if args.json_out:

@@ -136,7 +136,8 @@ def case_figures(study, out_dir: str, fis: FisSpec | None = None, run_dir: str |
     specs: dict[str, FisSpec] = {"hand-tuned": study.spec.fis}
     if fis is not None:
         specs["GA-tuned"] = fis
-    runs = {label: study.trajectory(s, case) for label, s in specs.items()}
+    # the whole horizon is integrated for the pictures (the linear tail records no rows)
+    runs = {label: study.trajectory(s, case.with_sim(tail="none")) for label, s in specs.items()}
     t_f = max(float(np.nanmax(tr["t"][np.abs(case.wall - tr["x2"]) > case.cost.band], initial=0.0))
               for tr in runs.values())
     t_max = min(float(case.sim.horizon(case.plant)), max(60.0, 1.8 * t_f))
