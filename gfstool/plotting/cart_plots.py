@@ -21,7 +21,20 @@ from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
 from gfstool.spec.fis import FisSpec
 
 UNITS = {"x2": "m", "v2": "m/s", "F": "N"}
-STYLES = {"hand-tuned": dict(color="C0", lw=1.0), "GA-tuned": dict(color="C3", lw=1.0, ls="--")}
+_STYLES = {"hand-tuned": dict(color="C0", lw=1.0), "GA-tuned": dict(color="C3", lw=1.0, ls="--")}
+
+
+class _Styles(dict):
+    """Line styles by label prefix ("hand-tuned (breach: stopped)" is drawn like "hand-tuned")."""
+
+    def get(self, label, default=None):
+        for k, v in _STYLES.items():
+            if label.startswith(k):
+                return v
+        return default
+
+
+STYLES = _Styles()
 
 
 def force_figure(runs: dict[str, dict[str, np.ndarray]], t_max: float = 60.0):
@@ -77,19 +90,25 @@ def positions_figure(runs: dict[str, dict[str, np.ndarray]], L: float, band: flo
     az.set_xlabel("time t (s)")
     az.set_ylabel("position - L (mm)")
     az.set_title("Terminal phase (within 1 m of the wall)")
+    # inset: the last millimetres, scaled to where the runs end (a run may settle short of the wall)
+    ends_mm = [1e3 * (float(tr["x2"][-1]) - L) for tr in runs.values()]
+    past_mm = [1e3 * (float(max(tr["x1"].max(), tr["x2"].max())) - L) for tr in runs.values()]
+    lo_mm = min(-2.0, 1.5 * min(ends_mm))
+    hi_mm = max(0.5, 1.2 * max(past_mm))
+    starts = [float(tr["t"][np.argmax(1e3 * (np.maximum(tr["x1"], tr["x2"]) - L) > lo_mm)]) for tr in runs.values()
+              if (1e3 * (np.maximum(tr["x1"], tr["x2"]) - L) > lo_mm).any()]
     sub = az.inset_axes([0.45, 0.12, 0.5, 0.45])
     for label, tr in runs.items():
         st = dict(STYLES.get(label, {}))
         st.pop("ls", None)
         c = st.pop("color", None)
-        sub.plot(tr["t"], 1e3 * (tr["x1"] - L), color=c, ls=":", **st)
-        sub.plot(tr["t"], 1e3 * (tr["x2"] - L), color=c, ls="-", **st)
-    t_top = min(float(tr["t"][np.argmax(np.maximum(tr["x1"], tr["x2"]) > L - 5e-3)]) for tr in runs.values())
-    sub.set_xlim(t_top - 1.0, t_max)
-    sub.set_ylim(-2.0, 0.5)
+        sub.plot(tr["t"], 1e3 * (tr["x1"] - L), color=c, ls=":", lw=0.6)
+        sub.plot(tr["t"], 1e3 * (tr["x2"] - L), color=c, ls="-", lw=0.8)
+    sub.set_xlim((min(starts) - 1.0) if starts else t_in, t_max)
+    sub.set_ylim(lo_mm, hi_mm)
     sub.axhline(0.0, color="k", lw=0.6)
     sub.tick_params(labelsize=6)
-    sub.set_title("last 2 mm", fontsize=6)
+    sub.set_title(f"last {-lo_mm:.3g} mm", fontsize=6)
     fig.tight_layout()
     return fig
 
@@ -137,7 +156,11 @@ def case_figures(study, out_dir: str, fis: FisSpec | None = None, run_dir: str |
     if fis is not None:
         specs["GA-tuned"] = fis
     # the whole horizon is integrated for the pictures (the linear tail records no rows)
-    runs = {label: study.trajectory(s, case.with_sim(tail="none")) for label, s in specs.items()}
+    runs = {}
+    for label, s in specs.items():
+        tr = study.trajectory(s, case.with_sim(tail="none"))
+        past = max(tr["x1"].max(), tr["x2"].max()) > case.wall + case.cost.breach_tolerance
+        runs[label + (" (breach: stopped)" if past else "")] = tr
     t_f = max(float(np.nanmax(tr["t"][np.abs(case.wall - tr["x2"]) > case.cost.band], initial=0.0))
               for tr in runs.values())
     t_max = min(float(case.sim.horizon(case.plant)), max(60.0, 1.8 * t_f))
