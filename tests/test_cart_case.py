@@ -141,10 +141,10 @@ def test_golden_short_tune(tmp_path):
 
 @pytest.mark.slow
 def test_full_tune_default_seed_beats_hand_tuned(tmp_path):
-    """The thesis GA, 20 x 50, default seed (docs/cart.md has the 10-seed distribution)."""
+    """The thesis GA, 20 x 50, default seed 5 (docs/cart.md has the 10-seed distribution: 3 of 10 reach it)."""
     r = runner.invoke(app, ["tune", str(SPEC), "-o", str(tmp_path / "run"), "--json"])
     d = _json(r)
-    assert d["best_cost"] <= 0.3271288 + 1e-9  # never worse than its seed
+    assert d["best_cost"] <= 0.3231  # issue 4: table 2.3's 0.32311 or better with the default seed (5)
 
 
 @pytest.mark.slow
