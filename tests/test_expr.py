@@ -23,7 +23,8 @@ UNARY = {
     "tan": math.tan, "tanh": math.tanh, "sign": lambda v: float((v > 0) - (v < 0)),
 }
 BINARY = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
-          "/": lambda a, b: a / b, "**": lambda a, b: a ** b}
+          "/": lambda a, b: a / b, "**": lambda a, b: math.pow(a, b)}  # real power: a negative base to a
+# fractional exponent is a domain error (numpy: nan), not Python's complex result
 CMP = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
        ">=": lambda a, b: a >= b, "==": lambda a, b: a == b, "!=": lambda a, b: a != b}
 
@@ -31,7 +32,9 @@ CMP = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a >
 def leaf():
     return st.one_of(
         st.sampled_from(NAMES).map(lambda n: (n, lambda env, n=n: env[n])),
-        st.floats(-5, 5, allow_nan=False).map(lambda v: (repr(v), lambda env, v=v: v)),
+        # a negative literal is parenthesised: "-2.0 ** x" would read as -(2.0 ** x)
+        st.floats(-5, 5, allow_nan=False).map(
+            lambda v: (repr(v) if math.copysign(1.0, v) > 0 else f"({v!r})", lambda env, v=v: v)),
         st.integers(0, 4).map(lambda v: (str(v), lambda env, v=v: float(v))),
         st.just(("pi", lambda env: math.pi)),
     )

@@ -111,7 +111,10 @@ def _aggregated(spec: FisSpec, o, rules) -> tuple[list[float], list[float]]:
     """Output grid and aggregated Mamdani set of output ``o`` for ``rules`` [(strength, term index)]."""
     lo, hi = o.range
     n = spec.resolution
-    ys = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    # the grid exactly as numpy.linspace builds it (start + i * step, last point = stop), so that a membership
+    # corner falling between two grid points is seen on the same side by both evaluators
+    step = (hi - lo) / (n - 1)
+    ys = [lo + i * step for i in range(n - 1)] + [hi]
     g = []
     for y in ys:
         agg = 0.0
