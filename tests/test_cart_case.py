@@ -149,15 +149,25 @@ def test_full_tune_default_seed_beats_hand_tuned(tmp_path):
 
 @pytest.mark.slow
 def test_table_2_4_script(tmp_path):
+    """Issue 4: with the script's defaults (thesis GA 20 x 50, thesis ranges, spec seed 5, generation 0 seeded
+    with the hand-tuned genes, velocity breakpoints scaled by sqrt(3 kg / M)) the GA is within 3 % of the limit
+    in all four cases (docs/cart.md "Table 2.4")."""
     import runpy
     import sys
 
     argv = sys.argv
     sys.argv = ["table_2_4.py", "--out", str(tmp_path / "t24"), "--json", str(tmp_path / "t24.json")]
     try:
-        with pytest.raises(SystemExit):
+        with pytest.raises(SystemExit) as exc:
             runpy.run_path(str(REPO / "scripts" / "table_2_4.py"), run_name="__main__")
     finally:
         sys.argv = argv
-    rows = json.loads((tmp_path / "t24.json").read_text())["rows"]
+    doc = json.loads((tmp_path / "t24.json").read_text())
+    rows = doc["rows"]
     assert [r["limit_J"] for r in rows] == pytest.approx([0.3219, 0.4553, 0.6438, 0.8312], abs=5e-5)
+    assert exc.value.code == 0 and doc["within_3_percent"]
+    assert all(r["ga_error"] is not None and r["ga_error"] <= 0.03 for r in rows)
+    assert [(r["population"], r["generations"], r["seed"]) for r in rows] == [(20, 50, 5)] * 4
+    assert [r["gen0"] for r in rows] == ["hand-tuned", "hand-tuned, v x 0.707", "hand-tuned, v x 0.500",
+                                         "hand-tuned, v x 0.387"]
+    assert all(r["velocity_ranges"] == {"iTrap2": [0.05, 2.0], "iTriBase2": [0.05, 2.0]} for r in rows)
