@@ -7,6 +7,7 @@ turn a genome back into a FIS. It must be picklable (``--workers`` sends it to o
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
@@ -55,3 +56,41 @@ class Case(Protocol):
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report | None:
         """Optional: a report printed at the end of a tune (e.g. the F-4 test on all conditions)."""
+
+
+class GenomeProblem:
+    """The plumbing every FIS-genome Problem shares: the validated spec is all that is pickled (``--workers``
+    and Dask send the problem to other processes; compiled arrays are rebuilt there, lazily), the genome is
+    built once from ``fis_template()``, and repair / initial genes / best FIS come from it. Subclasses define
+    ``evaluate`` and may override ``fis_template`` (default ``spec.fis``) and ``_state_keys``."""
+
+    _state_keys: tuple[str, ...] = ("spec",)
+
+    def __init__(self, spec: Any):
+        self.spec = spec
+        self.space = self.genome.space  # builds the genome now: a bad template fails at load, not mid-run
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: self.__dict__[k] for k in self._state_keys}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.space = self.genome.space
+
+    def fis_template(self) -> FisSpec:
+        return self.spec.fis
+
+    @cached_property
+    def genome(self):
+        from gfstool.genome.template import build_genome
+
+        return build_genome(self.spec.genome, self.fis_template())
+
+    def repair(self, X: np.ndarray) -> np.ndarray:
+        return self.genome.repair(X)
+
+    def initial(self) -> np.ndarray | None:
+        return self.genome.initial_genes()
+
+    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
+        return self.genome.to_fis_spec(np.asarray(x, dtype=float))

@@ -22,7 +22,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import GenomeProblem, Report
 from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, evaluate_cart,
                                 rigid_body_limit)
 from gfstool.errors import SpecError
@@ -80,27 +80,13 @@ def metrics_row(m: dict[str, np.ndarray], i: int = 0) -> dict[str, Any]:
     return out
 
 
-class CartProblem:
+class CartProblem(GenomeProblem):
     """The 7-gene GA problem (picklable: only the validated spec travels; arrays are rebuilt lazily)."""
 
     def __init__(self, spec: CaseSpec):
         if spec.genome is None or spec.genome.is_empty:
             raise SpecError("the cart spec has no genome: section to tune (see specs/cart.yaml)")
-        self.spec = spec
-        self.space = self.genome.space
-
-    def __getstate__(self) -> dict[str, Any]:
-        return {"spec": self.spec}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self.space = self.genome.space
-
-    @cached_property
-    def genome(self):
-        from gfstool.genome.template import build_genome
-
-        return build_genome(self.spec.genome, self.spec.fis)  # type: ignore[arg-type]
+        super().__init__(spec)
 
     @cached_property
     def case(self) -> CartCase:
@@ -115,15 +101,6 @@ class CartProblem:
         return {"cost": m["J"], "t_f": m["t_f"], "x2_final": m["x2_final"], "x1_max": m["x1_max"],
                 "x2_max": m["x2_max"], "breach": m["breach"].astype(float), "effort": m["effort"],
                 "J_ratio": m["J_ratio"]}
-
-    def repair(self, X: np.ndarray) -> np.ndarray:
-        return self.genome.repair(X)
-
-    def initial(self) -> np.ndarray | None:
-        return self.genome.initial_genes()
-
-    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
-        return self.genome.to_fis_spec(np.asarray(x, dtype=float))
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         return {"case": "cart", "genes": {n: float(v) for n, v in zip(self.space.names, np.asarray(x, float))},

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import GenomeProblem, Report
 from gfstool.cases.f4 import (
     F4Case,
     F4Spec,
@@ -73,34 +73,24 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-class F4Problem:
+class F4Problem(GenomeProblem):
     """The fuzzy-PID GA problem (picklable: only the validated spec travels; arrays are rebuilt lazily)."""
+
+    _state_keys = ("spec", "cost_name")
 
     def __init__(self, spec: F4Spec):
         if spec.genome is None or spec.genome.is_empty:
             raise SpecError("the F-4 spec has no genome: section to tune (see specs/f4.yaml)")
         if spec.genome.scales:
             raise SpecError("genome.scales: the F-4 case takes its scaling from fuzzy_pid: (in_scale, out_scale)")
-        self.spec = spec
         self.cost_name = spec.selected_cost
-        _ = self.genome  # fail early on a bad template
-        self.space = self.genome.space
+        super().__init__(spec)
 
-    def __getstate__(self) -> dict[str, Any]:
-        return {"spec": self.spec, "cost_name": self.cost_name}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self.space = self.genome.space
-
-    @cached_property
-    def genome(self):
-        from gfstool.genome.template import build_genome
-
+    def fis_template(self) -> FisSpec:
         fis = self.spec.fuzzy_fis()
         if fis is None:  # F4Spec guarantees a mimo fuzzy_pid with a FIS when genome: is present
             raise SpecError("the genome needs the mimo fuzzy_pid arrangement and a fis: template")
-        return build_genome(self.spec.genome, fis)  # type: ignore[arg-type]
+        return fis
 
     @cached_property
     def case(self) -> F4Case:
@@ -124,15 +114,6 @@ class F4Problem:
         for k in METRICS + ("overshoot",):  # the first training condition's metrics
             out[k] = np.asarray(m.get(k)[:, 0], dtype=float)
         return out
-
-    def repair(self, X: np.ndarray) -> np.ndarray:
-        return self.genome.repair(X)
-
-    def initial(self) -> np.ndarray | None:
-        return self.genome.initial_genes()
-
-    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
-        return self.genome.to_fis_spec(np.asarray(x, dtype=float))
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         fz = self.spec.fuzzy_pid

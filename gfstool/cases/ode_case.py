@@ -31,7 +31,7 @@ from typing import Any, Literal, Optional, Union
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import GenomeProblem, Report
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr, to_python_source
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
@@ -424,27 +424,13 @@ class OdeLoop:
 # ------------------------------------------------------------------------------------------- problem
 
 
-class OdeProblem:
+class OdeProblem(GenomeProblem):
     """GA problem: genes -> FisParams + scales -> P x S closed loops -> cost (P,). Picklable (the spec only)."""
 
     def __init__(self, spec: CaseSpec):
         if spec.genome is None or spec.genome.is_empty:
             raise SpecError("genome: the spec has no genome section (what the GA tunes); see docs/ode_case.md")
-        self.spec = spec
-        self.space = self.genome.space
-
-    def __getstate__(self) -> dict[str, Any]:
-        return {"spec": self.spec}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self.space = self.genome.space
-
-    @cached_property
-    def genome(self):
-        from gfstool.genome.template import build_genome
-
-        return build_genome(self.spec.genome, self.spec.fis)  # type: ignore[arg-type]
+        super().__init__(spec)
 
     @cached_property
     def loop(self) -> OdeLoop:
@@ -460,15 +446,6 @@ class OdeProblem:
         for k in list(self.spec.cost.terms) + ["failed"]:
             out[k] = run.metrics[k].mean(axis=1)
         return out
-
-    def repair(self, X: np.ndarray) -> np.ndarray:
-        return self.genome.repair(X)
-
-    def initial(self) -> np.ndarray | None:
-        return self.genome.initial_genes()
-
-    def to_fis_spec(self, x: np.ndarray) -> FisSpec:
-        return self.genome.to_fis_spec(np.asarray(x, dtype=float))
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         sc = self.genome.scales(np.asarray(x, dtype=float)[None])
