@@ -28,6 +28,7 @@ import numpy as np
 from gfstool.controllers.pid import PidConfig
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.fast import trap_mu
 from gfstool.fis.membership import CONSTANT, TRAP, TRI, mf_centre
 
 
@@ -56,24 +57,6 @@ def centres(c: CompiledFis, params: FisParams) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True, inline="always")
-def _trap(x, a, b, c, d):
-    if b > a:
-        rise = (x - a) / (b - a)
-    else:
-        rise = 1.0 if x >= a else 0.0
-    if d > c:
-        fall = (d - x) / (d - c)
-    else:
-        fall = 1.0 if x <= d else 0.0
-    m = rise if rise < fall else fall
-    if m < 0.0:
-        return 0.0
-    if m > 1.0:
-        return 1.0
-    return m
-
-
 @nb.njit(cache=True)
 def _fis_point(p, xin, in_type, in_var, in_start, ante, neg, conn, weight, in_range, clip, and_prod, or_probor,
                ip, cons, cen, out_start, agg_sum, sugeno, wtsum, default, mu, w, act, y):
@@ -89,9 +72,9 @@ def _fis_point(p, xin, in_type, in_var, in_start, ante, neg, conn, weight, in_ra
     for m in range(in_type.shape[0]):
         xv = xin[in_var[m]]
         if in_type[m] == 0:  # TRI
-            mu[m] = _trap(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 1], ip[p, m, 2])
+            mu[m] = trap_mu(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 1], ip[p, m, 2])
         else:
-            mu[m] = _trap(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 2], ip[p, m, 3])
+            mu[m] = trap_mu(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 2], ip[p, m, 3])
     R = ante.shape[0]
     for r in range(R):
         if conn[r] == 0:
