@@ -156,6 +156,24 @@ class CartStudyCase:
         fis = fis if fis is not None else self.spec.fis
         return cart_trajectory(compile_fis(fis), None, case or self.case)
 
+    def trace_scenarios(self) -> list[str]:
+        return ["plant"]
+
+    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict[str, Any] | None = None,
+                    scenarios: list[str] | None = None) -> list:
+        """Rule activity along the closed loop (``gfstool.fis.explain.trace``); one scenario, the plant."""
+        from gfstool.fis.explain import trace
+        from gfstool.sim.closed_loop import Wiring
+
+        case, _ = self.plant_case(fis_header)
+        spec = fis if fis is not None else self.spec.fis
+        tr = self.trajectory(spec, case)
+        w = Wiring.by_name(compile_fis(spec), case.plant, case.cost.inputs, case.cost.outputs)
+        x_in = np.stack([tr[case.plant.states[i]] for i in w.in_idx], axis=1)
+        u = np.stack([tr[case.plant.inputs[i]] for i in w.out_idx], axis=1)
+        return [trace(spec, tr["t"], x_in, u, case.plant.u_lo[w.out_idx], case.plant.u_hi[w.out_idx], "plant",
+                      columns=tr)]
+
     # -------------------------------------------------------------------------------------- commands
 
     def simulate(self, fis: FisSpec | None = None, controller: str | None = None, **options: Any) -> Report:

@@ -38,7 +38,7 @@ def _register() -> None:
 
     for mod in (validate_cmd, eval_cmd, export_cmd, schema_cmd, show_cmd):
         mod.register(app)
-    for name in ("import_cmd", "tune_cmd", "simulate_cmd", "plot_cmd"):
+    for name in ("import_cmd", "tune_cmd", "simulate_cmd", "plot_cmd", "explain_cmd", "check_cmd", "report_cmd"):
         try:
             mod = __import__(f"gfstool.cli.{name}", fromlist=["register"])
         except ImportError:

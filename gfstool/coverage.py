@@ -1,0 +1,113 @@
+"""Closed-loop rule coverage of a case's controller: traces per scenario, coverage for ``simulate --json``,
+and the rules that never fire in any training scenario (prune candidates, recorded by ``tune``).
+
+A case offers traces with ``trace_scenarios() -> [name]`` and ``rule_traces(fis, fis_header, scenarios)``
+(a list of ``gfstool.fis.explain.RuleTrace``); cases without them have no coverage.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from gfstool.errors import SpecError
+from gfstool.spec.fis import FisSpec
+
+DEFAULT_THRESHOLD = 0.05
+#: the recomputed control must equal the simulated one to this (the same FIS kernel in floating point; the
+#: fused numba evaluator and the numpy one differ by rounding only)
+CONTROL_TOL = 1e-9
+
+
+def supports_traces(case: Any) -> bool:
+    return hasattr(case, "rule_traces") and hasattr(case, "trace_scenarios")
+
+
+def scenario_name(case: Any, scenario: str | None) -> str:
+    """``scenario`` checked against the case's (default: the first); SpecError naming the closest one."""
+    if not supports_traces(case):
+        raise SpecError(f"case {getattr(case, 'name', '?')!r} does not record rule traces "
+                        "(available for the cart and ode cases)")
+    names = case.trace_scenarios()
+    if scenario is None:
+        return names[0]
+    if scenario not in names:
+        import difflib
+
+        close = difflib.get_close_matches(scenario, names, 1)
+        raise SpecError(f"--trace-scenario {scenario!r}: no such scenario"
+                        + (f"; did you mean {close[0]!r}?" if close else "") + f" (scenarios: {', '.join(names)})")
+    return scenario
+
+
+def traces(case: Any, fis: FisSpec | None, fis_header: dict | None = None, scenario: str | None = None,
+           all_scenarios: bool = False) -> list:
+    """Traces of ``scenario`` (default: the first) or of every scenario."""
+    pick = case.trace_scenarios() if all_scenarios else [scenario_name(case, scenario)]
+    if all_scenarios:
+        scenario_name(case, None)
+    return case.rule_traces(fis, fis_header, pick)
+
+
+def coverage_doc(trs: list, threshold: float = DEFAULT_THRESHOLD) -> dict[str, Any]:
+    """What ``simulate --json`` prints under ``rule_coverage``."""
+    from gfstool.fis.explain import coverage, never_fired
+
+    return {
+        "threshold": threshold,
+        "scenarios": {tr.scenario: {"t_span": [float(tr.t[0]), float(tr.t[-1])] if tr.t.size else None,
+                                    "steps": int(tr.t.size), "control_error": tr.control_error,
+                                    "rules": coverage(tr, threshold)} for tr in trs},
+        "never_fired": never_fired(trs),
+    }
+
+
+def prune_candidates(case: Any, problem: Any, x: np.ndarray | None) -> list[dict[str, Any]] | None:
+    """The tuned FIS's rules that fire in no training scenario; None when the case records no traces."""
+    if x is None or not supports_traces(case):
+        return None
+    from gfstool.fis.explain import never_fired
+
+    fis = problem.to_fis_spec(np.asarray(x, dtype=float))
+    header = problem.fis_header(x) if hasattr(problem, "fis_header") else None
+    return never_fired(traces(case, fis, header, all_scenarios=True))
+
+
+def write_trace(tr, out_dir: str) -> list[str]:
+    """``trace.csv`` (t, the recorded columns, FIS inputs, recomputed control, every rule's strength and
+    weight share) and ``trace.json`` (rules, coverage, the control check) in ``out_dir``."""
+    import csv
+    import io
+    import json
+    from pathlib import Path
+
+    from gfstool.files import atomic_write_text
+    from gfstool.fis.explain import coverage
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = tr.spec
+    texts = tr.rule_texts
+    head = ["t"] + [k for k in tr.columns if k != "t"]
+    head += [f"fis_in:{v.name}" for v in spec.inputs] + [f"fis_out:{o.name}" for o in spec.outputs]
+    head += [f"strength:{r + 1}" for r in range(len(texts))]
+    head += [f"share:{r + 1}:{o.name}" for o in spec.outputs for r in range(len(texts))]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(head)
+    for k in range(tr.t.size):
+        row = [tr.t[k]] + [tr.columns[c][k] for c in head[1:1 + len(tr.columns) - ("t" in tr.columns)]]
+        row += list(tr.inputs[k]) + list(tr.control[k]) + list(tr.strengths[k])
+        row += [tr.weight_share[k, r, q] for q in range(len(spec.outputs)) for r in range(len(texts))]
+        w.writerow([repr(float(v)) for v in row])
+    atomic_write_text(out / "trace.csv", buf.getvalue())
+    doc = {"fis": spec.name, "scenario": tr.scenario, "rules": [{"index": r + 1, "rule": t} for r, t in enumerate(texts)],
+           "inputs": [v.name for v in spec.inputs], "outputs": [o.name for o in spec.outputs],
+           "steps": int(tr.t.size), "control_error": tr.control_error, "coverage": coverage(tr),
+           "fis_spec": spec.model_dump(by_alias=True, mode="json")}
+    atomic_write_text(out / "trace.json", json.dumps(doc, indent=2) + "\n")
+    return [str(out / "trace.csv"), str(out / "trace.json")]
+
+
+__all__ = ["coverage_doc", "prune_candidates", "supports_traces", "traces", "write_trace"]
