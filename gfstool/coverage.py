@@ -110,4 +110,60 @@ def write_trace(tr, out_dir: str) -> list[str]:
     return [str(out / "trace.csv"), str(out / "trace.json")]
 
 
-__all__ = ["coverage_doc", "prune_candidates", "supports_traces", "traces", "write_trace"]
+def read_trace(trace_dir: str):
+    """The RuleTrace that ``write_trace`` wrote to ``trace_dir``."""
+    import json
+    from pathlib import Path
+
+    from gfstool.files import read_text
+    from gfstool.fis.explain import RuleTrace
+    from gfstool.spec.base import validate
+
+    d = Path(trace_dir)
+    try:
+        doc = json.loads(read_text(d / "trace.json"))
+    except json.JSONDecodeError as exc:
+        raise SpecError(f"{d / 'trace.json'}: not JSON: {exc}") from None
+    spec = validate(FisSpec, doc["fis_spec"], None)
+    lines = read_text(d / "trace.csv").splitlines()
+    head = lines[0].split(",")
+    data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:] if ln], dtype=float).reshape(-1, len(head))
+    col = {h: data[:, i] for i, h in enumerate(head)}
+    R = len(doc["rules"])
+    outs = doc["outputs"]
+    ws = np.stack([np.stack([col[f"share:{r + 1}:{o}"] for r in range(R)], axis=-1) for o in outs], axis=-1)
+    ctrl = np.stack([col[f"fis_out:{o}"] for o in outs], axis=-1)
+    cols = {h: col[h] for h in head if ":" not in h}
+    return RuleTrace(spec, doc["scenario"], col["t"], np.stack([col[f"fis_in:{v}"] for v in doc["inputs"]], axis=-1),
+                     np.stack([col[f"strength:{r + 1}"] for r in range(R)], axis=-1), ws, np.full_like(ws, np.nan),
+                     ctrl, np.full_like(ctrl, np.nan), float(doc.get("control_error") or np.nan), cols)
+
+
+def trace_figures(trace_dir, out_dir: str, formats: tuple[str, ...]) -> list[str]:
+    """The rule-activation figure of a trace directory."""
+    from gfstool.plotting.style import save
+    from gfstool.plotting.trace_plots import rule_activation_figure
+
+    return save(rule_activation_figure(read_trace(str(trace_dir))), out_dir, "rule_activation", formats)
+
+
+def case_trace_figures(case: Any, fis: FisSpec | None, run_dir: str | None, out_dir: str,
+                       formats: tuple[str, ...]) -> list[str]:
+    """``gfstool plot``'s rule-activation heatmap of the first scenario (cases that record traces)."""
+    if not supports_traces(case):
+        return []
+    from pathlib import Path
+
+    from gfstool.plotting.style import save
+    from gfstool.plotting.trace_plots import rule_activation_figure
+
+    header = None
+    if run_dir is not None and (Path(run_dir) / "best.fis").exists():
+        from gfstool.notation import read_header
+
+        header = read_header((Path(run_dir) / "best.fis").read_text())
+    tr = traces(case, fis, header)[0]
+    return save(rule_activation_figure(tr), out_dir, "rule_activation", formats)
+
+
+__all__ = ["case_trace_figures", "coverage_doc", "trace_figures", "read_trace", "prune_candidates", "supports_traces", "traces", "write_trace"]

@@ -33,6 +33,7 @@ import numpy as np
 
 from gfstool import __version__
 from gfstool.errors import ExportError, RunDirError, SpecError
+from gfstool.coverage import prune_candidates
 from gfstool.experiment import Experiment, apply_overrides
 from gfstool.files import atomic_write_text
 from gfstool.ga.checkpoint import load_checkpoint, save_checkpoint
@@ -91,6 +92,7 @@ class TuneResult:
     problem: Any
     executor: dict[str, Any] = field(default_factory=dict)
     memory: dict[str, Any] = field(default_factory=dict)
+    prune_candidates: list[dict[str, Any]] | None = None
 
     def summary(self) -> dict[str, Any]:
         ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
@@ -99,7 +101,8 @@ class TuneResult:
         mem = {k: self.memory.get(k) for k in ("peak_rss_mb", "memory_budget_mb", "max_rows")}
         return _jsonable({"best_cost": self.best_cost, "generations": self.generations,
                           "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
-                          "status": self.status, **ex, **mem, "metrics": self.best_metrics})
+                          "status": self.status, **ex, **mem, "metrics": self.best_metrics,
+                          "prune_candidates": self.prune_candidates})
 
 
 def _prepare_dir(out: Path, force: bool, clear: bool = True) -> None:
@@ -231,6 +234,7 @@ def run_tune(
         })
         if status_now == "finished":
             info["best_metrics"] = _best_metrics(problem, best_x)
+            info["prune_candidates"] = prune_candidates(case, problem, best_x)  # rules no training run fires
         atomic_write_text(out_dir / RUN_JSON, json.dumps(_jsonable(info), indent=2) + "\n")
 
     def write_best() -> None:
@@ -288,7 +292,7 @@ def run_tune(
     info = json.loads((out_dir / RUN_JSON).read_text())
     return TuneResult(str(out_dir), ga.best_cost, info.get("best_metrics", {}), ga.generation, ga.evaluations,
                       float(info["wall_s"]), status, ga, case, problem, info.get("executor", {}),
-                      info.get("memory", {}))
+                      info.get("memory", {}), info.get("prune_candidates"))
 
 
 def default_out_dir(exp: Experiment) -> str:

@@ -16,7 +16,8 @@ def register(app: typer.Typer) -> None:
     @app.command("plot")
     @handle_errors
     def plot_cmd(
-        target: str = typer.Argument(..., help="A run directory, or a spec YAML."),
+        target: str = typer.Argument(..., help="A run directory, a spec YAML, or a trace directory "
+                                     "(simulate --trace DIR)."),
         fis: Optional[str] = typer.Option(None, "--fis", help="With a spec: plot this FIS."),
         out: Optional[str] = typer.Option(None, "--out", "-o", help="Figure directory (default: RUN_DIR/figures)."),
         fmt: List[str] = typer.Option(["png", "svg"], "--format", help="Figure formats."),
@@ -31,6 +32,12 @@ def register(app: typer.Typer) -> None:
         from gfstool.spec.yamlload import LineMap
 
         p = Path(target)
+        if p.is_dir() and (p / "trace.json").exists():  # simulate --trace DIR: the rule-activation heatmap
+            from gfstool.coverage import trace_figures
+
+            for path in trace_figures(p, out or str(p), tuple(fmt)):
+                typer.echo(path)
+            return
         run_dir = None
         fis_spec = load_fis(fis).spec if fis else None
         if p.is_dir():
@@ -51,5 +58,8 @@ def register(app: typer.Typer) -> None:
             raise SpecError(f"--format {bad[0]!r}: expected png, svg or pdf")
         case = exp.load_case()
         paths = case.plot(out_dir, fis=fis_spec, run_dir=run_dir, formats=tuple(fmt))
+        from gfstool.coverage import case_trace_figures
+
+        paths += case_trace_figures(case, fis_spec, run_dir, out_dir, tuple(fmt))
         for path in paths:
             typer.echo(path)

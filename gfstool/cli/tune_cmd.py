@@ -110,6 +110,9 @@ def register(app: typer.Typer) -> None:
             if k != "cost":
                 t.add_row(k, _fmt(v))
         out_console.print(t)
+        if summary.get("prune_candidates") is not None:
+            out_console.print("rules that fire in no training scenario (prune candidates): "
+                              + ("; ".join(f"{r['index']}: {r['rule']}" for r in summary["prune_candidates"]) or "none"))
         if report is not None:
             from gfstool.cli.simulate_cmd import print_report
 
