@@ -47,7 +47,15 @@ def traces(case: Any, fis: FisSpec | None, fis_header: dict | None = None, scena
     pick = case.trace_scenarios() if all_scenarios else [scenario_name(case, scenario)]
     if all_scenarios:
         scenario_name(case, None)
-    return case.rule_traces(fis, fis_header, pick)
+    trs = case.rule_traces(fis, fis_header, pick)
+    for tr in trs:
+        scale = max(1.0, float(np.nanmax(np.abs(tr.control)))) if tr.control.size else 1.0
+        if not tr.control_error <= CONTROL_TOL * scale:
+            from gfstool.errors import SimulationError
+
+            raise SimulationError(f"rule trace of scenario {tr.scenario!r}: the control recomputed from the rules "
+                                  f"differs from the simulated one by {tr.control_error:.3g} (> {CONTROL_TOL:g})")
+    return trs
 
 
 def coverage_doc(trs: list, threshold: float = DEFAULT_THRESHOLD) -> dict[str, Any]:

@@ -254,6 +254,8 @@ class Run:
     loop: LockstepResult
     y: np.ndarray | None = None
     r: np.ndarray | None = None
+    fis_in: np.ndarray | None = None  # (K, P, S, n_in) the FIS inputs at the recorded steps
+    u_of: Any = None  # (k, Y (N, n_out)) -> the saturated plant inputs (N, n_u) at recorded step k
 
 
 class OdeLoop:
@@ -373,6 +375,9 @@ class OdeLoop:
             K = loop.t.shape[0]
             run.y = np.stack([output(t, loop.X[k]) for k, t in enumerate(loop.t)]).reshape(K, P, S)
             run.r = np.stack([reference(t) for t in loop.t]).reshape(K, P, S)
+            run.fis_in = np.stack([f_in(loop.X[k], t, reference(t), C) for k, t in enumerate(loop.t)]).reshape(K, P, S, -1)
+            run.u_of = lambda k, Y: np.minimum(np.maximum(f_out(loop.X[k], Y, loop.t[k], reference(loop.t[k]), C),
+                                                          u_lo), u_hi)
         return run
 
     def _reference(self, ref: ReferenceSpec):
@@ -564,6 +569,35 @@ class OdeCase:
                  + (f" ({100 * gain:.1f} % lower)" if gain is not None else ""))
         return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
                       ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
+
+    def trace_scenarios(self) -> list[str]:
+        return list(self.loop.scenarios)
+
+    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict | None = None,
+                    scenarios: list[str] | None = None, max_points: int = 20_000) -> list:
+        """Rule activity at the control steps of each scenario (``gfstool.fis.explain.trace``); the recorded
+        plant inputs are checked against the FIS outputs recomputed from the recorded FIS inputs."""
+        from gfstool.fis.explain import trace
+
+        spec = fis if fis is not None else self.spec.fis
+        scales, _ = self.scales_from(fis_header)
+        K = int(round(self.loop.t_end / self.spec.sim.dt))
+        run = self.run_fis(spec, scales, record=K // self.loop.hold if self.loop.hold else min(K, max_points))
+        names = list(self.loop.scenarios)
+        out = []
+        for s, name in enumerate(names):
+            if scenarios is not None and name not in scenarios:
+                continue
+            X, U = run.loop.X[:, s], run.loop.U[:, s]  # (K, n), (K, n_u)
+            cols = {x: X[:, i] for i, x in enumerate(self.loop.states)}
+            cols.update({"r": run.r[:, 0, s], "y": run.y[:, 0, s]})
+            cols.update({u: U[:, j] for j, u in enumerate(self.loop.inputs)})
+            tr = trace(spec, run.loop.t, run.fis_in[:, 0, s], scenario=name, columns={"t": run.loop.t, **cols})
+            Y = np.repeat(tr.control[:, None, :], run.loop.X.shape[1], axis=1)  # every simulation: only s is read
+            err = max((float(np.abs(run.u_of(k, Y[k])[s] - U[k]).max()) for k in range(U.shape[0])), default=0.0)
+            tr.control_error = err
+            out.append(tr)
+        return out
 
     def responses(self, fis: FisSpec | None, scales: dict[str, float], points: int = 1500) -> Run:
         return self.run_fis(fis, scales, record=points)
