@@ -96,20 +96,22 @@ def _union(ivs: list[Interval]) -> list[Interval]:
 
 def complement(ivs: list[Interval], lo: float, hi: float) -> list[Interval]:
     """[lo, hi] minus the union of ``ivs``."""
-    gaps: list[Interval] = []
-    cur, cur_closed = lo, True
-    for a, b, ac, bc in _union(ivs):
-        if b < cur or (b == cur and not bc and not cur_closed):
-            continue
+    clipped: list[Interval] = []
+    for a, b, ac, bc in ivs:
+        a2, ac2 = (lo, True) if a < lo else (a, ac)
+        b2, bc2 = (hi, True) if b > hi else (b, bc)
+        if a2 < b2 or (a2 == b2 and ac2 and bc2):
+            clipped.append((a2, b2, ac2, bc2))
+    out: list[Interval] = []
+    cur, cur_closed = lo, True  # the first point not yet known to be covered (included if cur_closed)
+    for a, b, ac, bc in _union(clipped):
         if a > cur or (a == cur and cur_closed and not ac):
-            gaps.append((cur, min(a, hi), cur_closed, not ac))
-        if b >= cur:
+            out.append((cur, a, cur_closed, not ac))
+        if b > cur or (b == cur and (bc or not cur_closed)):
             cur, cur_closed = b, not bc
-        if cur > hi:
-            break
     if cur < hi or (cur == hi and cur_closed):
-        gaps.append((cur, hi, cur_closed, True))
-    return [g for g in gaps if g[0] < g[1] or (g[0] == g[1] and g[2] and g[3])]
+        out.append((cur, hi, cur_closed, True))
+    return [g for g in out if g[0] < g[1] or (g[0] == g[1] and g[2] and g[3])]
 
 
 def _can_fire(c: CompiledFis, r: int, spec: FisSpec, j: int) -> list[Interval]:

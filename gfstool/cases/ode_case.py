@@ -594,7 +594,9 @@ class OdeCase:
             cols.update({u: U[:, j] for j, u in enumerate(self.loop.inputs)})
             tr = trace(spec, run.loop.t, run.fis_in[:, 0, s], scenario=name, columns={"t": run.loop.t, **cols})
             Y = np.repeat(tr.control[:, None, :], run.loop.X.shape[1], axis=1)  # every simulation: only s is read
-            err = max((float(np.abs(run.u_of(k, Y[k])[s] - U[k]).max()) for k in range(U.shape[0])), default=0.0)
+            t_fail = run.loop.t_fail[s]  # a failed loop is frozen with u = 0 from then on: not checked
+            live = [k for k in range(U.shape[0]) if not run.loop.t[k] >= t_fail]
+            err = max((float(np.abs(run.u_of(k, Y[k])[s] - U[k]).max()) for k in live), default=0.0)
             tr.control_error = err
             out.append(tr)
         return out
