@@ -65,8 +65,9 @@ def rule_viewer_figure(e: Explanation, max_rules: int = 40):
         ax = axes[-1][j]
         if j < n_in:
             v = spec.inputs[j]
-            ax.set_xlabel(f"{v.name} = {e.x[j]:.4g}")
-            ax.axis("off") if False else ax.set_yticks([])
+            ax.set_frame_on(False)
+            ax.tick_params(bottom=False, labelbottom=False)
+            ax.text(0.5, 0.5, f"{v.name} = {e.x[j]:.4g}", transform=ax.transAxes, ha="center", va="center")
             continue
         oe = e.outputs[j - n_in]
         if oe.aggregated is not None:
@@ -80,6 +81,8 @@ def rule_viewer_figure(e: Explanation, max_rules: int = 40):
             ax.set_yticks([])
             ax.grid(False)
             ax.tick_params(labelsize=6)
+    for j in range(n_in):
+        axes[-2][j].tick_params(labelbottom=True)
     for j, v in enumerate(spec.inputs + spec.outputs):
         axes[0][j].set_title(v.name)
     shown = "" if len(rules) == len(e.rules) else f" ({len(rules)} strongest of {len(e.rules)} rules)"
