@@ -26,7 +26,7 @@ import numpy as np
 
 from gfstool.fis.compiled import CompiledFis, compile_fis
 from gfstool.fis.evaluate import evaluate_with_info
-from gfstool.fis.membership import CODES, NAMES, TRAP, TRI, membership
+from gfstool.fis.membership import CODES, membership
 from gfstool.notation import format_number
 from gfstool.spec.fis import FisSpec, TermSpec, VariableSpec
 
@@ -193,7 +193,7 @@ def _mf_checks(v: VariableSpec, kind: str) -> list[Finding]:
         p[:len(t.params)] = t.params
         top = float(membership(CODES[t.type], p, x).max())
         if top < 1 - 1e-9:
-            out.append(Finding("never-one", where, f"{NAMES[CODES[t.type]]} reaches only {top:.6g} on the range "
+            out.append(Finding("never-one", where, f"{t.type} reaches only {top:.6g} on the range "
                                                    f"[{format_number(lo)}, {format_number(hi)}]", {"max": top}))
     return out
 

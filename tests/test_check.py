@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import numpy as np
-import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner

@@ -36,7 +36,6 @@ from gfstool.spec.fis import FisSpec
 
 CHUNK_BYTES = 32 * 2**20
 SHARE_POINTS = 4001  # grid of the centroid shares when the value itself is the exact centroid
-DEFUZZ_NAMES = {v: k for k, v in C._DEF.items()}
 
 
 def rule_text(c: CompiledFis, r: int) -> str:
@@ -311,7 +310,7 @@ def _share_note(c: CompiledFis, a: Attribution, value: float) -> str:
         return "shares w_r c_r / sum w (exact)" if not (c.is_sugeno and c.defuzz_op == C.WTSUM) \
             else "shares w_r z_r (exact)"
     if c.defuzz_op != C.CENTROID:
-        return f"{DEFUZZ_NAMES[c.defuzz_op]}: no additive split of the value; weight shares are area fractions"
+        return f"{c.spec.defuzzification}: no additive split of the value; weight shares are area fractions"
     how = {C.AGG_MAX: "each point of the aggregated set to the rule whose implied set is the maximum there",
            C.AGG_SUM: "each rule's own implied set (exact for sum aggregation)",
            C.AGG_PROBOR: "the aggregated set in proportion to the implied sets"}[c.agg_op]
@@ -358,7 +357,7 @@ def explain(spec: FisSpec, x) -> Explanation:
     outs = []
     for q, (o, a) in enumerate(zip(spec.outputs, atts)):
         value = float(a.value[0])
-        method = DEFUZZ_NAMES[c.defuzz_op] + (" (exact)" if c.defuzz_op == C.CENTROID and c.exact_centroid
+        method = spec.defuzzification + (" (exact)" if c.defuzz_op == C.CENTROID and c.exact_centroid
                                               and c.exact_ok else "")
         outs.append(OutputExplanation(
             o.name, value, method, bool(a.no_fire[0]), float(a.share_sum[0]), a.exact_shares,

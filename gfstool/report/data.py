@@ -115,6 +115,18 @@ def _trace_data(tr) -> dict[str, Any]:
     }
 
 
+def _gene_ranges(case: Any) -> dict[str, list[float]]:
+    """Gene name -> [lo, hi] of the case's genome (empty when the case has none)."""
+    from gfstool.errors import GfsError
+
+    try:
+        space = case.problem().space
+    except (GfsError, AttributeError):  # a case without a genome problem shows no ranges
+        return {}
+    lo, hi = np.asarray(getattr(space, "lower", [])), np.asarray(getattr(space, "upper", []))
+    return {n: [float(a), float(b)] for n, a, b in zip(space.names, lo, hi)}
+
+
 def collect(run_dir: str | Path) -> dict[str, Any]:
     """Everything the report shows, as JSON-able data."""
     from gfstool import coverage as cov
@@ -144,6 +156,7 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
         "overrides": info.get("overrides", []),
         "ga": (info.get("spec") or {}).get("ga"),
         "genes": dict(zip(info.get("genes") or [], x.tolist())),
+        "gene_ranges": _gene_ranges(case),
         "best_metrics": info.get("best_metrics"),
         "prune_candidates": info.get("prune_candidates"),
         "history": history(d) if (d / "history.csv").exists() else None,

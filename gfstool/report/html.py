@@ -39,7 +39,7 @@ def history_fig(d: dict[str, Any]):
     for k, dash in (("best", None), ("mean", "dot"), ("median", "dash")):
         fig.add_trace(go.Scatter(x=h["generation"], y=h[k], name=k, mode="lines+markers", line=dict(dash=dash)))
     fig.update_yaxes(type="log", title="cost")
-    fig.update_xaxes(title="generation")
+    fig.update_xaxes(title="generation", dtick=max(1, len(h["generation"]) // 10))
     _layout(fig, 320)
     return fig
 
@@ -129,8 +129,7 @@ def slider_fig(d: dict[str, Any]):
 
 def _table(title: str, columns: list[str], rows: list[list[Any]], attrs: str = "") -> str:
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in columns)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape('' if v is None else str(v))}</td>" for v in r) + "</tr>"
-                   for r in rows)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(v))}</td>" for v in r) + "</tr>" for r in rows)
     cap = f"<caption>{html.escape(title)}</caption>" if title else ""
     return f"<table {attrs}>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -216,7 +215,10 @@ def render(d: dict[str, Any]) -> str:
              "<div class='plot' id='history'></div>" if "history" in fig_json else "<p>no history.csv</p>",
              "<h2 id='sec-best'>Best FIS</h2>"]
     if d["genes"]:
-        parts.append(_table("genes", ["gene", "value"], [[k, _fmt(v)] for k, v in d["genes"].items()]))
+        ranges = d.get("gene_ranges") or {}
+        parts.append(_table("genes of the best individual", ["gene", "value", "range"],
+                            [[k, _fmt(v), " .. ".join(map(_fmt, ranges.get(k) or [])) or "-"]
+                             for k, v in d["genes"].items()]))
     if d["best"]["thesis"]:
         parts.append(f"<p>Thesis notation:</p><pre id='thesis'>{esc(d['best']['thesis'])}</pre>")
     parts.append("<ol id='rules-words'>" + "".join(f"<li>{esc(r)}</li>" for r in d["best"]["rules"]) + "</ol>")
