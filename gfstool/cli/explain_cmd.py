@@ -54,6 +54,12 @@ def render(e) -> list:
             n.add_row(str(r.index), r.text, zero or "-")
         items.append(n)
     for o in e.outputs:
+        if o.aggregated is not None and o.aggregated.max() > 0:
+            on = np.flatnonzero(o.aggregated > 0)
+            h = o.grid[1] - o.grid[0]
+            items.append(f"{o.name}: aggregated set > 0 on [{o.grid[on[0]]:.6g}, {o.grid[on[-1]]:.6g}], height "
+                         f"{o.aggregated.max():.6g}, area {o.aggregated.sum() * h:.6g} (grid of {o.grid.size} "
+                         "points; --json has it point by point)")
         items.append(f"{o.name}: {o.note}; shares sum to {o.share_sum:.9g}")
     return items
 
