@@ -27,7 +27,7 @@ def rule_activation_figure(tr: RuleTrace, t_max: float | None = None):
     texts = tr.rule_texts
     n_in = len(spec.inputs)
     R = len(texts)
-    heights = [1.2] + [0.8] * n_in + [max(1.2, 0.16 * R)]
+    heights = [1.0, 1.0] + [0.8] * n_in + [max(1.2, 0.16 * R)]
     fig, axes = plt.subplots(len(heights), 1, figsize=(WIDE_W, sum(heights) + 0.8), sharex=True,
                              gridspec_kw={"height_ratios": heights})
     t = tr.t
@@ -39,9 +39,15 @@ def rule_activation_figure(tr: RuleTrace, t_max: float | None = None):
     ax.set_ylabel("control")
     ax.legend(loc="upper right", frameon=False, ncol=2)
     ax.set_title(f"FIS {spec.name}: rule activity, scenario {tr.scenario!r}")
+    ax = axes[1]
+    for j, v in enumerate(spec.inputs):  # the trajectory as the FIS sees it, each input on its own range
+        lo, hi = v.range
+        ax.plot(t, (tr.inputs[:, j] - lo) / (hi - lo), lw=0.9, label=f"{v.name} in [{lo:g}, {hi:g}]")
+    ax.set_ylabel("inputs\n(share of range)")
+    ax.legend(loc="upper right", frameon=False, ncol=n_in, fontsize=7)
     mu = memberships(c, tr.inputs)  # (T, Mi)
     for j, v in enumerate(spec.inputs):
-        ax = axes[1 + j]
+        ax = axes[2 + j]
         for k, term in enumerate(v.terms):
             ax.plot(t, mu[:, int(c.in_start[j]) + k], lw=0.9, label=term.name)
         ax.set_ylim(-0.05, 1.05)
