@@ -118,6 +118,30 @@ def write_trace(tr, out_dir: str) -> list[str]:
     return [str(out / "trace.csv"), str(out / "trace.json")]
 
 
+def add_to_report(case: Any, report: Any, fis: FisSpec | None, header: dict | None, trace_dir: str | None,
+                  scenario: str | None, as_json: bool) -> None:
+    """``simulate``: rule coverage into the report's data (``--json``, cases that record traces), and with
+    ``--trace`` the trace files, a note and the coverage table of the traced scenario."""
+    if trace_dir or scenario:
+        scenario = scenario_name(case, scenario)  # one-line error for a case without traces / a bad name
+    elif not as_json or not supports_traces(case):
+        return
+    trs = traces(case, fis, header, all_scenarios=True)
+    report.data["rule_coverage"] = coverage_doc(trs)
+    if not trace_dir:
+        return
+    tr = next(t for t in trs if t.scenario == scenario)
+    paths = write_trace(tr, trace_dir)
+    report.notes.append(f"rule trace of scenario {tr.scenario!r} ({tr.t.size} steps; recomputed control matches "
+                        f"the simulated one to {tr.control_error:.2g}): " + ", ".join(paths))
+    doc = report.data["rule_coverage"]
+    rows = [[r["index"], r["rule"], f"{100 * r['time_fired']:.1f} %",
+             ", ".join(f"{100 * v:.1f} %" for v in r["mean_weight_share"].values()), f"{r['max_strength']:.3g}"]
+            for r in doc["scenarios"][tr.scenario]["rules"]]
+    report.tables.append((f"rule coverage, scenario {tr.scenario!r} (time firing above {doc['threshold']:g})",
+                          ["#", "rule", "time fired", "mean weight share", "max strength"], rows))
+
+
 def read_trace(trace_dir: str):
     """The RuleTrace that ``write_trace`` wrote to ``trace_dir``."""
     import json
@@ -174,4 +198,4 @@ def case_trace_figures(case: Any, fis: FisSpec | None, run_dir: str | None, out_
     return save(rule_activation_figure(tr), out_dir, "rule_activation", formats)
 
 
-__all__ = ["case_trace_figures", "coverage_doc", "trace_figures", "read_trace", "prune_candidates", "supports_traces", "traces", "write_trace"]
+__all__ = ["add_to_report", "case_trace_figures", "coverage_doc", "trace_figures", "read_trace", "prune_candidates", "supports_traces", "traces", "write_trace"]

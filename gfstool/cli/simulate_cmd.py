@@ -31,32 +31,6 @@ def print_report(report) -> None:
         out_console.print(n)
 
 
-def _coverage(case, report, fis_spec, header, trace_dir, scenario, as_json) -> None:
-    """Rule coverage into the report (cases that record traces); the trace files with --trace."""
-    from gfstool import coverage as cov
-
-    if trace_dir or scenario:
-        scenario = cov.scenario_name(case, scenario)  # one-line error for a case without traces / bad name
-    elif not as_json or not cov.supports_traces(case):
-        return
-    trs = cov.traces(case, fis_spec, header, all_scenarios=True)
-    report.data["rule_coverage"] = cov.coverage_doc(trs)
-    if trace_dir:
-        tr = next(t for t in trs if t.scenario == scenario)
-        paths = cov.write_trace(tr, trace_dir)
-        report.notes.append(f"rule trace of scenario {tr.scenario!r} ({tr.t.size} steps; recomputed control "
-                            f"matches the simulated one to {tr.control_error:.2g}): " + ", ".join(paths))
-        report.tables.append(_coverage_table(report.data["rule_coverage"], tr.scenario))
-
-
-def _coverage_table(doc, scenario):
-    rows = [[r["index"], r["rule"], f"{100 * r['time_fired']:.1f} %",
-             ", ".join(f"{100 * v:.1f} %" for v in r["mean_weight_share"].values()), f"{r['max_strength']:.3g}"]
-            for r in doc["scenarios"][scenario]["rules"]]
-    return (f"rule coverage, scenario {scenario!r} (time firing above {doc['threshold']:g})",
-            ["#", "rule", "time fired", "mean weight share", "max strength"], rows)
-
-
 def register(app: typer.Typer) -> None:
     @app.command("simulate")
     @handle_errors
@@ -96,7 +70,9 @@ def register(app: typer.Typer) -> None:
             options["sweep"] = sweep
             options["out"] = out
         report = case.simulate(fis_spec, controller, **options)
-        _coverage(case, report, fis_spec, options.get("fis_header"), trace_dir, trace_scenario, as_json)
+        from gfstool.coverage import add_to_report
+
+        add_to_report(case, report, fis_spec, options.get("fis_header"), trace_dir, trace_scenario, as_json)
         if as_json:
             sys.stdout.write(json.dumps(report.data, indent=2, default=float) + "\n")
         else:
