@@ -52,6 +52,12 @@ def test_report_content(report):
     assert "<script src=" not in text and "<link" not in text  # everything inline
     data = _payload(text)
     assert set(data["figures"]) == {"history", "partitions", "surface", "responses", "slider-plot"}
+    names = [t["name"] for t in data["figures"]["partitions"]["data"]]
+    for term in ("Far", "Close", "VeryClose", "Negative", "Zero", "Positive"):  # before and after tuning
+        assert f"{term} tuned" in names and f"{term} before" in names
+    assert {t["name"] for t in data["figures"]["responses"]["data"]} == {"tuned", "before (spec's FIS)"}
+    hist = data["figures"]["history"]["data"][0]
+    assert hist["name"] == "best" and len(hist["x"]) == 3  # generations 0, 1, 2
     run_json = json.loads((run / "run.json").read_text())
     assert [r["index"] for r in run_json["prune_candidates"]] == [1]
     tr = data["trace"]
