@@ -216,9 +216,10 @@ def render(d: dict[str, Any]) -> str:
              "<h2 id='sec-best'>Best FIS</h2>"]
     if d["genes"]:
         ranges = d.get("gene_ranges") or {}
-        parts.append(_table("genes of the best individual", ["gene", "value", "range"],
-                            [[k, _fmt(v), " .. ".join(map(_fmt, ranges.get(k) or [])) or "-"]
-                             for k, v in d["genes"].items()]))
+        table = _table("", ["gene", "value", "range"],
+                       [[k, _fmt(v), " .. ".join(map(_fmt, ranges.get(k) or [])) or "-"] for k, v in d["genes"].items()])
+        parts.append(f"<details{' open' if len(d['genes']) <= 20 else ''}><summary>{len(d['genes'])} genes of the "
+                     f"best individual</summary>{table}</details>")
     if d["best"]["thesis"]:
         parts.append(f"<p>Thesis notation:</p><pre id='thesis'>{esc(d['best']['thesis'])}</pre>")
     parts.append("<ol id='rules-words'>" + "".join(f"<li>{esc(r)}</li>" for r in d["best"]["rules"]) + "</ol>")
