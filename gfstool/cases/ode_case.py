@@ -32,10 +32,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from gfstool.cases.base import GenomeProblem, Report
+from gfstool.cases.ode_control import CompiledController, ControllerSpec, Law, check_controller, vector_function
 from gfstool.errors import SimulationError, SpecError
-from gfstool.expr import Expr, compile_expr, to_python_source
+from gfstool.expr import Expr, compile_expr
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
-from gfstool.fis.fast import evaluate_fast
 from gfstool.plants.ode import CompiledPlant, OdePlantSpec, PlantSpec, compile_plant
 from gfstool.sim.lockstep import BASE_METRICS, REASONS, LockstepResult, Tracker, lockstep, n_steps_of
 from gfstool.spec.base import StrictModel, field_error, validate
@@ -59,14 +59,6 @@ class ReferenceSpec(StrictModel):
         if (self.step is None) == (self.signal is None):
             raise ValueError("give exactly one of step: (an amplitude) and signal: (an expression of t)")
         return self
-
-
-class ControllerSpec(StrictModel):
-    """How the FIS is wired to the plant."""
-
-    gains: dict[str, float] = Field(default_factory=dict)
-    inputs: dict[str, str]
-    outputs: dict[str, str]
 
 
 class LoopSimSpec(StrictModel):
@@ -120,7 +112,7 @@ class CaseSpec(StrictModel):
     name: str = "ode"
     description: str = ""
     plant: PlantSpec
-    fis: FisSpec
+    fis: Optional[FisSpec] = None
     genome: Optional[GenomeSpec] = None
     ga: Optional[dict[str, Any]] = None
     controller: ControllerSpec
@@ -137,12 +129,19 @@ class CaseSpec(StrictModel):
     def _check(self) -> "CaseSpec":
         pl = self.plant
         params = list(pl.params)
-        fis_in = [v.name for v in self.fis.inputs]
-        fis_out = [v.name for v in self.fis.outputs]
+        ctl = self.controller
+        if ctl.type == "pid":
+            for key in ("fis", "genome"):
+                if getattr(self, key) is not None:
+                    raise field_error((key,), f"controller type pid has no FIS ({key}: is for types fis and "
+                                      "fuzzy_pid); remove it")
+        elif self.fis is None:
+            raise field_error(("fis",), f"controller type {ctl.type} needs the fis: section")
+        fis_out = [v.name for v in self.fis.outputs] if self.fis is not None and ctl.type == "fis" else []
         taken = {n: "plant state" for n in pl.states}
         taken.update({n: "plant input" for n in pl.inputs})
         taken.update({n: "plant param" for n in params})
-        for kind, names in (("gains", list(self.controller.gains)), ("scales", self.scale_names)):
+        for kind, names in (("gains", list(ctl.gains)), ("scales", self.scale_names)):
             loc0 = ("controller", "gains") if kind == "gains" else ("genome", "scales")
             for n in names:
                 if n in RESERVED or n in taken:
@@ -152,32 +151,16 @@ class CaseSpec(StrictModel):
         for n in fis_out:
             if n in taken:
                 raise field_error(("fis", "outputs"), f"FIS output {n!r} is also a {taken[n]} name")
-        for n, v in self.controller.gains.items():
+        for n, v in ctl.gains.items():
             if not math.isfinite(v):
                 raise field_error(("controller", "gains", n), f"gain {n} must be finite, got {v}")
-        base = list(pl.states) + params + list(self.controller.gains) + self.scale_names + ["t", "r"]
-        used: set[str] = set()
-        missing = [n for n in fis_in if n not in self.controller.inputs]
-        if missing:
-            raise field_error(("controller", "inputs"), f"no expression for FIS input(s) {missing}; the FIS "
-                              f"{self.fis.name!r} has inputs {fis_in}")
-        for name, text in self.controller.inputs.items():
-            if name not in fis_in:
-                raise field_error(("controller", "inputs", name), f"{name!r} is not an input of the FIS "
-                                  f"{self.fis.name!r}; its inputs are {fis_in}")
-            used.update(_expr(text, base, ("controller", "inputs", name)).names_used)  # type: ignore[union-attr]
-        missing = [n for n in pl.inputs if n not in self.controller.outputs]
-        if missing:
-            raise field_error(("controller", "outputs"), f"no expression for plant input(s) {missing}")
-        for name, text in self.controller.outputs.items():
-            if name not in pl.inputs:
-                raise field_error(("controller", "outputs", name), f"{name!r} is not a plant input; the plant "
-                                  f"inputs are {list(pl.inputs)}")
-            used.update(_expr(text, base + fis_out, ("controller", "outputs", name)).names_used)  # type: ignore[union-attr]
+        base = list(pl.states) + params + list(ctl.gains) + self.scale_names + ["t", "r"]
+        _expr(self.cost.output, list(pl.states) + params + ["t"], ("cost", "output"))
+        used = check_controller(self, taken, base, fis_out)
         for n in self.scale_names:
             if n not in used:
-                raise field_error(("genome", "scales", n), f"scale {n!r} is not used by any controller.inputs "
-                                  "or controller.outputs expression")
+                raise field_error(("genome", "scales", n), f"scale {n!r} is not used by any controller "
+                                  "expression")
         _expr(self.cost.output, list(pl.states) + params + ["t"], ("cost", "output"))
         known = metric_names(pl)
         for k, w in self.cost.terms.items():
@@ -216,21 +199,6 @@ class CaseSpec(StrictModel):
 
 
 # ------------------------------------------------------------------------------------------ compiled
-
-
-def vector_function(texts: list[str], names: list[str], rename: dict[str, str], args: str):
-    """One numpy function ``f(<args>) -> (N, len(texts))`` evaluating several expressions at once, generated
-    from their validated trees (``gfstool.expr.to_python_source``, array mode; never the user's text).
-    ``rename`` maps names to the argument slices that hold them (e.g. ``{"omega": "X[:, 1]"}``); the first
-    argument's first axis is N."""
-    first = args.split(",")[0].strip()
-    body = [f"def f({args}):", f"    out = np.empty(({first}.shape[0], {len(texts)}))"]
-    for k, text in enumerate(texts):
-        body.append(f"    out[:, {k}] = {to_python_source(text, names, mode='array', rename=rename)}")
-    body.append("    return out")
-    namespace: dict[str, Any] = {"np": np}
-    exec(compile("\n".join(body) + "\n", "<gfstool ode case>", "exec"), namespace)  # from the AST only
-    return namespace["f"]
 
 
 def _compact(a: Any) -> Any:
@@ -298,31 +266,27 @@ class OdeLoop:
             raise SpecError(str(exc)) from None
         names = list(self.states) + self.param_names
         base = names + list(spec.controller.gains) + spec.scale_names + ["t", "r"]
-        fis_out = [v.name for v in spec.fis.outputs]
-        self.in_names = [v.name for v in spec.fis.inputs]
-        self.fis_out = fis_out
-        # generated numpy functions; every user name becomes a slice of X (states), Y (FIS outputs) or an
-        # entry of C (params, gains, scales: a float or an (N,) array); t and r are arguments
+        # generated numpy functions; every user name becomes a slice of X (states), Y (FIS outputs), E (the
+        # error channels' e, de, ie) or an entry of C (params, gains, scales: a float or an (N,) array)
         self.const_names = self.param_names + list(spec.controller.gains) + spec.scale_names
+        self.control = CompiledController(spec, self.states, self.inputs, self.const_names, base)
+        self.in_names, self.fis_out = self.control.in_names, self.control.fis_out
         rename = {x: f"X[:, {i}]" for i, x in enumerate(self.states)}
         rename.update({c: f"C[{k}]" for k, c in enumerate(self.const_names)})
-        self.f_in = vector_function([spec.controller.inputs[n] for n in self.in_names], base,
-                                    {k: v for k, v in rename.items() if k in base}, "X, t, r, C")
-        rename_out = dict(rename, **{o: f"Y[:, {j}]" for j, o in enumerate(fis_out)})
-        self.f_out = vector_function([spec.controller.outputs[u] for u in self.inputs], base + fis_out,
-                                     rename_out, "X, Y, t, r, C")
         self.f_y = vector_function([spec.cost.output], names + ["t"], {k: v for k, v in rename.items()
                                                                         if k in names}, "X, t, C")
 
     # -------------------------------------------------------------------------------- one batch
 
-    def run(self, fis: CompiledFis, params: FisParams, scales: dict[str, np.ndarray] | None = None,
+    def run(self, fis: CompiledFis | None, params: FisParams | None, scales: dict[str, np.ndarray] | None = None,
             record: int = 0) -> Run:
-        """P x S closed loops for the P individuals of ``params`` (``scales``: {name: (P,)}, default 1)."""
-        P, S = params.size, len(self.scenarios)
+        """P x S closed loops for the P individuals of ``params`` (``scales``: {name: (P,)}, default 1);
+        ``fis``/``params`` None for a pid controller (P = 1)."""
+        P, S = (params.size if params is not None else 1), len(self.scenarios)
         N = P * S
-        if fis.n_in != len(self.in_names) or [v.name for v in fis.spec.inputs] != self.in_names \
-                or [v.name for v in fis.spec.outputs] != self.fis_out:
+        if fis is not None and (fis.n_in != len(self.in_names) or [v.name for v in fis.spec.inputs] != self.in_names
+                                or (self.control.type == "fis"
+                                    and [v.name for v in fis.spec.outputs] != self.fis_out)):
             raise SpecError(f"FIS {fis.spec.name!r} has inputs {[v.name for v in fis.spec.inputs]} and outputs "
                             f"{[v.name for v in fis.spec.outputs]}; controller: wires {self.in_names} -> "
                             f"{self.fis_out}")
@@ -347,12 +311,8 @@ class OdeLoop:
         u_lo, u_hi = rep(self.u_lo), rep(self.u_hi)
 
         C = [_compact(env0[c]) for c in self.const_names]
-        f_in, f_out, f_y = self.f_in, self.f_out, self.f_y
-
-        def control(t: float, X: np.ndarray) -> np.ndarray:
-            r = reference(t)
-            y = evaluate_fast(fis, params, f_in(X, t, r, C).reshape(P, S, -1)).reshape(N, -1)
-            return np.minimum(np.maximum(f_out(X, y, t, r, C), u_lo), u_hi)
+        f_y = self.f_y
+        control = self.control.law(Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi), P, S))
 
         rhs = self._rhs(env0, P, S)
 
@@ -488,8 +448,10 @@ class OdeCase:
 
     def run_fis(self, fis: FisSpec | None, scales: dict[str, float] | None = None, record: int = 0) -> Run:
         spec = fis if fis is not None else self.spec.fis
-        c = compile_fis(spec)
         sc = {k: np.array([v]) for k, v in (scales or {}).items()}
+        if spec is None:  # a pid controller
+            return self.loop.run(None, None, sc, record)
+        c = compile_fis(spec)
         return self.loop.run(c, c.params(1), sc, record)
 
     def summary(self, run: Run, p: int = 0) -> dict[str, Any]:
@@ -504,6 +466,12 @@ class OdeCase:
             d["cost"] = _num(run.trace_cost[p, s])
             if d["failed"]:
                 d["failure"] = f"{REASONS[int(reasons[p, s])]} at t = {t_fail[p, s]:.6g} s"
+            elif not d["settled"]:
+                d["settling_time"] = None  # not a time: the run ends outside the band
+                d["not_settled"] = (f"|r - y| = {run.metrics['final_error'][p, s]:.4g} > band "
+                                    f"{run.metrics['band'][p, s]:.4g} at the horizon {self.loop.t_end:g} s"
+                                    + (f"; the cost counts settling_time = {self.loop.t_end:g} s"
+                                       if self.spec.cost.terms.get("settling_time") else ""))
             sc[name] = d
         return {"cost": _num(run.cost[p]), "aggregate": self.spec.cost.aggregate,
                 "terms": dict(self.spec.cost.terms), "scenarios": sc}
@@ -517,6 +485,8 @@ class OdeCase:
             row: list[Any] = [k]
             for col in columns.values():
                 v = col.get(k)
+                if k == "settling_time" and col.get("settled") is False and not col.get("failed"):
+                    v = "not settled"
                 row.append("-" if v is None else ("yes" if v is True else "no" if v is False else v))
             rows.append(row)
         return rows
@@ -531,16 +501,22 @@ class OdeCase:
         scales, notes = self.scales_from(fis_header)
         run = self.run_fis(fis, scales)
         data = self.summary(run)
-        data.update({"case": "ode", "name": self.spec.name, "fis": (fis or self.spec.fis).name, "scales": scales,
+        data.update({"case": "ode", "name": self.spec.name, "fis": getattr(fis or self.spec.fis, "name", None), "scales": scales,
                      "sim": {"method": self.spec.sim.method, "dt": self.spec.sim.dt, "horizon": self.loop.t_end,
                              "control_dt": self.spec.sim.control_dt}})
         cols = {s: {**d} for s, d in data["scenarios"].items()}
-        tables = [(f"{self.spec.name}: FIS {data['fis']!r}, cost {_fmt_cost(data['cost'])} "
+        data["controller"] = self.spec.controller.type
+        what = {"fis": f"FIS {data['fis']!r}", "fuzzy_pid": f"fuzzy PID (FIS {data['fis']!r})",
+                "pid": "PID"}[data["controller"]]
+        tables = [(f"{self.spec.name}: {what}, cost {_fmt_cost(data['cost'])} "
                    f"({self.spec.cost.aggregate} over {len(cols)} scenario(s))",
                    ["metric"] + list(cols), self._rows(cols))]
         fails = [f"{s}: {d['failure']}" for s, d in cols.items() if d.get("failure")]
         if fails:
             notes.append("failed: " + "; ".join(fails))
+        unsettled = [f"{s}: {d['not_settled']}" for s, d in cols.items() if d.get("not_settled")]
+        if unsettled:
+            notes.append("not settled: " + "; ".join(unsettled))
         notes.append(f"cost = {' + '.join(f'{w:g} {k}' for k, w in self.spec.cost.terms.items())} per scenario "
                      f"(+inf on failure); {self.spec.sim.method}, dt {self.spec.sim.dt:g} s, horizon "
                      f"{self.loop.t_end:g} s" + (f", controller sampled every {self.spec.sim.control_dt:g} s"

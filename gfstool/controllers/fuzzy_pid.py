@@ -61,19 +61,23 @@ def _params_for(block: FisBlock, P: int) -> FisParams:
 
 @dataclass(frozen=True, eq=False)
 class FuzzyGains:
-    """``gains_fn`` over blocks; every gain must be driven by exactly one block output."""
+    """``gains_fn`` over blocks; every gain must be driven by exactly one block output.
+
+    ``in_offset``/``in_scale``: scalars (F-4) or arrays broadcasting against the signals ``(P, S, 3)`` (one
+    per signal, or per simulation); ``out_scale``: three scalars or arrays broadcasting against ``(P, S)``.
+    """
 
     blocks: tuple[FisBlock, ...]
-    in_offset: float = THESIS_IN_OFFSET
-    in_scale: float = THESIS_IN_SCALE
-    out_scale: tuple[float, float, float] = THESIS_OUT_SCALE
+    in_offset: float | np.ndarray = THESIS_IN_OFFSET
+    in_scale: float | np.ndarray = THESIS_IN_SCALE
+    out_scale: tuple[float, float, float] | tuple[np.ndarray, ...] = THESIS_OUT_SCALE
 
     def __post_init__(self) -> None:
         driven = [o for b in self.blocks for o in b.outputs]
         if sorted(driven) != [0, 1, 2]:
             names = [GAINS[o] for o in driven]
             raise SimulationError(f"each of Kp, Ki, Kd must be driven by exactly one FIS output, got {names}")
-        if not self.in_scale > 0:
+        if not np.all(np.asarray(self.in_scale) > 0):
             raise SimulationError("in_scale must be positive")
 
     def __call__(self, e: np.ndarray, e_int: np.ndarray, e_der: np.ndarray

@@ -8,7 +8,9 @@ Discretization at the control step ``dt`` (documented choices, see ``docs/f4.md`
 - integral: backward Euler ``e_i[k] = e_i[k-1] + dt e[k]`` (the C code's rule);
 - derivative of the error, backward difference; with a filter ``N`` (rad/s) the derivative is passed through
   ``N / (s + N)`` discretized by backward Euler: ``e_d[k] = (e_d[k-1] + N (e[k] - e[k-1])) / (1 + N dt)``;
-- the first derivative uses ``e_prev = e[0]`` (no derivative kick at the step, as the C code's ``ep[0] = 1``).
+- the first derivative uses ``e_prev = e[0]`` (no derivative kick at the step, as the C code's ``ep[0] = 1``);
+- ``d_src``: differentiate another signal than ``e`` (e.g. the measurement ``-y``, so that a reference step
+  gives no derivative kick); ``e_prev`` then holds that signal's previous sample. Default: ``e`` (F-4).
 
 Anti-windup when the actuator saturates at ``[u_lo, u_hi]``:
 - ``none``: integrate always;
@@ -90,10 +92,12 @@ def pid_init(e0: np.ndarray) -> PidState:
 
 
 def pid_signals(state: PidState, e: np.ndarray, cfg: PidConfig, ki: np.ndarray | None = None,
-                kp: np.ndarray | None = None, kd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                kp: np.ndarray | None = None, kd: np.ndarray | None = None,
+                d_src: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """This step's candidate error integral and error derivative, each ``(P, S)`` (before clamping).
 
-    The back-calculation correction needs the gains; pass them for ``anti_windup='backcalc'``.
+    The back-calculation correction needs the gains; pass them for ``anti_windup='backcalc'``. ``d_src``:
+    the signal differentiated (default ``e``).
     """
     dt = cfg.dt
     inc = e
@@ -103,7 +107,7 @@ def pid_signals(state: PidState, e: np.ndarray, cfg: PidConfig, ki: np.ndarray |
             corr = np.where(ki * tt > 0, state.excess / (ki * tt), 0.0)
         inc = e + corr
     e_int = state.e_int + dt * inc
-    de = e - state.e_prev
+    de = (e if d_src is None else d_src) - state.e_prev
     if cfg.n_filter is None:
         e_der = de / dt
     else:
@@ -126,10 +130,12 @@ def _tracking_time(cfg: PidConfig, kp, ki, kd) -> np.ndarray:
 
 
 def pid_output(state: PidState, e: np.ndarray, e_int: np.ndarray, e_der: np.ndarray,
-               kp: np.ndarray, ki: np.ndarray, kd: np.ndarray, cfg: PidConfig) -> tuple[np.ndarray, PidState]:
+               kp: np.ndarray, ki: np.ndarray, kd: np.ndarray, cfg: PidConfig,
+               d_src: np.ndarray | None = None) -> tuple[np.ndarray, PidState]:
     """Output saturated to ``[u_lo, u_hi]`` and the next state, all ``(P, S)``.
 
-    ``e_int``/``e_der`` come from :func:`pid_signals`; ``clamp`` may drop this step's integration.
+    ``e_int``/``e_der`` come from :func:`pid_signals` (with the same ``d_src``); ``clamp`` may drop this
+    step's integration.
     """
     u = kp * e + ki * e_int + kd * e_der
     if cfg.anti_windup == "clamp":
@@ -138,29 +144,32 @@ def pid_output(state: PidState, e: np.ndarray, e_int: np.ndarray, e_der: np.ndar
         e_int = np.where(stop, state.e_int, e_int)
         u = np.where(stop, kp * e + ki * e_int + kd * e_der, u)
     u_sat = np.clip(u, cfg.u_lo, cfg.u_hi)
-    return u_sat, PidState(e_int, np.asarray(e, dtype=float), e_der, u, u_sat - u)
+    prev = np.asarray(e if d_src is None else d_src, dtype=float)
+    return u_sat, PidState(e_int, prev, e_der, u, u_sat - u)
 
 
-def pid_step(state: PidState, e: np.ndarray, kp, ki, kd, cfg: PidConfig) -> tuple[np.ndarray, PidState]:
+def pid_step(state: PidState, e: np.ndarray, kp, ki, kd, cfg: PidConfig,
+             d_src: np.ndarray | None = None) -> tuple[np.ndarray, PidState]:
     """One PID step with gains scalars, ``(P,)`` or ``(P, S)``: ``e (P, S)`` -> ``(u (P, S), state)``."""
     shape = np.shape(e)
     kp, ki, kd = (as_ps(g, shape) for g in (kp, ki, kd))
-    e_int, e_der = pid_signals(state, e, cfg, ki=ki, kp=kp, kd=kd)
-    return pid_output(state, e, e_int, e_der, kp, ki, kd, cfg)
+    e_int, e_der = pid_signals(state, e, cfg, ki=ki, kp=kp, kd=kd, d_src=d_src)
+    return pid_output(state, e, e_int, e_der, kp, ki, kd, cfg, d_src)
 
 
-def scheduled_pid_step(state: PidState, e: np.ndarray, gains_fn: GainsFn, cfg: PidConfig
+def scheduled_pid_step(state: PidState, e: np.ndarray, gains_fn: GainsFn, cfg: PidConfig,
+                       d_src: np.ndarray | None = None
                        ) -> tuple[np.ndarray, PidState, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """One gain-scheduled step: gains from ``gains_fn(e, e_int, e_der)`` on this step's signals.
 
     Returns ``(u, state, (Kp, Ki, Kd))``. With ``backcalc`` the correction uses the raw integral increment to
     schedule the gains (the gains are not known before the call), then applies the correction with them.
     """
-    e_int, e_der = pid_signals(state, e, cfg)
+    e_int, e_der = pid_signals(state, e, cfg, d_src=d_src)
     kp, ki, kd = (as_ps(g, np.shape(e)) for g in gains_fn(e, e_int, e_der))
     if cfg.anti_windup == "backcalc":
-        e_int, e_der = pid_signals(state, e, cfg, ki=ki, kp=kp, kd=kd)
-    u, new = pid_output(state, e, e_int, e_der, kp, ki, kd, cfg)
+        e_int, e_der = pid_signals(state, e, cfg, ki=ki, kp=kp, kd=kd, d_src=d_src)
+    u, new = pid_output(state, e, e_int, e_der, kp, ki, kd, cfg, d_src)
     return u, new, (kp, ki, kd)
 
 

@@ -158,7 +158,9 @@ class Tracker:
     Definitions (e = r - y, integrals over [0, t_end] by the trapezoidal rule on the dt grid):
     iae = int |e|, ise = int e^2, itae = int t |e|; overshoot = max(0, max_t s (y - r_f)) / |r_f - y(0)|
     with s = sign(r_f - y(0)) (the absolute peak deviation when r_f = y(0)); settling_time = the last sample
-    time with |y - r| > band (0 if none; t_end when it ends outside); final_error = |r - y| at t_end;
+    time with |y - r| > band (0 if none); a run that ends outside the band has ``settled`` = 0 and
+    settling_time = t_end (its value in a cost: the largest possible; reports show it as not settled, not as a
+    time); band = the absolute band used; final_error = |r - y| at t_end;
     max_error = max |e|; effort_j = int |u_j|, energy_j = int u_j^2; max_abs_i = max |x_i|.
     """
 
@@ -218,14 +220,14 @@ class Tracker:
         self.k += 1
 
     def metrics(self, states: tuple[str, ...], inputs: tuple[str, ...]) -> dict[str, np.ndarray]:
-        """Every metric by name, each (N,): iae ise itae overshoot settling_time settled final_error
+        """Every metric by name, each (N,): iae ise itae overshoot settling_time settled band final_error
         max_error effort energy (summed over inputs), effort.<u>, energy.<u>, max_abs.<x>."""
         if self.k == 0:
             raise SimulationError("Tracker.metrics: no sample was observed")
         m = {"iae": self.iae, "ise": self.ise, "itae": self.itae,
              "overshoot": np.maximum(self.dev, 0.0) / self.step,
              "settling_time": np.maximum(self.t_out, 0.0),
-             "settled": (self.t_out < self.t_last).astype(float),
+             "settled": (self.t_out < self.t_last).astype(float), "band": self.band,
              "final_error": self.final_error, "max_error": self.max_error,
              "effort": self.effort.sum(axis=1), "energy": self.energy.sum(axis=1)}
         for j, u in enumerate(inputs):
