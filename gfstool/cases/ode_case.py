@@ -312,7 +312,9 @@ class OdeLoop:
 
         C = [_compact(env0[c]) for c in self.const_names]
         f_y = self.f_y
-        control = self.control.law(Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi), P, S))
+        x0 = rep(self.x0)
+        control, z0 = self.control.law(Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi),
+                                           P, S), x0)
 
         rhs = self._rhs(env0, P, S)
 
@@ -323,8 +325,8 @@ class OdeLoop:
         sim = self.spec.sim
         tracker = Tracker(output, reference, r_final, np.full(N, self.spec.cost.band), sim.dt,
                           held=self.hold > 0, band_relative=self.spec.cost.band_mode == "relative")
-        loop = lockstep(rhs, control, rep(self.x0), t_end=self.t_end, dt=sim.dt, method=sim.method,
-                        hold=self.hold, bounds=rep(self.bounds), observe=tracker, record=record)
+        loop = lockstep(rhs, control, x0, t_end=self.t_end, dt=sim.dt, method=sim.method,
+                        hold=self.hold, bounds=rep(self.bounds), observe=tracker, record=record, z0=z0)
         m = {k: v.reshape(P, S) for k, v in tracker.metrics(self.states, self.inputs).items()}
         m["failed"] = loop.failed.reshape(P, S).astype(float)
         per = self.trace_cost(m)

@@ -161,12 +161,10 @@ def check_controller(spec: Any, taken: dict[str, str], base: list[str], fis_out:
         _check_outputs(spec, list(pl.inputs), names + fis_out, used)
         for n in used & set(sig):
             c, kind, _ = sig[n]
-            if kind and not sampled:
-                where = next(k for k, t in ctl.inputs.items() if n in compile_expr(t, names).names_used) \
-                    if any(n in compile_expr(t, names).names_used for t in ctl.inputs.values()) else None
-                loc = loc0 + (("inputs", where) if where else ("outputs",))
-                raise field_error(loc, f"{n!r} is a sampled signal (rate/integral of channel {c!r}, updated at "
-                                  "each controller sample): set sim.control_dt")
+            if kind == 1 and not sampled and chans[c].n_filter is None:
+                raise field_error(loc0 + ("errors", c, "n_filter"), f"{n!r} in a continuous controller "
+                                  "(sim.control_dt null) is the filtered rate N (m - x_f): give n_filter (rad/s), "
+                                  "or set sim.control_dt for a sampled one")
             if kind == 2:
                 ch = chans[c]
                 if ch.anti_windup == "backcalc":
@@ -337,10 +335,18 @@ class CompiledController:
             return PidConfig(self.dt_c, ch.n_filter, "none")
         return PidConfig(self.dt_c, ch.n_filter, ch.anti_windup, ch.tracking_time, lim[0], lim[1])
 
-    def law(self, L: Law) -> Callable[[float, np.ndarray], np.ndarray]:
-        if self.type == "fis":
-            return self._fis_law(L)
-        return self._pid_law(L)
+    def law(self, L: Law, X0: np.ndarray) -> tuple[Callable[..., Any], np.ndarray | None]:
+        """``(control, z0)``: a sampled or stateless law ``control(t, X) -> U`` and z0 None, or a continuous
+        law with states ``control(t, X, Z) -> (U, dZ)`` and their initial values ``z0 (N, 2 n_stateful)``."""
+        if self.type != "fis":
+            return self._pid_law(L), None
+        if self.dt_c is None and self._stateful():
+            return self._fis_law_continuous(L, X0)
+        return self._fis_law(L), None
+
+    def _stateful(self) -> list[int]:
+        """Channels whose rate or integral is used."""
+        return [k for k in self.active if any(self.sig[n][2] == k and self.sig[n][1] for n in self.used)]
 
     # ------------------------------------------------------------------------------------------ laws
 
@@ -348,8 +354,7 @@ class CompiledController:
         P, S, N = L.P, L.S, L.P * L.S
         f_in, f_out, fis, params, C = self.f_in, self.f_out, L.fis, L.params, L.C
         chs = list(self.chans.values())
-        stateful = [k for k in self.active
-                    if any(self.sig[n][2] == k and self.sig[n][1] for n in self.used)]
+        stateful = self._stateful()
         clamp = [k for k in stateful if chs[k].anti_windup == "clamp"
                  and signal_names(list(self.chans)[k])[2] in self.used]
         acts = {k: self.inputs.index(_actuator(chs[k], self.spec.plant, ())) for k in clamp}
@@ -391,6 +396,51 @@ class CompiledController:
                                              e_der=E[:, 3 * k + 1].copy())
             return U
         return control
+
+    def _fis_law_continuous(self, L: Law, X0: np.ndarray):
+        """The continuous-time form of the channels: per used channel the states (ie, x_f) with
+        ``d ie/dt = e`` (0 while the actuator saturates and ``ie e >= 0``, or at a ``limit`` pushed outward)
+        and the filter ``d x_f/dt = N (m - x_f)``, ``de = N (m - x_f)``; ``x_f(0) = m(0)`` (no kick)."""
+        P, S, N = L.P, L.S, L.P * L.S
+        f_in, f_out, fis, params, C = self.f_in, self.f_out, L.fis, L.params, L.C
+        chs = list(self.chans.values())
+        stateful = self._stateful()
+        names = list(self.chans)
+        clamp = {k: self.inputs.index(_actuator(chs[k], self.spec.plant, ())) for k in stateful
+                 if chs[k].anti_windup == "clamp" and signal_names(names[k])[2] in self.used}
+        _, m0 = self.signals(X0, 0.0, L.reference(0.0), C)
+        z0 = np.zeros((N, 2 * len(stateful)))
+        for j, k in enumerate(stateful):
+            z0[:, 2 * j + 1] = m0[:, k]
+
+        def control(t: float, X: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            r = L.reference(t)
+            e, m = self.signals(X, t, r, C)
+            E = np.zeros((N, 3 * self.n_ch))
+            E[:, 0::3] = e
+            for j, k in enumerate(stateful):
+                ie = Z[:, 2 * j] if chs[k].limit is None else np.clip(Z[:, 2 * j], *chs[k].limit)
+                n_f = chs[k].n_filter
+                E[:, 3 * k + 1] = 0.0 if n_f is None else n_f * (m[:, k] - Z[:, 2 * j + 1])
+                E[:, 3 * k + 2] = ie
+            y = evaluate_fast(fis, params, f_in(X, E, t, r, C).reshape(P, S, -1)).reshape(N, -1)
+            u = f_out(X, y, E, t, r, C)
+            U = np.minimum(np.maximum(u, L.u_lo), L.u_hi)
+            dZ = np.empty_like(Z)
+            for j, k in enumerate(stateful):
+                ie, ek = Z[:, 2 * j], e[:, k]
+                d = ek
+                if k in clamp:
+                    a = clamp[k]
+                    d = np.where((u[:, a] != U[:, a]) & (ie * ek >= 0), 0.0, d)
+                if chs[k].limit is not None:
+                    lo, hi = chs[k].limit
+                    d = np.where(((ie >= hi) & (ek > 0)) | ((ie <= lo) & (ek < 0)), 0.0, d)
+                dZ[:, 2 * j] = d
+                n_f = chs[k].n_filter
+                dZ[:, 2 * j + 1] = 0.0 if n_f is None else n_f * (m[:, k] - Z[:, 2 * j + 1])
+            return U, dZ
+        return control, z0
 
     def _pid_law(self, L: Law):
         P, S, N = L.P, L.S, L.P * L.S

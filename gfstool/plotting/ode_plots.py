@@ -63,9 +63,10 @@ def case_figures(case, out_dir: str, fis=None, header: dict | None = None, run_d
     paths: list[str] = []
     for s, name in enumerate(case.loop.scenarios):
         paths += save(response_figure(case, runs, s), out_dir, f"response_{name}", formats)
-    specs = [case.spec.fis] + ([fis] if fis is not None else [])
-    labels = ["hand-written", "tuned"] if fis is not None else []
-    paths += save(partitions_figure(specs, labels), out_dir, "partitions", formats)
+    if case.spec.fis is not None:  # a pid controller has no FIS
+        specs = [case.spec.fis] + ([fis] if fis is not None else [])
+        labels = ["hand-written", "tuned"] if fis is not None else []
+        paths += save(partitions_figure(specs, labels), out_dir, "partitions", formats)
     if run_dir is not None and (Path(run_dir) / "history.csv").exists():
         from gfstool.plotting.history import history_figures, read_history
 

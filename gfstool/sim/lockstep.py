@@ -10,6 +10,11 @@
 - failure: after every step a simulation whose state is not finite, or with ``|x_i| > bounds[i]`` for some
   state, is marked failed (``reason`` 1 = non-finite, 2 = bound exceeded, ``t_fail`` the time) and frozen at
   its last good state (so it can no longer overflow); the loop ends early when every simulation has failed.
+- ``z0 (N, m)``: a continuous controller with its own states Z (an error integral, a derivative filter):
+  then ``control(t, X, Z) -> (U, dZ/dt)`` and Z is integrated with X in every RK stage (``hold`` must be
+  0). Z is the controller's: no bounds, not observed, not recorded in X; a non-finite Z fails the run.
+- a sampled controller (``hold > 0``) is called exactly once per sample, in time order (``t = 0, h dt,
+  2 h dt, ...``), so it may keep discrete states (a PID's integral) between calls.
 - ``observe(t, X, U, alive)`` is called at ``t_0 .. t_K`` (K = number of steps) with the control applied
   from ``t`` on (continuous: ``control(t, X)``; held: the held value), so running metrics need no storage.
 - ``record``: keep about that many samples per simulation (every ``ceil(K / record)``-th step) for plots.
@@ -22,7 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 
@@ -64,9 +69,12 @@ def n_steps_of(t_end: float, dt: float, what: str = "sim.horizon", unit: str = "
 
 def lockstep(rhs: Rhs, control: Control, x0: np.ndarray, *, t_end: float, dt: float,
              method: Literal["rk4", "euler"] = "rk4", hold: int = 0, bounds: np.ndarray | None = None,
-             observe: Observer | None = None, record: int = 0) -> LockstepResult:
+             observe: Observer | None = None, record: int = 0, z0: np.ndarray | None = None) -> LockstepResult:
     """Integrate N closed loops at once (see the module docstring). ``x0 (N, n)``; ``bounds`` absolute
-    state limits broadcast to (N, n) (inf: none)."""
+    state limits broadcast to (N, n) (inf: none); ``z0 (N, m)`` the states of a continuous controller."""
+    if z0 is not None:
+        return _with_controller_states(rhs, control, x0, z0, t_end=t_end, dt=dt, method=method, hold=hold,
+                                       bounds=bounds, observe=observe, record=record)
     if method not in ("rk4", "euler"):
         raise SimulationError(f"sim.method {method!r}: the lockstep loop has rk4 and euler")
     if hold < 0:
@@ -146,6 +154,38 @@ def lockstep(rhs: Rhs, control: Control, x0: np.ndarray, *, t_end: float, dt: fl
     res = LockstepResult(X, failed, reason, t_fail, K, K * dt)
     if every:
         res.t, res.X, res.U = np.array(rec_t), np.stack(rec_x), np.stack(rec_u)
+    return res
+
+
+def _with_controller_states(rhs, control, x0, z0, *, t_end, dt, method, hold, bounds, observe, record):
+    """lockstep over the joint state [X | Z]: Z's derivative is the controller's, X's the plant's; the bounds,
+    the observer and the records see X (and U) only."""
+    if hold:
+        raise SimulationError("controller states z0 are for a continuous controller (hold = 0)")
+    X0 = np.asarray(x0, dtype=float)
+    Z0 = np.asarray(z0, dtype=float)
+    N, n = X0.shape
+    if Z0.ndim != 2 or Z0.shape[0] != N:
+        raise SimulationError(f"z0 must be (N, m) with N = {N}, got {Z0.shape}")
+    lim = np.full((N, n), np.inf) if bounds is None else np.broadcast_to(np.asarray(bounds, dtype=float), (N, n))
+    lim = np.concatenate([lim, np.full(Z0.shape, np.inf)], axis=1)
+    cache: dict[str, Any] = {}
+
+    def u_joint(t: float, W: np.ndarray) -> np.ndarray:
+        U, dZ = control(t, W[:, :n], W[:, n:])
+        cache["dZ"] = np.asarray(dZ, dtype=float)
+        return np.asarray(U, dtype=float)
+
+    def f_joint(t: float, W: np.ndarray, U: np.ndarray) -> np.ndarray:
+        # the stage's U was computed just before from the same (t, W): its dZ is in the cache
+        return np.concatenate([np.asarray(rhs(t, W[:, :n], U), dtype=float), cache["dZ"]], axis=1)
+
+    obs = None if observe is None else (lambda t, W, U, alive: observe(t, W[:, :n], U, alive))
+    res = lockstep(f_joint, u_joint, np.concatenate([X0, Z0], axis=1), t_end=t_end, dt=dt, method=method,
+                   hold=0, bounds=lim, observe=obs, record=record)
+    res.x_final = res.x_final[:, :n]
+    if res.X.size:
+        res.X = res.X[:, :, :n]
     return res
 
 

@@ -180,6 +180,46 @@ def test_a_second_channel_on_another_output(tmp_path):
     assert np.max(np.abs(X - np.array(out))) < 1e-8
 
 
+def _continuous_ref(t_eval, N, F_max=1e9, clamp=False):
+    """The continuous channel as one ODE [x, v, ie, x_f]: ie' = e (0 while F saturates and ie e >= 0 with
+    clamp), x_f' = N (-x - x_f), de = N (-x - x_f), F = KP e + KD de + KI ie; DOP853 at 1e-12."""
+    def f(t, z):
+        x, v, ie, xf = z
+        e, de = 1.0 - x, N * (-x - xf)
+        u = KP * e + KD * de + KI * ie
+        F = min(max(u, -F_max), F_max)
+        die = 0.0 if clamp and F != u and ie * e >= 0 else e
+        return [v, -C_D * v + G_P * F, die, N * (-x - xf)]
+    return solve_ivp(f, (0, t_eval[-1]), [0.2, -0.1, 0.0, -0.2], method="DOP853", rtol=1e-12, atol=1e-12,
+                     t_eval=t_eval, max_step=1e-3)
+
+
+def test_continuous_de_ie_integrate_with_the_plant(tmp_path):
+    """control_dt null: ie and the filter state x_f are integrated by RK4 in every stage with the plant. Against
+    the joint ODE by DOP853: 1e-8 (RK4 at dt = 1 ms, the filter's N dt = 0.04: local error ~ (N dt)^5 / 120)."""
+    ctl = {"inputs": {"a": "e", "b": "de", "c": "ie"}, "outputs": {"F": "u"}, "errors": {"e": {"n_filter": 40.0}}}
+    data = _spec(ctl, _gain_fis(["a", "b", "c"], [KP, KD, KI]))
+    data["sim"]["control_dt"] = None
+    run = _load(tmp_path, data).run_fis(None, record=10_000)
+    ref = _continuous_ref(run.loop.t, 40.0)
+    assert run.loop.X.shape[2] == 2  # the controller's states are not in X
+    assert np.max(np.abs(run.loop.X[:, 0, :] - ref.y[:2].T)) < 1e-8
+
+
+def test_continuous_clamp_anti_windup(tmp_path):
+    """|F| <= 0.5 with the continuous clamp: within 1e-4 of the switched ODE (RK4 across the switches is
+    first order there: dt = 1 ms), and less overshoot than without anti-windup."""
+    ctl = {"inputs": {"a": "e", "b": "de", "c": "ie"}, "outputs": {"F": "u"}, "errors": {"e": {"n_filter": 40.0}}}
+    data = _spec(ctl, _gain_fis(["a", "b", "c"], [KP, KD, KI]), F_max=0.5, horizon=6.0)
+    data["sim"]["control_dt"] = None
+    run = _load(tmp_path, data).run_fis(None, record=10_000)
+    ref = _continuous_ref(run.loop.t, 40.0, F_max=0.5, clamp=True)
+    assert np.max(np.abs(run.loop.X[:, 0, :] - ref.y[:2].T)) < 1e-4
+    ctl["errors"]["e"]["anti_windup"] = "none"
+    wound = _load(tmp_path, data).run_fis(None)
+    assert wound.metrics["overshoot"][0, 0] > run.metrics["overshoot"][0, 0] + 0.05
+
+
 # -------------------------------------------------------------------------------- pid and fuzzy_pid
 
 
@@ -250,7 +290,7 @@ GOOD_FIS_CTL = {"inputs": {"a": "e", "b": "de", "c": "ie"}, "outputs": {"F": "u"
 
 
 @pytest.mark.parametrize("mutate, field, words", [
-    (lambda d: d["sim"].update(control_dt=None), "controller.inputs.b", "sampled signal"),
+    (lambda d: d["sim"].update(control_dt=None), "controller.errors.e.n_filter", "give n_filter"),
     (lambda d: d["controller"]["inputs"].update(a="e + dee"), "controller.inputs.a", "unknown name 'dee'"),
     (lambda d: d["controller"].update(kp=3), "controller.kp", "type pid"),
     (lambda d: d["controller"].update(errors={"e": {"anti_windup": "backcalc"}}), "controller.errors.e.anti_windup",
@@ -409,3 +449,12 @@ def test_the_full_spec_in_the_docs_runs(repo, tmp_path):
     assert math.isfinite(rep.data["cost"])
     data = yaml.safe_load(block)
     assert {"fis", "genome", "ga", "controller", "plant", "cost"} <= set(data)
+
+
+def test_plots_of_the_pid_and_fuzzy_pid_examples(repo, tmp_path):
+    for name, want in (("dc_motor_pid", ["response_heavy.png", "response_loaded.png", "response_nominal.png"]),
+                       ("dc_motor_fuzzy_pid", ["partitions.png", "response_heavy.png", "response_loaded.png",
+                                               "response_nominal.png"])):
+        case = load_experiment(str(repo / "examples" / f"{name}.yaml")).load_case()
+        paths = case.plot(str(tmp_path / name), fis=None, run_dir=None, formats=("png",))
+        assert sorted(p.rsplit("/", 1)[1] for p in paths) == want
