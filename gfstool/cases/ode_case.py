@@ -5,9 +5,12 @@ Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
     case: ode
     plant:      an ODE plant (gfstool.plants.ode: states, inputs, params, derivatives, saturation, initial)
     fis:        the controller's FIS;  genome: what the GA tunes (its scales: are names for the wiring)
-    controller:
+    controller:   (gfstool.cases.ode_control)
+      type:     fis (default) | pid | fuzzy_pid (the F-4 case's FIS-scheduled PID)
       gains:    {name: value}              named constants for the expressions
-      inputs:   {fis_input: expression}    of states, t, r, plant params, gains, scales
+      errors:   {c: {output, reference, derivative, n_filter, anti_windup, actuator, limit}}  error channels:
+                the names c, dc, ic (default one channel e: e, de, ie); controller states, not plant states
+      inputs:   {fis_input: expression}    of states, t, r, plant params, gains, scales, channel names
       outputs:  {plant_input: expression}  of the FIS outputs and the same names; then saturated by the plant
     reference:  {step: amplitude, at: 0} or {signal: expression of t and the params}
     sim:        {method: rk4 | euler, dt, horizon, control_dt: null (continuous) | sample period}

@@ -220,6 +220,25 @@ def test_continuous_clamp_anti_windup(tmp_path):
     assert wound.metrics["overshoot"][0, 0] > run.metrics["overshoot"][0, 0] + 0.05
 
 
+def test_lockstep_controller_states_and_sample_order():
+    """lockstep with z0: x' = -x + z, z' = 1 (the controller integrates time), u unused: x(t) = t - 1 + e^-t
+    from x(0) = z(0) = 0, to RK4's 1e-10; the returned X has the plant's column only. A sampled controller is
+    called once per sample, in time order."""
+    from gfstool.sim.lockstep import lockstep
+
+    res = lockstep(lambda t, X, U: -X + U, lambda t, X, Z: (Z.copy(), np.ones_like(Z)), np.zeros((2, 1)),
+                   t_end=2.0, dt=1e-3, z0=np.zeros((2, 1)), record=2001)
+    assert res.X.shape == (2001, 2, 1)
+    assert np.max(np.abs(res.X[:, 0, 0] - (res.t - 1 + np.exp(-res.t)))) < 1e-10
+    seen = []
+
+    def control(t, X):
+        seen.append(t)
+        return np.zeros((1, 1))
+    lockstep(lambda t, X, U: -X, control, np.ones((1, 1)), t_end=0.1, dt=1e-3, hold=10)
+    assert np.allclose(seen, np.arange(11) * 0.01, atol=1e-12)
+
+
 # -------------------------------------------------------------------------------- pid and fuzzy_pid
 
 
