@@ -393,6 +393,9 @@ class OdeProblem(GenomeProblem):
     """GA problem: genes -> FisParams + scales -> P x S closed loops -> cost (P,). Picklable (the spec only)."""
 
     def __init__(self, spec: CaseSpec):
+        if spec.controller.type == "pid":
+            raise SpecError("controller.type: a pid has no FIS to tune (its gains are not genes); tune a "
+                            "fuzzy_pid, or see docs/ode_case.md for a GA-tuned fixed-gain PID")
         if spec.genome is None or spec.genome.is_empty:
             raise SpecError("genome: the spec has no genome section (what the GA tunes); see docs/ode_case.md")
         super().__init__(spec)
@@ -501,8 +504,9 @@ class OdeCase:
         if options.get("sweep"):
             raise SpecError("--sweep is not available for the ode case")
         if controller not in (None, "fis"):
-            raise SpecError(f"--controller {controller!r}: the ode case has one controller, fis (the spec's fis: "
-                            "or --fis FILE)")
+            raise SpecError(f"--controller {controller!r}: the ode case runs the spec's controller (controller.type: "
+                            f"{self.spec.controller.type}; change it with --set controller.type=...), its FIS "
+                            "from fis: or --fis FILE")
         scales, notes = self.scales_from(fis_header)
         run = self.run_fis(fis, scales)
         data = self.summary(run)

@@ -431,6 +431,11 @@ def test_dc_motor_examples_simulate(repo):
         assert all(s["settled"] and s["final_error"] < 0.005 for s in d["scenarios"].values())
 
 
+def test_a_pid_cannot_be_tuned(repo, tmp_path):
+    r = CliRunner().invoke(app, ["tune", str(repo / "examples" / "dc_motor_pid.yaml"), "-o", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "controller.type: a pid has no FIS to tune" in r.stderr, r.output
+
+
 def test_pd_without_integral_leaves_the_load_error(repo):
     """The same plant under the pid type with ki = 0: the 0.03 N m load leaves e = 1.2 V / 40 V/rad = 0.03 rad
     > the 2 % band, flagged as not settled."""
@@ -468,6 +473,8 @@ def test_the_full_spec_in_the_docs_runs(repo, tmp_path):
     assert math.isfinite(rep.data["cost"])
     data = yaml.safe_load(block)
     assert {"fis", "genome", "ga", "controller", "plant", "cost"} <= set(data)
+    example = (repo / "examples" / "dc_motor.yaml").read_text()
+    assert block == example[example.index("\ncase: ode\n") + 1:]  # "as it is"
 
 
 def test_plots_of_the_pid_and_fuzzy_pid_examples(repo, tmp_path):
