@@ -484,3 +484,13 @@ def test_plots_of_the_pid_and_fuzzy_pid_examples(repo, tmp_path):
         case = load_experiment(str(repo / "examples" / f"{name}.yaml")).load_case()
         paths = case.plot(str(tmp_path / name), fis=None, run_dir=None, formats=("png",))
         assert sorted(p.rsplit("/", 1)[1] for p in paths) == want
+
+
+@pytest.mark.slow
+def test_fuzzy_pid_full_tune_reproduces_the_docs(tmp_path, repo):
+    """docs/ode_case.md: seed 3 of the five (20 x 20) -> 0.203237, 360 evaluations (a few minutes)."""
+    from gfstool.tune import run_tune
+
+    res = run_tune(load_experiment(str(repo / "examples" / "dc_motor_fuzzy_pid.yaml")), str(tmp_path / "f"), seed=3)
+    assert res.best_cost == pytest.approx(0.2032371, rel=1e-6)
+    assert res.evaluations == 360
