@@ -27,5 +27,13 @@ class ExportError(GfsError, ValueError):
     """An exporter was asked to write a feature its format cannot express."""
 
 
+class WriteError(GfsError, OSError):
+    """A file could not be written (full disk, read-only directory, permissions); the old file is unchanged."""
+
+
 class RunDirError(GfsError, OSError):
     """A run directory is missing, incomplete, or would be overwritten."""
+
+
+class CheckpointWriteError(RunDirError, WriteError):
+    """A checkpoint could not be written; the previous checkpoint is unchanged."""

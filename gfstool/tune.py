@@ -1,12 +1,9 @@
 """Tuning runs: drive the GA on a case's Problem, keep a run directory that survives any interruption.
 
-A run directory holds::
-
-    run.json         seed, the resolved spec and its hash, overrides, gfstool version, status, best cost and
-                     metrics, wall time (rewritten atomically after every generation)
-    history.csv      generation, best, mean, median, worst, evaluations, elapsed_s, failed
-    best.fis         the best FIS so far, thesis notation with a '#' header naming the spec
-    checkpoint.json  the complete GA state after the last whole generation (atomic)
+The run directory's layout, run.json, its lock and its checkpoints are ``gfstool.rundir``'s. A tune holds the
+directory's exclusive lock from start to end (a second tune or resume of it stops at once naming the holder's
+pid); after every whole generation it writes, each atomically, the checkpoint (the one before it kept as
+checkpoint.prev.json), history.csv, best.fis and run.json.
 
 Memory: run.json's "memory" records the budget (``memory_budget_mb``, default 1 GiB), the Problem's optional
 ``bytes_per_individual`` estimate, the row cap per chunk derived from them (``max_rows``: a population that would
@@ -15,15 +12,15 @@ process(es) (``peak_rss_mb`` per generation, see ``gfstool.ga.executor``); ``pea
 the summary is the largest of them.
 
 Resume reloads the checkpoint and the recorded spec, and continues: the random state is part of the checkpoint,
-so the resumed run ends with the same best FIS and history as an uninterrupted one (elapsed_s aside).
+so the resumed run ends with the same best FIS and history as an uninterrupted one (elapsed_s aside). It runs on
+the executor settings run.json records ("executor_settings") unless new ones are given.
 """
 
 from __future__ import annotations
 
 import csv
+import errno
 import io
-import json
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,38 +29,15 @@ from typing import Any, Callable
 import numpy as np
 
 from gfstool import __version__
-from gfstool.errors import ExportError, RunDirError, SpecError
+from gfstool.errors import ExportError, RunDirError, SpecError, WriteError
 from gfstool.experiment import Experiment, apply_overrides
 from gfstool.files import atomic_write_text
-from gfstool.ga.checkpoint import load_checkpoint, save_checkpoint
 from gfstool.ga.engine import HISTORY_FIELDS, GeneticAlgorithm
 from gfstool.ga.executor import (DEFAULT_MEMORY_BUDGET_MB, bytes_per_individual, concurrency, make_executor,
                                  rows_for_budget)
+from gfstool.rundir import RunDir, fresh_dir, jsonable
 from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
-from gfstool.spec.yamlload import LineMap
-
-CHECKPOINT = "checkpoint.json"
-RUN_JSON = "run.json"
-HISTORY = "history.csv"
-BEST_FIS = "best.fis"
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, (np.floating, float)):
-        f = float(v)
-        return f if math.isfinite(f) else ("inf" if f > 0 else "-inf" if f < 0 else "nan")
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (np.bool_,)):
-        return bool(v)
-    if isinstance(v, np.ndarray):
-        return [_jsonable(x) for x in v.tolist()]
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    return v
 
 
 def history_csv(ga: GeneticAlgorithm) -> str:
@@ -97,35 +71,280 @@ class TuneResult:
         if "scheduler" in self.executor:
             ex["scheduler"] = self.executor["scheduler"]
         mem = {k: self.memory.get(k) for k in ("peak_rss_mb", "memory_budget_mb", "max_rows")}
-        return _jsonable({"best_cost": self.best_cost, "generations": self.generations,
-                          "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
-                          "status": self.status, **ex, **mem, "metrics": self.best_metrics})
+        return jsonable({"best_cost": self.best_cost, "generations": self.generations,
+                         "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
+                         "status": self.status, **ex, **mem, "metrics": self.best_metrics})
 
 
-def _prepare_dir(out: Path, force: bool, clear: bool = True) -> None:
-    """Refuse a non-empty ``out`` without ``force``; with ``clear``, remove the old run files and create ``out``."""
-    if out.exists() and not out.is_dir():
-        raise RunDirError(f"{out}: exists and is not a directory")
-    if out.exists() and any(out.iterdir()):
-        if not force:
-            raise RunDirError(f"{out}: run directory exists; use --resume {out} to continue it or --force to "
-                              "overwrite it")
-    if not clear:
-        return
-    if out.exists():
-        for name in (CHECKPOINT, RUN_JSON, HISTORY, BEST_FIS):
-            try:
-                (out / name).unlink()
-            except FileNotFoundError:
-                pass
-    out.mkdir(parents=True, exist_ok=True)
+def executor_settings(recorded: dict[str, Any] | None, executor: str | None, workers: int | None,
+                      scheduler: str | None) -> dict[str, Any]:
+    """{"executor", "workers", "scheduler"} to run on: the given ones, completed from ``recorded`` (a resumed
+    run's settings) where they do not contradict it; ``recorded`` alone when nothing is given."""
+    rec = dict(recorded or {})
+    if executor is None and workers is None and scheduler is None:
+        return {"executor": rec.get("executor"), "workers": rec.get("workers"), "scheduler": rec.get("scheduler")}
+    if executor is None and scheduler is not None:
+        executor = "dask"
+    if executor is None and rec.get("executor") in ("process", "dask-local"):
+        executor = rec["executor"]  # --workers N alone: the same kind with N workers
+    if executor is not None and executor == rec.get("executor"):
+        workers = rec.get("workers") if workers is None else workers
+        scheduler = rec.get("scheduler") if scheduler is None else scheduler
+    return {"executor": executor, "workers": workers, "scheduler": scheduler}
+
+
+def _recorded_settings(info: dict[str, Any]) -> dict[str, Any]:
+    """The executor settings of a run.json (those of runs older than "executor_settings" from "executor")."""
+    if isinstance(info.get("executor_settings"), dict):
+        return info["executor_settings"]
+    ex = info.get("executor") or {}
+    kind = ex.get("kind")
+    return {"executor": kind, "workers": ex.get("workers") if kind in ("process", "dask-local") else None,
+            "scheduler": ex.get("scheduler") if kind == "dask" else None}
+
+
+def resume_command(out: str, settings: dict[str, Any]) -> str:
+    """The command line that continues the run in ``out`` on the same executor."""
+    cmd = f"gfstool tune --resume {out}"
+    kind = settings.get("executor")
+    if kind and kind != "local":
+        cmd += f" --executor {kind}"
+    if settings.get("workers") and kind != "dask":
+        cmd += f" --workers {settings['workers']}"
+    if settings.get("scheduler"):
+        cmd += f" --scheduler {settings['scheduler']}"
+    return cmd
 
 
 def _best_metrics(problem: Any, x: np.ndarray | None) -> dict[str, Any]:
     if x is None:
         return {}
     res = problem.evaluate(x[None, :])
-    return {k: _jsonable(np.asarray(v).reshape(-1)[0]) for k, v in res.items()}
+    return {k: np.asarray(v).reshape(-1)[0].item() for k, v in res.items()}
+
+
+def _with_cli_overrides(exp: Experiment, seed: int | None, generations: int | None,
+                        population: int | None) -> Experiment:
+    extra = []
+    if seed is not None:
+        extra.append(f"ga.seed={int(seed)}")
+    if generations is not None:
+        extra.append(f"ga.termination.generations={int(generations)}")
+    if population is not None:
+        extra.append(f"ga.population={int(population)}")
+    if not extra:
+        return exp
+    data = apply_overrides(exp.data, extra)
+    if population is not None:  # the thesis proportions are scaled to the new size (GaSpec)
+        data["ga"].pop("composition", None)
+    return Experiment(exp.path, data, exp.lines, exp.overrides + extra)
+
+
+def _claim_new_dir(rd: RunDir, force: bool) -> bool:
+    """Check that ``rd`` may take a new run, create it and take its lock; True when the directory was created."""
+    if rd.path.exists() and not rd.path.is_dir():
+        raise RunDirError(f"{rd.path}: exists and is not a directory")
+    if rd.lock.is_held_elsewhere():
+        raise rd.lock.busy_error()
+    if not rd.is_empty() and not force:
+        raise RunDirError(f"{rd.path}: run directory exists; use --resume {rd.path} to continue it or --force to "
+                          "overwrite it")
+    created = not rd.path.exists()
+    try:
+        rd.path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirError(f"{rd.path}: cannot create the run directory: {exc.strerror or exc}") from None
+    rd.lock.acquire()
+    return created
+
+
+class Tune:
+    """A tune ready to run: spec validated, case and Problem built, the run directory locked, the executor up.
+    ``notes``: lines for the user (a damaged checkpoint resumed from the previous one). Use ``run`` then
+    ``close`` (or ``run_tune``)."""
+
+    def __init__(self, exp: Experiment | None, out: str, *, seed: int | None = None,
+                 generations: int | None = None, population: int | None = None, workers: int | None = None,
+                 executor: str | None = None, scheduler: str | None = None, resume: bool = False,
+                 force: bool = False, memory_budget_mb: float | None = None) -> None:
+        self.rd = RunDir(out)
+        self.notes: list[str] = []
+        self.ex: Any = None
+        self._created = False
+        info: dict[str, Any] = {}
+        if resume:
+            info = self.rd.read_info()
+            self.rd.lock.acquire(create=True)
+        try:
+            self._setup(exp, info, seed, generations, population, workers, executor, scheduler, resume, force,
+                        memory_budget_mb)
+        except BaseException:
+            self.close()
+            raise
+
+    def _setup(self, exp, info, seed, generations, population, workers, executor, scheduler, resume, force,
+               memory_budget_mb) -> None:
+        rd = self.rd
+        if resume:
+            exp = rd.experiment(info)
+        elif exp is None:
+            raise SpecError("a spec is needed to start a tune")
+        else:
+            exp = _with_cli_overrides(exp, seed, generations, population)
+        self.exp = exp
+        self.case = exp.load_case()
+        self.problem = problem = self.case.problem()
+        ga_spec = validate(GaSpec, exp.data.get("ga", {}), exp.lines, ("ga",))
+        settings = executor_settings(_recorded_settings(info) if resume else None, executor, workers, scheduler)
+        if memory_budget_mb is None:
+            memory_budget_mb = float((info.get("memory") or {}).get("memory_budget_mb", DEFAULT_MEMORY_BUDGET_MB))
+        if not memory_budget_mb > 0:
+            raise SpecError(f"--memory-budget must be > 0 MB, got {memory_budget_mb:g}")
+        if resume:
+            rd.remove_temp_files()
+            state, note = rd.load_checkpoint()
+            if note:
+                self.notes.append(note)
+            self.ga = GeneticAlgorithm.from_state_dict(state, repair=problem.repair)
+        else:
+            self._created = _claim_new_dir(rd, force)
+            self.ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
+            info = {"gfstool_version": __version__, "spec_path": exp.path, "overrides": exp.overrides,
+                    "spec": exp.data, "spec_hash": exp.spec_hash, "case": exp.case, "seed": ga_spec.seed,
+                    "genes": list(problem.space.names)}
+        self.info, self.resume, self.force = info, resume, force
+        self.wall0 = float(info.get("wall_s", 0.0)) if resume else 0.0
+        self.ex = make_executor(settings["executor"], settings["workers"], settings["scheduler"])
+        kind = self.ex.describe().get("kind")
+        self.settings = {"executor": kind,  # as run: what a resume uses unless told otherwise
+                         "workers": int(settings["workers"] or 1) if kind in ("process", "dask-local") else None,
+                         "scheduler": settings["scheduler"] if kind == "dask" else None}
+        self.info["executor_settings"] = self.settings
+        self.per_row = bytes_per_individual(problem)
+        self.budget = memory_budget_mb
+        self.ex.max_rows = rows_for_budget(self.per_row, memory_budget_mb, concurrency(self.ex))
+        peaks = list((info.get("memory") or {}).get("peak_rss_mb_per_generation", []))
+        self.peaks: list[float | None] = peaks[:len(self.ga.history)]  # a resume keeps its checkpoint's
+        self.memory: dict[str, Any] = {}
+
+    @property
+    def out(self) -> str:
+        return str(self.rd.path)
+
+    def resume_command(self) -> str:
+        return resume_command(self.out, self.settings)
+
+    # -- writing the run directory
+    def _save(self, status: str, t0: float, best_metrics: dict[str, Any] | None = None) -> None:
+        info = dict(self.info)
+        best_x = self.ga.best_x
+        info.update({"status": status, "generation": self.ga.generation, "evaluations": self.ga.evaluations,
+                     "best_cost": self.ga.best_cost, "best_genes": best_x,
+                     "wall_s": round(self.wall0 + time.perf_counter() - t0, 3), "executor": self.ex.describe(),
+                     "memory": self.memory, "peak_rss_mb": self.memory.get("peak_rss_mb")})
+        if best_metrics is not None:
+            info["best_metrics"] = best_metrics
+        self.rd.write_info(info)
+        self.wall_s = info["wall_s"]
+
+    def _write_best(self) -> None:
+        ga, problem, exp = self.ga, self.problem, self.exp
+        if ga.best_x is None:
+            return
+        from gfstool import notation as thesis
+
+        fis = problem.to_fis_spec(ga.best_x)
+        extra = {"best_cost": jsonable(ga.best_cost), "generation": ga.generation}
+        if hasattr(problem, "fis_header"):
+            extra.update(problem.fis_header(ga.best_x))
+        try:
+            text = thesis.to_file_text(fis, exp.path, extra)
+        except ExportError:  # not expressible as a thesis string (e.g. Gaussian MFs): the YAML form
+            from gfstool.io import fis_to_yaml
+
+            text = fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
+        atomic_write_text(self.rd.best_fis, text, make_parents=False)
+
+    def _note_memory(self) -> None:
+        ex, known = self.ex, [v for v in self.peaks if v is not None]
+        self.memory.update({"memory_budget_mb": self.budget, "bytes_per_individual": self.per_row,
+                            "max_rows": ex.max_rows, "chunks_last_generation": getattr(ex, "last_chunks", None),
+                            "peak_rss_kind": getattr(ex, "peak_rss_kind", None),
+                            "peak_rss_mb": round(max(known), 1) if known else None,
+                            "peak_rss_mb_per_generation": [None if v is None else round(v, 1) for v in self.peaks]})
+
+    def _start_files(self) -> None:
+        rd = self.rd
+        if not self.resume:
+            if self.force:
+                rd.clear()
+            rd.remove_temp_files()
+            rd.write_spec(self.exp)
+        elif not rd.spec.exists():  # a run directory from before the spec copy
+            rd.write_spec(self.exp)
+
+    # -- the loop
+    def run(self, on_generation: Callable[[GeneticAlgorithm], None] | None = None) -> TuneResult:
+        """Run the GA to its end, writing the run directory after every generation. A failed write (full disk,
+        read-only directory) stops the run with one RunDirError; the files already written stay as they were."""
+        ga, ex, rd = self.ga, self.ex, self.rd
+        t0 = time.perf_counter()
+        status, metrics = "running", {}
+        self._note_memory()
+        try:
+            self._start_files()
+            self._save(status, t0)
+            while not ga.done:
+                X = ga.ask()
+                result = ex.map_chunks(self.problem.evaluate, X)
+                ga.tell(result["cost"])
+                self.peaks.append(getattr(ex, "last_peak_rss_mb", None))
+                self._note_memory()
+                rd.save_checkpoint(ga.state_dict())
+                atomic_write_text(rd.history, history_csv(ga), make_parents=False)
+                self._write_best()
+                self._save("running", t0)
+                if on_generation is not None:
+                    on_generation(ga)
+            status = "finished"
+            metrics = _best_metrics(self.problem, ga.best_x)
+            self._save(status, t0, metrics)
+        except KeyboardInterrupt:
+            try:
+                self._save("interrupted", t0)
+            except WriteError:
+                pass
+            raise
+        except WriteError as exc:
+            done = ga.history[-1].generation if ga.history else None
+            where = f"after generation {done}" if done is not None else "before its first generation"
+            fix = "make room" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else f"make {rd.path} writable"
+            raise RunDirError(f"{exc}; the run stopped {where}, every file already written is intact: {fix} and "
+                              f"continue with {self.resume_command()}") from None
+        return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
+                          status, ga, self.case, self.problem, ex.describe(), dict(self.memory))
+
+    def close(self) -> None:
+        """Stop the executor, then release the lock (so no worker still runs when another process may resume)."""
+        try:
+            if self.ex is not None:
+                self.ex.close()
+                self.ex = None
+        finally:
+            if self._created and self.rd.is_empty():  # nothing was written: leave no empty directory behind
+                self.rd.lock.release()
+                for p in (self.rd.path / ".lock", self.rd.path):
+                    try:
+                        p.unlink() if p.is_file() else p.rmdir()
+                    except OSError:
+                        break
+            self.rd.lock.release()
+
+
+def prepare_tune(exp: Experiment | None, out: str, **options: Any) -> Tune:
+    """A ``Tune`` (see ``run_tune`` for the options); errors in the spec, the executor settings or the run
+    directory are raised here, before anything runs."""
+    return Tune(exp, out, **options)
 
 
 def run_tune(
@@ -146,160 +365,30 @@ def run_tune(
     """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).
 
     ``executor``/``workers``/``scheduler``: where the population is evaluated (``make_executor``); results do not
-    depend on it, so a run may be resumed on another executor. run.json records it under "executor".
+    depend on it, so a run may be resumed on another executor. run.json records the settings under
+    "executor_settings" (a resume uses them unless given others) and what was seen under "executor".
     ``memory_budget_mb``: memory the evaluation may use at once (all workers together; default: the run's
     recorded budget when resuming, else 1024); with the Problem's ``bytes_per_individual`` it caps the rows of
     a chunk. Results do not depend on it."""
-    out_dir = Path(out)
-    run_info: dict[str, Any]
-    if resume:
-        run_path = out_dir / RUN_JSON
-        if not run_path.exists():
-            raise RunDirError(f"{out_dir}: not a run directory (no {RUN_JSON})")
-        try:
-            run_info = json.loads(run_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise RunDirError(f"{run_path}: unreadable: {exc}") from None
-        exp = Experiment(run_info["spec_path"], run_info["spec"], LineMap(run_info["spec_path"]),
-                         run_info.get("overrides", []))
-    else:
-        if exp is None:
-            raise SpecError("a spec is needed to start a tune")
-        extra = []
-        if seed is not None:
-            extra.append(f"ga.seed={int(seed)}")
-        if generations is not None:
-            extra.append(f"ga.termination.generations={int(generations)}")
-        if population is not None:
-            extra.append(f"ga.population={int(population)}")
-        if extra:
-            data = apply_overrides(exp.data, extra)
-            if population is not None:  # the thesis proportions are scaled to the new size (GaSpec)
-                data["ga"].pop("composition", None)
-            exp = Experiment(exp.path, data, exp.lines, exp.overrides + extra)
-        _prepare_dir(out_dir, force, clear=False)  # fail early; cleared once the executor is up
-        run_info = {}
-
-    case = exp.load_case()
-    problem = case.problem()
-    ga_spec = validate(GaSpec, exp.data.get("ga", {}), exp.lines, ("ga",))
-
-    if resume:
-        ckpt = out_dir / CHECKPOINT
-        if not ckpt.exists():
-            raise RunDirError(f"{out_dir}: no {CHECKPOINT}: the run stopped before its first generation; "
-                              "start it again with --force")
-        ga = GeneticAlgorithm.from_state_dict(load_checkpoint(ckpt), repair=problem.repair)
-        wall0 = float(run_info.get("wall_s", 0.0))
-    else:
-        ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
-        wall0 = 0.0
-        run_info = {
-            "gfstool_version": __version__,
-            "spec_path": exp.path,
-            "overrides": exp.overrides,
-            "spec": exp.data,
-            "spec_hash": exp.spec_hash,
-            "case": exp.case,
-            "seed": ga_spec.seed,
-            "genes": list(problem.space.names),
-        }
-    if memory_budget_mb is None:
-        memory_budget_mb = float((run_info.get("memory") or {}).get("memory_budget_mb", DEFAULT_MEMORY_BUDGET_MB))
-    if not memory_budget_mb > 0:
-        raise SpecError(f"--memory-budget must be > 0 MB, got {memory_budget_mb:g}")
-    per_row = bytes_per_individual(problem)
-    peaks: list[float | None] = list((run_info.get("memory") or {}).get("peak_rss_mb_per_generation", []))
-    peaks = peaks[:len(ga.history)]  # a resumed run keeps the generations of its checkpoint
-    memory: dict[str, Any] = {}
-    t0 = time.perf_counter()
-    status = "running"
-
-    def save(status_now: str) -> None:
-        info = dict(run_info)
-        best_x = ga.best_x
-        info.update({
-            "status": status_now,
-            "generation": ga.generation,
-            "evaluations": ga.evaluations,
-            "best_cost": _jsonable(ga.best_cost),
-            "best_genes": None if best_x is None else _jsonable(best_x),
-            "wall_s": round(wall0 + time.perf_counter() - t0, 3),
-            "executor": ex.describe(),
-            "memory": memory,
-            "peak_rss_mb": memory.get("peak_rss_mb"),
-        })
-        if status_now == "finished":
-            info["best_metrics"] = _best_metrics(problem, best_x)
-        atomic_write_text(out_dir / RUN_JSON, json.dumps(_jsonable(info), indent=2) + "\n")
-
-    def write_best() -> None:
-        if ga.best_x is None:
-            return
-        from gfstool import notation as thesis
-
-        fis = problem.to_fis_spec(ga.best_x)
-        extra = {"best_cost": _jsonable(ga.best_cost), "generation": ga.generation}
-        if hasattr(problem, "fis_header"):
-            extra.update(problem.fis_header(ga.best_x))
-        try:
-            text = thesis.to_file_text(fis, exp.path, extra)
-        except ExportError:  # not expressible as a thesis string (e.g. Gaussian MFs): the YAML form
-            from gfstool.io import fis_to_yaml
-
-            text = fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
-        atomic_write_text(out_dir / BEST_FIS, text)
-
-    ex = make_executor(executor, workers, scheduler)
-    ex.max_rows = rows_for_budget(per_row, memory_budget_mb, concurrency(ex))
-
-    def note_memory() -> None:
-        known = [v for v in peaks if v is not None]
-        memory.update({"memory_budget_mb": memory_budget_mb, "bytes_per_individual": per_row,
-                       "max_rows": ex.max_rows, "chunks_last_generation": getattr(ex, "last_chunks", None),
-                       "peak_rss_kind": getattr(ex, "peak_rss_kind", None),
-                       "peak_rss_mb": round(max(known), 1) if known else None,
-                       "peak_rss_mb_per_generation": [None if v is None else round(v, 1) for v in peaks]})
-
-    note_memory()
+    tune = Tune(exp, out, seed=seed, generations=generations, population=population, workers=workers,
+                executor=executor, scheduler=scheduler, resume=resume, force=force,
+                memory_budget_mb=memory_budget_mb)
     try:
-        if not resume:
-            _prepare_dir(out_dir, force)
-        save(status)
-        while not ga.done:
-            X = ga.ask()
-            result = ex.map_chunks(problem.evaluate, X)
-            ga.tell(result["cost"])
-            peaks.append(getattr(ex, "last_peak_rss_mb", None))
-            note_memory()
-            save_checkpoint(out_dir / CHECKPOINT, ga.state_dict())
-            atomic_write_text(out_dir / HISTORY, history_csv(ga))
-            write_best()
-            save("running")
-            if on_generation is not None:
-                on_generation(ga)
-        status = "finished"
-        save(status)
-    except KeyboardInterrupt:
-        save("interrupted")
-        raise
+        return tune.run(on_generation)
     finally:
-        ex.close()
-    info = json.loads((out_dir / RUN_JSON).read_text())
-    return TuneResult(str(out_dir), ga.best_cost, info.get("best_metrics", {}), ga.generation, ga.evaluations,
-                      float(info["wall_s"]), status, ga, case, problem, info.get("executor", {}),
-                      info.get("memory", {}))
+        tune.close()
 
 
 def default_out_dir(exp: Experiment) -> str:
     """runs/<name>-seed<seed>[-N]: a fresh directory name."""
+    return default_out(exp)[0]
+
+
+def default_out(exp: Experiment) -> tuple[str, str | None]:
+    """(runs/<name>-seed<seed>[-N], the existing runs/<name>-seed<seed> it avoids or None)."""
     seed = (exp.data.get("ga") or {}).get("seed", 1)
-    base = Path("runs") / f"{exp.name}-seed{seed}"
-    cand, n = base, 1
-    while cand.exists():
-        n += 1
-        cand = Path(f"{base}-{n}")
-    return str(cand)
+    return fresh_dir(Path("runs") / f"{exp.name}-seed{seed}")
 
 
-__all__ = ["run_tune", "TuneResult", "default_out_dir"]
+__all__ = ["run_tune", "prepare_tune", "Tune", "TuneResult", "default_out_dir", "default_out", "resume_command",
+           "executor_settings"]

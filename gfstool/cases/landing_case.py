@@ -239,11 +239,10 @@ class LandingCase:
 
         header = None
         if run_dir is not None:
-            from pathlib import Path
-
             from gfstool.notation import read_header
+            from gfstool.rundir import RunDir
 
-            best = Path(run_dir) / "best.fis"
+            best = RunDir(run_dir).best_fis
             if best.exists():
                 header = read_header(best.read_text())
         theta, _ = self.theta_from(fis, header)

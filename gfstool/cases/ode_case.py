@@ -574,11 +574,10 @@ class OdeCase:
 
         header = None
         if run_dir is not None:
-            from pathlib import Path
-
             from gfstool.notation import read_header
+            from gfstool.rundir import RunDir
 
-            best = Path(run_dir) / "best.fis"
+            best = RunDir(run_dir).best_fis
             if best.exists():
                 header = read_header(best.read_text())
         return ode_plots.case_figures(self, out_dir, fis, header, run_dir, formats)

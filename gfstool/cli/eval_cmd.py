@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import sys
 from typing import List, Optional
 
@@ -77,7 +76,9 @@ def register(app: typer.Typer) -> None:
         if as_json:
             rows = [{**dict(zip(names, map(float, xi))), **dict(zip(outs, map(float, yi)))} for xi, yi in zip(x, y)]
             doc = {"inputs": names, "outputs": outs, "rows": rows, "no_rule_fired": int(no_fire.sum())}
-            sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+            from gfstool.rundir import json_text
+
+            sys.stdout.write(json_text(doc))
         else:
             w = csv.writer(sys.stdout, lineterminator="\n")
             w.writerow(names + outs)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import List, Optional
 
@@ -26,23 +25,20 @@ def register(app: typer.Typer) -> None:
         import matplotlib
 
         matplotlib.use("Agg")
-        from gfstool.experiment import Experiment, load_experiment
+        from gfstool.experiment import load_experiment
         from gfstool.io import load_fis
-        from gfstool.spec.yamlload import LineMap
+        from gfstool.rundir import RunDir
 
         p = Path(target)
         run_dir = None
         fis_spec = load_fis(fis).spec if fis else None
         if p.is_dir():
-            run_json = p / "run.json"
-            if not run_json.exists():
-                raise SpecError(f"{p}: not a run directory (no run.json)")
-            info = json.loads(run_json.read_text())
-            exp = Experiment(info["spec_path"], info["spec"], LineMap(info["spec_path"]), info.get("overrides", []))
+            rd = RunDir(p)
+            exp = rd.experiment()
             run_dir = str(p)
-            if fis_spec is None and (p / "best.fis").exists():
-                fis_spec = load_fis(p / "best.fis").spec
-            out_dir = out or str(p / "figures")
+            if fis_spec is None and rd.best_fis.exists():
+                fis_spec = load_fis(rd.best_fis).spec
+            out_dir = out or str(rd.figures)
         else:
             exp = load_experiment(target, list(set_ or []))
             out_dir = out or "figures"

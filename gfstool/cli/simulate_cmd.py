@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from typing import List, Optional
 
@@ -46,6 +45,7 @@ def register(app: typer.Typer) -> None:
         """Simulate a controller in closed loop and print its metrics (beside the thesis's values)."""
         from gfstool.experiment import load_experiment
         from gfstool.io import load_fis
+        from gfstool.rundir import json_text, spec_lookup_error, spec_of_fis
 
         fis_spec = None
         options: dict = {}
@@ -55,9 +55,12 @@ def register(app: typer.Typer) -> None:
             if loaded.header:
                 options["fis_header"] = loaded.header
             if spec is None:
-                spec = loaded.source_spec
+                spec = spec_of_fis(fis) or loaded.source_spec  # a run directory's own resolved spec first
                 if spec is None:
                     raise SpecError(f"{fis}: its header names no spec; give the spec: gfstool simulate SPEC --fis {fis}")
+                missing = spec_lookup_error(fis, spec)
+                if missing is not None:
+                    raise missing
         if spec is None:
             raise SpecError("give a SPEC (or --fis FILE whose header names its spec)")
         exp = load_experiment(spec, list(set_ or []))
@@ -67,6 +70,6 @@ def register(app: typer.Typer) -> None:
             options["out"] = out
         report = case.simulate(fis_spec, controller, **options)
         if as_json:
-            sys.stdout.write(json.dumps(report.data, indent=2, default=float) + "\n")
+            sys.stdout.write(json_text(report.data))
         else:
             print_report(report)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import json
+import math
 import sys
-from typing import List, Optional
+from typing import Any, Callable, List, Optional
 
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -16,8 +16,31 @@ from gfstool.errors import SpecError
 
 def _fmt(v) -> str:
     if isinstance(v, float):
-        return f"{v:.6g}"
+        return f"{v:.6g}" if math.isfinite(v) else str(v)
     return str(v)
+
+
+def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
+    """The progress bar and the per-generation callback that advances it (one line per generation when stderr
+    is not a terminal and the summary is not JSON)."""
+    progress = Progress(
+        TextColumn("[bold]gen {task.fields[gen]}"), BarColumn(),
+        TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]} eval/s"),
+        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
+        disable=not console.is_terminal,
+    )
+    task = progress.add_task("tune", total=1.0, gen=0, best="-", mean="-", rate="-")
+
+    def on_generation(ga) -> None:
+        h = ga.history[-1]
+        rate = ga.evaluations / max(ga.elapsed_s, 1e-9)
+        progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
+                        mean=_fmt(h.mean), rate=f"{rate:.0f}")
+        if not console.is_terminal and not as_json:
+            console.print(f"gen {h.generation:3d}  best {_fmt(h.best)}  mean {_fmt(h.mean)}  "
+                          f"evals {h.evaluations}")
+
+    return progress, on_generation
 
 
 def register(app: typer.Typer) -> None:
@@ -32,10 +55,12 @@ def register(app: typer.Typer) -> None:
         set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a spec field: PATH=VALUE."),
         resume: Optional[str] = typer.Option(None, "--resume", help="Continue the run in this directory."),
         force: bool = typer.Option(False, "--force", help="Overwrite an existing run directory."),
-        workers: int = typer.Option(1, "--workers", help="Evaluate the population in N processes "
-                                    "(--executor process, the default for N > 1) or N dask-local workers."),
+        workers: Optional[int] = typer.Option(None, "--workers", help="Evaluate the population in N processes "
+                                              "(--executor process, the default for N > 1) or N dask-local "
+                                              "workers (default 1; with --resume: the run's)."),
         executor: Optional[str] = typer.Option(None, "--executor", help="Where to evaluate: local | process | "
-                                               "dask (needs --scheduler) | dask-local (a LocalCluster of N workers)."),
+                                               "dask (needs --scheduler) | dask-local (a LocalCluster of N workers); "
+                                               "with --resume: the run's unless given."),
         scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, "
                                                 "tcp://HOST:8786 (--executor dask)."),
         cost: Optional[str] = typer.Option(None, "--cost", help="Named cost of the spec (sets cost=NAME)."),
@@ -47,7 +72,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Tune a controller with the genetic algorithm."""
         from gfstool.experiment import load_experiment
-        from gfstool.tune import default_out_dir, run_tune
+        from gfstool.rundir import json_text
+        from gfstool.tune import default_out, prepare_tune
 
         if resume and spec:
             raise SpecError("--resume continues a run with its recorded spec: give no SPEC")
@@ -55,7 +81,7 @@ def register(app: typer.Typer) -> None:
             raise SpecError("--resume takes no --set/--seed/--generations/--population/--cost: the run's spec is fixed")
         if not resume and not spec:
             raise SpecError("give a SPEC to tune, or --resume DIR")
-        if workers < 1:
+        if workers is not None and workers < 1:
             raise SpecError(f"--workers must be >= 1, got {workers}")
         if scheduler and executor is None:
             executor = "dask"  # --scheduler alone means the dask executor; make_executor checks the rest
@@ -63,50 +89,46 @@ def register(app: typer.Typer) -> None:
         if cost:
             overrides.append(f"cost={cost}")
         exp = None if resume else load_experiment(spec, overrides)
-        out_dir = resume or out or default_out_dir(exp)
-
-        progress = Progress(
-            TextColumn("[bold]gen {task.fields[gen]}"), BarColumn(),
-            TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]} eval/s"),
-            TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
-            disable=not console.is_terminal,
-        )
-        task = progress.add_task("tune", total=1.0, gen=0, best="-", mean="-", rate="-")
-
-        def on_generation(ga) -> None:
-            h = ga.history[-1]
-            rate = ga.evaluations / max(ga.elapsed_s, 1e-9)
-            progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
-                            mean=_fmt(h.mean), rate=f"{rate:.0f}")
-            if not console.is_terminal and not as_json:
-                console.print(f"gen {h.generation:3d}  best {_fmt(h.best)}  mean {_fmt(h.mean)}  "
-                              f"evals {h.evaluations}")
-
+        taken = None
+        if resume or out:
+            out_dir = resume or out
+        else:
+            out_dir, taken = default_out(exp)
+        # everything is validated (spec, executor settings, run directory and its lock) before the bar is drawn
+        tune = prepare_tune(exp, out_dir, seed=seed, generations=generations, population=population,
+                            workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
+                            force=force, memory_budget_mb=memory_budget)
         try:
+            if taken:
+                console.print(f"{taken} exists: this run goes to {out_dir}")
+            for note in tune.notes:
+                console.print(f"note: {note}")
+            progress, on_generation = _progress(as_json)
             with progress:
-                result = run_tune(exp, out_dir, seed=seed, generations=generations, population=population,
-                                  workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
-                                  force=force, on_generation=on_generation, memory_budget_mb=memory_budget)
+                result = tune.run(on_generation)
         except KeyboardInterrupt:
             console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
-                          f"continue with: gfstool tune --resume {out_dir}")
+                          f"continue with: {tune.resume_command()}")
             raise typer.Exit(130)
+        finally:
+            tune.close()
         summary = result.summary()
         report = result.case.after_tune(result.problem.to_fis_spec(result.ga.best_x), result.ga.best_x) \
             if hasattr(result.case, "after_tune") else None
         if report is not None:
             summary["report"] = report.data
         if as_json:
-            sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+            sys.stdout.write(json_text(summary))
             return
         t = Table(title=f"tune {out_dir}")
         t.add_column("quantity")
         t.add_column("value", justify="right")
+        rows = {**summary, "best_cost": result.best_cost}
         for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler",
                   "peak_rss_mb", "memory_budget_mb", "max_rows"):
-            if summary.get(k) is not None:
-                t.add_row(k, _fmt(summary[k]))
-        for k, v in (summary.get("metrics") or {}).items():
+            if rows.get(k) is not None:
+                t.add_row(k, _fmt(rows[k]))
+        for k, v in result.best_metrics.items():
             if k != "cost":
                 t.add_row(k, _fmt(v))
         out_console.print(t)
@@ -114,4 +136,5 @@ def register(app: typer.Typer) -> None:
             from gfstool.cli.simulate_cmd import print_report
 
             print_report(report)
-        out_console.print(f"best FIS: {out_dir}/best.fis   (gfstool simulate --fis {out_dir}/best.fis)")
+        best = tune.rd.best_fis
+        out_console.print(f"best FIS: {best}   (gfstool simulate --fis {best})")

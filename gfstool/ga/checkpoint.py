@@ -1,13 +1,18 @@
-"""Atomic JSON checkpoints of GA state with exact float round trip.
+"""Atomic, checksummed JSON checkpoints of GA state with exact float round trip.
 
-The file is strict JSON (no NaN/Infinity literals). Encoding of what JSON lacks:
+The file is strict JSON (no NaN/Infinity literals) of the form ``{"checksum":"sha256:<64 hex>","state":STATE}``,
+where the checksum is that of the exact bytes of STATE as written, so a checkpoint truncated or altered on disk
+(a crash of the machine, a bad sector) is detected instead of resumed from. Encoding of what JSON lacks in STATE:
 ``{"__ndarray__": dtype, "shape": [...], "data": [...]}`` for numpy arrays and
-``{"__float__": "nan" | "inf" | "-inf"}`` for non-finite floats (also inside array data). Finite floats are
-written with ``repr`` precision, which round-trips every float64 exactly.
+``{"__float__": "nan" | "inf" | "-inf"}`` for non-finite floats (also inside array data): the GA's private state
+must come back bit for bit, so it keeps this tagged form rather than the null rule of the documents users read
+(``gfstool.rundir.jsonable``). Finite floats are written with ``repr`` precision, which round-trips every float64
+exactly. Files without the checksum wrapper (written before it existed) still load.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -16,8 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.errors import RunDirError
+from gfstool.errors import CheckpointWriteError, RunDirError, WriteError
 from gfstool.files import atomic_write_text
+
+_HEAD = '{"checksum":"sha256:'
+_MID = '","state":'
+_DIGITS = 64
 
 _NONFINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
 
@@ -66,23 +75,48 @@ def from_jsonable(obj: Any) -> Any:
     return obj
 
 
+def _digest(payload: str) -> str:
+    return hashlib.sha256(payload.encode("utf-8")).hexdigest()
+
+
+def checkpoint_text(state: dict[str, Any]) -> str:
+    """The file text of ``state``: the checksum wrapper around its strict-JSON encoding."""
+    payload = json.dumps(to_jsonable(state), allow_nan=False, separators=(",", ":"))
+    return f"{_HEAD}{_digest(payload)}{_MID}{payload}}}"
+
+
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:
     """Write ``state`` to ``path`` atomically: temp file in the same directory, fsync, ``os.replace``.
     A reader sees either the old file or the new one, never a partial write."""
     path = Path(path)
     try:
-        text = json.dumps(to_jsonable(state), allow_nan=False, separators=(",", ":"))
+        text = checkpoint_text(state)
     except (TypeError, ValueError) as exc:
         raise RunDirError(f"{path}: cannot serialize checkpoint: {exc}") from None
     try:
         atomic_write_text(path, text, make_parents=False)
-    except OSError as exc:
-        raise RunDirError(f"{path}: cannot write checkpoint: {exc.strerror or exc}") from None
+    except WriteError as exc:
+        raise CheckpointWriteError(str(exc).replace(": cannot write:", ": cannot write checkpoint:", 1)) from None
     return path
 
 
+def _payload(text: str) -> str:
+    """STATE's text of a checksummed file, checked; the whole text of a file without the wrapper."""
+    if not text.startswith(_HEAD):
+        return text
+    start = len(_HEAD) + _DIGITS + len(_MID)
+    digest = text[len(_HEAD):len(_HEAD) + _DIGITS]
+    if text[len(_HEAD) + _DIGITS:start] != _MID or not text.endswith("}"):
+        raise ValueError("truncated (the checksum wrapper is incomplete)")
+    payload = text[start:-1]
+    if _digest(payload) != digest:
+        raise ValueError("checksum mismatch (the file was truncated or altered on disk)")
+    return payload
+
+
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """State written by ``save_checkpoint``; RunDirError naming the path if missing or corrupt."""
+    """State written by ``save_checkpoint``; RunDirError naming the path if missing, corrupt or failing its
+    checksum."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -91,7 +125,7 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError) as exc:
         raise RunDirError(f"{path}: cannot read checkpoint: {exc}") from None
     try:
-        data = from_jsonable(json.loads(text))
+        data = from_jsonable(json.loads(_payload(text)))
     except (ValueError, KeyError, TypeError) as exc:
         raise RunDirError(f"{path}: corrupt checkpoint: {exc}") from None
     if not isinstance(data, dict):

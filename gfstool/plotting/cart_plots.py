@@ -9,7 +9,6 @@ the terminal region).
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,6 +17,7 @@ from gfstool.fis.membership import CODES, membership
 from gfstool.plotting.fis_plots import surface_figure
 from gfstool.plotting.history import history_figures, read_history
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
+from gfstool.rundir import RunDir
 from gfstool.spec.fis import FisSpec
 
 UNITS = {"x2": "m", "v2": "m/s", "F": "N"}
@@ -167,8 +167,8 @@ def case_figures(study, out_dir: str, fis: FisSpec | None = None, run_dir: str |
     paths: list[str] = []
     paths += save(force_figure(runs, t_max), out_dir, "cart_force", formats)
     paths += save(positions_figure(runs, case.wall, case.cost.band, t_max), out_dir, "cart_positions", formats)
-    if run_dir is not None and (Path(run_dir) / "history.csv").exists():
-        hist = read_history(Path(run_dir) / "history.csv")
+    if run_dir is not None and RunDir(run_dir).history.exists():
+        hist = read_history(RunDir(run_dir).history)
         if hist:
             best, mean = history_figures(hist, "cost J")
             paths += save(best, out_dir, "cart_history_best", formats)

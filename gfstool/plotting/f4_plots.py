@@ -4,12 +4,12 @@ the degradation sweep. Figures are built from simulation results; matplotlib is 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
+from gfstool.rundir import RunDir
 
 CONDITION_TITLES = {"approach": "(a) approach (design condition)",
                     "degraded": "(b) approach, 50 % less $C_{m_\\alpha}$, $C_{m_q}$",
@@ -109,10 +109,10 @@ def case_figures(study, out_dir: str, fis=None, run_dir: str | None = None,
             units = {v.name: "normalized, (v + 2.5)/5" for v in specs[0].inputs}
             units.update({v.name: "normalized, gain / scale" for v in specs[0].outputs})
             paths += save(partitions_figure(specs, labels, units), out_dir, "fuzzy_pid_partitions", formats)
-    if run_dir is not None and (Path(run_dir) / "history.csv").exists():
+    if run_dir is not None and RunDir(run_dir).history.exists():
         from gfstool.plotting.history import history_figures, read_history
 
-        h = read_history(Path(run_dir) / "history.csv")
+        h = read_history(RunDir(run_dir).history)
         if h:
             best, mean = history_figures(h, f"cost ({study.spec.selected_cost})")
             paths += save(best, out_dir, "history_best", formats)

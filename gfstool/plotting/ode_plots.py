@@ -4,12 +4,12 @@ before/after; GA history. Built from ``OdeCase`` runs; matplotlib imported lazil
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gfstool.plotting.style import WIDE_W, pyplot, save
+from gfstool.rundir import RunDir
 
 
 def response_figure(case, runs: dict[str, Any], scenario: int = 0):
@@ -66,10 +66,10 @@ def case_figures(case, out_dir: str, fis=None, header: dict | None = None, run_d
     specs = [case.spec.fis] + ([fis] if fis is not None else [])
     labels = ["hand-written", "tuned"] if fis is not None else []
     paths += save(partitions_figure(specs, labels), out_dir, "partitions", formats)
-    if run_dir is not None and (Path(run_dir) / "history.csv").exists():
+    if run_dir is not None and RunDir(run_dir).history.exists():
         from gfstool.plotting.history import history_figures, read_history
 
-        h = read_history(Path(run_dir) / "history.csv")
+        h = read_history(RunDir(run_dir).history)
         if h:
             best, mean = history_figures(h, "cost")
             paths += save(best, out_dir, "history_best", formats)
