@@ -266,24 +266,24 @@ class RunDir:
 
     # -- checkpoints
     def save_checkpoint(self, state: dict[str, Any]) -> None:
-        """Write ``state`` as checkpoint.json, keeping the one it replaces as checkpoint.prev.json. At every
-        moment (a kill between any two steps) checkpoint.json is a whole, good generation."""
-        if self.checkpoint.exists() and not self._current_bad:
-            _link_over(self.checkpoint, self.checkpoint_prev)
-        save_checkpoint(self.checkpoint, state)
+        """Write ``state`` as checkpoint.json; the one it replaces becomes checkpoint.prev.json (renamed once the
+        new one is whole on disk: two files, never one shared inode). A kill at any moment leaves checkpoint.json
+        a whole generation, or (between the two renames) no checkpoint.json and the previous one."""
+        save_checkpoint(self.checkpoint, state, None if self._current_bad else self.checkpoint_prev)
         self._current_bad = False
 
-    def load_checkpoint(self) -> tuple[dict[str, Any], str | None]:
+    def load_checkpoint(self) -> tuple[dict[str, Any] | None, str | None]:
         """(GA state, note). A damaged or missing checkpoint.json falls back to checkpoint.prev.json with a note
-        saying so (the damaged file is kept as checkpoint.bad.json); RunDirError when neither is good."""
+        saying so (the damaged file is kept as checkpoint.bad.json); (None, note) when the run never finished a
+        generation (no checkpoint at all: start over, same result); RunDirError when none is good."""
         try:
             return load_checkpoint(self.checkpoint), None
         except RunDirError as exc:
             first = str(exc)
         if not self.checkpoint_prev.exists():
             if not self.checkpoint.exists():
-                raise RunDirError(f"{self.path}: no {CHECKPOINT}: the run stopped before its first generation; "
-                                  "start it again with --force") from None
+                return None, (f"{self.path}: no {CHECKPOINT}: the run stopped before its first whole generation; "
+                              "starting it over from generation 0 (same seed, same result)")
             raise RunDirError(f"{first}; no previous checkpoint to resume from: start again with --force") from None
         try:
             state = load_checkpoint(self.checkpoint_prev)
@@ -312,31 +312,6 @@ class RunDir:
             if any(p.name.startswith(f".{n}.") for n in names):
                 with contextlib.suppress(OSError):
                     p.unlink()
-
-
-def _link_over(src: Path, dst: Path) -> None:
-    """Make ``dst`` the file ``src`` is now, atomically (a hard link renamed over ``dst``; a copy where the file
-    system has no hard links)."""
-    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
-    with contextlib.suppress(FileNotFoundError):
-        tmp.unlink()
-    try:
-        os.link(src, tmp)
-    except OSError as exc:
-        if exc.errno not in (errno.EPERM, errno.EXDEV, errno.ENOTSUP, errno.EMLINK, errno.ENOSYS):
-            from gfstool.files import write_error
-
-            raise write_error(dst, exc) from None
-        atomic_write_text(dst, src.read_text(encoding="utf-8"), make_parents=False)
-        return
-    try:
-        os.replace(tmp, dst)
-    except OSError as exc:
-        from gfstool.files import write_error
-
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise write_error(dst, exc) from None
 
 
 # ---------------------------------------------------------------------------------------------- lookups

@@ -205,7 +205,8 @@ class Tune:
             state, note = rd.load_checkpoint()
             if note:
                 self.notes.append(note)
-            self.ga = GeneticAlgorithm.from_state_dict(state, repair=problem.repair)
+            self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
+                       GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
         else:
             self._created = _claim_new_dir(rd, force)
             self.ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())

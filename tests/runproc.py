@@ -19,45 +19,44 @@ TOY_CLI = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_
            "from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
            "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
 
-_COUNT = ("import os, signal\n"
-          "_n = [0]\n"
-          "def _due():\n"
-          "    _n[0] += 1\n"
-          "    return _n[0] == int(os.environ['GFS_KILL_AT'])\n"
-          "def _die():\n"
-          "    os.kill(os.getpid(), signal.SIGKILL)\n")
+# counts checkpoint writes (checkpoint_text runs once per write) and arms the fault at the GFS_KILL_AT-th
+_ARM = ("import os, signal\n"
+        "import gfstool.ga.checkpoint as C\n"
+        "_armed = [False]\n"
+        "_n = [0]\n"
+        "_text = C.checkpoint_text\n"
+        "def _counting(state):\n"
+        "    _n[0] += 1\n"
+        "    _armed[0] = _n[0] == int(os.environ['GFS_KILL_AT'])\n"
+        "    return _text(state)\n"
+        "C.checkpoint_text = _counting\n"
+        "def _die():\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n"
+        "_replace = os.replace\n"
+        "_fsync = os.fsync\n")
 
 FAULTS = {
-    # the new checkpoint's temp file half written (a torn write)
-    "torn-temp": _COUNT + (
-        "import gfstool.ga.checkpoint as C\n"
-        "from gfstool.files import atomic_target\n"
-        "_write = C.atomic_write_text\n"
-        "def _torn(path, text, make_parents=True):\n"
-        "    if not _due():\n"
-        "        return _write(path, text, make_parents)\n"
-        "    with atomic_target(path, make_parents=make_parents) as tmp:\n"
-        "        with open(tmp, 'w') as fh:\n"
-        "            fh.write(text[:len(text) // 2]); fh.flush(); os.fsync(fh.fileno())\n"
-        "        _die()\n"
-        "C.atomic_write_text = _torn\n"),
-    # the temp file whole and fsynced, killed just before its rename over checkpoint.json
-    "before-rename": _COUNT + (
-        "_replace = os.replace\n"
+    # the new checkpoint's temp file torn: half of it on disk, then killed
+    "torn-temp": _ARM + (
+        "def _sync(fd):\n"
+        "    if _armed[0] and os.path.basename(os.readlink(f'/proc/self/fd/{fd}')).startswith('.checkpoint.json.'):\n"
+        "        os.ftruncate(fd, os.fstat(fd).st_size // 2); _fsync(fd); _die()\n"
+        "    return _fsync(fd)\n"
+        "os.fsync = _sync\n"),
+    # the temp file whole and fsynced, killed before any rename
+    "before-renames": _ARM + (
         "def _rep(src, dst, *a, **k):\n"
-        "    if os.path.basename(str(dst)) == 'checkpoint.json' and _due():\n"
+        "    if _armed[0] and os.path.basename(str(dst)).startswith('checkpoint.'):\n"
         "        _die()\n"
         "    return _replace(src, dst, *a, **k)\n"
         "os.replace = _rep\n"),
-    # checkpoint.prev.json just updated, the new checkpoint not yet started
-    "after-prev-link": _COUNT + (
-        "import gfstool.rundir as R\n"
-        "_save = R.save_checkpoint\n"
-        "def _after_link(path, state):\n"
-        "    if _due():\n"
+    # checkpoint.json already renamed to checkpoint.prev.json, the new one not yet in its place
+    "between-renames": _ARM + (
+        "def _rep(src, dst, *a, **k):\n"
+        "    if _armed[0] and os.path.basename(str(dst)) == 'checkpoint.json':\n"
         "        _die()\n"
-        "    return _save(path, state)\n"
-        "R.save_checkpoint = _after_link\n"),
+        "    return _replace(src, dst, *a, **k)\n"
+        "os.replace = _rep\n"),
 }
 
 

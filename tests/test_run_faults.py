@@ -77,12 +77,28 @@ def test_kill_inside_a_checkpoint_write_resumes_identically(spec, reference, tmp
     p = runproc.cli("tune", spec, "--out", out, fault=fault, kill_at=5)
     p.communicate(timeout=120)
     assert p.returncode == -signal.SIGKILL
-    if fault != "after-prev-link":
-        assert [q.name for q in out.glob(".checkpoint.json.*.tmp")], "the kill left the checkpoint's temp file"
-    assert load_checkpoint(out / "checkpoint.json")["generation"] == 4  # the last whole generation
+    assert [q.name for q in out.glob(".checkpoint.json.*.tmp")], "the kill left the checkpoint's temp file"
+    gap = fault == "between-renames"  # checkpoint.json renamed to checkpoint.prev.json, the new one not in place
+    assert (out / "checkpoint.json").exists() != gap
+    assert load_checkpoint(out / ("checkpoint.prev.json" if gap else "checkpoint.json"))["generation"] == 4
     code, _, stderr = _resume(out)
     assert code == 0, stderr
-    assert "note:" not in stderr  # nothing was damaged: no fallback needed
+    notes = [line for line in stderr.splitlines() if line.startswith("note:")]
+    if gap:
+        assert len(notes) == 1 and "checkpoint not found" in notes[0] and "generation 4)" in notes[0], stderr
+    else:
+        assert notes == []  # nothing was damaged: no fallback needed
+    _same_as(out, reference)
+
+
+def test_kill_before_the_first_checkpoint_starts_over(spec, reference, tmp_path):
+    out = tmp_path / "run"
+    p = runproc.cli("tune", spec, "--out", out, fault="before-renames", kill_at=1)
+    p.communicate(timeout=120)
+    assert p.returncode == -signal.SIGKILL and not (out / "checkpoint.json").exists()
+    code, _, stderr = _resume(out)
+    assert code == 0, stderr
+    assert "starting it over from generation 0" in stderr
     _same_as(out, reference)
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from gfstool.errors import CheckpointWriteError, RunDirError, WriteError
-from gfstool.files import atomic_write_text
+from gfstool.files import atomic_target
 
 _HEAD = '{"checksum":"sha256:'
 _MID = '","state":'
@@ -85,16 +85,23 @@ def checkpoint_text(state: dict[str, Any]) -> str:
     return f"{_HEAD}{_digest(payload)}{_MID}{payload}}}"
 
 
-def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:
+def save_checkpoint(path: str | os.PathLike, state: dict[str, Any], previous: str | os.PathLike | None = None) -> Path:
     """Write ``state`` to ``path`` atomically: temp file in the same directory, fsync, ``os.replace``.
-    A reader sees either the old file or the new one, never a partial write."""
+    A reader sees either the old file or the new one, never a partial write. ``previous``: first move the file
+    being replaced there (once the new one is whole on disk), so it survives as the previous checkpoint."""
     path = Path(path)
     try:
         text = checkpoint_text(state)
     except (TypeError, ValueError) as exc:
         raise RunDirError(f"{path}: cannot serialize checkpoint: {exc}") from None
     try:
-        atomic_write_text(path, text, make_parents=False)
+        with atomic_target(path, make_parents=False) as tmp:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            if previous is not None and path.exists():
+                os.replace(path, previous)  # a kill from here to the rename: the loader takes ``previous``
     except WriteError as exc:
         raise CheckpointWriteError(str(exc).replace(": cannot write:", ": cannot write checkpoint:", 1)) from None
     return path
@@ -130,4 +137,6 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         raise RunDirError(f"{path}: corrupt checkpoint: {exc}") from None
     if not isinstance(data, dict):
         raise RunDirError(f"{path}: corrupt checkpoint: top level is not an object")
+    if not text.startswith(_HEAD) and ("checksum" in data or "state" in data):
+        raise RunDirError(f"{path}: corrupt checkpoint: the checksum wrapper is damaged")
     return data
