@@ -27,6 +27,7 @@ import random
 import shutil
 import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -41,10 +42,19 @@ import runproc  # noqa: E402
 TOY = "case: toy\nname: toy\nsleep: {sleep}\nga:\n  seed: {seed}\n  termination: {{generations: {gens}}}\n"
 
 
-def _run(args: list, timeout: float = 900.0, **kw) -> tuple[int, str, str]:
+LINGERED = [0]  # runs whose output pipes stayed open after the process ended (orphaned workers)
+
+
+def _run(args: list, timeout: float = 300.0, **kw) -> tuple[int, str, str]:
     p = runproc.cli(*args, **kw)
     try:
         out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        if p.poll() is None:
+            raise
+        LINGERED[0] += 1  # the tune died but processes of its session still hold its pipes
+        runproc.reap(p)
+        out, err = p.communicate()
     finally:
         runproc.reap(p)
     return p.returncode, out, err
@@ -77,19 +87,19 @@ def _damage(ckpt: Path, rng: random.Random) -> str:
 
 
 def trial(k: int, spec: Path, ref: Path, work: Path, extra: list, rng: random.Random, gens: int, t_gen: float,
-          counts: Counter) -> bool:
+          counts: Counter, p_resume_kill: float = 0.3, p_damage: float = 0.25) -> bool:
     out = work / f"t{k:02d}"
     tune = ["tune", spec, "--out", out, *extra]
     what: list[str] = []
     procs: list = []
     try:
-        return _trial(k, out, tune, ref, rng, gens, t_gen, counts, what, procs)
+        return _trial(k, out, tune, ref, rng, gens, t_gen, counts, what, procs, p_resume_kill, p_damage)
     finally:
         for p in procs:
             runproc.reap(p)
 
 
-def _trial(k, out, tune, ref, rng, gens, t_gen, counts, what, procs) -> bool:
+def _trial(k, out, tune, ref, rng, gens, t_gen, counts, what, procs, p_resume_kill, p_damage) -> bool:
     mode = rng.choice(["outside", "outside", "outside"] + sorted(runproc.FAULTS))
     if mode == "outside":
         when = _kill_at_random(tune, out, rng, gens, t_gen, procs)
@@ -106,13 +116,13 @@ def _trial(k, out, tune, ref, rng, gens, t_gen, counts, what, procs) -> bool:
         what.append(f"SIGKILL inside checkpoint write {n} ({mode})")
     counts["kills"] += 1
     counts[f"kill: {mode}"] += 1
-    if rng.random() < 0.3 and runproc.generation(out) < gens - 1:  # kill the resume as well
+    if rng.random() < p_resume_kill and runproc.generation(out) < gens - 1:  # kill the resume as well
         when = _kill_at_random(["tune", "--resume", out], out, rng, gens, t_gen, procs)
         if when is not None:
             what.append(f"resume SIGKILLed {when}")
             counts["kills"] += 1
             counts["kill: outside (a resume)"] += 1
-    if rng.random() < 0.25 and (out / "checkpoint.prev.json").exists() and (out / "checkpoint.json").exists():
+    if rng.random() < p_damage and (out / "checkpoint.prev.json").exists() and (out / "checkpoint.json").exists():
         what.append(f"checkpoint.json {_damage(out / 'checkpoint.json', rng)}")
         counts["damaged checkpoints"] += 1
     started = (out / "checkpoint.json").exists() or (out / "checkpoint.prev.json").exists()
@@ -151,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--generations", type=int, default=30)
     ap.add_argument("--seed", type=int, default=3, help="the GA's seed")
     ap.add_argument("--rng", type=int, default=2026, help="the campaign's own seed (kill moments, faults)")
+    ap.add_argument("--resume-kill", type=float, default=0.3, help="probability of killing the first resume too")
+    ap.add_argument("--damage", type=float, default=0.25, help="probability of damaging checkpoint.json on disk")
     ap.add_argument("--work", default=None, help="directory for the runs (default: a temporary one)")
     ap.add_argument("--markdown", action="store_true", help="print the summary as a markdown table row")
     a = ap.parse_args(argv)
@@ -178,13 +190,14 @@ def main(argv: list[str] | None = None) -> int:
           f"{1e3 * t_gen:.0f} ms per generation", flush=True)
     counts: Counter = Counter()
     for k in range(a.kills):
-        trial(k, spec, ref, work, extra, rng, a.generations, t_gen, counts)
+        trial(k, spec, ref, work, extra, rng, a.generations, t_gen, counts, a.resume_kill, a.damage)
     wall = time.time() - t0
     kinds = ", ".join(f"{n} {k[6:]}" for k, n in sorted(counts.items()) if k.startswith("kill: "))
     print(f"\n{label}, {a.executor} x {a.workers or 1}: {a.kills} trials, {counts['kills']} SIGKILLs ({kinds}), "
           f"{counts['damaged checkpoints']} damaged checkpoints ({counts['damage detected']} detected), "
           f"{counts['restarted from generation 0']} killed before a first checkpoint (started over), "
-          f"{counts['identical']} identical, {counts['LOST']} lost, {wall:.0f} s")
+          f"{counts['identical']} identical, {counts['LOST']} lost, {LINGERED[0]} runs whose orphans outlived "
+          f"them by {300} s, {wall:.0f} s")
     if a.markdown:
         print(f"| {label} | {a.executor} x {a.workers or 1} | {a.kills} | {counts['kills']} ({kinds}) | "
               f"{counts['damaged checkpoints']} / {counts['damage detected']} | {counts['identical']} | "

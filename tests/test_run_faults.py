@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -111,6 +112,32 @@ def test_two_kills_at_moments_then_resume(spec, reference, tmp_path):
     p.wait(10)
     code, _, stderr = _resume(out)
     assert code == 0, stderr
+    _same_as(out, reference)
+
+
+def _session_alive(pid: int) -> bool:
+    try:
+        os.killpg(pid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def test_workers_of_a_sigkilled_tune_exit_and_the_resume_matches(spec, reference, tmp_path):
+    """A SIGKILLed tune cannot close its process pool: its workers (and the forkserver) leave by themselves."""
+    out = tmp_path / "run"
+    p = runproc.cli("tune", spec, "--out", out, "--workers", 2)
+    runproc.wait_for_generation(out, 3, p)
+    p.send_signal(signal.SIGKILL)
+    p.wait(10)
+    code, _, stderr = _resume(out)  # at once, while the orphans may still run: the lock is free
+    assert code == 0, stderr
+    t0 = time.time()
+    while _session_alive(p.pid) and time.time() - t0 < 20:
+        time.sleep(0.1)
+    alive = _session_alive(p.pid)
+    runproc.reap(p)
+    assert not alive, "orphaned worker processes of the killed tune are still running after 20 s"
     _same_as(out, reference)
 
 
@@ -219,19 +246,45 @@ def test_full_disk_is_one_line_and_leaves_the_files_whole(tmp_path):
         _same_as(out, ref)
 
 
-def test_read_only_run_directory_is_one_line_and_nothing_changes(spec, reference, tmp_path):
+@contextlib.contextmanager
+def _read_only(tmp_path: Path):
+    """(a directory to run in, a function making it read-only and one making it writable again): a tmpfs
+    remounted read-only as root (root writes through file modes), the file modes otherwise."""
+    if os.geteuid() != 0:
+        d = tmp_path / "disk"
+        d.mkdir()
+
+        def ro():
+            for p in [*d.rglob("*"), d]:
+                p.chmod(p.stat().st_mode & ~0o222)
+
+        def rw():
+            for p in [d, *d.rglob("*")]:
+                p.chmod(p.stat().st_mode | 0o200)
+
+        try:
+            yield d, ro, rw
+        finally:
+            rw()
+        return
     with _tmpfs(tmp_path / "disk", "4m") as disk:
+        yield (disk, lambda: subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True),
+               lambda: subprocess.run(["mount", "-o", "remount,rw", str(disk)], check=True))
+
+
+def test_read_only_run_directory_is_one_line_and_nothing_changes(spec, reference, tmp_path):
+    with _read_only(tmp_path) as (disk, ro, rw):
         out = disk / "run"
         _killed_run(spec, out, 4)
         before = _snapshot(out)
-        subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True)
+        ro()
         try:
             code, _, stderr = _resume(out)
             assert code == 1 and len(_error_lines(stderr)) == 1 and "Traceback" not in stderr
-            assert "Read-only file system" in stderr, stderr
+            assert "Read-only file system" in stderr or "Permission denied" in stderr, stderr
             assert _snapshot(out) == before
         finally:
-            subprocess.run(["mount", "-o", "remount,rw", str(disk)], check=True)
+            rw()
         code, _, stderr = _resume(out)
         assert code == 0, stderr
         _same_as(out, reference)

@@ -131,6 +131,10 @@ def test_spec_copy_travels_with_the_directory(spec, tmp_path, monkeypatch):
     # plot and resume rebuild the same experiment from the moved directory
     exp = RunDir(moved).experiment()
     assert exp.data == info["spec"] and exp.path == str(spec) and exp.overrides == info["overrides"]
+    best = (moved / "best.fis").read_text()
+    r = invoke("tune", "--resume", "../elsewhere/moved", "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["generations"] == 6 and (moved / "best.fis").read_text() == best
 
 
 def test_fis_outside_a_run_dir_with_a_missing_spec_is_one_line(spec, tmp_path):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import resource
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -182,6 +183,33 @@ class SerialExecutor:
         self.close()
 
 
+def _exit_with_parent(pid: int) -> None:
+    """Worker initializer: exit once process ``pid`` (the pool's owner) is gone. A SIGKILLed tune cannot close its
+    pool, and its workers would otherwise wait on the pool's queue forever."""
+    import threading
+    import time
+
+    def gone() -> bool:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:  # a killed owner not yet reaped is a zombie: gone too
+                return fh.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+        except FileNotFoundError:
+            return True
+        except OSError:  # no /proc: ask the kernel
+            try:
+                os.kill(pid, 0)
+                return False
+            except OSError:
+                return True
+
+    def watch() -> None:
+        while not gone():
+            time.sleep(1.0)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="gfstool-owner-watch", daemon=True).start()
+
+
 class ProcessExecutor:
     """Evaluate in ``workers`` processes (a pool kept alive between calls), one contiguous chunk per worker
     (or ``chunks`` chunks). ``mp_context``: multiprocessing start method; default "forkserver" where
@@ -204,7 +232,8 @@ class ProcessExecutor:
     def _get_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
             ctx = multiprocessing.get_context(self.mp_context)
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                             initializer=_exit_with_parent, initargs=(os.getpid(),))
         return self._pool
 
     def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result:
