@@ -268,3 +268,19 @@ def test_spec_is_validated_before_the_progress_bar(spec, tmp_path, monkeypatch):
     assert r.exit_code == 2 and "unknown executor" in r.output and drawn == []
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()  # no empty directory left behind
     assert invoke("tune", spec, "-o", tmp_path / "c").exit_code == 0 and drawn == [1]
+
+
+def test_checkpoints_without_the_checksum_wrapper_still_load(tmp_path):
+    """Run directories written before the checksum keep resuming; a damaged wrapper is not taken for one."""
+    from gfstool.errors import RunDirError
+    from gfstool.ga.checkpoint import checkpoint_text, load_checkpoint, to_jsonable
+
+    state = {"format": "x", "a": np.array([1.5, np.inf]), "n": 3}
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(to_jsonable(state), allow_nan=False, separators=(",", ":")))
+    back = load_checkpoint(old)
+    assert back["n"] == 3 and back["a"][1] == np.inf
+    new = tmp_path / "new.json"
+    new.write_text(checkpoint_text(state).replace('{"checksum"', '{"checksun"', 1))  # still valid JSON
+    with pytest.raises(RunDirError, match="checksum wrapper is damaged"):
+        load_checkpoint(new)
