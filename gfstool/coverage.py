@@ -21,14 +21,15 @@ CONTROL_TOL = 1e-9
 
 
 def supports_traces(case: Any) -> bool:
-    return hasattr(case, "rule_traces") and hasattr(case, "trace_scenarios")
+    return (hasattr(case, "rule_traces") and hasattr(case, "trace_scenarios")
+            and getattr(case, "records_traces", True))
 
 
 def scenario_name(case: Any, scenario: str | None) -> str:
     """``scenario`` checked against the case's (default: the first); SpecError naming the closest one."""
     if not supports_traces(case):
         raise SpecError(f"case {getattr(case, 'name', '?')!r} does not record rule traces "
-                        "(available for the cart and ode cases)")
+                        "(available for the cart case and ode cases whose FIS gives the plant input)")
     names = case.trace_scenarios()
     if scenario is None:
         return names[0]

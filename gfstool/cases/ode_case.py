@@ -318,8 +318,9 @@ class OdeLoop:
         C = [_compact(env0[c]) for c in self.const_names]
         f_y = self.f_y
         x0 = rep(self.x0)
-        control, z0 = self.control.law(Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi),
-                                           P, S), x0)
+        law = Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi), P, S,
+                  log={} if record and fis is not None and self.control.type == "fis" else None)
+        control, z0 = self.control.law(law, x0)
 
         rhs = self._rhs(env0, P, S)
 
@@ -340,9 +341,15 @@ class OdeLoop:
             K = loop.t.shape[0]
             run.y = np.stack([output(t, loop.X[k]) for k, t in enumerate(loop.t)]).reshape(K, P, S)
             run.r = np.stack([reference(t) for t in loop.t]).reshape(K, P, S)
-            run.fis_in = np.stack([f_in(loop.X[k], t, reference(t), C) for k, t in enumerate(loop.t)]).reshape(K, P, S, -1)
-            run.u_of = lambda k, Y: np.minimum(np.maximum(f_out(loop.X[k], Y, loop.t[k], reference(loop.t[k]), C),
-                                                          u_lo), u_hi)
+            if law.log:  # the FIS inputs of the last FIS call at or before each recorded step (a held control)
+                times = np.array(sorted(law.log))
+                tl = [float(times[max(int(np.searchsorted(times, t + 1e-12 * max(1.0, abs(t)))) - 1, 0)])
+                      for t in loop.t]
+                at = [(t,) + law.log[t] for t in tl]
+                f_out = self.control.f_out
+                run.fis_in = np.stack([a[4] for a in at]).reshape(K, P, S, -1)
+                run.u_of = lambda k, Y: np.minimum(np.maximum(
+                    f_out(at[k][1], Y, at[k][2], at[k][0], at[k][3], C), u_lo), u_hi)
         return run
 
     def _reference(self, ref: ReferenceSpec):
@@ -554,6 +561,11 @@ class OdeCase:
                  + (f" ({100 * gain:.1f} % lower)" if gain is not None else ""))
         return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
                       ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
+
+    @property
+    def records_traces(self) -> bool:
+        """Rule traces exist for a FIS that gives the plant inputs (not for a pid or a gain-scheduling FIS)."""
+        return self.loop.control.type == "fis" and self.spec.fis is not None
 
     def trace_scenarios(self) -> list[str]:
         return list(self.loop.scenarios)

@@ -269,6 +269,7 @@ class Law:
     lim_s: tuple[np.ndarray, np.ndarray]
     P: int
     S: int
+    log: dict[float, tuple] | None = None  # when set: {t: (X, E, r, FIS inputs)} of the last FIS call at t
 
 
 class CompiledController:
@@ -362,7 +363,10 @@ class CompiledController:
         state: dict[int, PidState] = {}
 
         def out(X, E, t, r):
-            y = evaluate_fast(fis, params, f_in(X, E, t, r, C).reshape(P, S, -1)).reshape(N, -1)
+            fin = f_in(X, E, t, r, C)
+            if L.log is not None:
+                L.log[t] = (X.copy(), None if E is None else E.copy(), np.array(r, copy=True), fin.copy())
+            y = evaluate_fast(fis, params, fin.reshape(P, S, -1)).reshape(N, -1)
             u = f_out(X, y, E, t, r, C)
             return u, np.minimum(np.maximum(u, L.u_lo), L.u_hi)
 
@@ -423,7 +427,10 @@ class CompiledController:
                 n_f = chs[k].n_filter
                 E[:, 3 * k + 1] = 0.0 if n_f is None else n_f * (m[:, k] - Z[:, 2 * j + 1])
                 E[:, 3 * k + 2] = ie
-            y = evaluate_fast(fis, params, f_in(X, E, t, r, C).reshape(P, S, -1)).reshape(N, -1)
+            fin = f_in(X, E, t, r, C)
+            if L.log is not None:
+                L.log[t] = (X.copy(), E.copy(), np.array(r, copy=True), fin.copy())
+            y = evaluate_fast(fis, params, fin.reshape(P, S, -1)).reshape(N, -1)
             u = f_out(X, y, E, t, r, C)
             U = np.minimum(np.maximum(u, L.u_lo), L.u_hi)
             dZ = np.empty_like(Z)
