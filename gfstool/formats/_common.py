@@ -150,7 +150,11 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         key, sep, value = item.partition("=")
         if not sep:
             raise ParseError(f"{source}:{line}: expected key=value in the gfstool comment, got {item!r}")
-        if key == "shoulders":  # matlab: terms whose outer foot the writer moved outside the range
+        if key in ("names", "labels"):  # identifiers / display names by position (gfstool.formats.names)
+            from gfstool.formats.names import decode
+
+            data.setdefault("_overrides", {}).setdefault(key, {}).update(decode(value, source, line, key))
+        elif key == "shoulders":  # matlab: terms whose outer foot the writer moved outside the range
             for entry in value.split(","):
                 term, _, sides = entry.partition(":")
                 data.setdefault("_shoulders", {})[term] = sides
@@ -171,9 +175,16 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
 
 
 def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | None = None) -> FisSpec:
-    """Validate parsed data into a FisSpec. Metadata defaults (``_defaults``) are applied to outputs.
+    """Validate parsed data into a FisSpec: names as written become identifiers and labels
+    (``names.assign``, unless the reader did it: ``_assigned``); metadata defaults (``_defaults``, keyed by
+    output identifier) are applied to outputs.
     Validation errors become one ParseError naming ``source:line`` of the offending part when known."""
+    from gfstool.formats.names import assign
+
     data = dict(data)
+    overrides = data.pop("_overrides", {})
+    if not data.pop("_assigned", False):
+        assign(data, source, overrides)
     defaults = data.pop("_defaults", {})
     data.pop("_shoulders", None)
     for var in data.get("outputs", []):

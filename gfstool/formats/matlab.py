@@ -21,10 +21,12 @@ Version line, ``%``/``#`` comments, fuzzylite's ``1.000 , 2.000 (1.000) : 1`` ru
 from __future__ import annotations
 
 import re
+import warnings
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num
+from gfstool.formats.names import FormatWarning, assign, export_names
 from gfstool.spec.fis import N_PARAMS, FisSpec
 
 NAME = "matlab"
@@ -36,6 +38,14 @@ _MF_OUT = {"tri": "trimf", "trap": "trapmf", "gauss": "gaussmf", "gbell": "gbell
            "constant": "constant", "linear": "linear"}
 _MF_IN = {v: k for k, v in _MF_OUT.items()}
 _CARRIED = {"and", "or", "implication", "aggregation", "defuzzification"}
+_PLAIN = re.compile(r"^[A-Za-z0-9_]+$")
+
+
+def writable(name: str) -> bool:
+    """Whether a name can stand between the quotes of ``Name='...'`` / ``MFi='...'``: MATLAB has no escape
+    for ``'``, fuzzylite splits on ``:`` and ``,`` and strips spaces, and a line holds no line break."""
+    return bool(name) and name == name.strip() and not any(c in name for c in "'\":,[]%#") \
+        and name.isprintable()
 
 
 def _outward(t, lo: float, hi: float, move: bool) -> list[float]:
@@ -79,18 +89,26 @@ def to_string(spec: FisSpec) -> str:
         raise ExportError("matlab: Mamdani defuzzification 'wtaver' (weighted average of MF centres) has no "
                           ".fis equivalent: MATLAB's wtaver is defined for Sugeno systems only")
     rules = export_rules(spec, NAME)
+    written, name_items = export_names(spec, writable)
     lines = []
     meta = meta_items(spec, _CARRIED, defaults_carried=False)
-    moved = [f"{v.name}.{t.name}:{sides}" for kind, variables in (("in", spec.inputs), ("out", spec.outputs))
-             for v in variables for t in v.terms
-             if (sides := _moved_sides(t, *v.range, kind == "out" or spec.clip_inputs))]
+    moved = []
+    for kind, variables in (("i", spec.inputs), ("o", spec.outputs)):
+        for k, v in enumerate(variables):
+            for j, t in enumerate(v.terms):
+                sides = _moved_sides(t, *v.range, kind == "o" or spec.clip_inputs)
+                if sides:
+                    vw, tw = written[f"{kind}{k}"], written[f"{kind}{k}.{j}"]
+                    key = f"{vw}.{tw}" if _PLAIN.match(vw) and _PLAIN.match(tw) else f"@{kind}{k}.{j}"
+                    moved.append(f"{key}:{sides}")
     if moved:
         meta.append("shoulders=" + ",".join(moved))
+    meta += name_items
     if meta:
         lines.append("% gfstool: " + " ".join(meta))
     lines += [
         "[System]",
-        f"Name='{spec.name}'",
+        f"Name='{written['']}'",
         f"Type='{spec.type}'",
         "Version=2.0",
         f"NumInputs={len(spec.inputs)}",
@@ -106,10 +124,12 @@ def to_string(spec: FisSpec) -> str:
         for i, v in enumerate(variables, 1):
             lo, hi = v.range
             move = kind == "Output" or spec.clip_inputs
-            lines += ["", f"[{kind}{i}]", f"Name='{v.name}'", f"Range=[{num(lo)} {num(hi)}]", f"NumMFs={len(v.terms)}"]
+            vpath = f"{kind[0].lower()}{i - 1}"
+            lines += ["", f"[{kind}{i}]", f"Name='{written[vpath]}'", f"Range=[{num(lo)} {num(hi)}]",
+                      f"NumMFs={len(v.terms)}"]
             for j, t in enumerate(v.terms, 1):
                 params = " ".join(num(x) for x in _outward(t, lo, hi, move))
-                lines.append(f"MF{j}='{t.name}':'{_MF_OUT[t.type]}',[{params}]")
+                lines.append(f"MF{j}='{written[f'{vpath}.{j - 1}']}':'{_MF_OUT[t.type]}',[{params}]")
     lines += ["", "[Rules]"]
     n_in, n_out = len(spec.inputs), len(spec.outputs)
     for r in rules:
@@ -126,11 +146,25 @@ def to_string(spec: FisSpec) -> str:
 
 _SECTION = re.compile(r"^\[(\w+)\]$")
 _KEY = re.compile(r"^(\w+)\s*=\s*(.*)$")
-_MF = re.compile(r"^MF(\d+)\s*=\s*'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*$")
+_MF = re.compile(r"^MF(\d+)\s*=\s*'(.*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*(.*)$")
 _RULE = re.compile(r"^([^,]*),([^(]*)\(([^)]*)\)\s*:\s*(\S+)\s*$")
-_OPS = {"AndMethod": ("and", ("min", "prod")), "OrMethod": ("or", ("max", "probor")),
-        "ImpMethod": ("implication", ("min", "prod")), "AggMethod": ("aggregation", ("max", "sum", "probor")),
-        "DefuzzMethod": ("defuzzification", ("centroid", "bisector", "mom", "som", "lom", "wtaver", "wtsum"))}
+#: [System] key -> (FisSpec field, {value in the file: gfstool name}); one table per key so that new
+#: operators are one entry each
+_OPS: dict[str, tuple[str, dict[str, str]]] = {
+    "AndMethod": ("and", {"min": "min", "prod": "prod"}),
+    "OrMethod": ("or", {"max": "max", "probor": "probor"}),
+    "ImpMethod": ("implication", {"min": "min", "prod": "prod"}),
+    "AggMethod": ("aggregation", {"max": "max", "sum": "sum", "probor": "probor"}),
+    "DefuzzMethod": ("defuzzification", {k: k for k in ("centroid", "bisector", "mom", "som", "lom", "wtaver",
+                                                          "wtsum")}),
+}
+#: [System] keys that recent MATLAB writes and that change nothing gfstool evaluates
+_IGNORED_KEYS = {"Version", "DisableStructuralChecks"}
+#: keys and values that mark a feature gfstool does not have: refused with the line and the feature
+_TYPE2_KEYS = {"TypeReductionMethod": "type-2 type reduction"}
+_UNSUPPORTED_TYPES = {"mamdanitype2": "a type-2 Mamdani FIS", "sugenotype2": "a type-2 Sugeno FIS",
+                      "tsukamoto": "a Tsukamoto FIS", "hybrid": "a hybrid FIS (outputs of different types)",
+                      "larsen": "a Larsen FIS"}
 
 
 def _unquote(vl: tuple[str, int], source: str, key: str) -> str:
@@ -146,6 +180,8 @@ def _int(vl: tuple[str, int], source: str, key: str) -> int:
     v = parse_num(value, source, line, key)
     if v != int(v) or v < 0:
         raise ParseError(f"{source}:{line}: expected a non-negative integer for {key}, got {value!r}")
+    if v > 100_000:
+        raise ParseError(f"{source}:{line}: {key}={value.strip()} is too large (at most 100000)")
     return int(v)
 
 
@@ -157,12 +193,11 @@ def _index(text: str, source: str, line: int, what: str) -> int:
     return int(v)
 
 
-def from_string(text: str, source: str = "<string>") -> FisSpec:
-    """Read a ``.fis`` file. Errors name ``source:line``."""
+def _scan(text: str, source: str, data: dict[str, Any]):
+    """Lines -> ([System] keys, sections by name, rule lines). MF lines are kept in file order."""
     system: dict[str, tuple[str, int]] = {}
     sections: dict[str, dict[str, Any]] = {}
     rules: list[tuple[str, int]] = []
-    data: dict[str, Any] = {}
     current = None
     for n, raw in enumerate(text.splitlines(), 1):
         s = raw.strip()
@@ -180,7 +215,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if current in sections or (current == "System" and system):
                 raise ParseError(f"{source}:{n}: duplicate section [{current}]")
             if current not in ("System", "Rules"):
-                sections[current] = {"line": n, "mfs": {}}
+                sections[current] = {"line": n, "mfs": []}
             continue
         if current is None:
             raise ParseError(f"{source}:{n}: expected [System] before {s!r}")
@@ -189,90 +224,122 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             continue
         mm = _MF.match(s)
         if mm and current != "System":
-            sections[current]["mfs"][int(mm.group(1))] = (mm.group(2), mm.group(3), mm.group(4), n)
+            if mm.group(5).strip():
+                raise ParseError(f"{source}:{n}: {mm.group(5).strip()!r} after the MF parameters: a type-2 MF "
+                                 "(lower MF scale and lag) is not supported")
+            sections[current]["mfs"].append((int(mm.group(1)), mm.group(2), mm.group(3), mm.group(4), n))
             continue
         km = _KEY.match(s)
         if not km:
             raise ParseError(f"{source}:{n}: expected Key=value or MFi='label':'type',[params], got {s!r}")
         key, value = km.group(1), km.group(2)
         if current == "System":
+            if key in _TYPE2_KEYS:
+                raise ParseError(f"{source}:{n}: {key}=: {_TYPE2_KEYS[key]} (a type-2 FIS) is not supported")
             system[key] = (value, n)
         else:
             sections[current][key] = (value, n)
     if not system:
         raise ParseError(f"{source}:1: expected a [System] section")
-    line_of: dict[tuple, int] = {}
-    known = {"Name", "Type", "Version", "NumInputs", "NumOutputs", "NumRules", *_OPS}
+    return system, sections, rules
+
+
+def _system(system: dict, source: str, data: dict[str, Any], line_of: dict) -> tuple[int, int]:
+    known = {"Name", "Type", "NumInputs", "NumOutputs", "NumRules", *_OPS, *_IGNORED_KEYS}
     for key, (value, n) in system.items():
         if key not in known:
             raise ParseError(f"{source}:{n}: unknown [System] key {key!r}; expected one of {sorted(known)}")
     for key in ("Name", "Type", "NumInputs", "NumOutputs"):
         if key not in system:
             raise ParseError(f"{source}: [System] lacks {key}=")
-    name = _unquote(system["Name"], source, "Name")
-    data["name"] = ident(name, source, system["Name"][1], "the FIS Name")
+    data["name"] = _unquote(system["Name"], source, "Name")
     kind = _unquote(system["Type"], source, "Type").lower()
+    if kind in _UNSUPPORTED_TYPES:
+        raise ParseError(f"{source}:{system['Type'][1]}: Type='{kind}': {_UNSUPPORTED_TYPES[kind]} is not supported; "
+                         "expected 'mamdani' or 'sugeno'")
     if kind not in ("mamdani", "sugeno"):
         raise ParseError(f"{source}:{system['Type'][1]}: expected Type='mamdani' or 'sugeno', got {kind!r}")
     data["type"] = kind
-    for key, (field, allowed) in _OPS.items():
+    for key, (field, table) in _OPS.items():
         if key in system:
             v = _unquote(system[key], source, key).lower()
-            if v not in allowed:
-                raise ParseError(f"{source}:{system[key][1]}: {key} {v!r} is not supported; expected one of {allowed}")
-            data[field] = v
+            if v == "":
+                continue  # fuzzylite writes '' for an operator the system does not use
+            if v not in table:
+                raise ParseError(f"{source}:{system[key][1]}: {key} {v!r} is not supported; expected one of "
+                                 f"{sorted(table)}")
+            data[field] = table[v]
             line_of[(field,)] = system[key][1]
-    n_in = _int(system["NumInputs"], source, "NumInputs")
-    n_out = _int(system["NumOutputs"], source, "NumOutputs")
-    for kind_name, count, field in (("Input", n_in, "inputs"), ("Output", n_out, "outputs")):
-        variables = []
-        for i in range(1, count + 1):
-            sec = sections.get(f"{kind_name}{i}")
-            if sec is None:
-                raise ParseError(f"{source}: NumIn/Outputs says {count} but there is no [{kind_name}{i}] section")
-            vpath = (field, i - 1)
-            line_of[vpath] = sec["line"]
-            for key in ("Name", "Range", "NumMFs"):
-                if key not in sec:
-                    raise ParseError(f"{source}:{sec['line']}: [{kind_name}{i}] lacks {key}=")
-            vname = ident(_unquote(sec["Name"], source, "Name"), source, sec["Name"][1], "a variable Name")
-            rv, rn = sec["Range"]
-            rm = re.match(r"^\[\s*(\S+)[\s,]+(\S+)\s*\]$", rv.strip())
-            if not rm:
-                raise ParseError(f"{source}:{rn}: expected Range=[lo hi], got {rv!r}")
-            lo, hi = parse_num(rm.group(1), source, rn, "range"), parse_num(rm.group(2), source, rn, "range")
-            line_of[vpath + ("range",)] = rn
-            n_mfs = _int(sec["NumMFs"], source, "NumMFs")
-            terms = []
-            for j in range(1, n_mfs + 1):
-                if j not in sec["mfs"]:
-                    raise ParseError(f"{source}:{sec['NumMFs'][1]}: NumMFs={n_mfs} but MF{j}= is missing")
-                label, mtype, ptext, mn = sec["mfs"][j]
-                ident(label, source, mn, "an MF label")
-                if mtype not in _MF_IN:
-                    raise ParseError(f"{source}:{mn}: MF type {mtype!r} is not supported; expected one of "
-                                     f"{sorted(_MF_IN)}")
-                t = _MF_IN[mtype]
-                vals = [parse_num(x, source, mn, "an MF parameter") for x in ptext.replace(",", " ").split()]
-                k = n_in + 1 if t == "linear" else N_PARAMS[t]
-                if len(vals) < k or any(x != 0 for x in vals[k:]):
-                    raise ParseError(f"{source}:{mn}: {mtype} takes {k} parameters, got [{ptext.strip()}]")
-                vals = vals[:k]
-                sides = data.get("_shoulders", {}).get(f"{vname}.{label}", "")
-                if sides and t in ("tri", "trap"):
-                    vals = _inward(t, vals, sides)
-                line_of[vpath + ("terms", j - 1)] = mn
-                terms.append({"name": label, "type": t, "params": vals})
-            extra = set(sec["mfs"]) - set(range(1, n_mfs + 1))
-            if extra:
-                raise ParseError(f"{source}:{sec['mfs'][min(extra)][3]}: MF{min(extra)} beyond NumMFs={n_mfs}")
-            var = {"name": vname, "range": [lo, hi], "terms": terms}
-            if field == "outputs":
-                var["default"] = 0.5 * (lo + hi)  # MATLAB's no-rule-fired value: mid-range
-            variables.append(var)
-        data[field] = variables
+    return _int(system["NumInputs"], source, "NumInputs"), _int(system["NumOutputs"], source, "NumOutputs")
+
+
+def _mfs(sec: dict, name: str, n_mfs: int, source: str) -> list[tuple]:
+    """The NumMFs MF lines of a section, taken in file order whatever their ``MFk`` numbers (as MATLAB's
+    readfis does: it reads the next NumMFs lines); a FormatWarning when the numbers are not 1..NumMFs."""
+    mfs = sec["mfs"]
+    if len(mfs) < n_mfs:
+        raise ParseError(f"{source}:{sec['NumMFs'][1]}: NumMFs={n_mfs} but [{name}] has {len(mfs)} MF lines")
+    if len(mfs) > n_mfs:
+        raise ParseError(f"{source}:{mfs[n_mfs][4]}: MF line {n_mfs + 1} of [{name}] is beyond NumMFs={n_mfs}")
+    numbers = [m[0] for m in mfs]
+    if numbers != list(range(1, n_mfs + 1)):
+        warnings.warn(f"{source}:{mfs[0][4]}: [{name}] numbers its MF lines {numbers}; read in file order as "
+                      f"MF1..MF{n_mfs} (as MATLAB's readfis does)", FormatWarning, stacklevel=3)
+    return mfs
+
+
+def _variables(sections: dict, kind_name: str, count: int, field: str, n_in: int, sugeno: bool, source: str,
+               data: dict[str, Any], line_of: dict) -> list[dict[str, Any]]:
+    variables = []
+    shoulders = data.get("_shoulders", {})
+    for i in range(1, count + 1):
+        sec = sections.get(f"{kind_name}{i}")
+        if sec is None:
+            raise ParseError(f"{source}: Num{kind_name}s={count} but there is no [{kind_name}{i}] section")
+        vpath = (field, i - 1)
+        line_of[vpath] = sec["line"]
+        for key in ("Name", "Range", "NumMFs"):
+            if key not in sec:
+                raise ParseError(f"{source}:{sec['line']}: [{kind_name}{i}] lacks {key}=")
+        vname = _unquote(sec["Name"], source, "Name")
+        rv, rn = sec["Range"]
+        rm = re.match(r"^\[\s*(\S+?)[\s,]+(\S+?)\s*\]$", rv.strip())
+        if not rm:
+            raise ParseError(f"{source}:{rn}: expected Range=[lo hi], got {rv!r}")
+        lo, hi = parse_num(rm.group(1), source, rn, "range"), parse_num(rm.group(2), source, rn, "range")
+        line_of[vpath + ("range",)] = rn
+        n_mfs = _int(sec["NumMFs"], source, "NumMFs")
+        terms = []
+        for j, (_, label, mtype, ptext, mn) in enumerate(_mfs(sec, f"{kind_name}{i}", n_mfs, source)):
+            if mtype not in _MF_IN:
+                raise ParseError(f"{source}:{mn}: MF type {mtype!r} is not supported; expected one of "
+                                 f"{sorted(_MF_IN)}")
+            t = _MF_IN[mtype]
+            vals = [parse_num(x, source, mn, "an MF parameter") for x in ptext.replace(",", " ").split()]
+            k = n_in + 1 if t == "linear" else N_PARAMS.get(t, len(vals))
+            if t == "constant" and len(vals) == n_in + 1 and n_in > 0 and not any(vals[:-1]):
+                vals = vals[-1:]  # MATLAB may write a constant as [0 .. 0 c]
+            if len(vals) < k or any(x != 0 for x in vals[k:]):
+                raise ParseError(f"{source}:{mn}: {mtype} takes {k} parameters, got [{ptext.strip()}]")
+            vals = vals[:k]
+            sides = shoulders.get(f"@{field[0]}{i - 1}.{j}") or shoulders.get(f"{vname}.{label}", "")
+            if sides and t in ("tri", "trap"):
+                vals = _inward(t, vals, sides)
+            line_of[vpath + ("terms", j)] = mn
+            terms.append({"name": label, "type": t, "params": vals})
+        var = {"name": vname, "range": [lo, hi], "terms": terms}
+        if field == "outputs":
+            var["default"] = 0.5 * (lo + hi)  # MATLAB's no-rule-fired value: mid-range
+            if sugeno and lo == hi:
+                var["range"] = [lo, hi]  # a Sugeno output's range is not used; MATLAB writes [0 0] too
+        variables.append(var)
+    return variables
+
+
+def _rules(rules: list[tuple[str, int]], data: dict[str, Any], n_in: int, n_out: int, source: str,
+           line_of: dict) -> list[dict[str, Any]]:
     flat = []
-    for r, (s, n) in enumerate(rules):
+    for s, n in rules:
         m = _RULE.match(s)
         if not m:
             raise ParseError(f"{source}:{n}: expected a rule 'i1 .. iN, o1 .. oM (weight) : connective', got {s!r}")
@@ -300,18 +367,32 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                                  + (" (negated consequents are not supported)" if k < 0 else ""))
             cons[data["outputs"][o]["name"]] = terms[k - 1]["name"]
         weight = parse_num(m.group(3), source, n, "the rule weight")
-        conn = m.group(4)
+        conn = m.group(4).strip()
         if conn not in ("1", "2"):
             raise ParseError(f"{source}:{n}: expected connective 1 (and) or 2 (or), got {conn!r}")
-        if not cons:
-            continue  # a rule that sets no output has no effect
+        if not cons or not ante:
+            continue  # a rule that sets no output, or has no antecedent, has no effect (MATLAB skips both)
         line_of[("rules", len(flat))] = n
         flat.append({"if": ante, "then": cons, "connective": "or" if conn == "2" and len(ante) > 1 else "and",
                      "weight": weight})
+    return flat
+
+
+def from_string(text: str, source: str = "<string>") -> FisSpec:
+    """Read a ``.fis`` file. Names are kept as written (``label``); errors name ``source:line``."""
+    data: dict[str, Any] = {}
+    line_of: dict[tuple, int] = {}
+    system, sections, rules = _scan(text, source, data)
+    n_in, n_out = _system(system, source, data, line_of)
+    sugeno = data["type"] == "sugeno"
+    data["inputs"] = _variables(sections, "Input", n_in, "inputs", n_in, sugeno, source, data, line_of)
+    data["outputs"] = _variables(sections, "Output", n_out, "outputs", n_in, sugeno, source, data, line_of)
+    assign(data, source, data.pop("_overrides", {}))  # identifiers before rules refer to terms by index
+    data["_assigned"] = True
+    data["rules"] = _rules(rules, data, n_in, n_out, source, line_of)
     if "NumRules" in system and _int(system["NumRules"], source, "NumRules") != len(rules):
         raise ParseError(f"{source}:{system['NumRules'][1]}: NumRules={system['NumRules'][0].strip()} but "
                          f"[Rules] has {len(rules)} rule lines")
-    data["rules"] = flat
     return build_spec(data, source, line_of)
 
 

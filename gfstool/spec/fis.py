@@ -57,6 +57,8 @@ class TermSpec(StrictModel):
     name: str
     type: Literal["tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear"]
     params: list[float]
+    #: the name as a file wrote it (spaces, hyphens, unicode, ``none`` ...) when ``name`` had to be derived
+    label: str | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -107,8 +109,9 @@ class VariableSpec(StrictModel):
 
     name: str
     range: tuple[float, float]
-    terms: list[TermSpec] = Field(min_length=1)
+    terms: list[TermSpec]  # an input may have none (MATLAB's NumMFs=0: an input no rule uses)
     default: float | None = None
+    label: str | None = None  # display name as written in a file (see TermSpec.label)
 
     @field_validator("name")
     @classmethod
@@ -118,7 +121,9 @@ class VariableSpec(StrictModel):
     @model_validator(mode="after")
     def _check(self) -> "VariableSpec":
         lo, hi = self.range
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        # a Sugeno output's range is only its default's place: MATLAB writes Range=[0 0] for some
+        sugeno = bool(self.terms) and all(t.type in SUGENO_SHAPES for t in self.terms)
+        if not (math.isfinite(lo) and math.isfinite(hi) and (lo < hi or (sugeno and lo == hi))):
             raise field_error(("range",), f"range must be [lo, hi] with lo < hi, got [{lo}, {hi}]")
         seen: set[str] = set()
         for i, t in enumerate(self.terms):
@@ -241,6 +246,7 @@ class FisSpec(StrictModel):
     inputs: list[VariableSpec] = Field(min_length=1)
     outputs: list[VariableSpec] = Field(min_length=1)
     rules: RulesSpec
+    label: str | None = None  # display name as written in a file (see TermSpec.label)
 
     @field_validator("name")
     @classmethod
@@ -256,6 +262,11 @@ class FisSpec(StrictModel):
         for i, v in enumerate(self.outputs):
             if names.count(v.name) > 1:
                 raise field_error(("outputs", i, "name"), f"duplicate variable name {v.name!r}")
+        for i, v in enumerate(self.outputs):
+            if not v.terms:
+                raise field_error(("outputs", i, "terms"), "an output needs at least one term")
+        if isinstance(self.rules, RuleGrid) and not all(v.terms for v in self.inputs):
+            raise field_error(("rules",), "a rule grid needs terms on every input; use explicit rules")
         for kind, variables in (("inputs", self.inputs), ("outputs", self.outputs)):
             for i, v in enumerate(variables):
                 for j, t in enumerate(v.terms):
