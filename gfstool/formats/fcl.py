@@ -25,6 +25,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
+from gfstool.formats.names import export_names, is_ident
 from gfstool.spec.fis import FisSpec
 
 NAME = "fcl"
@@ -39,6 +40,18 @@ _ACCU = {"iec": {"max": "MAX"}, "fuzzylite": {"max": "MAX", "probor": "ASUM", "s
 _METHOD = {"iec": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM"},
            "fuzzylite": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM", "mom": "MM"}}
 
+
+
+#: words of the FCL grammar (and the MF class names), compared case-insensitively: never written as a name
+_KEYWORDS = {"FUNCTION_BLOCK", "END_FUNCTION_BLOCK", "VAR_INPUT", "VAR_OUTPUT", "END_VAR", "FUZZIFY",
+             "END_FUZZIFY", "DEFUZZIFY", "END_DEFUZZIFY", "RULEBLOCK", "END_RULEBLOCK", "OPTION", "END_OPTION",
+             "TERM", "RANGE", "METHOD", "DEFAULT", "ACCU", "ACT", "AND", "OR", "NOT", "IS", "IF", "THEN", "WITH",
+             "RULE", "REAL", "NC", "VERY", "SOMEWHAT", "EXTREMELY", "SELDOM", "ANY"}
+
+
+def writable(name: str, path: str = "") -> bool:
+    """FCL names are identifiers that are no FCL keyword nor MF class name."""
+    return is_ident(name) and name.upper() not in _KEYWORDS and name.upper() not in _CLASSES
 
 def _points(var, t, is_input: bool, clip: bool) -> str:
     lo, hi = var.range
@@ -100,24 +113,27 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
     carried = {"and", "or", "defuzzification"} | (set() if sugeno else {"implication", "aggregation"})
     meta = meta_items(spec, carried, defaults_carried=True)
     comment = (lambda s: f"(* {s} *)") if iec else (lambda s: f"// {s}")
+    w, name_items = export_names(spec, writable)
+    meta += name_items
     lines = [comment("gfstool: " + " ".join(meta))] if meta else []
-    lines += [f"FUNCTION_BLOCK {spec.name}", "", "VAR_INPUT"]
-    for v in spec.inputs:
+    lines += [f"FUNCTION_BLOCK {w['']}", "", "VAR_INPUT"]
+    for k, v in enumerate(spec.inputs):
         rng = f" RANGE := ({num(v.range[0])} .. {num(v.range[1])});" if iec else ""
-        lines.append(f"    {v.name} : REAL;{rng}")
-    lines += ["END_VAR", "", "VAR_OUTPUT"] + [f"    {v.name} : REAL;" for v in spec.outputs] + ["END_VAR", ""]
-    for v in spec.inputs:
-        lines.append(f"FUZZIFY {v.name}")
+        lines.append(f"    {w[f'i{k}']} : REAL;{rng}")
+    lines += ["END_VAR", "", "VAR_OUTPUT"] + [f"    {w[f'o{k}']} : REAL;" for k in range(len(spec.outputs))]
+    lines += ["END_VAR", ""]
+    for k, v in enumerate(spec.inputs):
+        lines.append(f"FUZZIFY {w[f'i{k}']}")
         if not iec:
             lines.append(f"    RANGE := ({num(v.range[0])} .. {num(v.range[1])});")
-        lines += [f"    TERM {t.name} := {_points(v, t, True, spec.clip_inputs)};" for t in v.terms]
+        lines += [f"    TERM {w[f'i{k}.{j}']} := {_points(v, t, True, spec.clip_inputs)};" for j, t in enumerate(v.terms)]
         lines += ["END_FUZZIFY", ""]
-    for v in spec.outputs:
-        lines.append(f"DEFUZZIFY {v.name}")
+    for k, v in enumerate(spec.outputs):
+        lines.append(f"DEFUZZIFY {w[f'o{k}']}")
         rng = f"    RANGE := ({num(v.range[0])} .. {num(v.range[1])});"
         if not iec:
             lines.append(rng)
-        lines += [f"    TERM {t.name} := {_points(v, t, False, True)};" for t in v.terms]
+        lines += [f"    TERM {w[f'o{k}.{j}']} := {_points(v, t, False, True)};" for j, t in enumerate(v.terms)]
         lines.append(f"    METHOD : {method};")
         if not iec and not sugeno:
             lines.append(f"    ACCU : {_ACCU[dialect][spec.aggregation]};")
@@ -133,12 +149,12 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
     kw = (lambda w: w.upper()) if iec else (lambda w: w)
     for n, r in enumerate(rules, 1):
         ante = f" {kw(r.connective)} ".join(
-            f"{spec.inputs[i].name} {kw('is')} {kw('not') + ' ' if neg else ''}{spec.inputs[i].terms[j].name}"
+            f"{w[f'i{i}']} {kw('is')} {kw('not') + ' ' if neg else ''}{w[f'i{i}.{j}']}"
             for i, j, neg in r.ante)
         cons = (", " if iec else " and ").join(
-            f"{spec.outputs[o].name} {kw('is')} {spec.outputs[o].terms[k].name}" for o, k in r.cons)
-        w = f" {kw('with')} {num(r.weight)}" if r.weight != 1.0 else ""
-        lines.append(f"    RULE {n} : {kw('if')} {ante} {kw('then')} {cons}{w};")
+            f"{w[f'o{o}']} {kw('is')} {w[f'o{o}.{k}']}" for o, k in r.cons)
+        weight = f" {kw('with')} {num(r.weight)}" if r.weight != 1.0 else ""
+        lines.append(f"    RULE {n} : {kw('if')} {ante} {kw('then')} {cons}{weight};")
     lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
     return "\n".join(lines) + "\n"
 

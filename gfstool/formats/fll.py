@@ -19,7 +19,8 @@ import re
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
-from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num
+from gfstool.formats.names import export_names
 from gfstool.spec.fis import FisSpec
 
 NAME = "fll"
@@ -36,7 +37,20 @@ _SNORM_IN = {v: k for k, v in _SNORM.items()}
 _DEFUZZ_IN = {v: k for k, v in _DEFUZZ.items()}
 
 
-def _term(t, n_in: int) -> str:
+#: words of fuzzylite's rule grammar (keywords and hedges): no variable or term may be called so
+_RULE_WORDS = {"if", "is", "then", "and", "or", "with", "not", "very", "somewhat", "extremely", "seldom", "any"}
+_VALID = re.compile(r"^[A-Za-z0-9_.]+$")
+
+
+def writable(name: str, path: str = "") -> bool:
+    """FLL names are fuzzylite ``Op::validName`` names (``_ . A-Za-z0-9``) that are no rule word; the engine
+    name is the rest of its line (no ``#``, no line break, no outer spaces)."""
+    if path == "":
+        return bool(name) and name == name.strip() and "#" not in name and name.isprintable()
+    return bool(_VALID.match(name)) and name not in _RULE_WORDS
+
+
+def _term(t, n_in: int, name: str) -> str:
     p = [num(x) for x in t.params]
     if t.type == "tri":
         body = f"Triangle {' '.join(p)}"
@@ -52,7 +66,7 @@ def _term(t, n_in: int) -> str:
         body = f"Constant {p[0]}"
     else:
         body = f"Linear {' '.join(p)}"
-    return f"  term: {t.name} {body}"
+    return f"  term: {name} {body}"
 
 
 def to_string(spec: FisSpec) -> str:
@@ -66,29 +80,31 @@ def to_string(spec: FisSpec) -> str:
     if not sugeno:
         carried |= {"implication", "aggregation", "resolution"}
     meta = meta_items(spec, carried, defaults_carried=True)
+    w, name_items = export_names(spec, writable)
+    meta += name_items
     lines = []
     if meta:
         lines.append("# gfstool: " + " ".join(meta))
-    lines.append(f"Engine: {spec.name}")
+    lines.append(f"Engine: {w['']}")
     n_in = len(spec.inputs)
-    for v in spec.inputs:
-        lines += [f"InputVariable: {v.name}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
+    for k, v in enumerate(spec.inputs):
+        lines += [f"InputVariable: {w[f'i{k}']}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
                   f"  lock-range: {'true' if spec.clip_inputs else 'false'}"]
-        lines += [_term(t, n_in) for t in v.terms]
-    for v in spec.outputs:
+        lines += [_term(t, n_in, w[f"i{k}.{j}"]) for j, t in enumerate(v.terms)]
+    for k, v in enumerate(spec.outputs):
         defuzz = (f"{_DEFUZZ[spec.defuzzification]} TakagiSugeno" if sugeno
                   else f"{_DEFUZZ[spec.defuzzification]} {spec.resolution}")
-        lines += [f"OutputVariable: {v.name}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
+        lines += [f"OutputVariable: {w[f'o{k}']}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
                   "  lock-range: false", f"  aggregation: {'none' if sugeno else _SNORM[spec.aggregation]}",
                   f"  defuzzifier: {defuzz}", f"  default: {num(v.default_value)}", "  lock-previous: false"]
-        lines += [_term(t, n_in) for t in v.terms]
+        lines += [_term(t, n_in, w[f"o{k}.{j}"]) for j, t in enumerate(v.terms)]
     lines += ["RuleBlock: rules", "  enabled: true", f"  conjunction: {_TNORM[spec.and_]}",
               f"  disjunction: {_SNORM[spec.or_]}",
               f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
     for r in export_rules(spec, NAME):
         ante = f" {r.connective} ".join(
-            f"{spec.inputs[i].name} is {'not ' if neg else ''}{spec.inputs[i].terms[j].name}" for i, j, neg in r.ante)
-        cons = " and ".join(f"{spec.outputs[o].name} is {spec.outputs[o].terms[k].name}" for o, k in r.cons)
+            f"{w[f'i{i}']} is {'not ' if neg else ''}{w[f'i{i}.{j}']}" for i, j, neg in r.ante)
+        cons = " and ".join(f"{w[f'o{o}']} is {w[f'o{o}.{k}']}" for o, k in r.cons)
         text = f"  rule: if {ante} then {cons}"
         if r.weight != 1.0:
             text += f" with {num(r.weight)}"
@@ -107,9 +123,12 @@ def _parse_term(value: str, source: str, n: int, n_in: int) -> dict[str, Any]:
     tok = value.split()
     if len(tok) < 2:
         raise ParseError(f"{source}:{n}: expected 'term: <name> <Class> <parameters...>', got {value!r}")
-    name, cls, args = tok[0], tok[1], [parse_num(x, source, n, f"a {tok[1]} parameter") for x in tok[2:]]
-    ident(name, source, n, "a term name")
+    name, cls = tok[0], tok[1]
     shapes = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2, "Constant": 1}
+    if cls not in shapes and cls != "Linear":
+        raise ParseError(f"{source}:{n}: term class {cls!r} is not supported; expected one of "
+                         f"{sorted(shapes) + ['Linear']}")
+    args = [parse_num(x, source, n, f"a {cls} parameter") for x in tok[2:]]
     if cls == "Linear":
         if len(args) != n_in + 1:
             raise ParseError(f"{source}:{n}: Linear takes n_inputs + 1 = {n_in + 1} coefficients, got {len(args)}")
@@ -221,11 +240,13 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             raise ParseError(f"{source}:{n}: expected 'key: value', got {s!r}")
         key, value = key.strip(), value.strip()
         if key == "Engine":
-            data["name"] = ident(value or "fis", source, n, "the engine name")
+            data["name"] = value or "fis"
             continue
         if key in ("InputVariable", "OutputVariable"):
             kind = "inputs" if key == "InputVariable" else "outputs"
-            block = {"name": ident(value, source, n, "a variable name"), "terms": [], "_line": n}
+            if not value:
+                raise ParseError(f"{source}:{n}: expected '{key}: <name>'")
+            block = {"name": value, "terms": [], "_line": n}
             line_of[(kind, len(data[kind]))] = n
             data[kind].append(block)
             continue
@@ -233,6 +254,8 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if block_seen:
                 raise ParseError(f"{source}:{n}: a second RuleBlock is not supported (gfstool has one rule base)")
             block_seen, kind, block = True, "rules", None
+            continue
+        if kind is None and key == "description":
             continue
         if kind is None:
             raise ParseError(f"{source}:{n}: expected Engine:, InputVariable:, OutputVariable: or RuleBlock: "

@@ -15,10 +15,11 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 from typing import Any
-from xml.sax.saxutils import quoteattr
+from xml.sax.saxutils import escape, quoteattr
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
+from gfstool.formats.names import export_names
 from gfstool.spec.fis import FisSpec
 
 NAME = "fml"
@@ -33,6 +34,11 @@ _DEF = {"centroid": "COG", "bisector": "COA", "mom": "MOM", "som": "LM", "lom": 
 _T_IN = {v: k for k, v in _T.items()}
 _S_IN = {v: k for k, v in _S.items()}
 _DEF_IN = {v: k for k, v in _DEF.items()}
+
+
+def writable(name: str, path: str = "") -> bool:
+    """An FML name is any printable text without outer spaces (XML escapes the rest; readers strip)."""
+    return bool(name) and name == name.strip() and name.isprintable()
 
 
 def _shape(v, t) -> str:
@@ -55,33 +61,38 @@ def to_string(spec: FisSpec) -> str:
         raise ExportError("fml: Sugeno defuzzification 'wtsum' has no FML combination (only WA)")
     carried = {"and", "or", "defuzzification"} | (set() if sugeno else {"implication", "aggregation"})
     meta = meta_items(spec, carried, defaults_carried=True)
+    written, name_items = export_names(spec, writable)
+    meta += name_items
+    w = {k: quoteattr(v) for k, v in written.items()}  # attribute values, quotes included
+    x = {k: escape(v) for k, v in written.items()}  # element text
     out = ['<?xml version="1.0" encoding="UTF-8"?>']
     if meta:
         out.append(f"<!-- gfstool: {' '.join(meta)} -->")
-    out += [f'<fuzzySystem xmlns="{NS}" name={quoteattr(spec.name)}>', "  <knowledgeBase>"]
-    for v in spec.inputs:
-        out.append(f'    <fuzzyVariable name="{v.name}" domainleft="{num(v.range[0])}" '
+    out += [f'<fuzzySystem xmlns="{NS}" name={w[""]}>', "  <knowledgeBase>"]
+    for k, v in enumerate(spec.inputs):
+        out.append(f'    <fuzzyVariable name={w[f"i{k}"]} domainleft="{num(v.range[0])}" '
                    f'domainright="{num(v.range[1])}" type="input">')
-        for t in v.terms:
-            out += [f'      <fuzzyTerm name="{t.name}" complement="false">', f"        {_shape(v, t)}", "      </fuzzyTerm>"]
+        for j, t in enumerate(v.terms):
+            out += [f'      <fuzzyTerm name={w[f"i{k}.{j}"]} complement="false">', f"        {_shape(v, t)}",
+                    "      </fuzzyTerm>"]
         out.append("    </fuzzyVariable>")
-    for v in spec.outputs:
+    for k, v in enumerate(spec.outputs):
         if sugeno:
-            out.append(f'    <tskVariable name="{v.name}" domainleft="{num(v.range[0])}" domainright="{num(v.range[1])}" '
+            out.append(f'    <tskVariable name={w[f"o{k}"]} domainleft="{num(v.range[0])}" domainright="{num(v.range[1])}" '
                        f'type="output" combination="WA" defaultValue="{num(v.default_value)}">')
-            for t in v.terms:
+            for j, t in enumerate(v.terms):
                 vals = [t.params[0]] if t.type == "constant" else [t.params[-1]] + list(t.params[:-1])
                 order = 0 if t.type == "constant" else 1
-                out.append(f'      <tskTerm name="{t.name}" order="{order}">')
+                out.append(f'      <tskTerm name={w[f"o{k}.{j}"]} order="{order}">')
                 out += [f"        <tskValue>{num(x)}</tskValue>" for x in vals]
                 out.append("      </tskTerm>")
             out.append("    </tskVariable>")
         else:
-            out.append(f'    <fuzzyVariable name="{v.name}" domainleft="{num(v.range[0])}" '
+            out.append(f'    <fuzzyVariable name={w[f"o{k}"]} domainleft="{num(v.range[0])}" '
                        f'domainright="{num(v.range[1])}" type="output" accumulation="{_S[spec.aggregation]}" '
                        f'defuzzifier="{_DEF[spec.defuzzification]}" defaultValue="{num(v.default_value)}">')
-            for t in v.terms:
-                out += [f'      <fuzzyTerm name="{t.name}" complement="false">', f"        {_shape(v, t)}",
+            for j, t in enumerate(v.terms):
+                out += [f'      <fuzzyTerm name={w[f"o{k}.{j}"]} complement="false">', f"        {_shape(v, t)}",
                         "      </fuzzyTerm>"]
             out.append("    </fuzzyVariable>")
     out.append("  </knowledgeBase>")
@@ -93,12 +104,12 @@ def to_string(spec: FisSpec) -> str:
         out += [f'    <{rule} name="rule{n}" connector="{r.connective}" weight="{num(r.weight)}">', "      <antecedent>"]
         for i, j, neg in r.ante:
             mod = ' modifier="not"' if neg else ""
-            out += [f"        <clause{mod}>", f"          <variable>{spec.inputs[i].name}</variable>",
-                    f"          <term>{spec.inputs[i].terms[j].name}</term>", "        </clause>"]
+            out += [f"        <clause{mod}>", f"          <variable>{x[f'i{i}']}</variable>",
+                    f"          <term>{x[f'i{i}.{j}']}</term>", "        </clause>"]
         out += ["      </antecedent>", f"      <{cons}>", f"        <{then}>"]
         for o, k in r.cons:
-            out += [f"          <{clause}>", f"            <variable>{spec.outputs[o].name}</variable>",
-                    f"            <term>{spec.outputs[o].terms[k].name}</term>", f"          </{clause}>"]
+            out += [f"          <{clause}>", f"            <variable>{x[f'o{o}']}</variable>",
+                    f"            <term>{x[f'o{o}.{k}']}</term>", f"          </{clause}>"]
         out += [f"        </{then}>", f"      </{cons}>", f"    </{rule}>"]
     out += [f"  </{base}>", "</fuzzySystem>"]
     return "\n".join(out) + "\n"
@@ -147,10 +158,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
     ln = lambda e: lines.get(id(e), 1)  # noqa: E731
     if _local(root.tag) != "fuzzySystem":
         raise ParseError(f"{source}:{ln(root)}: expected root element <fuzzySystem>, got <{_local(root.tag)}>")
-    name = root.get("name") or "fis"
-    data["name"] = re.sub(r"\W", "_", name.strip()) or "fis"
-    if data["name"][0].isdigit():
-        data["name"] = "_" + data["name"]
+    data["name"] = root.get("name") or "fis"
     kb = [e for e in root if _local(e.tag) == "knowledgeBase"]
     if len(kb) != 1:
         raise ParseError(f"{source}:{ln(root)}: expected one <knowledgeBase>")

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from collections import Counter
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
@@ -41,7 +42,7 @@ _CARRIED = {"and", "or", "implication", "aggregation", "defuzzification"}
 _PLAIN = re.compile(r"^[A-Za-z0-9_]+$")
 
 
-def writable(name: str) -> bool:
+def writable(name: str, path: str = "") -> bool:
     """Whether a name can stand between the quotes of ``Name='...'`` / ``MFi='...'``: MATLAB has no escape
     for ``'``, fuzzylite splits on ``:`` and ``,`` and strips spaces, and a line holds no line break."""
     return bool(name) and name == name.strip() and not any(c in name for c in "'\":,[]%#") \
@@ -89,17 +90,19 @@ def to_string(spec: FisSpec) -> str:
         raise ExportError("matlab: Mamdani defuzzification 'wtaver' (weighted average of MF centres) has no "
                           ".fis equivalent: MATLAB's wtaver is defined for Sugeno systems only")
     rules = export_rules(spec, NAME)
-    written, name_items = export_names(spec, writable)
+    written, name_items = export_names(spec, writable, unique=False)
     lines = []
     meta = meta_items(spec, _CARRIED, defaults_carried=False)
     moved = []
+    pairs = Counter((written[p.split(".")[0]], w) for p, w in written.items() if "." in p)
     for kind, variables in (("i", spec.inputs), ("o", spec.outputs)):
         for k, v in enumerate(variables):
             for j, t in enumerate(v.terms):
                 sides = _moved_sides(t, *v.range, kind == "o" or spec.clip_inputs)
                 if sides:
                     vw, tw = written[f"{kind}{k}"], written[f"{kind}{k}.{j}"]
-                    key = f"{vw}.{tw}" if _PLAIN.match(vw) and _PLAIN.match(tw) else f"@{kind}{k}.{j}"
+                    plain = _PLAIN.match(vw) and _PLAIN.match(tw) and pairs[(vw, tw)] == 1
+                    key = f"{vw}.{tw}" if plain else f"@{kind}{k}.{j}"  # by position if names are ambiguous
                     moved.append(f"{key}:{sides}")
     if moved:
         meta.append("shoulders=" + ",".join(moved))

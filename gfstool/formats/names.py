@@ -16,6 +16,7 @@ Paths: ``""`` is the FIS, ``i<k>`` / ``o<k>`` the k-th input / output, ``i<k>.<j
 
 from __future__ import annotations
 
+import copy
 import json
 import re
 import warnings
@@ -79,15 +80,22 @@ def assign(data: dict[str, Any], source: str, overrides: dict[str, Any] | None =
     taken: dict[str, set[str]] = {}
     written_to_ident: dict[str, dict[str, str]] = {}
     var_of: dict[str, str] = {}
-    for path, holder, scope in _slots(data):
-        written = holder.get("name", "fis" if path == "" else "")
+    slots = list(_slots(data))
+    for path, _, scope in slots:  # forced identifiers first, so that no derived one takes them
+        if path in forced:
+            seen = taken.setdefault(scope, set())
+            new = forced[path]
+            if not isinstance(new, str) or not is_ident(new) or new.lower() in seen:
+                raise ParseError(f"{source}: the gfstool comment names {path!r} {new!r}, which is not a free identifier")
+            seen.add(new.lower())
+    for path, holder, scope in slots:
+        written = holder.get("name")
+        if not isinstance(written, str):
+            written = "fis" if path == "" else ""
         reserved = RESERVED_TERMS if "." in path else ()
         seen = taken.setdefault(scope, set())
         if path in forced:
             new = forced[path]
-            if not is_ident(new) or new.lower() in seen:
-                raise ParseError(f"{source}: the gfstool comment names {path!r} {new!r}, which is not a free identifier")
-            seen.add(new.lower())
         else:
             base = valid_name(written)
             new = _unique(base, seen, reserved)
@@ -121,12 +129,15 @@ def assign(data: dict[str, Any], source: str, overrides: dict[str, Any] | None =
                 new_side = {}
                 for var, term in rule[side].items():
                     v = var_map.get(var, var)
-                    t = term
-                    neg = side == "if" and isinstance(t, str) and t.startswith("not ")
-                    core = t[4:] if neg else t
-                    if isinstance(core, str) and core != "any":
-                        core = written_to_ident.get(scope_of.get(v, ""), {}).get(core, core)
-                    new_side[v] = ("not " if neg else "") + core if isinstance(core, str) else core
+                    terms = written_to_ident.get(scope_of.get(v, ""), {})
+                    if isinstance(term, str) and term in terms:  # a written name, even "any" or "not x"
+                        new_side[v] = terms[term]
+                    elif not isinstance(term, str) or term == "any":
+                        new_side[v] = term
+                    elif side == "if" and term.startswith("not ") and term[4:] in terms:
+                        new_side[v] = "not " + terms[term[4:]]
+                    else:
+                        new_side[v] = term  # unknown: validation names it
                 rule[side] = new_side
 
 
@@ -144,20 +155,22 @@ def _spec_slots(spec: FisSpec) -> Iterator[tuple[str, Any, str]]:
                 yield f"{kind}{k}.{j}", t, f"{kind}{k}"
 
 
-def export_names(spec: FisSpec, writable: Callable[[str], bool]) -> tuple[dict[str, str], list[str]]:
+def export_names(spec: FisSpec, writable: Callable[[str, str], bool],
+                 unique: bool = True) -> tuple[dict[str, str], list[str]]:
     """The text to write for every name of ``spec`` (by path) and the ``gfstool:`` items that restore the
-    rest. ``writable(text)`` says whether the format can hold ``text`` as a name; written names are unique
-    in their scope (case-insensitively)."""
+    rest. ``writable(text, path)`` says whether the format can hold ``text`` as the name at ``path``; written names are unique
+    in their scope (case-insensitively) unless ``unique`` is false (a format whose rules refer to terms by
+    position, as MATLAB's, writes a duplicated name back as it was)."""
     out: dict[str, str] = {}
     taken: dict[str, set[str]] = {}
     for path, obj, scope in _spec_slots(spec):
         seen = taken.setdefault(scope, set())
         cands = [display(obj), obj.name]
-        w = next((c for c in cands if writable(c) and c.lower() not in seen), None)
+        w = next((c for c in cands if writable(c, path) and (not unique or c.lower() not in seen)), None)
         if w is None:
             base, k = obj.name + "_", 2
             w = base
-            while not writable(w) or w.lower() in seen:
+            while not writable(w, path) or w.lower() in seen:
                 w, k = f"{base}{k}", k + 1
         seen.add(w.lower())
         out[path] = w
@@ -167,16 +180,20 @@ def export_names(spec: FisSpec, writable: Callable[[str], bool]) -> tuple[dict[s
         for k, v in enumerate(variables):
             data[kind].append({"name": out[f"{kind[0]}{k}"],
                                "terms": [{"name": out[f"{kind[0]}{k}.{j}"]} for j in range(len(v.terms))]})
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FormatWarning)
-        assign(data, "<export>")
-    derived = {path: holder for path, holder, _ in _slots(data)}
-    names, labels = {}, {}
+    names: dict[str, str] = {}
+    labels: dict[str, str | None] = {}
+    while True:  # a forced identifier takes its place in the scope, which can move the others: repeat
+        trial = copy.deepcopy(data)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FormatWarning)
+            assign(trial, "<export>", {"names": names})
+        derived = {path: holder for path, holder, _ in _slots(trial)}
+        missing = {path: obj.name for path, obj, _ in _spec_slots(spec) if derived[path]["name"] != obj.name}
+        if not missing:
+            break
+        names.update(missing)
     for path, obj, _ in _spec_slots(spec):
-        got = derived[path]
-        if got["name"] != obj.name:
-            names[path] = obj.name
-        if got.get("label") != obj.label:
+        if derived[path].get("label") != obj.label:
             labels[path] = obj.label
     items = []
     if names:
