@@ -21,8 +21,9 @@ ROUND_TRIP = [("matlab", {}), ("fll", {}), ("fcl", {"dialect": "iec"}), ("fcl", 
 
 
 def test_registry():
-    assert set(FORMATS) == {"matlab", "fll", "fcl", "fml", "json", "c", "python"}
-    assert set(EXPORT_ONLY) == {"c", "python"} and set(IMPORTABLE) == {"matlab", "fll", "fcl", "fml", "json"}
+    assert set(FORMATS) == {"matlab", "fll", "fcl", "fml", "json", "yaml", "thesis", "c", "python"}
+    assert set(EXPORT_ONLY) == {"c", "python"}
+    assert set(IMPORTABLE) == {"matlab", "fll", "fcl", "fml", "json", "yaml", "thesis"}
     with pytest.raises(SpecError, match="export-only"):
         import_text("int x;", "c")
     with pytest.raises(SpecError, match="unknown format"):
@@ -258,7 +259,9 @@ END_FUNCTION_BLOCK
     (".fis", "", "matlab"), (".fll", "", "fll"), (".fcl", "", "fcl"), (".fml", "", "fml"),
     (".xml", "<?xml version='1.0'?><fuzzySystem/>", "fml"), (".json", "{}", "json"),
     ("", "[System]\nName='x'", "matlab"), ("", "Engine: a\n", "fll"), ("", "FUNCTION_BLOCK a\n", "fcl"),
-    (".yaml", "fis:\n  name: a\n", None), ("", "(0, 0, 1) | (0, 1)", None),
+    (".yaml", "fis:\n  name: a\n", "yaml"), ("", "(0, 0, 1) | (0, 1)", "thesis"), ("", "fis:\n", "yaml"),
+    (".fis", "# gfstool-fis\n# name: a\n(0, 0, 1) | (0, 1) [0]", "thesis"), (".fis", "(0, 0, 1)", "thesis"),
+    (".fis", "% $Revision: 1.1 $\n[System]", "matlab"), (".txt", "Engine: a", "fll"), (".yml", "", "yaml"),
 ])
 def test_detect(suffix, text, fmt):
     assert detect(text, suffix) == fmt

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import warnings
 from typing import Optional
 
 import typer
@@ -11,33 +13,47 @@ from gfstool.cli.common import atomic_write_text, handle_errors, read_text
 from gfstool.errors import SpecError
 
 
+@contextlib.contextmanager
+def report_warnings():
+    """Print each FormatWarning (a name a reader had to change, MF lines read positionally) as one line."""
+    from gfstool.formats.names import FormatWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FormatWarning)
+        try:
+            yield
+        finally:
+            for w in caught:
+                if issubclass(w.category, FormatWarning):
+                    sys.stderr.write(f"warning: {w.message}\n")
+                else:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 def register(app: typer.Typer) -> None:
     @app.command("import")
     @handle_errors
     def import_cmd(
         source: str = typer.Argument(..., help="A .fis (MATLAB/Octave or thesis), .fll, .fcl, .fml/.xml or .json file."),
-        fmt: Optional[str] = typer.Option(None, "--format", "-f", help="matlab|fll|fcl|fml|json|thesis (default: detect)"),
+        fmt: Optional[str] = typer.Option(None, "--format", "-f", help="matlab|fll|fcl|fml|json|yaml|thesis (default: detect)"),
         out: Optional[str] = typer.Option(None, "-o", "--out", help="Spec YAML to write (default: stdout)."),
     ) -> None:
         """Import a FIS from another tool's format into a gfstool spec YAML (written atomically with -o)."""
         from pathlib import Path
 
         from gfstool import formats
-        from gfstool.io import LoadedFis, fis_to_yaml, load_fis
-        from gfstool.notation import from_string as thesis_from_string
+        from gfstool.formats.yamlspec import fis_to_yaml
+        from gfstool.io import load_fis
 
-        if fmt is None:
-            loaded: LoadedFis = load_fis(source)
-            spec, fmt_used = loaded.spec, loaded.fmt
-        else:
-            fmt_used = fmt.lower()
-            text = read_text(source)
-            if fmt_used == "thesis":
-                spec = thesis_from_string(text, source)
-            elif fmt_used in formats.FORMATS:
-                spec = formats.import_text(text, fmt_used, source)
+        with report_warnings():
+            if fmt is None:
+                loaded = load_fis(source)
+                spec, fmt_used = loaded.spec, loaded.fmt
             else:
-                raise SpecError(f"--format {fmt!r}: expected one of thesis, {', '.join(sorted(formats.IMPORTABLE))}")
+                fmt_used = fmt.lower()
+                if fmt_used not in formats.IMPORTABLE:
+                    raise SpecError(f"--format {fmt!r}: expected one of {', '.join(sorted(formats.IMPORTABLE))}")
+                spec = formats.import_text(read_text(source), fmt_used, source)
         text = fis_to_yaml(spec, f"imported by gfstool from {Path(source).name} ({fmt_used})")
         if out:
             atomic_write_text(out, text)

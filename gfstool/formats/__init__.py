@@ -1,9 +1,11 @@
-"""Interchange formats of a FIS: one module per format with ``to_string(spec, **opts) -> str`` and (where the
-format can be read) ``from_string(text, source="<string>") -> FisSpec``. See docs/formats.md.
+"""Every format a FIS is read from or written to, in one registry: one module per format with
+``to_string(spec, **opts) -> str`` and (where the format can be read) ``from_string(text, source) -> FisSpec``.
+See docs/formats.md.
 
 ``FORMATS`` maps a format name to its module; every module declares ``NAME``, ``SUFFIXES``, ``IMPORTABLE``
-and ``DESCRIPTION``. ``c`` and ``python`` are export-only (generated code cannot be read back).
-The thesis notation (``gfstool.formats.thesis``) is handled by the CLI itself and is not in this registry.
+and ``DESCRIPTION``. ``c`` and ``python`` are export-only (generated code cannot be read back). The spec
+YAML (``yaml``) and the thesis notation (``thesis``) are formats like the others, and ``detect`` is the one
+place that decides which reader reads a file.
 """
 
 from __future__ import annotations
@@ -11,12 +13,12 @@ from __future__ import annotations
 from types import ModuleType
 
 from gfstool.errors import SpecError
-from gfstool.formats import ccode, fcl, fll, fml, jsonspec, matlab, pycode
+from gfstool.formats import ccode, fcl, fll, fml, jsonspec, matlab, pycode, thesis, yamlspec
 from gfstool.formats._common import normalize
 from gfstool.spec.fis import FisSpec
 
 FORMATS: dict[str, ModuleType] = {
-    m.NAME: m for m in (matlab, fll, fcl, fml, jsonspec, ccode, pycode)
+    m.NAME: m for m in (matlab, fll, fcl, fml, jsonspec, yamlspec, thesis, ccode, pycode)
 }
 
 #: formats that ``import_text`` reads
@@ -34,7 +36,7 @@ def _module(fmt: str) -> ModuleType:
 
 def export(spec: FisSpec, fmt: str, **opts) -> str:
     """Write ``spec`` in format ``fmt``. Options are format-specific (``fcl``: ``dialect='iec'|'fuzzylite'``;
-    ``c``: ``name``). Raises ExportError when the format cannot express a feature of ``spec``."""
+    ``c``: ``name``; ``thesis``: ``bare``). Raises ExportError when the format cannot express ``spec``."""
     return _module(fmt).to_string(spec, **opts)
 
 
@@ -52,29 +54,45 @@ def suffix_of(fmt: str) -> str:
     return _module(fmt).SUFFIXES[0]
 
 
-def detect(text: str, suffix: str = "") -> str | None:
-    """The format of a file from its suffix, else from its content; None when it is none of these formats
-    (e.g. YAML or the thesis notation, which the caller handles)."""
-    suffix = suffix.lower()
-    if suffix and not suffix.startswith("."):
-        suffix = "." + suffix
-    if suffix != ".xml":
-        for name, mod in FORMATS.items():
-            if suffix in mod.SUFFIXES:
-                return name
-    head = "\n".join(ln.strip() for ln in text.lstrip().splitlines()[:50])
+def _sniff(text: str) -> str | None:
+    """The format a text's content shows, None when it shows none."""
     start = text.lstrip()
-    if start.startswith("<") and ("fuzzySystem" in text):
+    head = [ln.strip() for ln in start.splitlines()[:50]]
+    if start.startswith("<"):
         return "fml"
     if start.startswith("{"):
         return "json"
-    if "[System]" in head:
+    if thesis.sniff(text):
+        return "thesis"
+    if "[System]" in head or start.startswith("%"):
         return "matlab"
-    if "FUNCTION_BLOCK" in head:
+    if any(ln.startswith("FUNCTION_BLOCK") for ln in head):
         return "fcl"
-    if any(ln.startswith("Engine:") for ln in head.splitlines()):
+    if any(ln.startswith("Engine:") for ln in head):
         return "fll"
     return None
 
 
-__all__ = ["FORMATS", "IMPORTABLE", "EXPORT_ONLY", "export", "import_text", "detect", "suffix_of", "normalize"]
+def detect(text: str, suffix: str = "") -> str:
+    """Which reader reads a file: its suffix when one format owns it, the content where a suffix is shared
+    (``.fis``: MATLAB or the thesis notation) or missing, and the spec YAML when nothing else fits."""
+    suffix = suffix.lower()
+    if suffix and not suffix.startswith("."):
+        suffix = "." + suffix
+    owners = [name for name, mod in FORMATS.items() if mod.IMPORTABLE and suffix in mod.SUFFIXES]
+    seen = _sniff(text)
+    if len(owners) == 1:
+        return owners[0]
+    if owners:
+        return seen if seen in owners else owners[0]
+    return seen or "yaml"
+
+
+def read(text: str, suffix: str = "", source: str = "<string>") -> tuple[FisSpec, str]:
+    """Detect the format of a file's text and read it: ``(spec, format name)``."""
+    fmt = detect(text, suffix)
+    return import_text(text, fmt, source), fmt
+
+
+__all__ = ["FORMATS", "IMPORTABLE", "EXPORT_ONLY", "export", "import_text", "detect", "read", "suffix_of",
+           "normalize"]

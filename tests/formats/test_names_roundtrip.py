@@ -16,7 +16,7 @@ from gfstool.spec.fis import FisSpec
 from strategies import fis_specs
 
 ROUND_TRIP = [("matlab", {}), ("fll", {}), ("fcl", {"dialect": "iec"}), ("fcl", {"dialect": "fuzzylite"}),
-              ("fml", {}), ("json", {})]
+              ("fml", {}), ("json", {}), ("yaml", {}), ("thesis", {})]
 
 #: words that mean something in some format's grammar or in gfstool's rules
 RESERVED = ["none", "any", "not", "if", "then", "and", "or", "is", "with", "very", "TERM", "RANGE", "END_VAR",
@@ -39,6 +39,33 @@ def _relabel(spec: FisSpec, labels: list) -> FisSpec:
             for t in v["terms"]:
                 t["label"] = next(it)
     return FisSpec.model_validate(data)
+
+
+def _same(back: FisSpec, spec: FisSpec, fmt: str) -> bool:
+    """JSON is exact; rule-by-rule formats give ``normalize(spec)``; the YAML writer and the thesis notation
+    may write an explicit rule list that is a full grid as the grid, so they are compared normalized."""
+    if fmt == "json":
+        return back == spec
+    if fmt in ("yaml", "thesis"):
+        return _canonical(back) == _canonical(spec)
+    return back == normalize(spec)
+
+
+def _canonical(spec: FisSpec) -> dict:
+    """The spec with grid cells as term indices (-1 empty) and a rule list that is a grid as the grid."""
+    from gfstool.io import fis_from_yaml, fis_to_yaml
+    from gfstool.spec.fis import RuleGrid, term_index
+
+    spec = fis_from_yaml(fis_to_yaml(spec), "<canonical>")
+    data = spec.model_dump(by_alias=True)
+    for v in data["outputs"]:
+        v["default"] = next(o for o in spec.outputs if o.name == v["name"]).default_value
+    if isinstance(spec.rules, RuleGrid):
+        grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
+        outs = {o.name: o for o in spec.outputs}
+        data["rules"] = {k: [-1 if c in (-1, "none") else term_index(outs[k], c) for c in cells]
+                         for k, cells in grid.items()}
+    return data
 
 
 def _n_names(spec: FisSpec) -> int:
@@ -64,8 +91,7 @@ def test_labels_survive_every_format(spec, which):
     with warnings.catch_warnings():
         warnings.simplefilter("error", FormatWarning)  # a written file must not need disambiguation
         back = import_text(text, fmt)
-    want = spec if fmt == "json" else normalize(spec)
-    assert back == want
+    assert _same(back, spec, fmt)
     again = import_text(export(back, fmt, **opts), fmt)
     assert again == back
 
@@ -121,7 +147,7 @@ def test_matlab_names_as_written_round_trip(fis, var, t1, t2):
     assert [(t.label or t.name) for t in v.terms] == [t1, t2]
     assert (v.label or v.name) == var
     for fmt, opts in ROUND_TRIP:
-        assert import_text(export(spec, fmt, **opts), fmt) == normalize(spec), fmt
+        assert _same(import_text(export(spec, fmt, **opts), fmt), spec, fmt), fmt
     # the names a MATLAB user wrote are written back the same way
     out = export(spec, "matlab")
     assert f"Name='{fis}'" in out and f"MF1='{t1}'" in out and f"MF2='{t2}'" in out
