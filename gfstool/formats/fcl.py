@@ -285,6 +285,12 @@ def _term(tk: _Tokens, var: str) -> dict[str, Any]:
         return {"name": name, "type": "constant", "params": [value], "_line": line}
     if tk.peek()[0] == "id":
         cls = tk.ident("a membership function").upper()
+        if cls == "LINEAR":  # fuzzylite's Sugeno ``Linear a1 .. an c`` (its FCL exporter writes it)
+            args = []
+            while tk.peek()[0] == "num":
+                args.append(tk.number("a Linear coefficient"))
+            tk.opt_sym(";")
+            return {"name": name, "type": "linear", "params": args, "_line": line}
         if cls not in _CLASSES:
             raise ParseError(f"{tk.source}:{line}: membership function {cls!r} of {where} is not supported; expected "
                              f"points, a singleton or one of {sorted(_CLASSES)}")
@@ -459,7 +465,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             tk.next()
         else:
             raise tk.fail("VAR_INPUT, VAR_OUTPUT, FUZZIFY, DEFUZZIFY, RULEBLOCK or END_FUNCTION_BLOCK")
-    sugeno = any(t["type"] == "constant" for v in decl["outputs"].values() for t in v["terms"])
+    sugeno = any(t["type"] in ("constant", "linear") for v in decl["outputs"].values() for t in v["terms"])
     data["type"] = "sugeno" if sugeno else "mamdani"
     for field in ("inputs", "outputs"):
         out = []

@@ -1,0 +1,297 @@
+"""The conformance corpus: every FIS example Debian's ``fuzzylite`` and ``octave-fuzzy-logic-toolkit`` packages
+install, evaluated by gfstool and compared with fuzzylite's own output table (``.fld``) and, for ``.fis``
+files, Octave's ``evalfis`` (golden CSVs under ``tests/corpus/octave/``, made by ``make_conformance.py``).
+
+Tolerance: an output is *within* when max |gfstool - reference| <= tol * (hi - lo) of that output's range,
+tol = 1e-3 (the issue's bound); ``TIGHT`` = 1e-6 is reported where the two tools' discretisations agree.
+Rows where fuzzylite writes ``nan`` (no rule fired, fuzzylite's default ``nan``) must be rows where no rule
+fired in gfstool either (gfstool then returns the output default, a number).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+FUZZYLITE = Path("/usr/share/doc/fuzzylite/examples")
+OCTAVE_PKG = sorted(Path("/usr/share/octave/packages").glob("fuzzy-logic-toolkit-*"))
+HERE = Path(__file__).resolve().parent
+OCTAVE_GOLDEN = HERE / "octave"
+TOL = 1e-3
+TIGHT = 1e-6
+#: every n-th .fld row is also evaluated by Octave (evalfis runs ~85 evaluations/s, formats-notes)
+OCTAVE_STRIDE = 8
+
+
+def corpus_files() -> list[Path]:
+    """Every .fis/.fll/.fcl example of the two packages (fails, never skips, when a package is missing)."""
+    if not FUZZYLITE.is_dir():
+        raise AssertionError(f"{FUZZYLITE} missing: apt-get install -y fuzzylite (.ci/run installs it)")
+    if not OCTAVE_PKG:
+        raise AssertionError("Octave fuzzy-logic-toolkit missing: apt-get install -y octave-fuzzy-logic-toolkit")
+    files = sorted(p for p in FUZZYLITE.rglob("*") if p.suffix in (".fis", ".fll", ".fcl"))
+    files += sorted(OCTAVE_PKG[-1].glob("*.fis"))
+    return files
+
+
+def key(path: Path) -> str:
+    """A stable id: ``fuzzylite/<path under examples>`` or ``octave/<file>``."""
+    if FUZZYLITE in path.parents:
+        return "fuzzylite/" + str(path.relative_to(FUZZYLITE))
+    return "octave/" + path.name
+
+
+def fld_of(path: Path) -> Path | None:
+    """fuzzylite's table for a file: beside it, or (``original/...`` and the Octave package's files) beside
+    the same system in fuzzylite's translated examples."""
+    cands = [path.with_suffix(".fld")]
+    if FUZZYLITE in path.parents:
+        rel = path.relative_to(FUZZYLITE)
+        if rel.parts[0] == "original":
+            cands.append(FUZZYLITE.joinpath(*rel.parts[1:]).with_suffix(".fld"))
+    else:
+        for kind in ("mamdani", "takagi-sugeno"):
+            cands.append(FUZZYLITE / kind / "octave" / path.with_suffix(".fld").name)
+    return next((c for c in cands if c.exists()), None)
+
+
+def read_fld(path: Path) -> tuple[list[str], np.ndarray]:
+    lines = [ln.split() for ln in path.read_text().splitlines() if ln.strip()]
+    return lines[0], np.array(lines[1:], dtype=float)
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+@dataclass
+class Result:
+    key: str
+    status: str  # "ok" | "refused" | "off"
+    reason: str = ""
+    errors: dict[str, float] = field(default_factory=dict)  # reference -> max error / output range
+    rows: int = 0
+
+
+def evaluate_file(path: Path):
+    """(spec, inputs x, gfstool y, no_fire mask, fld outputs) for a corpus file; raises GfsError when refused."""
+    from gfstool.fis import compile_fis, evaluate_with_info
+    from gfstool.io import load_fis
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = load_fis(path).spec
+    fld = fld_of(path)
+    if fld is None:
+        raise AssertionError(f"{path}: no .fld table beside it or its translation")
+    head, table = read_fld(fld)
+    n_in = len(spec.inputs)
+    if len(head) != n_in + len(spec.outputs):
+        raise AssertionError(f"{path}: {fld.name} has {len(head)} columns, the FIS {n_in}+{len(spec.outputs)}")
+    x, ref = table[:, :n_in], table[:, n_in:]
+    y, no_fire = evaluate_with_info(compile_fis(spec), None, x)
+    return spec, x, y, no_fire, ref
+
+
+def max_error(spec, y, no_fire, ref) -> tuple[float, str]:
+    """Largest |y - ref| relative to the output range over rows where ref is a number, and a message when
+    a NaN row of ``ref`` is a row where gfstool fired a rule."""
+    worst, msg = 0.0, ""
+    for o, v in enumerate(spec.outputs):
+        width = (v.range[1] - v.range[0]) or 1.0
+        nan = np.isnan(ref[:, o])
+        fired_nan = nan & ~no_fire[:, o] if no_fire.ndim == 2 else nan & ~no_fire
+        if fired_nan.any():
+            msg = f"{int(fired_nan.sum())} rows where fuzzylite gives nan but gfstool fired a rule ({v.name})"
+        ok = ~nan & np.isfinite(y[:, o])
+        if ok.any():
+            worst = max(worst, float(np.max(np.abs(y[ok, o] - ref[ok, o]))) / width)
+    return worst, msg
+
+
+def octave_golden(path: Path) -> Path:
+    return OCTAVE_GOLDEN / (key(path).replace("/", "__") + ".csv")
+
+
+def n_inputs_of_fis(path: Path) -> int:
+    import re
+
+    m = re.search(r"^\s*NumInputs\s*=\s*(\d+)", path.read_text(), re.M)
+    if not m:
+        raise AssertionError(f"{path}: no NumInputs=")
+    return int(m.group(1))
+
+
+def reference_fld(path: Path) -> Path | None:
+    """The fuzzylite table a file is compared with: the one beside it; for fuzzylite's ``original/`` files
+    (its own systems), the table of the same system's translation. ``original/`` .fis files
+    under ``octave/`` and the Octave package's files are Octave's systems (e.g. ``AggMethod='sum'``, which fuzzylite's
+    translation turned into probor): they are compared with Octave only."""
+    beside = path.with_suffix(".fld")
+    if beside.exists():
+        return beside
+    if FUZZYLITE in path.parents:
+        rel = path.relative_to(FUZZYLITE)
+        if path.suffix == ".fll" or "octave" not in rel.parts:
+            return fld_of(path)
+    return None
+
+
+def _resolution_of_table(path: Path, spec) -> int:
+    """The centroid resolution fuzzylite computed the table with: the FLL's own, else its sibling FLL's."""
+    if path.suffix == ".fll":
+        return spec.resolution
+    import re
+
+    fll = path.with_suffix(".fll")
+    m = re.search(r"defuzzifier:\s*\w+\s+(\d+)", fll.read_text()) if fll.exists() else None
+    return int(m.group(1)) if m else 100
+
+
+def _errors(spec, x, y, no_fire, ref, matched=None) -> tuple[float, float | None, str]:
+    """(raw max error, quadrature-matched max error, message) relative to each output's range."""
+    raw, msg = max_error(spec, y, no_fire, ref)
+    tight = None
+    if matched is not None:
+        tight, _ = max_error(spec, matched, no_fire, ref)
+    return raw, tight, msg
+
+
+def check_file(path: Path) -> Result:
+    """Import and evaluate one corpus file and compare it with every reference it has."""
+    import sys
+
+    from gfstool.errors import GfsError
+    from gfstool.fis import compile_fis, evaluate_with_info
+    from gfstool.io import load_fis
+
+    sys.path.insert(0, str(HERE.parent))
+    from test_formats_helpers import tool_centroid
+
+    res = Result(key(path), "ok")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            spec = load_fis(path).spec
+    except GfsError as exc:
+        res.status, res.reason = "refused", str(exc).splitlines()[0].replace(str(path), path.name)
+        return res
+    c = compile_fis(spec)
+    centroid = spec.type == "mamdani" and spec.defuzzification == "centroid"
+    fld = reference_fld(path)
+    if fld is not None:
+        head, table = read_fld(fld)
+        x, ref = table[:, :len(spec.inputs)], table[:, len(spec.inputs):]
+        y, no_fire = evaluate_with_info(c, None, x)
+        matched = tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid else None
+        raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
+        res.errors["fuzzylite"] = raw
+        if tight is not None:
+            res.errors["fuzzylite (same rule)"] = tight
+        res.rows += len(x)
+        if msg:
+            res.status, res.reason = "off", msg
+    golden = octave_golden(path)
+    if path.suffix == ".fis":
+        if golden.with_suffix(".err").exists():
+            res.errors["octave refuses"] = float("nan")
+            res.reason = res.reason or "Octave: " + golden.with_suffix(".err").read_text().splitlines()[1][:120]
+        elif golden.exists():
+            lines = golden.read_text().splitlines()
+            if f"sha256[:16]={digest(path)}" not in lines[0]:
+                raise AssertionError(f"{golden.name} was made from another {path.name}: run tests/corpus/make_conformance.py")
+            data = np.array([ln.split() for ln in lines[1:]], dtype=float)
+            x, ref = data[:, :len(spec.inputs)], data[:, len(spec.inputs):]
+            y, no_fire = evaluate_with_info(c, None, x)
+            sugeno_max = spec.type == "sugeno" and spec.aggregation == "max" and spec.defuzzification == "wtaver"
+            matched = (tool_centroid(c, x, "trapz", 201) if centroid else
+                       octave_sugeno(spec, c, x) if sugeno_max else None)
+            raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
+            res.errors["octave"] = raw
+            if tight is not None:
+                res.errors["octave (same rule)"] = tight
+            res.rows += len(x)
+            if msg and res.status == "ok":
+                res.status, res.reason = "off", "Octave: " + msg
+    if not res.errors:
+        res.status, res.reason = "off", "no reference (no .fld table and no Octave golden)"
+    return res
+
+
+def octave_sugeno(spec, c, x: np.ndarray) -> np.ndarray:
+    """Octave's Sugeno evaluation on gfstool's firing strengths: rules concluding the same output term are
+    aggregated with AggMethod (max here) before the weighted average (fuzzy-logic-toolkit 0.4.6 evalfis;
+    MATLAB, fuzzylite and gfstool weight each rule). NaN where no rule fires. (B, n_out)."""
+    from gfstool.fis.evaluate import firing
+
+    p = c.params(1)
+    w = firing(c, p.in_params, np.asarray(x, float)[None])[0]  # (B, R)
+    out = np.full((len(x), len(spec.outputs)), np.nan)
+    xs = np.clip(x, c.in_range[:, 0], c.in_range[:, 1]) if c.clip_inputs else x
+    for o, v in enumerate(spec.outputs):
+        num = den = 0.0
+        for m, t in enumerate(v.terms):
+            rules = c.cons[:, o] == m
+            if not rules.any():
+                continue
+            wm = w[:, rules].max(axis=1)
+            z = t.params[0] if t.type == "constant" else xs @ np.array(t.params[:-1]) + t.params[-1]
+            num, den = num + wm * z, den + wm
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[:, o] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+    return out
+
+
+def write_docs_table(doc: Path) -> None:
+    """Replace the section between the conformance markers of docs/formats.md with the per-file numbers."""
+    import sys
+
+    sys.path.insert(0, str(HERE.parent / "formats"))
+    from test_conformance import EXPECTED_REFUSALS, WIDER
+
+    results = [check_file(p) for p in corpus_files()]
+    ok = [r for r in results if r.status == "ok"]
+    refused = [r for r in results if r.status == "refused"]
+
+    def fmt(v: float | None) -> str:
+        return "-" if v is None else ("refuses" if v != v else f"{v:.1e}")
+
+    raw = [[v for k, v in r.errors.items() if v == v and "same" not in k] for r in ok]
+    within = sum(all(v <= TOL for v in e) for e in raw)
+    tight = sum(all(v <= TIGHT for v in e) for e in raw)
+    same = [v for r in ok for k, v in r.errors.items() if "same" in k]
+    n_fis = sum(r.key.endswith(".fis") for r in results)
+    lines = ["<!-- conformance:begin (generated by python tests/corpus/make_conformance.py --docs) -->", "",
+             f"**{len(results)} files** ({n_fis} `.fis`, the rest `.fll` / `.fcl`): **{len(ok)} imported and "
+             f"evaluated**, {len(refused)} refused, each on the test's explicit list with its reason. Of the "
+             f"{len(ok)}: {tight} agree with every reference to {TIGHT:g} of the output range, {within} within "
+             f"{TOL:g}, and {len(ok) - within} within the wider bound stated in the note (from the two tools' "
+             f"discretisations or rules). The 'same rule' columns apply the reference tool's own quadrature "
+             f"(fuzzylite: midpoint on its resolution; Octave: trapz on 201 points) or Octave's Sugeno "
+             f"aggregation to gfstool's aggregated sets: max {max(same):.1e} over {len(same)} comparisons, so "
+             f"what remains in the raw columns is the discretisation. Errors are max |gfstool - reference| / "
+             f"(hi - lo) over the reference's rows (.fld: 1024; Octave: every {OCTAVE_STRIDE}th of them).", "",
+             "| file | rows | fuzzylite .fld | same rule | Octave evalfis | same rule | note |",
+             "|---|---|---|---|---|---|---|"]
+    for r in results:
+        if r.status == "refused":
+            why = EXPECTED_REFUSALS.get(r.key, ("NOT ON THE LIST", ""))[0]
+            lines.append(f"| `{r.key}` | - | - | - | - | - | refused: {why} |")
+            continue
+        e = r.errors
+        note = WIDER[r.key][1] if r.key in WIDER else r.reason
+        lines.append(f"| `{r.key}` | {r.rows} | {fmt(e.get('fuzzylite'))} | {fmt(e.get('fuzzylite (same rule)'))} "
+                     f"| {fmt(e.get('octave', e.get('octave refuses')))} | {fmt(e.get('octave (same rule)'))} | {note} |")
+    lines += ["", "<!-- conformance:end -->"]
+    text = doc.read_text()
+    begin, end = text.find("<!-- conformance:begin"), text.find("<!-- conformance:end -->")
+    block = "\n".join(lines)
+    if begin >= 0 and end >= 0:
+        text = text[:begin] + block + text[end + len("<!-- conformance:end -->"):]
+    else:
+        text = text.rstrip("\n") + "\n\n## Conformance corpus (real files)\n\n" + block + "\n"
+    doc.write_text(text)
