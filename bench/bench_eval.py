@@ -1,0 +1,133 @@
+"""``gfstool eval`` end to end: rows per second from a CSV file to stdout, beside scikit-fuzzy and pyfuzzylite.
+
+Run by hand (not part of the test suite)::
+
+    python bench/bench_eval.py                 # 2*10^5 rows of the two-cart FIS, best of 3 runs
+    python bench/bench_eval.py --rows 20000    # smaller
+
+What is timed: ``python -m gfstool eval specs/cart_fis.yaml --csv points.csv --format F > out`` as a fresh
+process (CSV parsing, the numba kernel with its on-disk cache warm, writing csv / json / npy). Start-up is
+the same command on a 1-row CSV (Python, imports, numba's cache load, reading the FIS); *net* = total -
+start-up, and rows/s = rows / net. The peers evaluate the same FIS in-process (no start-up, no I/O, which
+favours them): scikit-fuzzy's ``ControlSystemSimulation`` row by row (its API is scalar) and pyfuzzylite's
+vectorized ``Engine.process`` on numpy arrays, both with a 201-point centroid as gfstool's. pyfuzzylite
+pins numpy<2; where it is not importable, the output says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+SPEC = ROOT / "specs" / "cart_fis.yaml"
+
+
+def points(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` cart inputs (x2 in [0, 100], v2 in [-1, 1]) from a fixed seed."""
+    rng = np.random.default_rng(seed)
+    return np.c_[rng.uniform(0, 100, n), rng.uniform(-1, 1, n)]
+
+
+def write_csv(path: Path, x: np.ndarray) -> None:
+    path.write_text("x2,v2\n" + "\n".join(f"{a!r},{b!r}" for a, b in x) + "\n")
+
+
+def run_eval(csv: Path, fmt: str, out: Path) -> float:
+    """Wall-clock seconds of one ``gfstool eval`` process."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    t0 = time.perf_counter()
+    with out.open("wb") as fh:
+        p = subprocess.run([sys.executable, "-m", "gfstool", "eval", str(SPEC), "--csv", str(csv), "--format", fmt],
+                           stdout=fh, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+    dt = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise SystemExit(f"gfstool eval failed: {p.stderr.decode()}")
+    return dt
+
+
+def best(fn, repeat: int) -> float:
+    return min(fn() for _ in range(repeat))
+
+
+def bench_gfstool(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float]]:
+    big, one = tmp / "points.csv", tmp / "one.csv"
+    write_csv(big, points(n))
+    write_csv(one, points(1))
+    run_eval(one, "csv", tmp / "warm.out")  # numba compiles (or loads its cache) once
+    start = best(lambda: run_eval(one, "csv", tmp / "one.out"), repeat)
+    rows = []
+    for fmt in ("csv", "npy", "json"):
+        total = best(lambda: run_eval(big, fmt, tmp / f"out.{fmt}"), repeat)
+        net = max(total - start, 1e-9)
+        rows.append((fmt, total, start, n / net))
+    return rows
+
+
+def bench_peers(n_sk: int, n_fl: int) -> list[tuple[str, str]]:
+    from gfstool.io import load_fis
+
+    spec = load_fis(SPEC).spec.model_copy(update={"exact_centroid": False, "resolution": 201})
+    out = []
+    try:
+        from fis_peers import skfuzzy_eval, to_skfuzzy
+
+        system = to_skfuzzy(spec, 201, 1011)
+        x = points(n_sk, 1)
+        t0 = time.perf_counter()
+        skfuzzy_eval(system, spec, x)
+        out.append(("scikit-fuzzy (ControlSystemSimulation, row by row)", f"{n_sk / (time.perf_counter() - t0):,.0f}"))
+    except ImportError as exc:
+        out.append(("scikit-fuzzy", f"not available in this environment ({exc})"))
+    try:
+        from fis_peers import fuzzylite_eval, to_fuzzylite
+
+        engine = to_fuzzylite(spec, 200)
+        x = points(n_fl, 2)
+        fuzzylite_eval(engine, spec, x[:10])
+        t0 = time.perf_counter()
+        fuzzylite_eval(engine, spec, x)
+        out.append(("pyfuzzylite (Engine.process on arrays)", f"{n_fl / (time.perf_counter() - t0):,.0f}"))
+    except ImportError as exc:
+        out.append(("pyfuzzylite", f"not available in this environment ({exc}; it pins numpy<2: "
+                                   "install it in its own venv)"))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, default=200_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    print(f"# gfstool eval, two-cart FIS, {args.rows} rows; {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, load average {load:.1f}, numpy {np.__version__}")
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = bench_gfstool(args.rows, args.repeat, Path(tmp))
+    print("| output | total s | start-up s | rows/s net of start-up |")
+    print("|---|---|---|---|")
+    for fmt, total, start, rate in rows:
+        print(f"| `--format {fmt}` | {total:.2f} | {start:.2f} | {rate:,.0f} |")
+    print()
+    print("| peer (in-process, no start-up or I/O) | rows/s |")
+    print("|---|---|")
+    for name, rate in bench_peers(2000, args.rows):
+        print(f"| {name} | {rate} |")
+
+
+if __name__ == "__main__":
+    main()
