@@ -11,10 +11,12 @@ FIS name).
 
 from __future__ import annotations
 
+import math
 import re
 
 from gfstool import __version__
 from gfstool.errors import ExportError
+from gfstool.formats.names import display
 from gfstool.formats.pycode import fis_data
 from gfstool.spec.fis import FisSpec
 
@@ -308,8 +310,27 @@ def _arr(values, fmt=repr) -> str:
 
 
 def _d(v: float) -> str:
-    s = repr(float(v))
+    v = float(v)
+    if not math.isfinite(v):
+        raise ExportError(f"c: cannot write the non-finite number {v}")
+    s = repr(v)
     return s if any(ch in s for ch in ".en") else s + ".0"
+
+
+#: characters a name may keep verbatim inside a C comment: no ``*``, ``/`` (no ``*/`` or ``/*``), no ``\``
+#: (no line splice), no ``?`` (no trigraph such as ``??/``), no control character
+_COMMENT_SAFE = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 _-.,:;+=()[]{}<>!@#$%^&|~'")
+
+
+def comment_text(name: str) -> str:
+    r"""A name for a C comment, every other character as a ``\xHH`` / ``\uHHHH`` / ``\UHHHHHHHH`` escape and
+    the whole in double quotes: it can never end the comment or splice a line."""
+    out = []
+    for ch in name:
+        o = ord(ch)
+        out.append(ch if ch in _COMMENT_SAFE else f"\\x{o:02x}" if o < 0x80 else
+                   f"\\u{o:04x}" if o < 0x10000 else f"\\U{o:08x}")
+    return '"' + "".join(out) + '"'
 
 
 def to_string(spec: FisSpec, name: str | None = None) -> str:
@@ -329,10 +350,12 @@ def to_string(spec: FisSpec, name: str | None = None) -> str:
     for v in D["out_terms"]:
         out_start.append(out_start[-1] + len(v))
     kw = len(out_terms[0][1])
+    ins = ", ".join(comment_text(display(v)) for v in spec.inputs)
+    outs = ", ".join(comment_text(display(v)) for v in spec.outputs)
     lines = [
-        f"/* FIS '{spec.name}' exported by gfstool {__version__}.",
-        f" * void {name}_eval(const double *in, double *out): in[{n_in}] = ({', '.join(D['inputs'])}),",
-        f" * out[{n_out}] = ({', '.join(D['outputs'])}). Equal to gfstool.fis.evaluate to a few ulps.",
+        f"/* FIS {comment_text(display(spec))} exported by gfstool {__version__}.",
+        f" * void {name}_eval(const double *in, double *out): in[{n_in}] = ({ins}),",
+        f" * out[{n_out}] = ({outs}). Equal to gfstool.fis.evaluate to a few ulps.",
         " * C99, no dynamic allocation; compile with e.g. gcc -std=c99 -O2 -c file.c and link with -lm. */",
         "#include <math.h>",
         "#include <stdlib.h>",

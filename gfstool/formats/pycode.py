@@ -9,11 +9,14 @@ literal with every float written exactly (``repr``). Run as a script it reads on
 from __future__ import annotations
 
 import inspect
+import math
 import pprint
 
 from gfstool import __version__
+from gfstool.errors import ExportError
 from gfstool.fis.compiled import compile_fis
 from gfstool.formats import _pyengine
+from gfstool.formats.names import display
 from gfstool.spec.fis import FisSpec
 
 NAME = "python"
@@ -47,30 +50,46 @@ def fis_data(spec: FisSpec) -> dict:
     }
 
 
+def _check_finite(data: dict) -> None:
+    def walk(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ExportError(f"python: cannot write the non-finite number {v}")
+        if isinstance(v, (list, tuple)):
+            for w in v:
+                walk(w)
+
+    for value in data.values():
+        walk(value)
+
+
 def to_string(spec: FisSpec) -> str:
-    """A Python module defining ``evaluate(inputs) -> list[float]`` for ``spec``."""
+    """A Python module defining ``evaluate(inputs) -> list[float]`` for ``spec``.
+
+    Names (display names included) appear only as ``repr`` string literals, the docstrings too, so no name
+    can end a literal or become code; numbers are written with ``repr`` and must be finite."""
     data = fis_data(spec)
+    _check_finite(data)
     engine = inspect.getsource(_pyengine)
     engine = engine.split('"""', 2)[2].lstrip("\n")  # drop the engine's own docstring
-    ins = ", ".join(data["inputs"])
-    outs = ", ".join(data["outputs"])
-    return f'''"""FIS {spec.name!r} exported by gfstool {__version__}: evaluate([{ins}]) -> [{outs}].
-
-Standard library only; outputs equal gfstool.fis.evaluate on the same FIS (same grid of
-{data["resolution"]} points, same exact centroid, same order of floating-point reductions).
-Run as a script: one input vector per line on stdin, one output vector per line on stdout.
-"""
+    labels_in = [display(v) for v in spec.inputs]
+    labels_out = [display(v) for v in spec.outputs]
+    doc = (f"FIS {display(spec)!r} exported by gfstool {__version__}: evaluate([{', '.join(map(repr, labels_in))}]) "
+           f"-> [{', '.join(map(repr, labels_out))}].\n\n"
+           f"Standard library only; outputs equal gfstool.fis.evaluate on the same FIS (same grid of\n"
+           f"{data['resolution']} points, same exact centroid, same order of floating-point reductions).\n"
+           "Run as a script: one input vector per line on stdin, one output vector per line on stdout.\n")
+    return f'''{doc!r}
 
 {engine}
 
 FIS = {pprint.pformat(data, width=110, compact=True, sort_dicts=False)}
 
-INPUTS = {data["inputs"]!r}
-OUTPUTS = {data["outputs"]!r}
+INPUTS = {labels_in!r}
+OUTPUTS = {labels_out!r}
 
 
 def evaluate(inputs):
-    """[{ins}] -> [{outs}] (floats)."""
+    """Inputs in the order of INPUTS -> outputs in the order of OUTPUTS (floats)."""
     return evaluate_fis(FIS, inputs)
 
 
