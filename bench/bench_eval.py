@@ -44,13 +44,15 @@ def write_csv(path: Path, x: np.ndarray) -> None:
     path.write_text("x2,v2\n" + "\n".join(f"{a!r},{b!r}" for a, b in x) + "\n")
 
 
-def run_eval(csv: Path, fmt: str, out: Path) -> float:
-    """Wall-clock seconds of one ``gfstool eval`` process."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+def run_eval(csv: Path, fmt: str, out: Path, root: Path = ROOT) -> float:
+    """Wall-clock seconds of one ``gfstool eval`` process of the checkout at ``root``."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    args = [sys.executable, "-m", "gfstool", "eval", str(SPEC), "--csv", str(csv)]
+    if fmt != "csv":
+        args += ["--format", fmt]
     t0 = time.perf_counter()
     with out.open("wb") as fh:
-        p = subprocess.run([sys.executable, "-m", "gfstool", "eval", str(SPEC), "--csv", str(csv), "--format", fmt],
-                           stdout=fh, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+        p = subprocess.run(args, stdout=fh, stderr=subprocess.PIPE, env=env, cwd=root)
     dt = time.perf_counter() - t0
     if p.returncode != 0:
         raise SystemExit(f"gfstool eval failed: {p.stderr.decode()}")
@@ -61,15 +63,16 @@ def best(fn, repeat: int) -> float:
     return min(fn() for _ in range(repeat))
 
 
-def bench_gfstool(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float]]:
+def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
+                  formats=("csv", "npy", "json")) -> list[tuple[str, float, float, float]]:
     big, one = tmp / "points.csv", tmp / "one.csv"
     write_csv(big, points(n))
     write_csv(one, points(1))
-    run_eval(one, "csv", tmp / "warm.out")  # numba compiles (or loads its cache) once
-    start = best(lambda: run_eval(one, "csv", tmp / "one.out"), repeat)
+    run_eval(one, "csv", tmp / "warm.out", root)  # numba compiles (or loads its cache) once
+    start = best(lambda: run_eval(one, "csv", tmp / "one.out", root), repeat)
     rows = []
-    for fmt in ("csv", "npy", "json"):
-        total = best(lambda: run_eval(big, fmt, tmp / f"out.{fmt}"), repeat)
+    for fmt in formats:
+        total = best(lambda: run_eval(big, fmt, tmp / f"out.{fmt}", root), repeat)
         net = max(total - start, 1e-9)
         rows.append((fmt, total, start, n / net))
     return rows
@@ -109,6 +112,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", type=int, default=200_000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--against", type=Path, help="another checkout (e.g. the commit before) timed beside, csv")
     args = ap.parse_args()
     try:
         load = os.getloadavg()[0]
@@ -122,6 +126,10 @@ def main() -> None:
     print("|---|---|---|---|")
     for fmt, total, start, rate in rows:
         print(f"| `--format {fmt}` | {total:.2f} | {start:.2f} | {rate:,.0f} |")
+    if args.against:
+        with tempfile.TemporaryDirectory() as tmp:
+            for fmt, total, start, rate in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",)):
+                print(f"| {args.against}: csv | {total:.2f} | {start:.2f} | {rate:,.0f} |")
     print()
     print("| peer (in-process, no start-up or I/O) | rows/s |")
     print("|---|---|")
