@@ -29,8 +29,10 @@ def _is_header(line: str) -> bool:
     return False
 
 
-def read_points(path: str, n_in: int, names: list[str]) -> tuple[np.ndarray, list[str]]:
-    """Rows of inputs from a CSV file (header optional: a first row that is not all numbers):
+def read_points(path: str, n_in: int, names: list[str],
+                labels: list[str] | None = None) -> tuple[np.ndarray, list[str]]:
+    """Rows of inputs from a CSV file (header optional: a first row that is not all numbers, the inputs'
+    identifiers or their display names):
     ``(x (B, n_in), the data lines as written)``. Errors name ``path:line``."""
     text = read_text(path)
     first_end = text.find("\n")
@@ -38,7 +40,7 @@ def read_points(path: str, n_in: int, names: list[str]) -> tuple[np.ndarray, lis
     skip = 0
     if first.strip() and _is_header(first):
         header = [c.strip() for c in first.split(",")]
-        if header != names:
+        if header != names and header != (labels or names):
             raise SpecError(f"{path}:1: header {header} does not match the FIS inputs {names}")
         text, skip = ("" if first_end < 0 else text[first_end + 1:]), 1
     lines = text.splitlines()
@@ -118,7 +120,7 @@ def register(app: typer.Typer) -> None:
         if csv_path and values:
             raise SpecError("give input values or --csv, not both")
         if csv_path:
-            x, lines = read_points(csv_path, len(names), names)
+            x, lines = read_points(csv_path, len(names), names, [v.label or v.name for v in spec.inputs])
         else:
             if not values or len(values) != len(names):
                 raise SpecError(f"{fis}: expected {len(names)} input value(s) ({', '.join(names)}), "
