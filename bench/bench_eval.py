@@ -8,7 +8,9 @@ Run by hand (not part of the test suite)::
 What is timed: ``python -m gfstool eval specs/cart_fis.yaml --csv points.csv --format F > out`` as a fresh
 process (CSV parsing, the numba kernel with its on-disk cache warm, writing csv / json / npy). Start-up is
 the same command on a 1-row CSV (Python, imports, numba's cache load, reading the FIS); *net* = total -
-start-up, and rows/s = rows / net. The peers evaluate the same FIS in-process (no start-up, no I/O, which
+start-up, and rows/s = rows / net. On a loaded machine the start-up of two processes differs by seconds,
+so the command's own pipeline (``read_points``, ``evaluate_rows``, the writer) is also timed inside one
+process, stage by stage: that is the end-to-end time net of start-up by construction. The peers evaluate the same FIS in-process (no start-up, no I/O, which
 favours them): scikit-fuzzy's ``ControlSystemSimulation`` row by row (its API is scalar) and pyfuzzylite's
 vectorized ``Engine.process`` on numpy arrays, both with a 201-point centroid as gfstool's. pyfuzzylite
 pins numpy<2; where it is not importable, the output says so.
@@ -78,6 +80,41 @@ def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
     return rows
 
 
+def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float, float]]:
+    """The command's own pipeline timed inside one process (no interpreter start-up by construction):
+    (stage, read s, kernel s, write s, rows/s) for the csv and npy outputs, best of ``repeat``."""
+    import io
+
+    from gfstool.cli.eval_cmd import _csv, read_points
+    from gfstool.fis import compile_fis
+    from gfstool.fis.rows import evaluate_rows
+    from gfstool.io import load_fis
+
+    path = tmp / "points.csv"
+    write_csv(path, points(n))
+    spec = load_fis(SPEC).spec
+    c = compile_fis(spec)
+    evaluate_rows(c, points(4))  # JIT / cache load
+    out = []
+    for fmt in ("csv", "npy"):
+        runs = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            x, lines = read_points(str(path), 2, ["x2", "v2"])
+            t1 = time.perf_counter()
+            y, _ = evaluate_rows(c, x)
+            t2 = time.perf_counter()
+            if fmt == "csv":
+                _csv(["x2", "v2"], ["F"], lines, y)
+            else:
+                np.save(io.BytesIO(), np.hstack([x, y]))
+            t3 = time.perf_counter()
+            runs.append((t1 - t0, t2 - t1, t3 - t2))
+        r = min(runs, key=sum)
+        out.append((fmt, *r, n / sum(r)))
+    return out
+
+
 def bench_peers(n_sk: int, n_fl: int) -> list[tuple[str, str]]:
     from gfstool.io import load_fis
 
@@ -130,6 +167,12 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             for fmt, total, start, rate in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",)):
                 print(f"| {args.against}: csv | {total:.2f} | {start:.2f} | {rate:,.0f} |")
+    print()
+    print("| in-process, same pipeline | read s | kernel s | write s | rows/s |")
+    print("|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for fmt, r, k, w, rate in bench_in_process(args.rows, args.repeat, Path(tmp)):
+            print(f"| `--format {fmt}` | {r:.3f} | {k:.3f} | {w:.3f} | {rate:,.0f} |")
     print()
     print("| peer (in-process, no start-up or I/O) | rows/s |")
     print("|---|---|")
