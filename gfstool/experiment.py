@@ -7,7 +7,6 @@ sections and builds a ``Problem`` for the GA. Case modules are registered in ``C
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import importlib
 import json
@@ -18,7 +17,9 @@ from typing import Any
 from gfstool.errors import SpecError
 from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
-from gfstool.spec.yamlload import LineMap, load_yaml, loads_yaml
+from gfstool.spec.wording import did_you_mean
+from gfstool.spec.overrides import apply_overrides, parse_override  # noqa: F401 - re-exported
+from gfstool.spec.yamlload import LineMap, load_yaml
 
 #: case name -> module providing ``load_case(experiment) -> Case`` and ``CaseSpec`` (pydantic model)
 CASES: dict[str, str] = {
@@ -68,53 +69,10 @@ class Experiment:
 def case_module(name: str, exp: Experiment | None = None):
     if name not in CASES:
         where = exp.lines.where(("case",)) if exp is not None else "<spec>"
-        raise SpecError(f"{where}: case: unknown case {name!r}; known: {', '.join(CASES)}")
-    try:
-        return importlib.import_module(CASES[name])
-    except ImportError as exc:
-        raise SpecError(f"case {name!r} is not available in this build ({exc})") from None
-
-
-def parse_override(item: str) -> tuple[list[str | int], Any]:
-    """'plant.params.m1=4' -> (['plant', 'params', 'm1'], 4). The value is read as YAML (numbers, lists...)."""
-    if "=" not in item:
-        raise SpecError(f"--set {item!r}: expected PATH=VALUE, e.g. plant.params.m1=4")
-    path_text, value_text = item.split("=", 1)
-    path_text = path_text.strip()
-    if not path_text or any(not p for p in path_text.split(".")):
-        raise SpecError(f"--set {item!r}: empty field name in {path_text!r}")
-    path: list[str | int] = [int(p) if p.lstrip("-").isdigit() else p for p in path_text.split(".")]
-    value, _ = loads_yaml(value_text if value_text.strip() else '""', f"--set {path_text}")
-    return path, value
-
-
-def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """A deep copy of ``data`` with each ``PATH=VALUE`` set; intermediate mappings are created."""
-    data = copy.deepcopy(data)
-    for item in overrides:
-        path, value = parse_override(item)
-        node: Any = data
-        for i, key in enumerate(path[:-1]):
-            if isinstance(node, list):
-                if not isinstance(key, int) or not -len(node) <= key < len(node):
-                    raise SpecError(f"--set {item}: {'.'.join(map(str, path[:i + 1]))}: no such list index")
-                node = node[key]
-            elif isinstance(node, dict):
-                if key not in node:
-                    node[key] = {}
-                node = node[key]
-            else:
-                raise SpecError(f"--set {item}: {'.'.join(map(str, path[:i]))} is a value, not a section")
-        last = path[-1]
-        if isinstance(node, list):
-            if not isinstance(last, int) or not -len(node) <= last < len(node):
-                raise SpecError(f"--set {item}: no such list index {last}")
-            node[last] = value
-        elif isinstance(node, dict):
-            node[last] = value
-        else:
-            raise SpecError(f"--set {item}: {'.'.join(map(str, path[:-1]))} is a value, not a section")
-    return data
+        raise SpecError(f"{where}: case: unknown case {name!r}{did_you_mean(name, CASES)}; known: {', '.join(CASES)}")
+    # no ImportError guard: a case module imports only core dependencies, so a failed import is a bug to see;
+    # an optional package (dask, rotorpy) is checked where it is used, naming the extra to install
+    return importlib.import_module(CASES[name])
 
 
 def load_experiment(path: str, overrides: list[str] | None = None) -> Experiment:
@@ -123,7 +81,7 @@ def load_experiment(path: str, overrides: list[str] | None = None) -> Experiment
         raise SpecError(f"{path}:1: a spec file is a YAML mapping (case:, fis:, ga:, ...)")
     overrides = list(overrides or [])
     if overrides:
-        data = apply_overrides(data, overrides)
+        data = apply_overrides(data, overrides, lines)
     return Experiment(str(path), data, lines, overrides)
 
 
@@ -167,10 +125,7 @@ def json_schema(which: str = "experiment") -> dict[str, Any]:
         raise SpecError(f"--model {which!r}: expected experiment or fis")
     schemas: list[dict[str, Any]] = []
     for name in CASES:
-        try:
-            mod = importlib.import_module(CASES[name])
-        except ImportError:
-            continue
+        mod = importlib.import_module(CASES[name])
         model = getattr(mod, "CaseSpec", None)
         if model is not None:
             schemas.append(model.model_json_schema(by_alias=True))

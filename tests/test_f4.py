@@ -149,7 +149,7 @@ def test_spec_errors(tmp_path, spec):
         compile_f4(spec, horizon=1.0001)
     p.write_text(default_spec_path().read_text().replace("k: 0.5", "k: 0.5\n    kp: 1"))
     # the union tag (gain) is not part of the path
-    with pytest.raises(SpecError, match=r"f4.yaml:\d+: controllers\.root_locus\.kp: Extra inputs"):
+    with pytest.raises(SpecError, match=r"f4.yaml:\d+: controllers\.root_locus\.kp: unknown key 'kp'"):
         load_f4(p)
 
 

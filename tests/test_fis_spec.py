@@ -169,7 +169,7 @@ def test_unknown_keys(tmp_path, old, new, path):
     assert text != GOOD
     key = path.rsplit(".", 1)[1]
     msg = _error(tmp_path, text)
-    _assert_names(msg, tmp_path, _line_of(text, key + ":"), path, "Extra inputs are not permitted")
+    _assert_names(msg, tmp_path, _line_of(text, key + ":"), path, f"unknown key {key!r}")
 
 
 def test_unknown_operator_value(tmp_path):

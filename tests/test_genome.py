@@ -357,7 +357,7 @@ genome:
     ("genome: {terms: {x2.Far: [0, 0, true, 2]}}", r"genome.terms.x2.Far\[2\]: a point is a number"),
     ("genome: {terms: {x2.Far: {bell: [1, 2]}}}", r"a term template is a list of points or one shape"),
     ("genome: {free: [v2, v2]}", r"genome.free\[1\]: variable 'v2' listed twice"),
-    ("genome: {bogus: 1}", r"genome.bogus: Extra inputs are not permitted"),
+    ("genome: {bogus: 1}", r"genome.bogus: unknown key 'bogus'"),
 ])
 def test_spec_errors_name_the_field(text, match):
     with pytest.raises(SpecError, match=match):

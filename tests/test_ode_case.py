@@ -70,7 +70,7 @@ def _raw(dc):
     ("genome.scales.kz=[0.5, 2]", "genome.scales.kz", "not used by any controller"),
     ("plant.derivatives.i=(V - R * i) / LL", "plant.derivatives.i", "unknown name 'LL'"),
     ("ga.population=1", "ga.population", ""),
-    ("bogus=1", "bogus", "Extra inputs"),
+    ("bogus=1", "bogus", "unknown key 'bogus'"),
 ])
 def test_spec_errors_name_the_field(dc, override, field, words):
     with pytest.raises(SpecError) as ei:

@@ -9,6 +9,7 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from gfstool.errors import SpecError
+from gfstool.spec import wording
 from gfstool.spec.yamlload import LineMap
 
 M = TypeVar("M", bound=BaseModel)
@@ -83,11 +84,15 @@ def _data_loc(loc: tuple[Any, ...], data: Any = _MISSING) -> tuple[Any, ...]:
 
 
 def validation_error_to_spec_error(
-    exc: ValidationError, lines: LineMap | None, prefix: tuple[Any, ...] = (), data: Any = _MISSING
+    exc: ValidationError, lines: LineMap | None, prefix: tuple[Any, ...] = (), data: Any = _MISSING,
+    model: Any = None,
 ) -> SpecError:
-    """One SpecError whose message has one ``file:line: path: msg`` line per pydantic error.
+    """One SpecError whose message has one ``file:line: path: msg`` line per pydantic error, in gfstool's
+    words (``unknown key 'x' (did you mean 'y'?)``, never pydantic's). A field set by ``--set`` is named by
+    the ``--set`` item instead of a file line.
 
-    ``data``: the input that was validated, so that union tags can be told from keys (see ``_data_loc``)."""
+    ``data``: the input that was validated, so that union tags can be told from keys (see ``_data_loc``);
+    ``model``: the validated type, for the names a misspelled key is compared with."""
     msgs = []
     for err in exc.errors(include_url=False):
         msg = err["msg"]
@@ -101,14 +106,51 @@ def validation_error_to_spec_error(
             msg = msg[mark.end():]
         else:
             loc = prefix + _data_loc(tuple(err["loc"]), data)
-        where = lines.where(loc) if lines is not None else "<input>"
+            if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+                loc = loc + (str(err["ctx"]["discriminator"]).strip("'"),)
+        origin = lines.origin_of(loc) if lines is not None else None
+        if err["type"] != "value_error":
+            fields = _fields_at(model, tuple(err["loc"])[:-1]) if err["type"] == "extra_forbidden" else ()
+            path = loc[:-1] if origin is not None else None
+            msg = wording.message(err, _node_at(data, loc[len(prefix):-1]), fields, path)
+        where = origin[1] if origin is not None else (lines.where(loc) if lines is not None else "<input>")
         msgs.append(f"{where}: {format_loc(loc)}: {msg}")
     return SpecError("\n".join(msgs))
+
+
+def _node_at(data: Any, path: tuple[Any, ...]) -> Any:
+    """The part of ``data`` at ``path`` (None where the path leaves the data)."""
+    node = data
+    for p in path:
+        if isinstance(node, dict) and p in node:
+            node = node[p]
+        elif isinstance(node, (list, tuple)) and isinstance(p, int) and -len(node) <= p < len(node):
+            node = node[p]
+        else:
+            return None
+    return node
+
+
+def _fields_at(model: Any, raw_loc: tuple[Any, ...]) -> list[str]:
+    """Key names (aliases) of the models that the value at pydantic location ``raw_loc`` below ``model`` can
+    be: what a misspelled key there is compared with."""
+    names: list[str] = []
+    for m in wording.models_at(model, raw_loc):
+        for name, f in m.model_fields.items():
+            key = f.alias or name
+            if key not in names:
+                names.append(key)
+    return names
 
 
 def validate(model: type[M], data: Any, lines: LineMap | None = None, prefix: tuple[Any, ...] = ()) -> M:
     """Validate ``data`` into ``model``; errors name file, line and field path."""
     try:
-        return model.model_validate(data)
+        obj = model.model_validate(data)
     except ValidationError as exc:
-        raise validation_error_to_spec_error(exc, lines, prefix, data) from None
+        raise validation_error_to_spec_error(exc, lines, prefix, data, model) from None
+    if lines is not None and lines.created:
+        from gfstool.spec.overrides import check_created_keys
+
+        check_created_keys(model, obj, data, lines, prefix)
+    return obj

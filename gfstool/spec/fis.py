@@ -31,6 +31,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from gfstool.spec.base import StrictModel, field_error
+from gfstool.spec.wording import did_you_mean
 
 SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear")
 #: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS
@@ -69,6 +70,12 @@ class TermSpec(StrictModel):
                 data = dict(data)
                 data["params"] = data.pop(shapes[0])
                 data["type"] = shapes[0]
+            elif "params" not in data:
+                unknown = [k for k in data if k != "name"]
+                if len(unknown) == 1:  # a misspelled shape key: say so instead of 'type' and 'params' missing
+                    k = unknown[0]
+                    raise field_error((k,), f"unknown key {k!r}{did_you_mean(str(k), SHAPES)}; "
+                                            f"a term is {{name, <shape>: [params]}}, shapes: {', '.join(SHAPES)}")
         return data
 
     @field_validator("name")
@@ -289,7 +296,8 @@ class FisSpec(StrictModel):
             for out_name, cells in grid.items():
                 path = ("rules", "grid") if isinstance(self.rules.grid, list) else ("rules", "grid", out_name)
                 if out_name not in outputs:
-                    raise field_error(path, f"unknown output {out_name!r}; outputs are {list(outputs)}")
+                    raise field_error(path, f"unknown output {out_name!r}{did_you_mean(out_name, outputs)}; "
+                                             f"outputs are {list(outputs)}")
                 if len(cells) != n_cells:
                     raise field_error(path, f"grid needs {n_cells} cells (the product of the inputs' term counts), got {len(cells)}")
                 for k, c in enumerate(cells):
@@ -304,7 +312,8 @@ class FisSpec(StrictModel):
             used = 0
             for var, term in rule.if_.items():
                 if var not in inputs:
-                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}; inputs are {list(inputs)}")
+                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, inputs)}; "
+                                                              f"inputs are {list(inputs)}")
                 t = term.strip()
                 if t.lower() == "any":
                     continue
@@ -318,7 +327,8 @@ class FisSpec(StrictModel):
                 raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
             for var, term in rule.then.items():
                 if var not in outputs:
-                    raise field_error(("rules", r, "then", var), f"unknown output {var!r}; outputs are {list(outputs)}")
+                    raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
+                                                                f"outputs are {list(outputs)}")
                 _term_index(outputs[var], term, ("rules", r, "then", var))
 
 
@@ -329,7 +339,8 @@ def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow
             return -1
         if cell in var.labels:
             return var.labels.index(cell)
-        raise field_error(path, f"{var.name} has no term {cell!r}; its terms are {var.labels}")
+        raise field_error(path, f"{var.name} has no term {cell!r}{did_you_mean(cell, var.labels)}; "
+                               f"its terms are {var.labels}")
     if allow_none and cell == -1:
         return -1
     if not 0 <= cell < len(var.terms):

@@ -21,10 +21,24 @@ PathKey = tuple[Any, ...]
 
 @dataclass
 class LineMap:
-    """Field path -> line number (1-based) in ``source``."""
+    """Field path -> line number (1-based) in ``source``.
+
+    ``origins``: paths whose value came from a ``--set`` item (the set path, and the first key the item
+    created) -> the item, so that errors there name ``--set ...`` rather than a line of the file;
+    ``created``: the keys a ``--set`` item added to the file's data -> the item (see ``spec.overrides``)."""
 
     source: str
     lines: dict[PathKey, int] = field(default_factory=dict)
+    origins: dict[PathKey, str] = field(default_factory=dict)
+    created: dict[PathKey, str] = field(default_factory=dict)
+
+    def origin_of(self, path: PathKey) -> tuple[PathKey, str] | None:
+        """(path, ``--set`` item) of the longest prefix of ``path`` that a ``--set`` item gave, or None."""
+        path = tuple(path)
+        for n in range(len(path), 0, -1):
+            if path[:n] in self.origins:
+                return path[:n], self.origins[path[:n]]
+        return None
 
     def line_of(self, path: PathKey) -> int | None:
         """Line of ``path`` or of its closest ancestor that has one."""
@@ -37,6 +51,10 @@ class LineMap:
             path = path[:-1]
 
     def where(self, path: PathKey) -> str:
+        """``file:line`` of ``path`` (or the ``--set`` item that gave it)."""
+        origin = self.origin_of(path)
+        if origin is not None:
+            return origin[1]
         line = self.line_of(path)
         return f"{self.source}:{line}" if line is not None else self.source
 
