@@ -74,7 +74,7 @@ def test_eval_thesis_string_file(tmp_path):
     (["eval", "{bad_csv}", "--csv", "{bad_csv}"], None),
     (["validate", "{broken_yaml}"], "broken.yaml:4: YAML syntax error"),
     (["validate", "{bad_term}"], "bad.yaml:10: fis.inputs[0].terms[1].params: tri points must be sorted"),
-    (["validate", "{unknown_key}"], "unknown.yaml:5: fis.colour: Extra inputs are not permitted"),
+    (["validate", "{unknown_key}"], "unknown.yaml:5: fis.colour: unknown key 'colour'"),
     (["export", "{fan}", "--format", "nosuch"], "nosuch"),
     (["eval", "{matlab}", "1"], None),
 ])

@@ -1,4 +1,4 @@
-"""Shared CLI plumbing: error handling, console, loading FIS arguments, atomic writes."""
+"""Shared CLI plumbing: error handling, console, atomic writes, and the command classes that give clean help."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import traceback
 from typing import Any, Callable, TypeVar
 
 import typer
+import typer.core
 from rich.console import Console
 
 from gfstool.errors import GfsError
@@ -51,3 +52,103 @@ def handle_errors(fn: F) -> F:
             raise typer.Exit(70) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+# ------------------------------------------------------------------------------------------- clean help
+#: metavars by option name (else by type: N for integers, X for floats, TEXT for strings)
+METAVARS = {"--set": "PATH=VALUE", "--out": "PATH", "--resume": "DIR", "--scheduler": "ADDRESS",
+            "--csv": "FILE", "--fis": "FILE", "--format": "FORMAT", "--controller": "NAME", "--cost": "NAME",
+            "--executor": "KIND", "--sweep": "PARAM=LO:HI:N", "--model": "MODEL"}
+_TYPE_METAVARS = {int: "N", float: "X", str: "TEXT"}
+
+
+def _annotation(param: Any) -> Any:
+    desc = getattr(param, "type_descriptor", None)
+    ann = getattr(desc, "annotation", None)
+    args = getattr(ann, "__args__", None)
+    return args[0] if args and getattr(ann, "__origin__", None) is list else ann
+
+
+def _no_type(self: Any, ctx: Any) -> None:
+    """A positional argument's help row shows its name only (typer's default adds a ``<str>`` column)."""
+    return None
+
+
+_ARGUMENT_CLASSES: dict[type, type] = {}
+
+
+def _clean_param(param: Any) -> None:
+    """Give ``param`` a man-page metavar: ``--seed N``, flags without one, arguments in capitals."""
+    if getattr(param, "param_type_name", "") == "argument":
+        param.metavar = param.metavar or param.name.upper() + ("..." if param.nargs != 1 else "")
+        cls = type(param)
+        if cls not in _ARGUMENT_CLASSES:
+            _ARGUMENT_CLASSES[cls] = type(f"Plain{cls.__name__}", (cls,), {"display_type_rich": _no_type})
+        param.__class__ = _ARGUMENT_CLASSES[cls]
+        return
+    if param.metavar is not None:
+        return
+    if getattr(param, "is_flag", False) or getattr(param, "count", False):
+        param.metavar = ""
+        return
+    long = [o for o in param.opts if o.startswith("--")]
+    param.metavar = METAVARS.get(long[0] if long else "", _TYPE_METAVARS.get(_annotation(param), "TEXT"))
+
+
+def _argument_usage(param: Any) -> str:
+    name = param.metavar or param.name.upper()
+    return name if param.required else f"[{name}]"
+
+
+def _take_debug(args: list[str]) -> list[str]:
+    """``--debug`` given after the subcommand (before any ``--``): set it and drop it from ``args``."""
+    end = args.index("--") if "--" in args else len(args)
+    if "--debug" in args[:end]:
+        STATE["debug"] = True
+        args = [a for i, a in enumerate(args) if not (a == "--debug" and i < end)]
+    return args
+
+
+class CleanCommand(typer.core.TyperCommand):
+    """A subcommand whose help reads ``--seed N``, ``--force`` and ``FIS [VALUES]...`` (typer's defaults
+    print ``<int>``, ``<bool>`` and ``{fis}``), and which takes the global ``--debug`` after its name too."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        for p in self.params:
+            _clean_param(p)
+
+    def get_help_option(self, ctx: Any) -> Any:
+        opt = super().get_help_option(ctx)
+        if opt is not None:
+            _clean_param(opt)
+        return opt
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        pieces = [self.options_metavar] if self.options_metavar else []
+        return pieces + [_argument_usage(p) for p in self.get_params(ctx) if p.param_type_name == "argument"]
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        return super().parse_args(ctx, _take_debug(list(args)))
+
+
+class CleanGroup(typer.core.TyperGroup):
+    """The top-level group, with the same clean option help as ``CleanCommand``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        for p in self.params:
+            _clean_param(p)
+
+    def get_help_option(self, ctx: Any) -> Any:
+        opt = super().get_help_option(ctx)
+        if opt is not None:
+            _clean_param(opt)
+        return opt
+
+
+class App(typer.Typer):
+    """``typer.Typer`` whose commands are ``CleanCommand`` unless a command asks for another class."""
+
+    def command(self, *args: Any, cls: Any = None, **kwargs: Any) -> Any:
+        return super().command(*args, cls=cls or CleanCommand, **kwargs)

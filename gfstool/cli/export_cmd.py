@@ -7,22 +7,24 @@ from typing import Optional
 
 import typer
 
+from gfstool import formats
+from gfstool import notation as thesis
 from gfstool.cli.common import atomic_write_text, handle_errors
 from gfstool.errors import SpecError
+from gfstool.spec.wording import did_you_mean
+
+#: every format ``export --format`` writes: the thesis notation, then the interchange registry's
+EXPORT_FORMATS = ("thesis", *formats.FORMATS)
 
 
 def export_text(spec, fmt: str, source_spec: str | None, bare: bool, dialect: str | None) -> str:
-    from gfstool import notation as thesis
-
+    if fmt not in EXPORT_FORMATS:
+        raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, EXPORT_FORMATS)}; "
+                        f"formats: {', '.join(EXPORT_FORMATS)}")
     if fmt == "thesis":
         return (thesis.to_string(spec) + "\n") if bare else thesis.to_file_text(spec, source_spec)
-    try:
-        from gfstool import formats
-        export = formats.export  # type: ignore[attr-defined]
-    except (ImportError, AttributeError):
-        raise SpecError(f"unknown format {fmt!r}; this build knows: thesis") from None
     opts = {"dialect": dialect} if dialect else {}
-    return export(spec, fmt, **opts)
+    return formats.export(spec, fmt, **opts)
 
 
 def register(app: typer.Typer) -> None:
@@ -30,10 +32,11 @@ def register(app: typer.Typer) -> None:
     @handle_errors
     def export_cmd(
         source: str = typer.Argument(..., help="Spec YAML or FIS file."),
-        fmt: str = typer.Option("thesis", "--format", "-f", help="thesis|matlab|fll|fcl|fml|json|c|python"),
+        fmt: str = typer.Option("thesis", "--format", "-f", metavar="FORMAT",
+                                help="One of: " + ", ".join(EXPORT_FORMATS) + "."),
         out: Optional[str] = typer.Option(None, "-o", "--out", help="Output file (default: stdout)."),
         bare: bool = typer.Option(False, "--bare", help="thesis: the string only, without the '#' header."),
-        dialect: Optional[str] = typer.Option(None, "--dialect", help="fcl: iec|fuzzylite"),
+        dialect: Optional[str] = typer.Option(None, "--dialect", metavar="DIALECT", help="fcl: iec or fuzzylite."),
     ) -> None:
         """Write a FIS in another format (written atomically with -o)."""
         from gfstool.io import load_fis

@@ -1,4 +1,8 @@
-"""``gfstool`` entry point: the typer app and its global options."""
+"""``gfstool`` entry point: the typer app, its global options and its commands.
+
+Commands are registered statically from ``COMMANDS``: a command module that fails to import is an error at
+start-up with its real traceback, never a missing command.
+"""
 
 from __future__ import annotations
 
@@ -7,15 +11,40 @@ from typing import Optional
 import typer
 
 from gfstool import __version__
-from gfstool.cli import common
+from gfstool.cli import (
+    common,
+    eval_cmd,
+    export_cmd,
+    import_cmd,
+    plot_cmd,
+    schema_cmd,
+    show_cmd,
+    simulate_cmd,
+    tune_cmd,
+    validate_cmd,
+)
 
-app = typer.Typer(
+app = common.App(
     name="gfstool",
     help="Genetic fuzzy systems: fuzzy controllers tuned by a genetic algorithm against closed-loop simulations.",
+    cls=common.CleanGroup,
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+#: the subcommands, in the order ``gfstool --help`` lists them; each module has ``register(app)``
+COMMANDS = [
+    validate_cmd,
+    eval_cmd,
+    show_cmd,
+    export_cmd,
+    import_cmd,
+    schema_cmd,
+    tune_cmd,
+    simulate_cmd,
+    plot_cmd,
+]
 
 
 def _version(value: bool) -> None:
@@ -26,27 +55,15 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def main(
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks on errors."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks on errors (before or after the command)."),
     version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True,
                                            help="Print the version and exit."),
 ) -> None:
     common.STATE["debug"] = debug
 
 
-def _register() -> None:
-    from gfstool.cli import eval_cmd, export_cmd, schema_cmd, show_cmd, validate_cmd
-
-    for mod in (validate_cmd, eval_cmd, export_cmd, schema_cmd, show_cmd):
-        mod.register(app)
-    for name in ("import_cmd", "tune_cmd", "simulate_cmd", "plot_cmd"):
-        try:
-            mod = __import__(f"gfstool.cli.{name}", fromlist=["register"])
-        except ImportError:
-            continue
-        mod.register(app)
-
-
-_register()
+for _module in COMMANDS:
+    _module.register(app)
 
 
 def run() -> None:
