@@ -98,9 +98,10 @@ class CartProblem(GenomeProblem):
 
     def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
         m = self.metrics(X)
-        return {"cost": m["J"], "t_f": m["t_f"], "x2_final": m["x2_final"], "x1_max": m["x1_max"],
-                "x2_max": m["x2_max"], "breach": m["breach"].astype(float), "effort": m["effort"],
-                "J_ratio": m["J_ratio"]}
+        wall = self.case.wall  # the carts' largest positions as simulate prints them: mm past the wall
+        return {"cost": m["J"], "t_f": m["t_f"], "x2_final": m["x2_final"],
+                "x1_max_minus_L_mm": 1e3 * (m["x1_max"] - wall), "x2_max_minus_L_mm": 1e3 * (m["x2_max"] - wall),
+                "breach": m["breach"].astype(float), "effort": m["effort"], "J_ratio": m["J_ratio"]}
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         return {"case": "cart", "genes": {n: float(v) for n, v in zip(self.space.names, np.asarray(x, float))},

@@ -275,9 +275,16 @@ def _fmt(v) -> Any:
     return v
 
 
+#: the row labels of the Monte Carlo tables, with units (effort: integral of |v_sp|^2 over APPROACH and LAND)
+STAT_LABELS = {"success_rate": "success_rate (fraction)", "offset_mean": "offset_mean (m)",
+               "offset_p95": "offset_p95 (m)", "time_to_land": "time_to_land (s)", "effort": "effort (m^2/s)",
+               "track_losses": "track_losses (per run)", "aborts": "aborts (per run)", "runs": "runs",
+               "landed": "landed (runs)"}
+
+
 def _table(title: str, cols: dict[str, dict], ref: dict[str, str] | None):
     names = list(cols)
-    rows = [[s] + [_fmt(cols[c][s]) for c in names] for s in STATS]
+    rows = [[STAT_LABELS.get(s, s)] + [_fmt(cols[c][s]) for c in names] for s in STATS]
     if ref is not None:
         rows.append(["thesis"] + [ref[c] for c in names])
     return (title, ["metric"] + names, rows)

@@ -99,7 +99,9 @@ def register(app: typer.Typer) -> None:
         if as_json:
             sys.stdout.write(json.dumps(summary, indent=2) + "\n")
             return
-        t = Table(title=f"tune {out_dir}")
+        t = Table(title=f"tune {out_dir}",
+                  caption="metrics: the best individual's, as its cost computed them (case: ode and landing: "
+                          "means over the scenarios; f4: the first training condition)")
         t.add_column("quantity")
         t.add_column("value", justify="right")
         for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler",

@@ -88,7 +88,11 @@ def surface_figure(spec: FisSpec, units: dict[str, str] | None = None, output: i
     xa, xb = np.meshgrid(np.linspace(alo, ahi, n), np.linspace(blo, bhi, n), indexing="ij")
     y = evaluate(c, None, np.stack([xa.ravel(), xb.ravel()], axis=-1))[:, output].reshape(xa.shape)
     fig, ax = plt.subplots(figsize=(COLUMN_W + 0.6, 2.8))
-    cs = ax.contourf(xa, xb, y, levels=21, cmap="RdBu_r")
+    # levels strictly around the data: an automatic top level equal to the maximum leaves a saturated region
+    # (F exactly 1.0, or 1 ulp above it) unfilled, a white stripe in the colour map
+    lo, hi = float(y.min()), float(y.max())
+    pad = 1e-9 * max(hi - lo, abs(hi), 1.0)
+    cs = ax.contourf(xa, xb, y, levels=np.linspace(lo - pad, hi + pad, 22), cmap="RdBu_r")
     cb = fig.colorbar(cs, ax=ax)
     cb.set_label(out.name + (f" ({units[out.name]})" if out.name in units else ""))
     ax.set_xlabel(a.name + (f" ({units[a.name]})" if a.name in units else ""))
