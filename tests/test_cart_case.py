@@ -109,6 +109,10 @@ def test_problem_pickles_and_evaluates_population():
     # the seed is the hand-tuned FIS but for oTrap = 0.05 (the range's floor; the hand-tuned force MFs are
     # triangles, oTrap = 0): a different controller, J 0.32713 (docs/cart.md)
     assert res["cost"][0] == pytest.approx(0.3271288, abs=2e-6)
+    # the tune summary's maxima read as simulate prints them: mm past the wall (sub-millimetre here)
+    m = problem.metrics(X)
+    for k in ("x1_max", "x2_max"):
+        np.testing.assert_allclose(res[f"{k}_minus_L_mm"], 1e3 * (m[k] - problem.case.wall), rtol=0, atol=1e-9)
 
 
 def _strip_elapsed(path: Path) -> list[list[str]]:

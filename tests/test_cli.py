@@ -128,3 +128,47 @@ def test_schema_is_json_schema_with_fis_fields():
     assert "inputs" in doc["properties"] and "and" in doc["properties"]
     r = run("schema")
     assert json.loads(r.stdout)["title"] == "gfstool spec"
+
+
+# ---------------------------------------------------------------------------------- help and registration
+@pytest.mark.parametrize("command", [[], ["tune"], ["simulate"], ["eval"], ["export"], ["import"], ["plot"],
+                                     ["validate"], ["show"], ["schema"]])
+def test_help_shows_clean_metavars(command):
+    r = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    for bad in ("<bool>", "<int>", "<str>", "<float>", "<list", "{"):
+        assert bad not in r.output, (bad, r.output)
+
+
+def test_help_usage_and_option_metavars():
+    r = runner.invoke(app, ["eval", "--help"], env={"COLUMNS": "200"})
+    assert "eval [OPTIONS] FIS [VALUES...]" in r.output
+    r = runner.invoke(app, ["tune", "--help"], env={"COLUMNS": "200"})
+    row = {line.split()[1]: line for line in r.output.splitlines() if line.startswith("│ --")}
+    assert row["--seed"].split()[2] == "N" and row["--set"].split()[2] == "PATH=VALUE"
+    assert row["--force"].split()[2] == "Overwrite"  # a flag has no metavar
+
+
+def test_debug_after_the_subcommand_shows_the_traceback(repo):
+    r = run("eval", repo / "specs/fan.yaml", "1", "2", "--debug")
+    assert r.exit_code != 0 and "Traceback" in r.output
+    r = run("eval", repo / "specs/fan.yaml", "1", "2")
+    assert r.exit_code != 0 and "Traceback" not in r.output
+
+
+def test_export_format_errors_list_every_format(repo):
+    r = run("export", repo / "specs/fan.yaml", "--format", "thesys")
+    assert r.exit_code == 2
+    assert r.output.startswith("error: --format 'thesys': unknown format (did you mean 'thesis'?); formats: thesis, matlab")
+
+
+def test_commands_are_registered_statically():
+    """A command module that fails to import stops the CLI with its real error (it used to vanish as
+    'No such command')."""
+    code = ("import sys; sys.modules['gfstool.cli.tune_cmd'] = None; import gfstool.cli.main")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode != 0 and "gfstool.cli.tune_cmd" in p.stderr
+    from gfstool.cli import main
+
+    names = {m.__name__.rsplit(".", 1)[1] for m in main.COMMANDS}
+    assert {"tune_cmd", "simulate_cmd", "plot_cmd", "import_cmd"} <= names

@@ -45,6 +45,7 @@ def test_simulate_tables_name_the_thesis_reference(spec):
             "--set", "evaluation.kinds=[static]")
     assert r.exit_code == 0, r.output
     assert "offset_p95" in r.stdout and "offset < 0.05 m" in r.stdout
+    assert "offset_p95 (m)" in r.stdout and "time_to_land (s)" in r.stdout and "success_rate (fraction)" in r.stdout
 
 
 @pytest.mark.parametrize("args,msg", [
