@@ -53,6 +53,7 @@ def _check_against_quadrature(spec, x, got, rule, n, tol, empty_nan=False):
     assert np.all((np.abs(got - ours) <= np.abs(want - ours) + tol)[fired])
 
 
+@pytest.mark.peers
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_pyfuzzylite_reads_fll_of_examples(name):
     spec = SPECS[name]
@@ -64,6 +65,7 @@ def test_pyfuzzylite_reads_fll_of_examples(name):
     _check_against_quadrature(spec, x, got, "midpoint", spec.resolution, 1e-9)
 
 
+@pytest.mark.peers
 def test_pyfuzzylite_fan_matches_within_grid_step():
     """The plain tool-vs-gfstool difference for the fan is below one grid step of the coarser grid."""
     spec = SPECS["fan"]
@@ -73,6 +75,7 @@ def test_pyfuzzylite_fan_matches_within_grid_step():
     assert np.max(np.abs(got - ours)) <= 1.0 / (spec.resolution - 1)
 
 
+@pytest.mark.peers
 @_settings(60)
 @given(data=st.data())
 def test_pyfuzzylite_random_fis(data):
