@@ -160,6 +160,10 @@ def test_export_format_errors_list_every_format(repo):
     r = run("export", repo / "specs/fan.yaml", "--format", "thesys")
     assert r.exit_code == 2
     assert r.output.startswith("error: --format 'thesys': unknown format (did you mean 'thesis'?); formats: thesis, matlab")
+    from gfstool import formats
+    from gfstool.cli.export_cmd import EXPORT_FORMATS
+
+    assert EXPORT_FORMATS == ("thesis", *formats.FORMATS)
 
 
 def test_commands_are_registered_statically():

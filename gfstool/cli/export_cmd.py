@@ -7,17 +7,19 @@ from typing import Optional
 
 import typer
 
-from gfstool import formats
-from gfstool import notation as thesis
 from gfstool.cli.common import atomic_write_text, handle_errors
 from gfstool.errors import SpecError
-from gfstool.spec.wording import did_you_mean
 
-#: every format ``export --format`` writes: the thesis notation, then the interchange registry's
-EXPORT_FORMATS = ("thesis", *formats.FORMATS)
+#: every format ``export --format`` writes: the thesis notation, then ``gfstool.formats.FORMATS`` (imported
+#: only when a command runs, to keep start-up fast; tests/test_cli.py checks the two lists agree)
+EXPORT_FORMATS = ("thesis", "matlab", "fll", "fcl", "fml", "json", "c", "python")
 
 
 def export_text(spec, fmt: str, source_spec: str | None, bare: bool, dialect: str | None) -> str:
+    from gfstool import formats
+    from gfstool import notation as thesis
+    from gfstool.spec.wording import did_you_mean
+
     if fmt not in EXPORT_FORMATS:
         raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, EXPORT_FORMATS)}; "
                         f"formats: {', '.join(EXPORT_FORMATS)}")
