@@ -176,3 +176,16 @@ def test_commands_are_registered_statically():
 
     names = {m.__name__.rsplit(".", 1)[1] for m in main.COMMANDS}
     assert {"tune_cmd", "simulate_cmd", "plot_cmd", "import_cmd"} <= names
+
+
+@pytest.mark.parametrize("args, message", [
+    (["simulate", "specs/f4.yaml", "--controller", "rootlocus"],
+     "error: unknown controller 'rootlocus' (did you mean 'root_locus'?); known: root_locus, pid_bossert"),
+    (["import", "specs/fan.yaml", "--format", "matlb"], "error: --format 'matlb': unknown format (did you mean 'matlab'?)"),
+    (["validate", "{bad_case}"], "case: unknown case 'kart' (did you mean 'cart'?)"),
+])
+def test_enum_like_options_suggest_the_closest_name(repo, tmp_path, args, message):
+    bad = tmp_path / "bad_case.yaml"
+    bad.write_text((repo / "specs/cart.yaml").read_text().replace("case: cart", "case: kart"))
+    r = run(*[str(repo / a) if a.startswith("specs/") else a.format(bad_case=bad) for a in args])
+    assert r.exit_code == 2 and r.output.startswith("error: ") and message in r.output, r.output

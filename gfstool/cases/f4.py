@@ -35,6 +35,7 @@ from gfstool.metrics.step import StepMetrics, step_metrics
 from gfstool.plants.linear import LinearPlant, LinearPlantSpec, compile_linear
 from gfstool.fis import CompiledFis, FisParams, compile_fis
 from gfstool.spec.base import StrictModel, field_error, validate
+from gfstool.spec.wording import did_you_mean
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.ga import GaSpec
 from gfstool.spec.genome import GenomeSpec
@@ -489,7 +490,8 @@ def named_controller(spec: F4Spec, name: str, case: F4Case, *, gains: Sequence[f
     ``fuzzy_pid`` one uses ``fis_params`` (None: the spec's own FIS).
     """
     if name not in spec.controllers:
-        raise SpecError(f"unknown controller {name!r}; known: {', '.join(spec.controllers)}")
+        raise SpecError(f"unknown controller {name!r}{did_you_mean(name, spec.controllers)}; "
+                        f"known: {', '.join(spec.controllers)}")
     c = spec.controllers[name]
     if isinstance(c, GainControllerSpec):
         return GainController(c.k)

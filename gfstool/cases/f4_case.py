@@ -35,6 +35,7 @@ from gfstool.cases.f4 import (
     tune_pid_ga,
 )
 from gfstool.errors import SimulationError, SpecError
+from gfstool.spec.wording import did_you_mean
 from gfstool.fis.compiled import compile_fis
 from gfstool.metrics.cost import weighted_cost
 from gfstool.spec.base import validate
@@ -140,7 +141,8 @@ class F4StudyCase:
 
     def check_controller(self, name: str) -> None:
         if name not in self.spec.controllers:
-            raise SpecError(f"unknown controller {name!r}; known: {', '.join(self.spec.controllers)}")
+            raise SpecError(f"unknown controller {name!r}{did_you_mean(name, self.spec.controllers)}; "
+                            f"known: {', '.join(self.spec.controllers)}")
 
     def pid_ga_gains(self, name: str = "pid_ga") -> np.ndarray:
         """The ``pid_ga`` controller's gains: tuned once per case object (same cost and seed as the spec)."""

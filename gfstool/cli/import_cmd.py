@@ -23,6 +23,7 @@ def register(app: typer.Typer) -> None:
         from pathlib import Path
 
         from gfstool import formats
+        from gfstool.spec.wording import did_you_mean
         from gfstool.io import LoadedFis, fis_to_yaml, load_fis
         from gfstool.notation import from_string as thesis_from_string
 
@@ -37,7 +38,9 @@ def register(app: typer.Typer) -> None:
             elif fmt_used in formats.FORMATS:
                 spec = formats.import_text(text, fmt_used, source)
             else:
-                raise SpecError(f"--format {fmt!r}: expected one of thesis, {', '.join(sorted(formats.IMPORTABLE))}")
+                known = ["thesis", *sorted(formats.IMPORTABLE)]
+                raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, known)}; "
+                                f"expected one of {', '.join(known)}")
         text = fis_to_yaml(spec, f"imported by gfstool from {Path(source).name} ({fmt_used})")
         if out:
             atomic_write_text(out, text)
