@@ -16,6 +16,8 @@ shapes), plus float rounding:
   set at its midpoints, to rounding: the inference agrees exactly and only the quadrature differs. Then our
   grid value is within ``centroid_gap_bound`` / ``bisector_gap_bound`` (``midpoint_error_bound`` for our
   exact centroid) of pyfuzzylite's. Where the set misses every midpoint, pyfuzzylite reports its default.
+  Measured over 150 random draws: pyfuzzylite vs its rule on our set 4e-16 of the range (slack 1e-9); our
+  difference from pyfuzzylite at most 0.68 of the centroid bound and 0.23 of the bisector bound.
 - scikit-fuzzy (centroid, bisector): it integrates a piecewise-linear set through our nodes (plus cut points
   inside cells) exactly: ``centroid_gap_bound(rule="linear")``, ``bisector_gap_bound(shift=1)``,
   ``midpoint_error_bound`` for our exact centroid. mom/som/lom: the ends of a plateau are found to within one
