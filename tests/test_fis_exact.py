@@ -20,6 +20,9 @@ from gfstool.fis.evaluate import firing
 from gfstool.fis.membership import membership_mixed
 from strategies import fis_inputs, fis_params, fis_specs
 
+#: numpy >= 2.0 names it trapezoid (trapz is gone in 2.4); numpy 1.x only has trapz
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
 N_FINE = 100_001
 
 
@@ -39,8 +42,8 @@ def _fine_centroid(c, params, p, x_p) -> tuple[np.ndarray, np.ndarray]:
         act = np.stack([np.where(cons == k, w, 0.0).max(axis=-1) for k in range(K)], axis=-1)  # (B, K)
         for b in range(B):
             g = (np.minimum(act[b], mu) if c.imp_op == 0 else act[b] * mu).max(axis=-1)
-            area = np.trapz(g, y)
-            out[b, o] = np.trapz(g * y, y) / area if area > 0 else np.nan
+            area = _trapezoid(g, y)
+            out[b, o] = _trapezoid(g * y, y) / area if area > 0 else np.nan
         hmax[:, o] = act.max(axis=-1)
     return out, hmax
 

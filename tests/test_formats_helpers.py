@@ -24,6 +24,9 @@ from gfstool.fis.compiled import CompiledFis
 from gfstool.fis.evaluate import _aggregate_grid, _onehot, firing
 from gfstool.fis.membership import membership
 
+#: numpy >= 2.0 names it trapezoid (trapz is gone in 2.4); numpy 1.x only has trapz
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
 REPO = Path(__file__).resolve().parents[1]
 CORPUS = REPO / "tests" / "corpus"
 
@@ -62,9 +65,9 @@ def tool_centroid(c: CompiledFis, x: np.ndarray, rule: str, n: int, empty_nan: b
         else:
             y = np.linspace(lo, hi, n)
             g = aggregated(c, x, o, y)
-            area = np.trapz(g, y, axis=-1)
+            area = _trapezoid(g, y, axis=-1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                out[:, o] = np.trapz(g * y, y, axis=-1) / area
+                out[:, o] = _trapezoid(g * y, y, axis=-1) / area
     return out
 
 

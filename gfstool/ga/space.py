@@ -115,7 +115,7 @@ class GeneSpace:
             r, g = map(int, np.argwhere(bad)[0])
             kind = "integer " if self.integer[g] else ""
             raise SpecError(
-                f"{what} row {r}: {kind}gene {self.names[g]!r} = {X[r, g]!r} is not a valid value in "
+                f"{what} row {r}: {kind}gene {self.names[g]!r} = {float(X[r, g])!r} is not a valid value in "
                 f"[{self.lower[g]}, {self.upper[g]}]"
             )
         return X
