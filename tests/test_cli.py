@@ -74,7 +74,7 @@ def test_eval_thesis_string_file(tmp_path):
     (["eval", "{bad_csv}", "--csv", "{bad_csv}"], None),
     (["validate", "{broken_yaml}"], "broken.yaml:4: YAML syntax error"),
     (["validate", "{bad_term}"], "bad.yaml:10: fis.inputs[0].terms[1].params: tri points must be sorted"),
-    (["validate", "{unknown_key}"], "unknown.yaml:5: fis.colour: Extra inputs are not permitted"),
+    (["validate", "{unknown_key}"], "unknown.yaml:5: fis.colour: unknown key 'colour'"),
     (["export", "{fan}", "--format", "nosuch"], "nosuch"),
     (["eval", "{matlab}", "1"], None),
 ])
@@ -128,3 +128,64 @@ def test_schema_is_json_schema_with_fis_fields():
     assert "inputs" in doc["properties"] and "and" in doc["properties"]
     r = run("schema")
     assert json.loads(r.stdout)["title"] == "gfstool spec"
+
+
+# ---------------------------------------------------------------------------------- help and registration
+@pytest.mark.parametrize("command", [[], ["tune"], ["simulate"], ["eval"], ["export"], ["import"], ["plot"],
+                                     ["validate"], ["show"], ["schema"]])
+def test_help_shows_clean_metavars(command):
+    r = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    for bad in ("<bool>", "<int>", "<str>", "<float>", "<list", "{"):
+        assert bad not in r.output, (bad, r.output)
+
+
+def test_help_usage_and_option_metavars():
+    r = runner.invoke(app, ["eval", "--help"], env={"COLUMNS": "200"})
+    assert "eval [OPTIONS] FIS [VALUES...]" in r.output
+    r = runner.invoke(app, ["tune", "--help"], env={"COLUMNS": "200"})
+    row = {line.split()[1]: line for line in r.output.splitlines() if line.startswith("│ --")}
+    assert row["--seed"].split()[2] == "N" and row["--set"].split()[2] == "PATH=VALUE"
+    assert row["--force"].split()[2] == "Overwrite"  # a flag has no metavar
+
+
+def test_debug_after_the_subcommand_shows_the_traceback(repo):
+    r = run("eval", repo / "specs/fan.yaml", "1", "2", "--debug")
+    assert r.exit_code != 0 and "Traceback" in r.output
+    r = run("eval", repo / "specs/fan.yaml", "1", "2")
+    assert r.exit_code != 0 and "Traceback" not in r.output
+
+
+def test_export_format_errors_list_every_format(repo):
+    r = run("export", repo / "specs/fan.yaml", "--format", "thesys")
+    assert r.exit_code == 2
+    assert r.output.startswith("error: --format 'thesys': unknown format (did you mean 'thesis'?); formats: thesis, matlab")
+    from gfstool import formats
+    from gfstool.cli.export_cmd import EXPORT_FORMATS
+
+    assert EXPORT_FORMATS == ("thesis", *formats.FORMATS)
+
+
+def test_commands_are_registered_statically():
+    """A command module that fails to import stops the CLI with its real error (it used to vanish as
+    'No such command')."""
+    code = ("import sys; sys.modules['gfstool.cli.tune_cmd'] = None; import gfstool.cli.main")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode != 0 and "gfstool.cli.tune_cmd" in p.stderr
+    from gfstool.cli import main
+
+    names = {m.__name__.rsplit(".", 1)[1] for m in main.COMMANDS}
+    assert {"tune_cmd", "simulate_cmd", "plot_cmd", "import_cmd"} <= names
+
+
+@pytest.mark.parametrize("args, message", [
+    (["simulate", "specs/f4.yaml", "--controller", "rootlocus"],
+     "error: unknown controller 'rootlocus' (did you mean 'root_locus'?); known: root_locus, pid_bossert"),
+    (["import", "specs/fan.yaml", "--format", "matlb"], "error: --format 'matlb': unknown format (did you mean 'matlab'?)"),
+    (["validate", "{bad_case}"], "case: unknown case 'kart' (did you mean 'cart'?)"),
+])
+def test_enum_like_options_suggest_the_closest_name(repo, tmp_path, args, message):
+    bad = tmp_path / "bad_case.yaml"
+    bad.write_text((repo / "specs/cart.yaml").read_text().replace("case: cart", "case: kart"))
+    r = run(*[str(repo / a) if a.startswith("specs/") else a.format(bad_case=bad) for a in args])
+    assert r.exit_code == 2 and r.output.startswith("error: ") and message in r.output, r.output

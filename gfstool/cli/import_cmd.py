@@ -44,6 +44,7 @@ def register(app: typer.Typer) -> None:
         from gfstool import formats
         from gfstool.formats.yamlspec import fis_to_yaml
         from gfstool.io import load_fis
+        from gfstool.spec.wording import did_you_mean
 
         with report_warnings():
             if fmt is None:
@@ -52,7 +53,9 @@ def register(app: typer.Typer) -> None:
             else:
                 fmt_used = fmt.lower()
                 if fmt_used not in formats.IMPORTABLE:
-                    raise SpecError(f"--format {fmt!r}: expected one of {', '.join(sorted(formats.IMPORTABLE))}")
+                    known = sorted(formats.IMPORTABLE)
+                    raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, known)}; "
+                                    f"expected one of {', '.join(known)}")
                 spec = formats.import_text(read_text(source), fmt_used, source)
         text = fis_to_yaml(spec, f"imported by gfstool from {Path(source).name} ({fmt_used})")
         if out:
