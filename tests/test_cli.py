@@ -163,7 +163,7 @@ def test_export_format_errors_list_every_format(repo):
     from gfstool import formats
     from gfstool.cli.export_cmd import EXPORT_FORMATS
 
-    assert EXPORT_FORMATS == ("thesis", *formats.FORMATS)
+    assert EXPORT_FORMATS == ("thesis", *(f for f in formats.FORMATS if f != "thesis"))
 
 
 def test_commands_are_registered_statically():

@@ -12,19 +12,18 @@ from gfstool.errors import SpecError
 
 #: every format ``export --format`` writes: the thesis notation, then ``gfstool.formats.FORMATS`` (imported
 #: only when a command runs, to keep start-up fast; tests/test_cli.py checks the two lists agree)
-EXPORT_FORMATS = ("thesis", "matlab", "fll", "fcl", "fml", "json", "c", "python")
+EXPORT_FORMATS = ("thesis", "matlab", "fll", "fcl", "fml", "json", "yaml", "c", "python")
 
 
 def export_text(spec, fmt: str, source_spec: str | None, bare: bool, dialect: str | None) -> str:
     from gfstool import formats
-    from gfstool import notation as thesis
     from gfstool.spec.wording import did_you_mean
 
     if fmt not in EXPORT_FORMATS:
         raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, EXPORT_FORMATS)}; "
                         f"formats: {', '.join(EXPORT_FORMATS)}")
-    if fmt == "thesis":
-        return (thesis.to_string(spec) + "\n") if bare else thesis.to_file_text(spec, source_spec)
+    if fmt == "thesis":  # through the registry, so display names travel in the header
+        return formats.export(spec, "thesis", bare=bare, source_spec=source_spec)
     opts = {"dialect": dialect} if dialect else {}
     return formats.export(spec, fmt, **opts)
 
