@@ -28,6 +28,7 @@ import importlib.util
 import math
 import os
 import re
+import string
 import sys
 import tempfile
 import types
@@ -166,7 +167,8 @@ PlantSpec = Annotated[Union[OdePlantSpec, PythonPlantSpec], Field(discriminator=
 @dataclass(frozen=True, eq=False)
 class CompiledPlant:
     """Machine form of a plant. ``rhs_numpy(t, X (N, n), U (N, n_u), p (n_p,)) -> dX (N, n)``;
-    ``rhs_numba`` the njit ``rhs(t, x, u, p, dx)`` (None for python plants)."""
+    ``rhs_numba`` the njit ``rhs(t, x, u, p, dx)`` and ``rhs_cfunc`` the same as the first-class function the
+    closed-loop kernels take (both None for python plants)."""
 
     spec: OdePlantSpec | PythonPlantSpec = field(repr=False)
     states: tuple[str, ...]
@@ -180,6 +182,7 @@ class CompiledPlant:
     rhs_numpy: Callable[..., np.ndarray] = field(repr=False)
     rhs_numba: Any = field(repr=False)
     source: str = field(repr=False, default="")
+    rhs_cfunc: Any = field(repr=False, default=None)
 
     @property
     def n_states(self) -> int:
@@ -235,11 +238,10 @@ def _as_float(v):
     return 1.0 if v else 0.0
 
 
-#: header of a generated plant module; ``float`` is numba-able float(bool) (the emitted source turns
-#: comparisons into float(bool))
-PLANT_HEADER = ("import math\nimport numba as nb\nimport numpy as np\n"
-                "from gfstool.plants.ode import _as_float as float  # noqa: A001\n\n")
-RHS_DECORATOR = '@nb.njit(error_model="numpy", cache=True)\n'
+#: the signature of every generated right-hand side: rhs(t, x (n,), u (n_u,), p (n_p,), dx (n,)) -> 0
+RHS_SIGNATURE = nb.int64(nb.float64, nb.float64[::1], nb.float64[::1], nb.float64[::1], nb.float64[::1])
+#: the generated plant module (``rhs`` and its ``rhs_cfunc``); ``$rhs_source`` is the emitted ``def rhs``
+RHS_TEMPLATE = Path(__file__).with_name("templates") / "ode_rhs.py.tmpl"
 _MODULES: dict[str, Any] = {}
 
 
@@ -308,11 +310,11 @@ def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], b
             out[..., i] = e(env)
         return out
 
-    fn = _RHS_CACHE.get(source)
-    if fn is None:
-        fn = generated_module("plant", PLANT_HEADER + source.replace("def rhs(", RHS_DECORATOR + "def rhs(", 1)).rhs
-        _RHS_CACHE[source] = fn
-    return source, fn, rhs_numpy, autonomous
+    mod = _RHS_CACHE.get(source)
+    if mod is None:
+        mod = generated_module("plant", string.Template(RHS_TEMPLATE.read_text()).substitute(rhs_source=source))
+        _RHS_CACHE[source] = mod
+    return source, mod, rhs_numpy, autonomous
 
 
 def _import(path: str) -> Callable[..., np.ndarray]:
@@ -332,7 +334,8 @@ def compile_plant(spec: OdePlantSpec | PythonPlantSpec) -> CompiledPlant:
     p = np.array([float(spec.params[n]) for n in names])
     x0, lo, hi = _derived(spec, p)
     if isinstance(spec, OdePlantSpec):
-        source, fn, rhs_numpy, autonomous = _codegen(spec)
+        source, mod, rhs_numpy, autonomous = _codegen(spec)
+        fn, cfn = mod.rhs, mod.rhs_cfunc
     else:
         user = _import(spec.function)
         pnames = names
@@ -343,9 +346,9 @@ def compile_plant(spec: OdePlantSpec | PythonPlantSpec) -> CompiledPlant:
                 raise SimulationError(f"plant function {spec.function} returned shape {dx.shape}, expected {X.shape}")
             return dx
 
-        source, fn, autonomous = "", None, False
+        source, fn, cfn, autonomous = "", None, None, False
     return CompiledPlant(spec, tuple(spec.states), tuple(spec.inputs), names, p, x0, lo, hi, autonomous,
-                         rhs_numpy, fn, source)
+                         rhs_numpy, fn, source, cfn)
 
 
 __all__ = ["CompiledPlant", "OdePlantSpec", "PlantSpec", "PythonPlantSpec", "compile_plant"]

@@ -172,7 +172,7 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     plant_params (P, n_p) and x0 (P, n) default to the plant's own; ``record`` > 0 keeps up to that many
     accepted steps per individual (t, x, u) for plots.
     """
-    if plant.rhs_numba is None:
+    if plant.rhs_cfunc is None:
         raise SimulationError("a 'python' plant has no compiled right-hand side; use gfstool.sim.reference")
     P = params.size
     n, nu = plant.n_states, plant.n_inputs
@@ -181,26 +181,21 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
                                   (P, len(plant.params))), dtype=np.float64, order="C")
     X0 = np.array(np.broadcast_to(plant.x0 if x0 is None else x0, (P, n)), dtype=np.float64, order="C")
     t_end = sim.horizon(plant)
-    cf = np.zeros(kn.C_N)
-    cf[[kn.C_RTOL, kn.C_ATOL, kn.C_DT, kn.C_TEND, kn.C_MAXSTEP, kn.C_TARGET, kn.C_BAND, kn.C_STOP,
-        kn.C_TAILQ]] = [sim.rtol, sim.atol, sim.dt, t_end, sim.max_step, monitor.target, monitor.band,
-                        monitor.stop_limit, sim.tail_quiet]
-    ci = np.zeros(kn.I_N, dtype=np.int64)
-    ci[[kn.I_METHOD, kn.I_TRACK, kn.I_AUTONOMOUS, kn.I_MAXSTEPS, kn.I_TAIL]] = [
-        kn.METHODS[sim.method], monitor.track, int(plant.autonomous), sim.max_steps, int(sim.tail == "linear")]
-    RES = np.zeros((P, kn.R_N))
-    YMAX = np.zeros((P, n))
-    YFIN = np.zeros((P, n))
-    EFF = np.zeros((P, nu))
-    REC = np.zeros((P, max(int(record), 0), 1 + n + nu))
-    NREC = np.zeros(P, dtype=np.int64)
+    st = kn.Settings(method=kn.METHODS[sim.method], rtol=float(sim.rtol), atol=float(sim.atol), dt=float(sim.dt),
+                     t_end=float(t_end), max_step=float(sim.max_step), max_steps=int(sim.max_steps),
+                     target=float(monitor.target), band=float(monitor.band), track=int(monitor.track),
+                     stop_limit=float(monitor.stop_limit), autonomous=bool(plant.autonomous),
+                     exact_hold=bool(sim.exact_hold), tail=sim.tail == "linear", tail_quiet=float(sim.tail_quiet))
     ip, op, cons = fast_params(params)
-    AMAT = state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n))
-    ci[kn.I_EXACT] = int(sim.exact_hold)
-    batch = kn.batch_kernel_for(plant)
-    batch(fast_structure(fis), ip, op, cons, wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
-          np.ascontiguousarray(wiring.u_default, dtype=np.float64), PP, X0, TABLEAU, cf, ci,
-          np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC, AMAT)
+    job = kn.Batch(fast_structure(fis), ip, op, cons, PP, X0,
+                   state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n)),
+                   wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
+                   np.ascontiguousarray(wiring.u_default, dtype=np.float64),
+                   np.asarray(monitor.stop_idx, dtype=np.int64))
+    out = kn.Outputs(np.zeros((P, kn.R_N)), np.zeros((P, n)), np.zeros((P, n)), np.zeros((P, nu)),
+                     np.zeros((P, max(int(record), 0), 1 + n + nu)), np.zeros(P, dtype=np.int64))
+    kn.run_batch(plant.rhs_cfunc, job, TABLEAU, st, out)
+    RES, YFIN, YMAX, EFF, REC, NREC = out.res, out.yfin, out.ymax, out.effort, out.rec, out.nrec
     return LoopResult(
         status=RES[:, kn.R_STATUS].astype(np.int64), t_stop=RES[:, kn.R_TSTOP], t_out=RES[:, kn.R_TOUT],
         nfev=RES[:, kn.R_NFEV].astype(np.int64), nstep=RES[:, kn.R_NSTEP].astype(np.int64),

@@ -1,0 +1,197 @@
+"""One closed-loop simulation: the integration loop that composes stepping, monitors, exact hold and linear tail.
+
+Methods (``Settings.method``): ``dop853`` and ``rk45`` are scipy's adaptive embedded pairs with the controller
+evaluated inside every stage (continuous-time control); ``rk4`` the classic fixed-step method, controller in
+every stage; ``zoh`` samples the controller every ``dt`` and holds it while DOP853 integrates the plant between
+samples (a sampled-data controller with an essentially exact plant).
+
+Per accepted step: monitors (``gfstool.sim.monitors``), the stop limit (a state of ``stop_idx`` above
+``stop_limit`` ends the run, ST_BREACH), exact rest (an autonomous plant whose derivative is exactly zero stays
+there forever: ST_REST, the rest known in closed form), the exact hold (``gfstool.sim.hold``) and the linear
+tail (``gfstool.sim.tail``, ST_TAIL); effort is the integral of |u| per plant input by each method's own
+quadrature.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gfstool.sim.control import closed_loop, control, jit
+from gfstool.sim.hold import exact_hold
+from gfstool.sim.monitors import at_rest, record_row, step_monitors
+from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
+from gfstool.sim.settings import (M_RK4, M_RK45, M_ZOH, R_EVENTS, R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T,
+                                  R_TOUT, R_TSTOP, ST_BREACH, ST_MAX_STEPS, ST_OK, ST_REST, ST_TAIL, TAIL_EVERY)
+from gfstool.sim.stepping import adaptive_step, add_effort, initial_step, rk4_step
+from gfstool.sim.tail import tail
+
+
+@jit
+def _pair(tab, method):
+    """(A, B, C, stages, error order) of the method's Runge-Kutta pair (DOP853 also for rk4 and zoh)."""
+    if method == M_RK45:
+        return tab.A45, tab.B45, tab.C45, RK45_STAGES, RK45_ERR_ORDER
+    return tab.A, tab.B, tab.C, DOP853_STAGES, DOP853_ERR_ORDER
+
+
+@jit
+def _breached(ymax, stop_idx, stop_limit):
+    for k in range(stop_idx.shape[0]):
+        if ymax[stop_idx[k]] > stop_limit:
+            return True
+    return False
+
+
+@jit
+def _quiet(f, tail_quiet):
+    for i in range(f.shape[0]):
+        if not abs(f[i]) <= tail_quiet:
+            return False
+    return True
+
+
+@jit
+def _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effort):
+    """The closed-form end of a run at rest (band and effort), and the result row res (R_N,)."""
+    track = st.track
+    if status == ST_REST:
+        if track >= 0 and abs(st.target - y[track]) > st.band:
+            t_out = st.t_end
+        for j in range(effort.shape[0]):
+            effort[j] += abs(U[0, j]) * (st.t_end - t)
+    elif status == ST_OK and track >= 0 and abs(st.target - y[track]) > st.band:
+        t_out = st.t_end
+    res[R_STATUS] = status
+    res[R_T] = t
+    res[R_TOUT] = t_out
+    res[R_NFEV] = nfev
+    res[R_NSTEP] = nstep
+    res[R_NREJ] = nrej
+    res[R_TSTOP] = t
+    res[R_EVENTS] = nev
+    for i in range(y.shape[0]):
+        yfin[i] = y[i]
+
+
+@jit
+def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, rec, amat):
+    """One closed-loop simulation from x0 (n,) over [0, st.t_end] (``Settings`` st, ``Tableau`` tab, plant
+    params pp, state matrix amat (n, n) for the exact hold). Fills res (R_N,), ymax, yfin (n,), effort (n_u,)
+    and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
+    n = x0.shape[0]
+    nu = effort.shape[0]
+    method = st.method
+    adaptive = method != M_RK4
+    hold = method == M_ZOH
+    quiet_ok = adaptive and not hold and st.autonomous  # exact hold and linear tail need all three
+    Am, Bm, Cm, ns, order = _pair(tab, method)
+    expo = -1.0 / (order + 1)
+    K = np.zeros((16, n))
+    U = np.zeros((16, nu))
+    F = np.zeros((7, n))
+    y = x0.copy()
+    ynew = np.empty(n)
+    ytmp = np.empty(n)
+    f1 = np.empty(n)
+    u1 = np.empty(nu)
+    uh = np.zeros(nu)  # the held input (zoh)
+    for r in range(R_N):
+        res[r] = 0.0
+    for j in range(nu):
+        effort[j] = 0.0
+    for i in range(n):
+        ymax[i] = y[i]
+    nfev = nstep = nrej = nev = last_try = 0
+    status = ST_OK
+    t = 0.0
+    t_out = 0.0  # last time outside the band
+    if hold:
+        control(ctl, y, uh)
+    closed_loop(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+    nfev += 1
+    nrec = record_row(rec, 0, t, y, U[0])
+    h_abs = 0.0
+    if adaptive:
+        t_first = min(st.t_end, st.dt) if hold else st.t_end
+        h_abs = initial_step(rhs, ctl, pp, t, y, K[0], t_first, st.max_step, order, st.rtol, st.atol, hold, uh,
+                             ytmp, f1, u1)
+        nfev += 1
+    n_sample = 1
+    t_sample = st.dt if hold else st.t_end  # end of the current zoh hold interval
+    t_bound = st.t_end
+    while t < st.t_end:
+        if st.autonomous and not hold and at_rest(K[0]):
+            status = ST_REST
+            break
+        if st.exact_hold and quiet_ok:
+            kk, t, nrec = exact_hold(ctl, amat, t, y, K[0], U[0], st.t_end, st.track, st.target, st.band,
+                                     stop_idx, st.stop_limit, ymax, effort, rec, nrec)
+            if kk > 0:
+                nstep += kk
+                nev += 1
+                closed_loop(rhs, ctl, pp, t, y, K[0], U[0], False, uh)
+                nfev += 1
+                if t >= st.t_end:
+                    break
+        # ---- one accepted step (t, y, K[0]) -> (t_new, ynew, K[ns])
+        if adaptive:
+            if hold:
+                t_bound = min(t_sample, st.t_end)
+            status, h, t_new, h_abs, nf, nr = adaptive_step(
+                rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, st.max_step, st.rtol,
+                st.atol, K, U, ytmp, ynew, hold, uh)
+            nfev += nf
+            nrej += nr
+            if status != ST_OK:
+                break
+            add_effort(effort, Bm, U, ns, h)
+        else:
+            h = min(st.dt, st.t_end - t)
+            if t + h >= st.t_end - 1e-12 * st.t_end:
+                h = st.t_end - t
+            rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, uh, effort)
+            nfev += 4
+            t_new = t + h
+        nstep += 1
+        if nstep > st.max_steps:
+            status = ST_MAX_STEPS
+            break
+        t_out, nf, dense = step_monitors(rhs, ctl, pp, st, tab, ns, t, t_new, h, y, ynew, K, U, F, ytmp, hold, uh,
+                                         ymax, t_out)
+        nfev += nf
+        nev += dense
+        # ---- advance
+        t = t_new
+        for i in range(n):
+            y[i] = ynew[i]
+            K[0, i] = K[ns, i]
+        for j in range(nu):
+            U[0, j] = U[ns, j]
+        nrec = record_row(rec, nrec, t, y, U[0])
+        if _breached(ymax, stop_idx, st.stop_limit):
+            status = ST_BREACH
+            break
+        if st.tail and quiet_ok and t < st.t_end and nstep - last_try >= TAIL_EVERY and _quiet(K[0], st.tail_quiet):
+            last_try = nstep
+            code, t_stop, t_o, nf = tail(rhs, ctl, pp, t, y, K[0], U[0], st.t_end, st.track, st.target, st.band,
+                                         stop_idx, st.stop_limit, ymax, effort)
+            nfev += nf
+            if code > 0:
+                nev += 1
+                if t_o >= 0.0:
+                    t_out = t_o
+                t = t_stop
+                status = ST_BREACH if code == 2 else ST_TAIL
+                break
+        if hold and t >= t_bound and t < st.t_end:
+            # new sample: the controller sees the state, the input is held until the next sample
+            control(ctl, y, uh)
+            closed_loop(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+            nfev += 1
+            n_sample += 1
+            t_sample = n_sample * st.dt
+            if st.autonomous and at_rest(K[0]):
+                status = ST_REST
+                break
+    _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effort)
+    return nrec

@@ -1,0 +1,96 @@
+"""The matrix-exponential step shared by the exact hold and the linear tail.
+
+Both solve an affine system x' = M x + f0 from a point, written as the augmented generator
+``Mu = [[M, f0], [0, 0]]`` ((n+1, n+1), per unit time) acting on z = [x - x(0), 1]: z(s) = exp(s Mu) z(0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gfstool.sim.control import jit
+
+
+@jit
+def inf_norm(M):
+    """max_i sum_j |M[i, j]| of a square matrix."""
+    m = M.shape[0]
+    nrm = 0.0
+    for i in range(m):
+        r = 0.0
+        for j in range(m):
+            r += abs(M[i, j])
+        nrm = max(nrm, r)
+    return nrm
+
+
+@jit
+def augmented(M, f0):
+    """[[M, f0], [0, 0]] (n+1, n+1)."""
+    n = M.shape[0]
+    Mu = np.zeros((n + 1, n + 1))
+    for i in range(n):
+        for j in range(n):
+            Mu[i, j] = M[i, j]
+        Mu[i, n] = f0[i]
+    return Mu
+
+
+@jit
+def expm(Mu, s):
+    """exp(s Mu) of a small square matrix: scaling and squaring with a degree-18 Taylor polynomial
+    (||s Mu / 2^q||_inf <= 0.5: truncation below 1e-22 relative)."""
+    m = Mu.shape[0]
+    M = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            M[i, j] = Mu[i, j] * s
+    nrm = inf_norm(M)
+    sq = 0
+    while nrm > 0.5:
+        nrm *= 0.5
+        sq += 1
+    scale = 0.5 ** sq
+    for i in range(m):
+        for j in range(m):
+            M[i, j] = M[i, j] * scale
+    X = np.eye(m)
+    T = np.empty((m, m))
+    for k in range(18, 0, -1):
+        for i in range(m):
+            for j in range(m):
+                acc = 0.0
+                for q in range(m):
+                    acc += M[i, q] * X[q, j]
+                T[i, j] = acc / k
+        for i in range(m):
+            for j in range(m):
+                X[i, j] = T[i, j] + (1.0 if i == j else 0.0)
+    for _ in range(sq):
+        for i in range(m):
+            for j in range(m):
+                acc = 0.0
+                for q in range(m):
+                    acc += X[i, q] * X[q, j]
+                T[i, j] = acc
+        for i in range(m):
+            for j in range(m):
+                X[i, j] = T[i, j]
+    return X
+
+
+@jit
+def propagate(E, z, zn):
+    """zn = E z (one step of a precomputed exponential)."""
+    m = z.shape[0]
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc += E[i, j] * z[j]
+        zn[i] = acc
+
+
+@jit
+def expm_step(Mu, s, z, zn):
+    """zn = exp(s Mu) z: the exact solution s later."""
+    propagate(expm(Mu, s), z, zn)

@@ -1,0 +1,70 @@
+"""Saying that the kernels are being compiled, and how long it took (kept out of evaluation rates).
+
+The first call of the batch kernel on a machine compiles it (tens of seconds); later processes load it from the
+cache. ``compiling(where)`` wraps that first call: it tells the reporter installed by the CLI
+(``show_compile_notice(console)``: a spinner with the elapsed time on stderr) and adds the interval to
+``compile_seconds()``, which rates such as tune's evaluations per second leave out.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager, nullcontext
+from typing import Callable, ContextManager, Iterator
+
+MESSAGE = "compiling kernels for this machine (first run only, cached in {where})"
+_state: dict = {"reporter": None, "seconds": 0.0}
+
+
+def compile_seconds() -> float:
+    """Wall seconds this process has spent compiling kernels (0.0 when they came from the cache)."""
+    return float(_state["seconds"])
+
+
+def set_reporter(reporter: Callable[[str], ContextManager] | None) -> None:
+    """Install ``reporter(message)``, a context manager shown while a compile runs (None: silent)."""
+    _state["reporter"] = reporter
+
+
+@contextmanager
+def compiling(where: str) -> Iterator[None]:
+    """Around a call that compiles: report it and count its wall time in ``compile_seconds``."""
+    reporter = _state["reporter"]
+    t0 = time.perf_counter()
+    try:
+        with (reporter(MESSAGE.format(where=where)) if reporter is not None else nullcontext()):
+            yield
+    finally:
+        _state["seconds"] += time.perf_counter() - t0
+
+
+def show_compile_notice(console) -> None:
+    """Report compiles on a rich ``console`` (stderr): a live spinner with the elapsed seconds on a terminal
+    (inside another live display, such as tune's progress bar, where rich supports it), a line before and after
+    otherwise."""
+
+    @contextmanager
+    def report(message: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        live = None
+        if console.is_terminal:
+            from rich.errors import LiveError
+            from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+            live = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                            console=console, transient=True)
+            live.add_task(message, total=None)
+            try:
+                live.start()
+            except LiveError:  # an older rich without nested live displays
+                live = None
+        if live is None:
+            console.print(message + " ...")
+        try:
+            yield
+        finally:
+            if live is not None:
+                live.stop()
+            console.print(f"compiled kernels in {time.perf_counter() - t0:.1f} s (cached for the next run)")
+
+    set_reporter(report)

@@ -1,0 +1,171 @@
+"""Runge-Kutta steps of the closed loop: scipy's initial step, explicit stages, the classic RK4 step and one
+accepted step of an adaptive embedded pair (DOP853 or RK45: same tableau, error norm and step control as
+``scipy.integrate.solve_ivp``), the controller evaluated inside every stage.
+
+Arrays: y, ynew, ytmp (n,); K (16, n) stage derivatives, U (16, n_u) the inputs used in them; K[0], U[0] hold
+f and u at (t, y) on entry; a step leaves f and u at its end in K[ns], U[ns].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gfstool.sim.control import closed_loop, jit
+from gfstool.sim.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
+from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_OK, ST_SMALL_STEP
+
+
+@jit
+def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
+    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4). One extra evaluation."""
+    n = y0.shape[0]
+    length = abs(t_bound - t0)
+    if length == 0.0:
+        return 0.0
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d0 += (y0[i] / sc) ** 2
+        d1 += (f0[i] / sc) ** 2
+    d0 = math.sqrt(d0 / n)
+    d1 = math.sqrt(d1 / n)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, length)
+    for i in range(n):
+        y1[i] = y0[i] + h0 * f0[i]
+    closed_loop(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
+    d2 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d2 += ((f1[i] - f0[i]) / sc) ** 2
+    d2 = math.sqrt(d2 / n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
+    return min(100 * h0, h1, length, max_step)
+
+
+@jit
+def stages(rhs, ctl, pp, t, y, h, A, C, K, U, s_from, s_to, ytmp, hold, uh):
+    """Stages s_from..s_to-1 of an explicit RK step (K[0] and U[0] hold f and u at (t, y))."""
+    n = y.shape[0]
+    for s in range(s_from, s_to):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            ytmp[i] = y[i] + acc * h
+        closed_loop(rhs, ctl, pp, t + C[s] * h, ytmp, K[s], U[s], hold, uh)
+
+
+@jit
+def rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, uh, effort):
+    """One classic RK4 step of size h (stages in K[0..3], the end in K[ns]); adds its effort quadrature."""
+    n = y.shape[0]
+    for i in range(n):
+        ytmp[i] = y[i] + 0.5 * h * K[0, i]
+    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[1], U[1], False, uh)
+    for i in range(n):
+        ytmp[i] = y[i] + 0.5 * h * K[1, i]
+    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[2], U[2], False, uh)
+    for i in range(n):
+        ytmp[i] = y[i] + h * K[2, i]
+    closed_loop(rhs, ctl, pp, t + h, ytmp, K[3], U[3], False, uh)
+    for i in range(n):
+        ynew[i] = y[i] + h / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+    closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], False, uh)
+    for j in range(effort.shape[0]):
+        effort[j] += h / 6.0 * (abs(U[0, j]) + 2.0 * abs(U[1, j]) + 2.0 * abs(U[2, j]) + abs(U[3, j]))
+
+
+@jit
+def error_norm(method, tab, K, ns, y, ynew, h, rtol, atol):
+    """scipy's error norm of the step y -> ynew: RK45's RMS of h E K, DOP853's blend of its 5th and 3rd order
+    estimates."""
+    n = y.shape[0]
+    if method == M_RK45:
+        en = 0.0
+        for i in range(n):
+            sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+            e = 0.0
+            for j in range(ns + 1):
+                e += K[j, i] * tab.E45[j]
+            en += (e * h / sc) ** 2
+        return math.sqrt(en / n)
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(n):
+        sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(ns + 1):
+            a5 += K[j, i] * tab.E5[j]
+            a3 += K[j, i] * tab.E3[j]
+        e5 += (a5 / sc) ** 2
+        e3 += (a3 / sc) ** 2
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+
+
+@jit
+def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, max_step, rtol, atol,
+                  K, U, ytmp, ynew, hold, uh):
+    """One accepted step of the embedded pair (Am, Bm, Cm) from (t, y), rejecting and shrinking as scipy does.
+    Returns (status, h, t_new, h_abs for the next step, nfev, nrej); status ST_OK, ST_SMALL_STEP or
+    ST_NONFINITE. (t_new is t + h_abs or t_bound exactly, and h = t_new - t.)"""
+    n = y.shape[0]
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    if h_abs > max_step:
+        h_abs = max_step
+    elif h_abs < min_step:
+        h_abs = min_step
+    rejected = False
+    nfev = 0
+    nrej = 0
+    while True:
+        if h_abs < min_step:
+            return ST_SMALL_STEP, 0.0, t, h_abs, nfev, nrej
+        h = h_abs
+        t_new = t + h
+        if t_new > t_bound:
+            t_new = t_bound
+        h = t_new - t
+        h_abs = abs(h)
+        stages(rhs, ctl, pp, t, y, h, Am, Cm, K, U, 1, ns, ytmp, hold, uh)
+        for i in range(n):
+            acc = 0.0
+            for j in range(ns):
+                acc += K[j, i] * Bm[j]
+            ynew[i] = y[i] + h * acc
+        closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], hold, uh)
+        nfev += ns
+        for i in range(n):
+            if not math.isfinite(ynew[i]):
+                return ST_NONFINITE, h, t_new, h_abs, nfev, nrej
+        en = error_norm(method, tab, K, ns, y, ynew, h, rtol, atol)
+        if en < 1.0:
+            if en == 0.0:
+                factor = MAX_FACTOR
+            else:
+                factor = min(MAX_FACTOR, SAFETY * en ** expo)
+            if rejected:
+                factor = min(1.0, factor)
+            return ST_OK, h, t_new, h_abs * factor, nfev, nrej
+        h_abs *= max(MIN_FACTOR, SAFETY * en ** expo)
+        rejected = True
+        nrej += 1
+
+
+@jit
+def add_effort(effort, Bm, U, ns, h):
+    """effort (n_u,) += h * sum_k Bm[k] |U[k]|: the step's own quadrature of |u|."""
+    for j in range(effort.shape[0]):
+        acc = 0.0
+        for k in range(ns):
+            acc += Bm[k] * abs(U[k, j])
+        effort[j] += h * acc
