@@ -9,20 +9,20 @@ from __future__ import annotations
 
 import numba as nb
 
-from gfstool.fis.fast import fis_eval
-
 #: every kernel of the closed loop: numpy's float error model (see gfstool.fis.fast); not cached on their own:
 #: the generated batch kernel that calls them is (``gfstool.sim.kernel``), with their code linked in
 jit = nb.njit(error_model="numpy")
+#: for the levels between the kernel entry and the integrator (see gfstool.sim.batch)
+jit_inline = nb.njit(error_model="numpy", inline="always")
 
 
 @jit
 def control(ctl, y, u):
     """u (n_u,) = saturate(FIS(y[in_idx])) scattered to the plant inputs out_idx (others take u_def)."""
-    s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
+    evaluate, s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
     for i in range(in_idx.shape[0]):
         xin[i] = y[in_idx[i]]
-    fis_eval(s, ip, op, cons, xin, yout, work)
+    evaluate(s, ip, op, cons, xin, yout, work)
     for j in range(u.shape[0]):
         u[j] = u_def[j]
     for o in range(out_idx.shape[0]):
@@ -33,11 +33,20 @@ def control(ctl, y, u):
 
 
 @jit
-def closed_loop(rhs, ctl, pp, t, y, dy, u, hold, uh):
-    """Closed-loop derivative dy (n,) at (t, y); u receives the input used (the held uh when ``hold``)."""
+def closed_loop(rhs, ctl, pp, t, y, dy, u):
+    """Closed-loop derivative dy (n,) at (t, y) with the controller live; u (n_u,) receives the input used."""
+    control(ctl, y, u)
+    rhs(t, y, u, pp, dy)
+
+
+@jit
+def derivative(rhs, ctl, pp, t, y, dy, u, hold, uh):
+    """Closed-loop derivative dy at (t, y); u receives the input used: the held uh when ``hold`` (zoh), else
+    the controller's. (Callers that never hold call ``closed_loop``: a constant ``hold`` argument would be a
+    second compiled specialisation.)"""
     if hold:
         for j in range(u.shape[0]):
             u[j] = uh[j]
+        rhs(t, y, u, pp, dy)
     else:
-        control(ctl, y, u)
-    rhs(t, y, u, pp, dy)
+        closed_loop(rhs, ctl, pp, t, y, dy, u)

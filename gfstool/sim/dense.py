@@ -88,9 +88,9 @@ def hermite(F, y0, y1, f0, f1, h):
 
 @jit
 def dop853_extras(rhs, ctl, pp, tab, t, y, h, K, U, ns, ytmp, hold, uh, F):
-    """DOP853's three extra stages (K[ns + 1..15]) and the 7th-order rows 3..6 of F (rows 0..2 are the
+    """DOP853's three extra stages (K[ns + 1..15], K (16, n)) and the 7th-order rows 3..6 of F (rows 0..2 are the
     Hermite ones, set by the caller). Three evaluations."""
-    stages(rhs, ctl, pp, t, y, h, tab.A, tab.C, K, U, ns + 1, 16, ytmp, hold, uh)
+    stages(rhs, ctl, pp, t, y, h, tab.A, tab.C, K, U, ns + 1, K.shape[0], ytmp, hold, uh)
     D = tab.D
     for k in range(y.shape[0]):
         for r in range(4):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gfstool.sim.control import closed_loop, control, jit
+from gfstool.sim.control import closed_loop, control, derivative, jit, jit_inline
 from gfstool.sim.hold import exact_hold
 from gfstool.sim.monitors import at_rest, record_row, step_monitors
 from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
@@ -73,7 +73,7 @@ def _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effor
         yfin[i] = y[i]
 
 
-@jit
+@jit_inline  # into the kernel entry, see gfstool.sim.batch
 def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, rec, amat):
     """One closed-loop simulation from x0 (n,) over [0, st.t_end] (``Settings`` st, ``Tableau`` tab, plant
     params pp, state matrix amat (n, n) for the exact hold). Fills res (R_N,), ymax, yfin (n,), effort (n_u,)
@@ -107,9 +107,9 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
     t_out = 0.0  # last time outside the band
     if hold:
         control(ctl, y, uh)
-    closed_loop(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+    derivative(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
     nfev += 1
-    nrec = record_row(rec, 0, t, y, U[0])
+    nrec = record_row(rec, np.int64(0), t, y, U[0])  # np.int64: a literal 0 would be its own specialisation
     h_abs = 0.0
     if adaptive:
         t_first = min(st.t_end, st.dt) if hold else st.t_end
@@ -129,7 +129,7 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
             if kk > 0:
                 nstep += kk
                 nev += 1
-                closed_loop(rhs, ctl, pp, t, y, K[0], U[0], False, uh)
+                closed_loop(rhs, ctl, pp, t, y, K[0], U[0])
                 nfev += 1
                 if t >= st.t_end:
                     break
@@ -149,7 +149,7 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
             h = min(st.dt, st.t_end - t)
             if t + h >= st.t_end - 1e-12 * st.t_end:
                 h = st.t_end - t
-            rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, uh, effort)
+            rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort)
             nfev += 4
             t_new = t + h
         nstep += 1
@@ -186,7 +186,7 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
         if hold and t >= t_bound and t < st.t_end:
             # new sample: the controller sees the state, the input is held until the next sample
             control(ctl, y, uh)
-            closed_loop(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
+            derivative(rhs, ctl, pp, t, y, K[0], U[0], hold, uh)
             nfev += 1
             n_sample += 1
             t_sample = n_sample * st.dt

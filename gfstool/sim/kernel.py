@@ -4,7 +4,7 @@ The kernels, by concern: ``settings`` (what travels in: named tuples, status and
 (controller block and closed-loop derivative), ``stepping`` (Runge-Kutta steps), ``dense`` (dense output and
 the searches on it), ``monitors`` (maxima, band settling, recorded rows), ``expm`` (the matrix-exponential step),
 ``hold`` (exact hold), ``tail`` (linear tail), ``driver`` (one simulation) and ``batch`` (one individual of a
-batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it
+batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, fis_fn, p, job, tab, st, out)``; it
 is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
 (``kernel_is_cached``). ``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases
@@ -57,7 +57,8 @@ def _module():
 
 
 def batch_kernel():
-    """The dispatcher ``simulate_individual(rhs, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)``."""
+    """The dispatcher ``simulate_individual(rhs, fis_fn, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)``
+    (``fis_fn``: the module's ``fis_cfunc()``)."""
     return _module().simulate_individual
 
 
@@ -109,12 +110,14 @@ def run_batch(rhs, job: Batch, tab, st: Settings, out: Outputs) -> None:
     first = 0
     if not kernel_is_cached():
         with compiling(cache_location()):
-            kernel(rhs, 0, job, tab, st, out)
+            fis_fn = _module().fis_cfunc()
+            kernel(rhs, fis_fn, 0, job, tab, st, out)
         first = 1
+    fis_fn = _module().fis_cfunc()
     k = min(threads(), P - first)
     if k <= 1:
         for p in range(first, P):
-            kernel(rhs, p, job, tab, st, out)
+            kernel(rhs, fis_fn, p, job, tab, st, out)
         return
-    for _ in _pool(k).map(lambda p: kernel(rhs, p, job, tab, st, out), range(first, P)):
+    for _ in _pool(k).map(lambda p: kernel(rhs, fis_fn, p, job, tab, st, out), range(first, P)):
         pass

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from gfstool.sim.control import closed_loop, jit
+from gfstool.sim.control import closed_loop, derivative, jit
 from gfstool.sim.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
 from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_OK, ST_SMALL_STEP
 
@@ -36,7 +36,7 @@ def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol,
     h0 = min(h0, length)
     for i in range(n):
         y1[i] = y0[i] + h0 * f0[i]
-    closed_loop(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
+    derivative(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
     d2 = 0.0
     for i in range(n):
         sc = atol + abs(y0[i]) * rtol
@@ -59,25 +59,25 @@ def stages(rhs, ctl, pp, t, y, h, A, C, K, U, s_from, s_to, ytmp, hold, uh):
             for j in range(s):
                 acc += K[j, i] * A[s, j]
             ytmp[i] = y[i] + acc * h
-        closed_loop(rhs, ctl, pp, t + C[s] * h, ytmp, K[s], U[s], hold, uh)
+        derivative(rhs, ctl, pp, t + C[s] * h, ytmp, K[s], U[s], hold, uh)
 
 
 @jit
-def rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, uh, effort):
+def rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort):
     """One classic RK4 step of size h (stages in K[0..3], the end in K[ns]); adds its effort quadrature."""
     n = y.shape[0]
     for i in range(n):
         ytmp[i] = y[i] + 0.5 * h * K[0, i]
-    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[1], U[1], False, uh)
+    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[1], U[1])
     for i in range(n):
         ytmp[i] = y[i] + 0.5 * h * K[1, i]
-    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[2], U[2], False, uh)
+    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[2], U[2])
     for i in range(n):
         ytmp[i] = y[i] + h * K[2, i]
-    closed_loop(rhs, ctl, pp, t + h, ytmp, K[3], U[3], False, uh)
+    closed_loop(rhs, ctl, pp, t + h, ytmp, K[3], U[3])
     for i in range(n):
         ynew[i] = y[i] + h / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
-    closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], False, uh)
+    closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns])
     for j in range(effort.shape[0]):
         effort[j] += h / 6.0 * (abs(U[0, j]) + 2.0 * abs(U[1, j]) + 2.0 * abs(U[2, j]) + abs(U[3, j]))
 
@@ -125,6 +125,7 @@ def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, 
     elif h_abs < min_step:
         h_abs = min_step
     rejected = False
+    first = np.int64(1)  # stage 0 is f at (t, y); np.int64: a literal 1 would be its own specialisation
     nfev = 0
     nrej = 0
     while True:
@@ -136,13 +137,13 @@ def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, 
             t_new = t_bound
         h = t_new - t
         h_abs = abs(h)
-        stages(rhs, ctl, pp, t, y, h, Am, Cm, K, U, 1, ns, ytmp, hold, uh)
+        stages(rhs, ctl, pp, t, y, h, Am, Cm, K, U, first, ns, ytmp, hold, uh)
         for i in range(n):
             acc = 0.0
             for j in range(ns):
                 acc += K[j, i] * Bm[j]
             ynew[i] = y[i] + h * acc
-        closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], hold, uh)
+        derivative(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], hold, uh)
         nfev += ns
         for i in range(n):
             if not math.isfinite(ynew[i]):

@@ -16,16 +16,16 @@ from gfstool.sim.settings import TAIL_CHECK, TAIL_DECAY, TAIL_MAX_SAMPLES
 
 
 @jit
-def linearise(rhs, ctl, pp, t, y, J, G, fp, fm, up, um, uh):
+def linearise(rhs, ctl, pp, t, y, J, G, fp, fm, up, um):
     """J (n, n) and G (n_u, n): central differences of the closed-loop derivative and input at (t, y)."""
     n = y.shape[0]
     yp = y.copy()
     for k in range(n):
         d = 1e-7 * max(1.0, abs(y[k]))
         yp[k] = y[k] + d
-        closed_loop(rhs, ctl, pp, t, yp, fp, up, False, uh)
+        closed_loop(rhs, ctl, pp, t, yp, fp, up)
         yp[k] = y[k] - d
-        closed_loop(rhs, ctl, pp, t, yp, fm, um, False, uh)
+        closed_loop(rhs, ctl, pp, t, yp, fm, um)
         yp[k] = y[k]
         for i in range(n):
             J[i, k] = (fp[i] - fm[i]) / (2.0 * d)
@@ -49,14 +49,13 @@ def tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_
     with the stop limit crossed at t_stop; t_out -1 when never outside the band."""
     n = y.shape[0]
     nu = u0.shape[0]
-    uh = np.zeros(nu)
     J = np.zeros((n, n))
     G = np.zeros((nu, n))
     fp = np.empty(n)
     fm = np.empty(n)
     up = np.empty(nu)
     um = np.empty(nu)
-    linearise(rhs, ctl, pp, t, y, J, G, fp, fm, up, um, uh)
+    linearise(rhs, ctl, pp, t, y, J, G, fp, fm, up, um)
     nfev = 2 * n
     fmax0 = 0.0
     for i in range(n):
@@ -117,7 +116,7 @@ def tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_
     if not decayed:
         return 0, t, -1.0, nfev
     # the model against the true closed loop where it has decayed
-    closed_loop(rhs, ctl, pp, t + s, x, fp, up, False, uh)
+    closed_loop(rhs, ctl, pp, t + s, x, fp, up)
     nfev += 1
     err = 0.0
     for i in range(n):

@@ -1,0 +1,87 @@
+"""Cold kernel compilation: main's kernels (one per plant, all methods, a parallel ``prange`` batch) beside this
+tree's (one per machine, the plant a first-class function, threads), measured side by side in one run.
+
+    python bench/bench_compile.py [--ref 5a02cb4] [--repeat 3] [--command simulate|tune] [--no-ref]
+
+For each repetition and each tree it runs ``python -m gfstool <command> specs/cart.yaml`` twice in a fresh
+process: cold (empty ``GFSTOOL_CACHE_DIR`` and ``NUMBA_CACHE_DIR``, so nothing of numba's cache survives, the
+FIS kernels' included) and warm (the same caches, now filled). Compile = cold - warm, in wall seconds and in
+CPU seconds (user + sys of the process: compilation is single-threaded, and CPU time is the figure that a
+shared, loaded machine disturbs least; wall time includes waiting for a core). The reference tree is
+``git archive``d from ``--ref`` into a temporary directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(tree: Path, command: str, cache: Path) -> tuple[float, float, str]:
+    """(wall s, cpu s, last stdout line) of one ``gfstool <command> specs/cart.yaml`` in ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree), GFSTOOL_CACHE_DIR=str(cache / "gfstool"),
+               NUMBA_CACHE_DIR=str(cache / "numba"))
+    args = [sys.executable, "-m", "gfstool", command, "specs/cart.yaml"]
+    if command == "tune":
+        args += ["-o", str(cache / "run"), "--force", "--json"]
+    else:
+        args += ["--json"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, cwd=tree, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise SystemExit(f"{tree}: gfstool {command} failed:\n{proc.stderr[-2000:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    key = '"best_cost"' if command == "tune" else '"J"'
+    line = next((ln.strip() for ln in proc.stdout.splitlines() if ln.strip().startswith(key)), "")
+    return wall, cpu, line
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ref", default="5a02cb4", help="commit of the reference tree (main before the split)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--command", choices=("simulate", "tune"), default="simulate")
+    ap.add_argument("--no-ref", action="store_true", help="measure this tree only")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="gfs-bench-compile-") as tmp:
+        trees = {"this tree": REPO}
+        if not args.no_ref:
+            ref = Path(tmp) / "ref"
+            ref.mkdir()
+            archive = subprocess.run(["git", "-C", str(REPO), "archive", args.ref], capture_output=True, check=True)
+            subprocess.run(["tar", "-x", "-C", str(ref)], input=archive.stdout, check=True)
+            trees = {f"main {args.ref}": ref, **trees}
+        print(f"gfstool {args.command} specs/cart.yaml, cold (empty caches) and warm, {args.repeat} repetitions; "
+              f"load average {os.getloadavg()[0]:.1f}")
+        print(f"{'tree':>16} {'rep':>3} {'cold wall':>10} {'cold cpu':>9} {'warm wall':>10} {'warm cpu':>9} "
+              f"{'compile wall':>13} {'compile cpu':>12}  result")
+        rows: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+        for rep in range(args.repeat):
+            for name, tree in trees.items():  # interleaved, so both see the same machine load
+                cache = Path(tmp) / f"cache-{rep}-{name.replace(' ', '_')}"
+                cw, cc, result = _run(tree, args.command, cache)
+                ww, wc, _ = _run(tree, args.command, cache)
+                rows[name].append((cw - ww, cc - wc))
+                print(f"{name:>16} {rep + 1:>3} {cw:10.1f} {cc:9.1f} {ww:10.1f} {wc:9.1f} {cw - ww:13.1f} "
+                      f"{cc - wc:12.1f}  {result}", flush=True)
+        print("compile seconds (cold - warm), median over repetitions:")
+        for name, vals in rows.items():
+            walls = sorted(v[0] for v in vals)
+            cpus = sorted(v[1] for v in vals)
+            print(f"{name:>16}: wall {walls[len(walls) // 2]:.1f} s, cpu {cpus[len(cpus) // 2]:.1f} s "
+                  f"(cpu min {cpus[0]:.1f}, max {cpus[-1]:.1f}); load average now {os.getloadavg()[0]:.1f}")
+
+
+if __name__ == "__main__":
+    main()
