@@ -9,7 +9,7 @@ from typing import List, Optional
 import typer
 from rich.table import Table
 
-from gfstool.cli.common import handle_errors, out_console
+from gfstool.cli.common import console, handle_errors, out_console
 from gfstool.errors import SpecError
 
 
@@ -46,6 +46,9 @@ def register(app: typer.Typer) -> None:
         """Simulate a controller in closed loop and print its metrics (beside the thesis's values)."""
         from gfstool.experiment import load_experiment
         from gfstool.io import load_fis
+        from gfstool.sim.notice import show_compile_notice
+
+        show_compile_notice(console)
 
         fis_spec = None
         options: dict = {}

@@ -47,6 +47,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Tune a controller with the genetic algorithm."""
         from gfstool.experiment import load_experiment
+        from gfstool.sim.notice import compile_seconds, show_compile_notice
         from gfstool.tune import default_out_dir, run_tune
 
         if resume and spec:
@@ -73,9 +74,11 @@ def register(app: typer.Typer) -> None:
         )
         task = progress.add_task("tune", total=1.0, gen=0, best="-", mean="-", rate="-")
 
+        show_compile_notice(console)
+
         def on_generation(ga) -> None:
             h = ga.history[-1]
-            rate = ga.evaluations / max(ga.elapsed_s, 1e-9)
+            rate = ga.evaluations / max(ga.elapsed_s - compile_seconds(), 1e-9)  # kernel compile left out
             progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
                             mean=_fmt(h.mean), rate=f"{rate:.0f}")
             if not console.is_terminal and not as_json:

@@ -1,8 +1,8 @@
 """Closed loop FIS -> ODE plant at compiled speed: the spec of the integrator and the batched entry point.
 
-``simulate(fis, params (P), plant, sim, wiring, monitor)`` runs P simulations in parallel (numba ``prange``),
-one per individual, with the numba kernels of ``gfstool.sim.kernel``. See ``gfstool.sim.reference`` for the
-plain scipy path the tests compare it against.
+``simulate(fis, params (P), plant, sim, wiring, monitor)`` runs P simulations in parallel (threads, the kernel
+releases the GIL), one per individual, with the numba kernels of ``gfstool.sim.kernel``. See
+``gfstool.sim.reference`` for the plain scipy path the tests compare it against.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ class SimSpec(StrictModel):
     expression of the plant params (e.g. ``horizon``). max_step: cap on adaptive steps (s).
     tail: ``linear`` ends a run of an autonomous plant (dop853/rk45) in closed form once every component of
     the closed-loop derivative is below ``tail_quiet`` (state units per s): the loop linearised there is
-    solved with matrix exponentials (``kernel._tail``; checks and measured error in docs/cart.md). ``none``
+    solved with matrix exponentials (``gfstool.sim.tail``; checks and measured error in docs/cart.md). ``none``
     (default) integrates to t_end. exact_hold: for a plant affine in its states (dx/dt = A x + b(u)), while
     every FIS input stays where all its memberships are constant (so the FIS output is), the plant is stepped
-    exactly with matrix exponentials instead of the Runge-Kutta method (``kernel._exact_hold``).
+    exactly with matrix exponentials instead of the Runge-Kutta method (``gfstool.sim.hold``).
     """
 
     method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
@@ -186,12 +186,13 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
                      target=float(monitor.target), band=float(monitor.band), track=int(monitor.track),
                      stop_limit=float(monitor.stop_limit), autonomous=bool(plant.autonomous),
                      exact_hold=bool(sim.exact_hold), tail=sim.tail == "linear", tail_quiet=float(sim.tail_quiet))
-    ip, op, cons = fast_params(params)
-    job = kn.Batch(fast_structure(fis), ip, op, cons, PP, X0,
+    # writable C arrays throughout: a read-only array is another numba type, i.e. another compilation
+    ip, op, cons = (np.array(a, order="C") for a in fast_params(params))
+    job = kn.Batch(kn.writable(fast_structure(fis)), ip, op, cons, PP, X0,
                    state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n)),
-                   wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
-                   np.ascontiguousarray(wiring.u_default, dtype=np.float64),
-                   np.asarray(monitor.stop_idx, dtype=np.int64))
+                   *(np.array(a, dtype=d) for a, d in ((wiring.in_idx, np.int64), (wiring.out_idx, np.int64),
+                     (plant.u_lo, np.float64), (plant.u_hi, np.float64), (wiring.u_default, np.float64))),
+                   np.array(monitor.stop_idx, dtype=np.int64).reshape(-1))
     out = kn.Outputs(np.zeros((P, kn.R_N)), np.zeros((P, n)), np.zeros((P, n)), np.zeros((P, nu)),
                      np.zeros((P, max(int(record), 0), 1 + n + nu)), np.zeros(P, dtype=np.int64))
     kn.run_batch(plant.rhs_cfunc, job, TABLEAU, st, out)

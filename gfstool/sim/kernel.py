@@ -19,7 +19,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numba
+import numpy as np
 
+from gfstool.fis.fast import FastFis
 from gfstool.sim.settings import (HOLD_DT_NORM, HOLD_MAX_DT, M_DOP853, M_RK4, M_RK45, M_ZOH, METHODS, R_EVENTS,  # noqa: F401
                                   R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T, R_TOUT, R_TSTOP, ST_BREACH,
                                   ST_MAX_STEPS, ST_NONFINITE, ST_OK, ST_REST, ST_SMALL_STEP, ST_TAIL, STATUS_NAMES,
@@ -79,6 +81,12 @@ def cache_location() -> str:
     is not writable and the module lives in memory only)."""
     path = getattr(_module(), "__file__", None)
     return str(Path(path).parent) if path else "memory"
+
+
+def writable(s: FastFis) -> FastFis:
+    """Writable C-contiguous copies of a FIS structure: the one array type ``FIS_SIGNATURE`` names (read-only
+    arrays would be another numba type, i.e. another compilation)."""
+    return FastFis(*(np.array(a, order="C") for a in s))
 
 
 _POOL: dict = {}
