@@ -21,11 +21,10 @@ from gfstool.sim.settings import Controller
 
 
 @jit_inline
-def run_individual(rhs, fis_fn, p, job, tab, st, out):
-    """Simulation p of the ``Batch`` job into row p of the ``Outputs`` out (``fis_fn``: the FIS evaluator as a
-    first-class function, see ``Controller``)."""
+def run_individual(rhs, p, job, tab, st, out):
+    """Simulation p of the ``Batch`` job into row p of the ``Outputs`` out."""
     s = job.fis
-    ctl = Controller(fis_fn, s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
+    ctl = Controller(s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
                      job.u_def, np.empty(job.in_idx.shape[0]), np.empty(job.out_idx.shape[0]),
                      np.empty(s.ints[WORK]))
     out.nrec[p] = simulate_one(rhs, ctl, job.pp[p], job.x0[p], tab, st, job.stop_idx, out.res[p], out.ymax[p],

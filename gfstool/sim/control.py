@@ -9,20 +9,24 @@ from __future__ import annotations
 
 import numba as nb
 
+from gfstool.fis.fast import fis_eval
+
 #: every kernel of the closed loop: numpy's float error model (see gfstool.fis.fast); not cached on their own:
 #: the generated batch kernel that calls them is (``gfstool.sim.kernel``), with their code linked in
 jit = nb.njit(error_model="numpy")
-#: for the levels between the kernel entry and the integrator (see gfstool.sim.batch)
+#: inlined where called: the controller and the closed-loop derivative run in every stage (inlined, numba can
+#: drop the reference counting of the controller's arrays and pass nothing by value); and the levels between
+#: the kernel entry and the integrator (see gfstool.sim.batch)
 jit_inline = nb.njit(error_model="numpy", inline="always")
 
 
-@jit
+@jit_inline
 def control(ctl, y, u):
     """u (n_u,) = saturate(FIS(y[in_idx])) scattered to the plant inputs out_idx (others take u_def)."""
-    evaluate, s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
+    s, ip, op, cons, in_idx, out_idx, u_lo, u_hi, u_def, xin, yout, work = ctl
     for i in range(in_idx.shape[0]):
         xin[i] = y[in_idx[i]]
-    evaluate(s, ip, op, cons, xin, yout, work)
+    fis_eval(s, ip, op, cons, xin, yout, work)
     for j in range(u.shape[0]):
         u[j] = u_def[j]
     for o in range(out_idx.shape[0]):
@@ -32,14 +36,14 @@ def control(ctl, y, u):
         u[j] = min(max(u[j], u_lo[j]), u_hi[j])
 
 
-@jit
+@jit_inline
 def closed_loop(rhs, ctl, pp, t, y, dy, u):
     """Closed-loop derivative dy (n,) at (t, y) with the controller live; u (n_u,) receives the input used."""
     control(ctl, y, u)
     rhs(t, y, u, pp, dy)
 
 
-@jit
+@jit_inline
 def derivative(rhs, ctl, pp, t, y, dy, u, hold, uh):
     """Closed-loop derivative dy at (t, y); u receives the input used: the held uh when ``hold`` (zoh), else
     the controller's. (Callers that never hold call ``closed_loop``: a constant ``hold`` argument would be a

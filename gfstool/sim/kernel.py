@@ -4,7 +4,7 @@ The kernels, by concern: ``settings`` (what travels in: named tuples, status and
 (controller block and closed-loop derivative), ``stepping`` (Runge-Kutta steps), ``dense`` (dense output and
 the searches on it), ``monitors`` (maxima, band settling, recorded rows), ``expm`` (the matrix-exponential step),
 ``hold`` (exact hold), ``tail`` (linear tail), ``driver`` (one simulation) and ``batch`` (one individual of a
-batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, fis_fn, p, job, tab, st, out)``; it
+batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it
 is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
 (``kernel_is_cached``). ``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases
@@ -31,8 +31,8 @@ from gfstool.sim.settings import (HOLD_DT_NORM, HOLD_MAX_DT, M_DOP853, M_RK4, M_
 TEMPLATE = Path(__file__).with_name("templates") / "batch_kernel.py.tmpl"
 #: the modules whose compiled code numba links into the batch kernel: part of the generated file's name (numba's
 #: own cache stamp only watches the generated file)
-KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.membership", "gfstool.sim.settings", "gfstool.sim.rk",
-                  "gfstool.sim.control", "gfstool.sim.stepping", "gfstool.sim.dense", "gfstool.sim.monitors",
+KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.compiled", "gfstool.fis.membership", "gfstool.sim.settings",
+                  "gfstool.sim.rk", "gfstool.sim.control", "gfstool.sim.stepping", "gfstool.sim.dense", "gfstool.sim.monitors",
                   "gfstool.sim.expm", "gfstool.sim.hold", "gfstool.sim.tail", "gfstool.sim.driver",
                   "gfstool.sim.batch", "gfstool.plants.ode")
 
@@ -59,8 +59,7 @@ def _module():
 
 
 def batch_kernel():
-    """The dispatcher ``simulate_individual(rhs, fis_fn, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)``
-    (``fis_fn``: the module's ``fis_cfunc()``)."""
+    """The dispatcher ``simulate_individual(rhs, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)``."""
     return _module().simulate_individual
 
 
@@ -70,10 +69,11 @@ def kernel_is_cached() -> bool:
     batch = batch_kernel()
     if batch.signatures:
         return True
-    try:
-        return Path(batch._cache._cache_file._index_path).exists()
-    except AttributeError:  # another numba's internals: assume cached rather than announce a compile that is not
-        return True
+    cache = getattr(batch, "_cache", None)  # numba internals, read defensively
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    if index is None:  # no disk cache (in-memory fallback: compiles every process) or another numba's layout
+        return type(cache).__name__ != "NullCache"
+    return Path(index).exists()
 
 
 def cache_location() -> str:
@@ -84,7 +84,7 @@ def cache_location() -> str:
 
 
 def writable(s: FastFis) -> FastFis:
-    """Writable C-contiguous copies of a FIS structure: the one array type ``FIS_SIGNATURE`` names (read-only
+    """Writable C-contiguous copies of a FIS structure: one array type for every FIS (read-only
     arrays would be another numba type, i.e. another compilation)."""
     return FastFis(*(np.array(a, order="C") for a in s))
 
@@ -118,14 +118,12 @@ def run_batch(rhs, job: Batch, tab, st: Settings, out: Outputs) -> None:
     first = 0
     if not kernel_is_cached():
         with compiling(cache_location()):
-            fis_fn = _module().fis_cfunc()
-            kernel(rhs, fis_fn, 0, job, tab, st, out)
+            kernel(rhs, 0, job, tab, st, out)
         first = 1
-    fis_fn = _module().fis_cfunc()
     k = min(threads(), P - first)
     if k <= 1:
         for p in range(first, P):
-            kernel(rhs, fis_fn, p, job, tab, st, out)
+            kernel(rhs, p, job, tab, st, out)
         return
-    for _ in _pool(k).map(lambda p: kernel(rhs, fis_fn, p, job, tab, st, out), range(first, P)):
+    for _ in _pool(k).map(lambda p: kernel(rhs, p, job, tab, st, out), range(first, P)):
         pass

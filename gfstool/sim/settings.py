@@ -52,11 +52,8 @@ class Settings(NamedTuple):
 
 class Controller(NamedTuple):
     """The FIS controller block of one thread: u = clip(FIS(y[in_idx]) scattered to out_idx, u_lo, u_hi),
-    plant inputs no output drives take u_def. xin, yout, work are that thread's scratch buffers. ``evaluate``
-    is ``gfstool.fis.fast.fis_eval`` as a first-class function (``FIS_SIGNATURE``): compiled once on its own,
-    not again inside every kernel that calls it."""
+    plant inputs no output drives take u_def. xin, yout, work are that thread's scratch buffers."""
 
-    evaluate: object
     fis: FastFis
     ip: np.ndarray  # (Mi, 4) input MF parameters
     op: np.ndarray  # (Mo, K) output MF parameters
@@ -69,20 +66,6 @@ class Controller(NamedTuple):
     xin: np.ndarray  # (n_in,)
     yout: np.ndarray  # (n_out,)
     work: np.ndarray  # (fis.ints[WORK],)
-
-
-def _fis_signature():
-    import numba as nb
-
-    i1, i2 = np.zeros(1, np.int64), np.zeros((1, 1), np.int64)
-    f1, f2 = np.zeros(1), np.zeros((1, 1))
-    fis = nb.typeof(FastFis(i1, i1, i1, i1, i1, i1, i2, i2, i1, f1, f2, f2, f1, f2))
-    a1, a2 = nb.float64[::1], nb.float64[:, ::1]
-    return nb.int64(fis, a2, a2, nb.int64[:, ::1], a1, a1, a1)
-
-
-#: fis_eval(s: FastFis (writable private copies), ip (Mi, 4), op (Mo, K), cons (R, n_out), x, y, work) -> 0
-FIS_SIGNATURE = _fis_signature()
 
 
 class Batch(NamedTuple):
