@@ -23,6 +23,8 @@ def _fmt(v) -> str:
 def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
     """The progress bar and the per-generation callback that advances it (one line per generation when stderr
     is not a terminal and the summary is not JSON)."""
+    from gfstool.sim.notice import compile_seconds
+
     progress = Progress(
         TextColumn("[bold]gen {task.fields[gen]}"), BarColumn(),
         TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]} eval/s"),
@@ -33,7 +35,7 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
 
     def on_generation(ga) -> None:
         h = ga.history[-1]
-        rate = ga.evaluations / max(ga.elapsed_s, 1e-9)
+        rate = ga.evaluations / max(ga.elapsed_s - compile_seconds(), 1e-9)  # kernel compile left out
         progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
                         mean=_fmt(h.mean), rate=f"{rate:.0f}")
         if not console.is_terminal and not as_json:
@@ -73,6 +75,7 @@ def register(app: typer.Typer) -> None:
         """Tune a controller with the genetic algorithm."""
         from gfstool.experiment import load_experiment
         from gfstool.rundir import json_text
+        from gfstool.sim.notice import show_compile_notice
         from gfstool.tune import default_out, prepare_tune
 
         if resume and spec:
@@ -104,6 +107,7 @@ def register(app: typer.Typer) -> None:
             for note in tune.notes:
                 console.print(f"note: {note}")
             progress, on_generation = _progress(as_json)
+            show_compile_notice(console)
             with progress:
                 result = tune.run(on_generation)
         except KeyboardInterrupt:

@@ -1,8 +1,8 @@
 """Closed loop FIS -> ODE plant at compiled speed: the spec of the integrator and the batched entry point.
 
-``simulate(fis, params (P), plant, sim, wiring, monitor)`` runs P simulations in parallel (numba ``prange``),
-one per individual, with the numba kernels of ``gfstool.sim.kernel``. See ``gfstool.sim.reference`` for the
-plain scipy path the tests compare it against.
+``simulate(fis, params (P), plant, sim, wiring, monitor)`` runs P simulations in parallel (threads, the kernel
+releases the GIL), one per individual, with the numba kernels of ``gfstool.sim.kernel``. See
+``gfstool.sim.reference`` for the plain scipy path the tests compare it against.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ class SimSpec(StrictModel):
     expression of the plant params (e.g. ``horizon``). max_step: cap on adaptive steps (s).
     tail: ``linear`` ends a run of an autonomous plant (dop853/rk45) in closed form once every component of
     the closed-loop derivative is below ``tail_quiet`` (state units per s): the loop linearised there is
-    solved with matrix exponentials (``kernel._tail``; checks and measured error in docs/cart.md). ``none``
+    solved with matrix exponentials (``gfstool.sim.tail``; checks and measured error in docs/cart.md). ``none``
     (default) integrates to t_end. exact_hold: for a plant affine in its states (dx/dt = A x + b(u)), while
     every FIS input stays where all its memberships are constant (so the FIS output is), the plant is stepped
-    exactly with matrix exponentials instead of the Runge-Kutta method (``kernel._exact_hold``).
+    exactly with matrix exponentials instead of the Runge-Kutta method (``gfstool.sim.hold``).
     """
 
     method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
@@ -172,7 +172,7 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     plant_params (P, n_p) and x0 (P, n) default to the plant's own; ``record`` > 0 keeps up to that many
     accepted steps per individual (t, x, u) for plots.
     """
-    if plant.rhs_numba is None:
+    if plant.rhs_cfunc is None:
         raise SimulationError("a 'python' plant has no compiled right-hand side; use gfstool.sim.reference")
     P = params.size
     n, nu = plant.n_states, plant.n_inputs
@@ -181,26 +181,22 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
                                   (P, len(plant.params))), dtype=np.float64, order="C")
     X0 = np.array(np.broadcast_to(plant.x0 if x0 is None else x0, (P, n)), dtype=np.float64, order="C")
     t_end = sim.horizon(plant)
-    cf = np.zeros(kn.C_N)
-    cf[[kn.C_RTOL, kn.C_ATOL, kn.C_DT, kn.C_TEND, kn.C_MAXSTEP, kn.C_TARGET, kn.C_BAND, kn.C_STOP,
-        kn.C_TAILQ]] = [sim.rtol, sim.atol, sim.dt, t_end, sim.max_step, monitor.target, monitor.band,
-                        monitor.stop_limit, sim.tail_quiet]
-    ci = np.zeros(kn.I_N, dtype=np.int64)
-    ci[[kn.I_METHOD, kn.I_TRACK, kn.I_AUTONOMOUS, kn.I_MAXSTEPS, kn.I_TAIL]] = [
-        kn.METHODS[sim.method], monitor.track, int(plant.autonomous), sim.max_steps, int(sim.tail == "linear")]
-    RES = np.zeros((P, kn.R_N))
-    YMAX = np.zeros((P, n))
-    YFIN = np.zeros((P, n))
-    EFF = np.zeros((P, nu))
-    REC = np.zeros((P, max(int(record), 0), 1 + n + nu))
-    NREC = np.zeros(P, dtype=np.int64)
-    ip, op, cons = fast_params(params)
-    AMAT = state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n))
-    ci[kn.I_EXACT] = int(sim.exact_hold)
-    batch = kn.batch_kernel_for(plant)
-    batch(fast_structure(fis), ip, op, cons, wiring.in_idx, wiring.out_idx, plant.u_lo, plant.u_hi,
-          np.ascontiguousarray(wiring.u_default, dtype=np.float64), PP, X0, TABLEAU, cf, ci,
-          np.asarray(monitor.stop_idx, dtype=np.int64), RES, YMAX, YFIN, EFF, REC, NREC, AMAT)
+    st = kn.Settings(method=kn.METHODS[sim.method], rtol=float(sim.rtol), atol=float(sim.atol), dt=float(sim.dt),
+                     t_end=float(t_end), max_step=float(sim.max_step), max_steps=int(sim.max_steps),
+                     target=float(monitor.target), band=float(monitor.band), track=int(monitor.track),
+                     stop_limit=float(monitor.stop_limit), autonomous=bool(plant.autonomous),
+                     exact_hold=bool(sim.exact_hold), tail=sim.tail == "linear", tail_quiet=float(sim.tail_quiet))
+    # writable C arrays throughout: a read-only array is another numba type, i.e. another compilation
+    ip, op, cons = (np.array(a, order="C") for a in fast_params(params))
+    job = kn.Batch(kn.writable(fast_structure(fis)), ip, op, cons, PP, X0,
+                   state_matrices(plant, PP) if sim.exact_hold else np.zeros((P, n, n)),
+                   *(np.array(a, dtype=d) for a, d in ((wiring.in_idx, np.int64), (wiring.out_idx, np.int64),
+                     (plant.u_lo, np.float64), (plant.u_hi, np.float64), (wiring.u_default, np.float64))),
+                   np.array(monitor.stop_idx, dtype=np.int64).reshape(-1))
+    out = kn.Outputs(np.zeros((P, kn.R_N)), np.zeros((P, n)), np.zeros((P, n)), np.zeros((P, nu)),
+                     np.zeros((P, max(int(record), 0), 1 + n + nu)), np.zeros(P, dtype=np.int64))
+    kn.run_batch(plant.rhs_cfunc, job, TABLEAU, st, out)
+    RES, YFIN, YMAX, EFF, REC, NREC = out.res, out.yfin, out.ymax, out.effort, out.rec, out.nrec
     return LoopResult(
         status=RES[:, kn.R_STATUS].astype(np.int64), t_stop=RES[:, kn.R_TSTOP], t_out=RES[:, kn.R_TOUT],
         nfev=RES[:, kn.R_NFEV].astype(np.int64), nstep=RES[:, kn.R_NSTEP].astype(np.int64),
