@@ -4,24 +4,31 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from gfstool.fis import registry as REG
 from gfstool.fis.membership import CODES, LINEAR, TRAP, TRI
-from gfstool.spec.fis import FisSpec, RuleGrid, term_index
+import gfstool.spec.fis as SF  # a module reference: gfstool.spec.fis imports the registry from this package
 
+if TYPE_CHECKING:  # pragma: no cover
+    from gfstool.spec.fis import FisSpec
+
+# operator codes (gfstool.fis.registry / norms): t-norms for AND and implication, s-norms for OR,
+# aggregation codes (0 max, 1 sum, 2 probor, then the other s-norms), defuzzifiers
 AND_MIN, AND_PROD = 0, 1
 OR_MAX, OR_PROBOR = 0, 1
 IMP_MIN, IMP_PROD = 0, 1
 AGG_MAX, AGG_SUM, AGG_PROBOR = 0, 1, 2
 CENTROID, BISECTOR, MOM, SOM, LOM, WTAVER, WTSUM = range(7)
-_AND = {"min": AND_MIN, "prod": AND_PROD}
-_OR = {"max": OR_MAX, "probor": OR_PROBOR}
-_IMP = {"min": IMP_MIN, "prod": IMP_PROD}
-_AGG = {"max": AGG_MAX, "sum": AGG_SUM, "probor": AGG_PROBOR}
-_DEF = {"centroid": CENTROID, "bisector": BISECTOR, "mom": MOM, "som": SOM, "lom": LOM,
-        "wtaver": WTAVER, "wtsum": WTSUM}
+KIND_MAMDANI, KIND_SUGENO, KIND_TSUKAMOTO = 0, 1, 2
+_KIND = {"mamdani": KIND_MAMDANI, "sugeno": KIND_SUGENO, "tsukamoto": KIND_TSUKAMOTO}
+_AND = REG.TNORM_CODE
+_OR = REG.SNORM_CODE
+_IMP = REG.TNORM_CODE
+_AGG = REG.AGG_CODE
+_DEF = REG.DEFUZZ_CODE
 
 
 class FisParams(NamedTuple):
@@ -77,6 +84,17 @@ class CompiledFis:
     clip_inputs: bool
     in_params: np.ndarray
     out_params: np.ndarray
+    out_kind: np.ndarray = field(default=None)  # (n_out,) KIND_*: each output's engine
+    out_defuzz: np.ndarray = field(default=None)  # (n_out,) each output's defuzzifier code
+    out_agg: np.ndarray = field(default=None)  # (n_out,) each output's aggregation code
+    group_terms: bool = False
+
+    @property
+    def uniform(self) -> bool:
+        """Every output has the FIS's own engine, defuzzifier and aggregation (no per-output settings)."""
+        kind = KIND_SUGENO if self.is_sugeno else KIND_MAMDANI
+        return (bool(np.all(self.out_kind == kind)) and bool(np.all(self.out_defuzz == self.defuzz_op))
+                and bool(np.all(self.out_agg == self.agg_op)) and not self.group_terms)
 
     @property
     def n_rules(self) -> int:
@@ -97,8 +115,10 @@ class CompiledFis:
 
     @property
     def exact_ok(self) -> bool:
-        """Whether the exact piecewise-linear centroid applies (tri/trap outputs, max aggregation)."""
+        """Whether the exact piecewise-linear centroid applies (tri/trap outputs, max aggregation,
+        min/prod implication)."""
         return (not self.is_sugeno and self.defuzz_op == CENTROID and self.agg_op == AGG_MAX
+                and self.imp_op in (IMP_MIN, IMP_PROD) and self.uniform
                 and bool(np.all((self.out_type == TRI) | (self.out_type == TRAP))))
 
     def params(self, size: int = 1) -> FisParams:
@@ -121,6 +141,9 @@ def _var_arrays(variables, width: int, linear_width: int):
                 row[:linear_width] = t.params
             elif t.type == "constant":
                 row[width - 1] = t.params[0]  # c sits where a linear term's constant sits
+            elif t.type == "discrete":
+                row[:] = np.nan  # the point count is where the nan padding starts
+                row[: len(t.params)] = t.params
             else:
                 row[: len(t.params)] = t.params
             params.append(row)
@@ -132,12 +155,16 @@ def _var_arrays(variables, width: int, linear_width: int):
 def compile_fis(spec: FisSpec) -> CompiledFis:
     """Compile a validated FisSpec. Grid rules become one rule per grid cell (in grid order)."""
     n_in, n_out = len(spec.inputs), len(spec.outputs)
-    sugeno = spec.type == "sugeno"
-    in_type, in_var, in_params, in_start = _var_arrays(spec.inputs, 4, 0)
-    out_width = n_in + 1 if sugeno else 4
+    kinds = [spec.output_kind(o) for o in spec.outputs]
+    sugeno = all(k == "sugeno" for k in kinds)
+    # parameter slots: 4 (every fixed-size MF fits), n_in + 1 for Sugeno outputs, more for a long discrete
+    in_width = max([4] + [len(t.params) for v in spec.inputs for t in v.terms])
+    out_width = max(([n_in + 1] if "sugeno" in kinds else []) + ([4] if set(kinds) - {"sugeno"} else [])
+                    + [len(t.params) for v in spec.outputs for t in v.terms if t.type not in ("linear", "constant")])
+    in_type, in_var, in_params, in_start = _var_arrays(spec.inputs, in_width, 0)
     out_type, out_var, out_params, out_start = _var_arrays(spec.outputs, out_width, n_in + 1)
 
-    if isinstance(spec.rules, RuleGrid):
+    if isinstance(spec.rules, SF.RuleGrid):
         grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
         sizes = [len(v.terms) for v in spec.inputs]
         n_rules = math.prod(sizes)
@@ -147,7 +174,7 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         weight = np.ones(n_rules)
         cons = np.full((n_rules, n_out), -1, dtype=np.int64)
         for o, var in enumerate(spec.outputs):
-            cons[:, o] = [-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else term_index(var, c)
+            cons[:, o] = [-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else SF.term_index(var, c)
                           for c in grid[var.name]]
     else:
         rules = spec.rules
@@ -167,9 +194,9 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
                 if t.lower().startswith("not "):
                     neg[r, in_pos[var]] = True
                     t = t[4:].strip()
-                ante[r, in_pos[var]] = term_index(spec.inputs[in_pos[var]], t)
+                ante[r, in_pos[var]] = SF.term_index(spec.inputs[in_pos[var]], t)
             for var, term in rule.then.items():
-                cons[r, out_pos[var]] = term_index(spec.outputs[out_pos[var]], term)
+                cons[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], term)
             conn[r] = 1 if rule.connective == "or" else 0
             weight[r] = rule.weight
 
@@ -188,6 +215,10 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         agg_op=_AGG[spec.aggregation], defuzz_op=_DEF[spec.defuzzification],
         resolution=spec.resolution, exact_centroid=spec.exact_centroid, clip_inputs=spec.clip_inputs,
         in_params=_frozen(in_params), out_params=_frozen(out_params),
+        out_kind=_frozen(np.array([_KIND[k] for k in kinds], dtype=np.int64)),
+        out_defuzz=_frozen(np.array([_DEF[spec.output_defuzz(o)] for o in spec.outputs], dtype=np.int64)),
+        out_agg=_frozen(np.array([_AGG[spec.output_aggregation(o)] for o in spec.outputs], dtype=np.int64)),
+        group_terms=bool(spec.group_terms),
     )
 
 

@@ -11,6 +11,8 @@ import numpy as np
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import CONSTANT, TRI, membership_mixed, mf_centre, trapezoid
+from gfstool.fis.norms import np_snorm, np_snorm_reduce, np_tnorm, np_tnorm_reduce
+from gfstool.fis.registry import AGG_SNORM, BY_CODE
 
 CHUNK_BYTES = 64 * 2**20  # bound on the largest intermediate array, per chunk
 
@@ -35,10 +37,20 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.nd
     w_and = w_or = None
     if np.any(c.conn == 0):
         ma = np.where(used, m, 1.0)
-        w_and = ma.min(axis=-1) if c.and_op == C.AND_MIN else ma.prod(axis=-1)
+        if c.and_op == C.AND_MIN:
+            w_and = ma.min(axis=-1)
+        elif c.and_op == C.AND_PROD:
+            w_and = ma.prod(axis=-1)
+        else:  # the registry's further t-norms, folded over the inputs from their identity 1
+            w_and = np_tnorm_reduce(c.and_op, ma)
     if np.any(c.conn == 1):
         mo = np.where(used, m, 0.0)
-        w_or = mo.max(axis=-1) if c.or_op == C.OR_MAX else _probor(mo, axis=-1)
+        if c.or_op == C.OR_MAX:
+            w_or = mo.max(axis=-1)
+        elif c.or_op == C.OR_PROBOR:
+            w_or = _probor(mo, axis=-1)
+        else:
+            w_or = np_snorm_reduce(c.or_op, mo)
     if w_or is None:
         w = w_and
     elif w_and is None:
@@ -61,25 +73,50 @@ def _onehot(cons_o: np.ndarray, k: int) -> np.ndarray:
     return cons_o[..., None] == np.arange(k)
 
 
-def _aggregate_grid(c: CompiledFis, w: np.ndarray, mu_out: np.ndarray, onehot: np.ndarray) -> np.ndarray:
+def _imp(op: int, a: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """Implication T(a, mu) (min and prod as always, the further t-norms from the registry)."""
+    if op == C.IMP_MIN:
+        return np.minimum(a, mu)
+    if op == C.IMP_PROD:
+        return a * mu
+    return np_tnorm(op, a, mu)
+
+
+def _aggregate_grid(c: CompiledFis, w: np.ndarray, mu_out: np.ndarray, onehot: np.ndarray,
+                    agg: int | None = None) -> np.ndarray:
     """Aggregated output set on the grid. w (P, B, R), mu_out (P, K, N), onehot (P, R, K) -> (P, B, N)."""
-    if c.agg_op == C.AGG_MAX or (c.agg_op == C.AGG_SUM and c.imp_op == C.IMP_PROD):
+    agg = c.agg_op if agg is None else agg
+    if agg == C.AGG_MAX or (agg == C.AGG_SUM and c.imp_op == C.IMP_PROD):
         # max_r imp(w_r, mu_k) = imp(max_r w_r, mu_k) for min and prod; sum_r w_r mu_k = (sum_r w_r) mu_k.
         wk = w[..., None] * onehot[:, None, :, :]  # (P, B, R, K)
-        a = wk.max(axis=2) if c.agg_op == C.AGG_MAX else wk.sum(axis=2)  # (P, B, K)
-        clipped = (np.minimum(a[..., None], mu_out[:, None]) if c.imp_op == C.IMP_MIN
-                   else a[..., None] * mu_out[:, None])  # (P, B, K, N)
-        return clipped.max(axis=2) if c.agg_op == C.AGG_MAX else clipped.sum(axis=2)
+        a = wk.max(axis=2) if agg == C.AGG_MAX else wk.sum(axis=2)  # (P, B, K)
+        clipped = _imp(c.imp_op, a[..., None], mu_out[:, None])  # (P, B, K, N)
+        return clipped.max(axis=2) if agg == C.AGG_MAX else clipped.sum(axis=2)
     # general case: per rule, (P, B, R, N)
     k_of_r = np.argmax(onehot, axis=-1)  # (P, R)
     has = onehot.any(axis=-1)  # (P, R)
     mu_r = np.take_along_axis(mu_out, k_of_r[..., None], axis=1)  # (P, R, N)
     mu_r = np.where(has[..., None], mu_r, 0.0)
     wr = np.where(has[:, None, :], w, 0.0)[..., None]  # (P, B, R, 1)
-    imp = np.minimum(wr, mu_r[:, None]) if c.imp_op == C.IMP_MIN else wr * mu_r[:, None]
-    if c.agg_op == C.AGG_SUM:
+    imp = _imp(c.imp_op, wr, mu_r[:, None])
+    if c.imp_op > C.IMP_PROD:
+        imp = np.where(has[:, None, :, None], imp, 0.0)  # a rule without this output adds nothing
+    if agg == C.AGG_SUM:
         return imp.sum(axis=2)
-    return _probor(imp, axis=2)
+    if agg == C.AGG_PROBOR:
+        return _probor(imp, axis=2)
+    return np_snorm_reduce(int(AGG_SNORM[agg]), imp, axis=2)
+
+
+def _term_activations(w: np.ndarray, onehot: np.ndarray, agg: int) -> np.ndarray:
+    """Per-term activation (P, B, K): the strengths w (P, B, R) of each term's rules, combined with max,
+    with the sum for the codes sum and probor (as this evaluator always did), or the further s-norms."""
+    wk = w[..., None] * onehot[:, None]  # (P, B, R, K)
+    if agg == C.AGG_MAX:
+        return wk.max(axis=2)
+    if agg in (C.AGG_SUM, C.AGG_PROBOR):
+        return wk.sum(axis=2)
+    return np_snorm_reduce(int(AGG_SNORM[agg]), wk, axis=2)
 
 
 def _defuzz_grid(op: int, y: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,34 +206,102 @@ def exact_centroid(types: np.ndarray, p: np.ndarray, h: np.ndarray, lo: float, h
     return moment / np.where(empty, 1.0, area), empty
 
 
+def _mamdani_one(c: CompiledFis, params: FisParams, w: np.ndarray, o: int, agg: int,
+                 defz: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mamdani output o: (value (P, B), empty (P, B))."""
+    s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+    K = s1 - s0
+    types = c.out_type[s0:s1]
+    p = params.out_params[:, s0:s1, :]
+    onehot = _onehot(params.cons[:, :, o], K)  # (P, R, K)
+    lo, hi = c.out_range[o]
+    if defz == C.WTAVER:
+        act = _term_activations(w, onehot, agg)  # (P, B, K)
+        centres = np.stack([mf_centre(int(t), p[:, j]) for j, t in enumerate(types)], axis=-1)  # (P, K)
+        tot = act.sum(axis=-1)
+        empty = ~(tot > 0)
+        val = (act * centres[:, None]).sum(axis=-1) / np.where(empty, 1.0, tot)
+    elif c.exact_centroid and c.exact_ok:
+        wk = w[..., None] * onehot[:, None]
+        act = wk.max(axis=2)
+        val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
+    else:
+        y = np.linspace(lo, hi, c.resolution)
+        # membership_mixed wants the MF axis last: (P, N, K), then K before N
+        mu_out = membership_mixed(types, p[:, None, :, :], y[None, :, None]).transpose(0, 2, 1)  # (P, K, N)
+        g = _aggregate_grid(c, w, mu_out, onehot, agg)
+        val, empty = _defuzz_grid(defz, y, g)
+    return val, empty
+
+
 def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P, B = w.shape[:2]
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
     for o in range(c.n_out):
-        s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
-        K = s1 - s0
-        types = c.out_type[s0:s1]
-        p = params.out_params[:, s0:s1, :]
-        onehot = _onehot(params.cons[:, :, o], K)  # (P, R, K)
-        lo, hi = c.out_range[o]
-        if c.defuzz_op == C.WTAVER:
-            wk = w[..., None] * onehot[:, None]
-            act = wk.max(axis=2) if c.agg_op == C.AGG_MAX else wk.sum(axis=2)  # (P, B, K)
-            centres = np.stack([mf_centre(int(t), p[:, j]) for j, t in enumerate(types)], axis=-1)  # (P, K)
-            tot = act.sum(axis=-1)
-            empty = ~(tot > 0)
-            val = (act * centres[:, None]).sum(axis=-1) / np.where(empty, 1.0, tot)
-        elif c.exact_centroid and c.exact_ok:
-            wk = w[..., None] * onehot[:, None]
-            act = wk.max(axis=2)
-            val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
+        val, empty = _mamdani_one(c, params, w, o, c.agg_op, c.defuzz_op)
+        y_out[..., o] = np.where(empty, c.default[o], val)
+        empty_out[..., o] = empty
+    return y_out, empty_out
+
+
+def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray) -> np.ndarray:
+    """Crisp consequents (P, B, K) of output o's Sugeno terms at the (clipped) inputs x (P, B, n_in)."""
+    s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+    coef = params.out_params[:, s0:s1, :]
+    const = c.out_type[s0:s1] == CONSTANT
+    n_in = c.n_in
+    z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :n_in]) + coef[:, None, :, -1]
+    return np.where(const, coef[:, None, :, -1], z_lin)
+
+
+def _tsukamoto_z(c: CompiledFis, params: FisParams, o: int, act: np.ndarray) -> np.ndarray:
+    """x (P, B, K) at which each monotonic term of output o reaches its activation act (P, B, K)."""
+    s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+    z = np.empty(act.shape)
+    for j, t in enumerate(c.out_type[s0:s1]):
+        z[..., j] = BY_CODE[int(t)].tsukamoto[0](params.out_params[:, None, s0 + j, :], act[..., j])
+    return z
+
+
+def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray, o: int, kind: int,
+                  agg: int, defz: int) -> tuple[np.ndarray, np.ndarray]:
+    """A Tsukamoto output, or a Sugeno output under per-output settings / grouped terms (see
+    ``fast._weighted_out``): (value (P, B), empty (P, B))."""
+    K = int(c.out_start[o + 1] - c.out_start[o])
+    cons = params.cons[:, :, o]
+    if kind == C.KIND_SUGENO and not c.group_terms:
+        P, B = w.shape[:2]
+        z = _sugeno_z(c, params, o, x)
+        zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
+        wr = np.where((cons >= 0)[:, None, :], w, 0.0)
+        tot, num = wr.sum(axis=-1), (wr * zr).sum(axis=-1)
+    else:
+        onehot = _onehot(cons, K)
+        wk = np.where(onehot[:, None], w[..., None], 0.0)  # (P, B, R, K)
+        act = np_snorm_reduce(int(AGG_SNORM[agg]), wk, axis=2)  # (P, B, K)
+        z = _sugeno_z(c, params, o, x) if kind == C.KIND_SUGENO else _tsukamoto_z(c, params, o, act)
+        on = act > 0
+        a = np.where(on, act, 0.0)
+        tot, num = a.sum(axis=-1), np.where(on, a * z, 0.0).sum(axis=-1)
+    empty = ~(tot > 0)
+    val = num if defz == C.WTSUM else num / np.where(empty, 1.0, tot)
+    return val, empty
+
+
+def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs with their own engine, defuzzifier and aggregation (hybrid / Tsukamoto / per-output)."""
+    P, B = w.shape[:2]
+    if c.clip_inputs:
+        x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
+    y_out = np.empty((P, B, c.n_out))
+    empty_out = np.empty((P, B, c.n_out), dtype=bool)
+    for o in range(c.n_out):
+        kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
+        if kind == C.KIND_MAMDANI:
+            val, empty = _mamdani_one(c, params, w, o, agg, defz)
         else:
-            y = np.linspace(lo, hi, c.resolution)
-            # membership_mixed wants the MF axis last: (P, N, K), then K before N
-            mu_out = membership_mixed(types, p[:, None, :, :], y[None, :, None]).transpose(0, 2, 1)  # (P, K, N)
-            g = _aggregate_grid(c, w, mu_out, onehot)
-            val, empty = _defuzz_grid(c.defuzz_op, y, g)
+            val, empty = _weighted_one(c, params, w, x, o, kind, agg, defz)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
     return y_out, empty_out
@@ -230,7 +335,7 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
 
 def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
     width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.resolution), 1)
-    if not c.is_sugeno and c.agg_op != C.AGG_MAX:
+    if not c.is_sugeno and (c.agg_op != C.AGG_MAX or not c.uniform):
         width = max(width, c.n_rules * c.resolution)
     if c.exact_centroid:
         width = max(width, 64 * c.n_out_mfs ** 2)
@@ -261,7 +366,12 @@ def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.nd
     for s in range(0, B, step):
         xs = x[:, s:s + step]
         w = firing(c, params.in_params, xs)
-        ys, es = _sugeno(c, params, w, xs) if c.is_sugeno else _mamdani(c, params, w)
+        if not c.uniform:
+            ys, es = _mixed(c, params, w, xs)
+        elif c.is_sugeno:
+            ys, es = _sugeno(c, params, w, xs)
+        else:
+            ys, es = _mamdani(c, params, w)
         y[:, s:s + step] = ys
         nf[:, s:s + step] = es
     if squeeze and P == 1:
@@ -272,3 +382,4 @@ def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.nd
 def evaluate(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
     """``x (P, B, n_in)`` -> ``y (P, B, n_out)``; see ``evaluate_with_info``."""
     return evaluate_with_info(compiled, params, x)[0]
+

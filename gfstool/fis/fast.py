@@ -20,16 +20,23 @@ import numba as nb
 import numpy as np
 
 from gfstool.fis import compiled as C
+from gfstool.fis import mf_linear as L
+from gfstool.fis import mf_smooth as S
+from gfstool.fis._jit import jit as _jit
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import CONSTANT, GAUSS, GBELL, SIGMOID, TRAP, TRI
+from gfstool.fis.mf_linear import trap_mu
+from gfstool.fis.norms import S_PROBOR, S_SUM, nb_snorm, nb_tnorm
+from gfstool.fis.registry import AGG_SNORM, CODES
 
-# layout of FastFis.ints
-N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES = range(14)
-_NINTS = 14
-
-#: every kernel: numpy's float error model (x/0 is inf or nan, as in the numpy evaluator; it also lets LLVM
-#: optimise divisions, which the default 'python' model guards with a branch and an exception)
-_jit = nb.njit(cache=True, error_model="numpy")
+# layout of FastFis.ints (UNIFORM: every output has the FIS's engine, defuzzifier and aggregation)
+N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES, UNIFORM, \
+    GROUP = range(16)
+_NINTS = 16
+(GAUSS2, DSIGMOID, PSIGMOID, PISHAPE, SSHAPE, ZSHAPE, RAMP, CONCAVE, COSINE, DISCRETE, RECTANGLE, SPIKE, BINARY,
+ SIGDIFF) = (CODES[k] for k in ("gauss2", "dsigmoid", "psigmoid", "pishape", "sshape", "zshape", "ramp", "concave",
+                                "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff"))
+KIND_SUGENO, KIND_TSUKAMOTO = C.KIND_SUGENO, C.KIND_TSUKAMOTO
 
 
 class FastFis(NamedTuple):
@@ -49,6 +56,9 @@ class FastFis(NamedTuple):
     out_range: np.ndarray  # (n_out, 2)
     default: np.ndarray  # (n_out,)
     grid: np.ndarray  # (n_out, N) output universes, exactly np.linspace(lo, hi, N)
+    out_kind: np.ndarray  # (n_out,) C.KIND_*
+    out_defuzz: np.ndarray  # (n_out,) defuzzifier codes
+    out_agg: np.ndarray  # (n_out,) aggregation codes
 
 
 _CACHE: "weakref.WeakKeyDictionary[CompiledFis, FastFis]" = weakref.WeakKeyDictionary()
@@ -68,9 +78,10 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
     ncand = 2 + 4 * kmax + 2 * kmax * kmax + 2 * kmax * (2 * kmax - 1)
     work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8
     ints = np.zeros(_NINTS, dtype=np.int64)
-    ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES]] = [
+    ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES,
+          UNIFORM, GROUP]] = [
         n_in, n_out, int(c.is_sugeno), c.and_op, c.or_op, c.imp_op, c.agg_op, c.defuzz_op, N, int(exact),
-        int(c.clip_inputs), kmax, work, R]
+        int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms)]
     grid = np.stack([np.linspace(lo, hi, N) for lo, hi in c.out_range]) if n_out else np.zeros((0, N))
     s = FastFis(
         ints, np.ascontiguousarray(c.in_type, dtype=np.int64), np.ascontiguousarray(c.in_var, dtype=np.int64),
@@ -79,7 +90,8 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
         np.ascontiguousarray(c.neg, dtype=np.int64), np.ascontiguousarray(c.conn, dtype=np.int64),
         np.ascontiguousarray(c.weight, dtype=np.float64), np.ascontiguousarray(c.in_range, dtype=np.float64),
         np.ascontiguousarray(c.out_range, dtype=np.float64), np.ascontiguousarray(c.default, dtype=np.float64),
-        np.ascontiguousarray(grid, dtype=np.float64),
+        np.ascontiguousarray(grid, dtype=np.float64), np.ascontiguousarray(c.out_kind, dtype=np.int64),
+        np.ascontiguousarray(c.out_defuzz, dtype=np.int64), np.ascontiguousarray(c.out_agg, dtype=np.int64),
     )
     _CACHE[compiled] = s
     return s
@@ -93,25 +105,6 @@ def fast_params(params: FisParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------------ kernels
-
-@_jit
-def trap_mu(x, a, b, c, d):
-    """Trapezoid membership with the shoulder convention of ``membership.trapezoid``."""
-    if b > a:
-        rise = (x - a) / (b - a)
-    else:
-        rise = 1.0 if x >= a else 0.0
-    if d > c:
-        fall = (d - x) / (d - c)
-    else:
-        fall = 1.0 if x <= d else 0.0
-    v = min(rise, fall)
-    if v < 0.0:
-        return 0.0
-    if v > 1.0:
-        return 1.0
-    return v
-
 
 @_jit
 def mf_mu(kind, prm, j, x):
@@ -128,6 +121,57 @@ def mf_mu(kind, prm, j, x):
         return 1.0 / (1.0 + abs((x - prm[j, 2]) / prm[j, 0]) ** (2.0 * prm[j, 1]))
     if kind == SIGMOID:
         return 1.0 / (1.0 + math.exp(-prm[j, 0] * (x - prm[j, 1])))
+    return _mf_more(kind, prm, j, x)
+
+
+@_jit
+def _mf_more(kind, prm, j, x):
+    """The registry's further MF types (kept out of ``mf_mu`` so that the five types every case study uses
+    stay a short branch chain). One line per type: its code and its ``nb_`` function."""
+    if kind == RAMP:
+        return L.nb_ramp(prm, j, x)
+    if kind == SSHAPE:
+        return S.nb_sshape(prm, j, x)
+    if kind == ZSHAPE:
+        return S.nb_zshape(prm, j, x)
+    if kind == PISHAPE:
+        return S.nb_pishape(prm, j, x)
+    if kind == GAUSS2:
+        return S.nb_gauss2(prm, j, x)
+    if kind == DSIGMOID:
+        return S.nb_dsigmoid(prm, j, x)
+    if kind == PSIGMOID:
+        return S.nb_psigmoid(prm, j, x)
+    if kind == SIGDIFF:
+        return S.nb_sigdiff(prm, j, x)
+    if kind == CONCAVE:
+        return S.nb_concave(prm, j, x)
+    if kind == COSINE:
+        return S.nb_cosine(prm, j, x)
+    if kind == SPIKE:
+        return S.nb_spike(prm, j, x)
+    if kind == RECTANGLE:
+        return L.nb_rectangle(prm, j, x)
+    if kind == BINARY:
+        return L.nb_binary(prm, j, x)
+    if kind == DISCRETE:
+        return L.nb_discrete(prm, j, x)
+    return math.nan
+
+
+@_jit
+def _tsukamoto(kind, prm, j, y):
+    """x at which monotonic MF ``j`` reaches y (registry ``tsukamoto``)."""
+    if kind == RAMP:
+        return S.nbts_ramp(prm, j, y)
+    if kind == SIGMOID:
+        return S.nbts_sigmoid(prm, j, y)
+    if kind == SSHAPE:
+        return S.nbts_sshape(prm, j, y)
+    if kind == ZSHAPE:
+        return S.nbts_zshape(prm, j, y)
+    if kind == CONCAVE:
+        return S.nbts_concave(prm, j, y)
     return math.nan
 
 
@@ -141,7 +185,19 @@ def _centre(kind, prm, j):
         return prm[j, 1]
     if kind == GBELL:
         return prm[j, 2]
-    return prm[j, 1]  # sigmoid
+    if kind == SIGMOID:
+        return prm[j, 1]
+    if kind == GAUSS2 or kind == DSIGMOID or kind == PSIGMOID:
+        return 0.5 * (prm[j, 1] + prm[j, 3])
+    if kind == PISHAPE:
+        return 0.5 * (prm[j, 1] + prm[j, 2])
+    if kind == SSHAPE or kind == ZSHAPE or kind == RAMP or kind == RECTANGLE:
+        return 0.5 * (prm[j, 0] + prm[j, 1])
+    if kind == CONCAVE:
+        return prm[j, 1]
+    if kind == SIGDIFF:
+        return 0.5 * (prm[j, 0] + prm[j, 3])
+    return prm[j, 0]  # cosine, spike, binary
 
 
 @_jit
@@ -161,8 +217,12 @@ def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, 
         if ints[CLIP]:
             xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
         work[o_mu + j] = mf_mu(in_type[j], ip, j, xv)
-    and_prod = ints[AND_OP] == C.AND_PROD
-    or_prob = ints[OR_OP] == C.OR_PROBOR
+    and_op = ints[AND_OP]
+    or_op = ints[OR_OP]
+    and_prod = and_op == C.AND_PROD
+    or_prob = or_op == C.OR_PROBOR
+    and_other = and_op > C.AND_PROD  # the registry's further t-norms / s-norms: folded pairwise
+    or_other = or_op > C.OR_PROBOR
     R = ante.shape[0]
     for r in range(R):
         is_or = conn[r] == 1
@@ -177,10 +237,14 @@ def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, 
             if is_or:
                 if or_prob:
                     acc = _probor_step(acc, m)
+                elif or_other:
+                    acc = nb_snorm(or_op, acc, m)
                 else:
                     acc = max(acc, m)
             elif and_prod:
                 acc = acc * m
+            elif and_other:
+                acc = nb_tnorm(and_op, acc, m)
             else:
                 acc = min(acc, m)
         if is_or and or_prob:
@@ -299,26 +363,38 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
 
 
 @_jit
-def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
-                 o_lm, o_lk, o_c):
-    s0 = out_start[o]
-    K = out_start[o + 1] - s0
-    R = ints[N_RULES]
-    agg = ints[AGG_OP]
-    imp_prod = ints[IMP_OP] == C.IMP_PROD
-    defz = ints[DEFUZZ]
-    # per-term activation: max (or sum) over the rules whose consequent is that term
+def _activations(R, K, cons, o, work, o_w, o_act, agg):
+    """Per-term activation of output o into work[o_act:]: the rules' strengths combined by aggregation
+    ``agg`` (max; sum for the codes sum and probor, as this evaluator always did; the further s-norms
+    pairwise)."""
     for k in range(K):
         work[o_act + k] = 0.0
-    use_sum = agg != C.AGG_MAX
+    use_sum = agg == C.AGG_SUM or agg == C.AGG_PROBOR
+    sn = AGG_SNORM[agg]
     for r in range(R):
         k = cons[r, o]
         if k < 0:
             continue
-        if use_sum:
+        if agg == C.AGG_MAX:
+            if work[o_w + r] > work[o_act + k]:
+                work[o_act + k] = work[o_w + r]
+        elif use_sum:
             work[o_act + k] += work[o_w + r]
-        elif work[o_w + r] > work[o_act + k]:
-            work[o_act + k] = work[o_w + r]
+        else:
+            work[o_act + k] = nb_snorm(sn, work[o_act + k], work[o_w + r])
+
+
+@_jit
+def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
+                 o_lm, o_lk, o_c, agg, defz):
+    s0 = out_start[o]
+    K = out_start[o + 1] - s0
+    R = ints[N_RULES]
+    imp = ints[IMP_OP]
+    imp_prod = imp == C.IMP_PROD
+    imp_other = imp > C.IMP_PROD
+    # per-term activation: max (or sum) over the rules whose consequent is that term
+    _activations(R, K, cons, o, work, o_w, o_act, agg)
     if defz == C.WTAVER:
         tot = 0.0
         num = 0.0
@@ -343,25 +419,34 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
             for k in range(K):
                 a = work[o_act + k]
                 mk = work[o_muk + k]
-                cl = a * mk if imp_prod else min(a, mk)
+                if imp_other:
+                    cl = nb_tnorm(imp, a, mk)
+                else:
+                    cl = a * mk if imp_prod else min(a, mk)
                 if agg == C.AGG_MAX:
                     if cl > v:
                         v = cl
                 else:
                     v += cl
         else:
+            sn = AGG_SNORM[agg]
             for r in range(R):
                 k = cons[r, o]
                 if k < 0:
                     continue
                 wr = work[o_w + r]
                 mk = work[o_muk + k]
-                im = wr * mk if imp_prod else min(wr, mk)
+                if imp_other:
+                    im = nb_tnorm(imp, wr, mk)
+                else:
+                    im = wr * mk if imp_prod else min(wr, mk)
                 if agg == C.AGG_SUM:
                     v += im
-                else:
+                elif agg == C.AGG_PROBOR:
                     v = _probor_step(v, im)
-            if agg != C.AGG_SUM:
+                else:
+                    v = nb_snorm(sn, v, im)
+            if agg == C.AGG_PROBOR:
                 v = -math.expm1(v)
         work[o_g + n] = v
     area = 0.0
@@ -409,33 +494,81 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
 
 
 @_jit
-def _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x):
-    n_in = ints[N_IN]
-    s0 = out_start[o]
+def _sugeno_z(ints, out_type, in_range, op, j, x):
+    """The crisp consequent of Sugeno term j: its constant, or its linear function of the (clipped) inputs."""
     kw = op.shape[1]
+    if out_type[j] == CONSTANT:
+        return op[j, kw - 1]
+    z = 0.0
+    for i in range(ints[N_IN]):
+        xv = x[i]
+        if ints[CLIP]:
+            xv = min(max(xv, in_range[i, 0]), in_range[i, 1])
+        z += xv * op[j, i]
+    return z + op[j, kw - 1]
+
+
+@_jit
+def _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x):
+    s0 = out_start[o]
     tot = 0.0
     num = 0.0
     for r in range(ints[N_RULES]):
         k = cons[r, o]
         if k < 0:
             continue
-        j = s0 + k
-        if out_type[j] == CONSTANT:
-            z = op[j, kw - 1]
-        else:
-            z = 0.0
-            for i in range(n_in):
-                xv = x[i]
-                if ints[CLIP]:
-                    xv = min(max(xv, in_range[i, 0]), in_range[i, 1])
-                z += xv * op[j, i]
-            z += op[j, kw - 1]
+        z = _sugeno_z(ints, out_type, in_range, op, s0 + k, x)
         wr = work[o_w + r]
         tot += wr
         num += wr * z
     if not (tot > 0.0):
         return 0.0, True
     if ints[DEFUZZ] == C.WTSUM:
+        return num, False
+    return num / tot, False
+
+
+@_jit
+def _weighted_out(ints, kind, out_type, out_start, in_range, op, cons, o, work, o_w, o_act, x, agg, defz):
+    """A Tsukamoto output, or a Sugeno output with grouped terms (or per-output settings): every term
+    with activation a_k > 0 (its rules' strengths combined by ``agg``) gives z_k (Tsukamoto: the x where
+    the term reaches a_k; Sugeno: its consequent); wtaver sum(a z) / sum(a), wtsum sum(a z)."""
+    s0 = out_start[o]
+    K = out_start[o + 1] - s0
+    R = ints[N_RULES]
+    if kind == KIND_SUGENO and not ints[GROUP]:
+        tot = 0.0
+        num = 0.0
+        for r in range(R):
+            k = cons[r, o]
+            if k < 0:
+                continue
+            wr = work[o_w + r]
+            tot += wr
+            num += wr * _sugeno_z(ints, out_type, in_range, op, s0 + k, x)
+    else:
+        for k in range(K):
+            work[o_act + k] = 0.0
+        sn = AGG_SNORM[agg]
+        for r in range(R):
+            k = cons[r, o]
+            if k >= 0:
+                work[o_act + k] = nb_snorm(sn, work[o_act + k], work[o_w + r])
+        tot = 0.0
+        num = 0.0
+        for k in range(K):
+            a = work[o_act + k]
+            if not (a > 0.0):
+                continue
+            if kind == KIND_TSUKAMOTO:
+                z = _tsukamoto(out_type[s0 + k], op, s0 + k, a)
+            else:
+                z = _sugeno_z(ints, out_type, in_range, op, s0 + k, x)
+            tot += a
+            num += a * z
+    if not (tot > 0.0):
+        return 0.0, True
+    if defz == C.WTSUM:
         return num, False
     return num / tot, False
 
@@ -456,12 +589,19 @@ def fis_eval(s, ip, op, cons, x, y, work):
     _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
             0, o_w)
     n_empty = 0
+    uniform = ints[UNIFORM] != 0
     for o in range(ints[N_OUT]):
-        if ints[SUGENO]:
+        if uniform and ints[SUGENO]:
             v, empty = _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, o_w, x)
-        else:
+        elif uniform:
             v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
-                                    o_act, o_g, o_muk, o_lm, o_lk, o_c)
+                                    o_act, o_g, o_muk, o_lm, o_lk, o_c, ints[AGG_OP], ints[DEFUZZ])
+        elif s.out_kind[o] == C.KIND_MAMDANI:
+            v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
+                                    o_act, o_g, o_muk, o_lm, o_lk, o_c, s.out_agg[o], s.out_defuzz[o])
+        else:
+            v, empty = _weighted_out(ints, s.out_kind[o], s.out_type, s.out_start, s.in_range, op, cons, o, work,
+                                     o_w, o_act, x, s.out_agg[o], s.out_defuzz[o])
         if empty:
             y[o] = s.default[o]
             n_empty += 1
@@ -477,7 +617,8 @@ def private_copy(s):
     contending for it ran a closed-loop simulation 70x slower than one thread alone."""
     return FastFis(s.ints.copy(), s.in_type.copy(), s.in_var.copy(), s.in_start.copy(), s.out_type.copy(),
                    s.out_start.copy(), s.ante.copy(), s.neg.copy(), s.conn.copy(), s.weight.copy(),
-                   s.in_range.copy(), s.out_range.copy(), s.default.copy(), s.grid.copy())
+                   s.in_range.copy(), s.out_range.copy(), s.default.copy(), s.grid.copy(), s.out_kind.copy(),
+                   s.out_defuzz.copy(), s.out_agg.copy())
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

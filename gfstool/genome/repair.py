@@ -70,7 +70,52 @@ def repair_params(kind: str, p: np.ndarray, lo: float, hi: float) -> np.ndarray:
     elif kind == "linear":
         p = np.where(np.isfinite(p), p, 0.0)
     else:
-        raise ValueError(f"unknown shape {kind!r}")
+        from gfstool.fis.registry import BY_NAME  # local: the registry imports this module
+
+        if kind not in BY_NAME:
+            raise ValueError(f"unknown shape {kind!r}")
+        return BY_NAME[kind].repair(p, lo, hi)
+    return p
+
+
+def repair_columns(p: np.ndarray, lo: float, hi: float, *, widths=(), centres=(), slopes=()) -> np.ndarray:
+    """Column-wise repair ``(P, n)``: ``widths`` |w| >= ``min_width`` (nan -> a quarter of the universe),
+    ``centres`` inside [lo, hi] (nan -> the middle), ``slopes`` non-finite -> 0. Other columns unchanged."""
+    p = np.array(p, dtype=float, copy=True)
+    mid, w = 0.5 * (lo + hi), min_width(lo, hi)
+    for k in widths:
+        p[..., k] = np.clip(np.where(np.isnan(p[..., k]), 0.25 * (hi - lo), np.abs(p[..., k])), w, None)
+    for k in centres:
+        p[..., k] = np.clip(np.where(np.isnan(p[..., k]), mid, p[..., k]), lo, hi)
+    for k in slopes:
+        p[..., k] = np.where(np.isfinite(p[..., k]), p[..., k], 0.0)
+    return p
+
+
+def repair_ramp(p: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Ramp ``(start, end)``: both inside [lo, hi], ``|end - start| >= min_width`` keeping the direction
+    (a tie rises); the end moves, or the start where the end is at the universe edge."""
+    p = repair_columns(p, lo, hi, centres=(0, 1))
+    w = min_width(lo, hi)
+    s, e = p[..., 0], p[..., 1]
+    up = e >= s
+    narrow = np.abs(e - s) < w
+    e_up = np.where(s + w <= hi, s + w, hi)
+    s_up = np.where(s + w <= hi, s, hi - w)
+    e_dn = np.where(s - w >= lo, s - w, lo)
+    s_dn = np.where(s - w >= lo, s, lo + w)
+    p[..., 0] = np.where(narrow, np.where(up, s_up, s_dn), s)
+    p[..., 1] = np.where(narrow, np.where(up, e_up, e_dn), e)
+    return p
+
+
+def repair_discrete(p: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Discrete ``(x1, y1, ..., xn, yn)``: the x sorted inside [lo, hi], the y inside [0, 1] (nan -> 0)."""
+    p = np.array(p, dtype=float, copy=True)
+    mid = 0.5 * (lo + hi)
+    xs = np.sort(np.clip(np.where(np.isnan(p[..., 0::2]), mid, p[..., 0::2]), lo, hi), axis=-1)
+    p[..., 0::2] = xs
+    p[..., 1::2] = np.clip(np.where(np.isnan(p[..., 1::2]), 0.0, p[..., 1::2]), 0.0, 1.0)
     return p
 
 
@@ -83,4 +128,5 @@ def clip_genes(X: np.ndarray, lower: np.ndarray, upper: np.ndarray, integer: np.
     return X
 
 
-__all__ = ["MIN_WIDTH_FRACTION", "clip_genes", "min_width", "repair_params", "repair_points"]
+__all__ = ["MIN_WIDTH_FRACTION", "clip_genes", "min_width", "repair_columns", "repair_discrete", "repair_params",
+           "repair_points", "repair_ramp"]

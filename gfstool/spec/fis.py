@@ -28,14 +28,22 @@ import math
 import re
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import Discriminator, Field, SerializerFunctionWrapHandler, Tag, field_validator, model_serializer, model_validator
 
+from gfstool.fis import registry as REG
 from gfstool.spec.base import StrictModel, field_error
 
-SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear")
-#: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS
-N_PARAMS = {"tri": 3, "trap": 4, "gauss": 2, "gbell": 3, "sigmoid": 2, "constant": 1}
-SUGENO_SHAPES = ("constant", "linear")
+#: every MF type (gfstool.fis.registry; docs/fis.md has the definitions)
+SHAPES = REG.SHAPES
+#: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS, ``discrete``
+#: takes x/y pairs
+N_PARAMS = REG.N_PARAMS
+SUGENO_SHAPES = REG.SUGENO_SHAPES
+ShapeName = Literal[REG.SHAPES]  # type: ignore[valid-type]
+TNormName = Literal[REG.TNORM_NAMES]  # type: ignore[valid-type]
+SNormName = Literal[REG.SNORM_NAMES]  # type: ignore[valid-type]
+AggName = Literal[REG.AGGREGATIONS]  # type: ignore[valid-type]
+DefuzzName = Literal[REG.DEFUZZ_NAMES]  # type: ignore[valid-type]
 #: words with a meaning in rules and grids, so not usable as term names (compared case-insensitively)
 RESERVED_TERMS = ("any", "none", "not")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -51,11 +59,12 @@ class TermSpec(StrictModel):
     """One linguistic term: a membership function (or a Sugeno consequent) with its parameters.
 
     Parameter order follows MATLAB: tri ``a b c``, trap ``a b c d``, gauss ``sigma c``, gbell ``a b c``,
-    sigmoid ``a c`` (slope, centre), constant ``c``, linear ``a1 .. an c``.
+    sigmoid ``a c`` (slope, centre), constant ``c``, linear ``a1 .. an c``; fuzzylite's where MATLAB has no
+    such MF (the registry's ``params`` names; docs/fis.md).
     """
 
     name: str
-    type: Literal["tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear"]
+    type: ShapeName
     params: list[float]
 
     @model_validator(mode="before")
@@ -83,32 +92,41 @@ class TermSpec(StrictModel):
         p = self.params
         if not all(math.isfinite(v) for v in p):
             raise field_error(("params",), "parameters must be finite numbers")
-        n = N_PARAMS.get(self.type)
-        if n is not None and len(p) != n:
-            raise field_error(("params",), f"{self.type} takes {n} parameters, got {len(p)}")
-        if self.type in ("tri", "trap") and any(a > b for a, b in zip(p, p[1:])):
-            raise field_error(("params",), f"{self.type} points must be sorted, got {p}")
-        if self.type == "tri" and p[0] == p[2]:
-            raise field_error(("params",), f"tri has zero width: {p}")
-        if self.type == "trap" and p[0] == p[3]:
-            raise field_error(("params",), f"trap has zero width: {p}")
-        if self.type == "gauss" and p[0] <= 0:
-            raise field_error(("params",), f"gauss sigma must be > 0, got {p[0]}")
-        if self.type == "gbell" and p[0] <= 0:
-            raise field_error(("params",), f"gbell width a must be > 0, got {p[0]}")
+        why = REG.check_params(self.type, p)
+        if why is not None:
+            if why.startswith("points must be sorted"):
+                why = f"{self.type} {why}"
+            raise field_error(("params",), why)
         return self
+
+
+def _drop_unset(data: dict, keys: tuple[str, ...]) -> dict:
+    """Leave out optional keys added after the file formats were fixed when they are unset, so that every
+    dump (JSON export, run.json) of a FIS that does not use them is what it always was."""
+    for k in keys:
+        if data.get(k) is None:
+            data.pop(k, None)
+    return data
 
 
 class VariableSpec(StrictModel):
     """An input or output variable: name, universe ``range = [lo, hi]``, terms, and (outputs) a default.
 
-    ``default`` is the output used when no rule fires (the range midpoint when unset).
+    ``default`` is the output used when no rule fires (the range midpoint when unset). Outputs may set
+    their own ``defuzzification`` and ``aggregation`` (fuzzylite sets them per output; a hybrid FIS mixes
+    a centroid output with weighted-average ones); unset, the FIS's apply.
     """
 
     name: str
     range: tuple[float, float]
     terms: list[TermSpec] = Field(min_length=1)
     default: float | None = None
+    defuzzification: DefuzzName | None = None
+    aggregation: AggName | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        return _drop_unset(handler(self), ("defuzzification", "aggregation"))
 
     @field_validator("name")
     @classmethod
@@ -226,15 +244,31 @@ RulesSpec = Annotated[
 
 
 class FisSpec(StrictModel):
-    """A Mamdani or Sugeno FIS. Operators default to Mamdani min-max with centroid defuzzification."""
+    """A Mamdani, Sugeno, Tsukamoto or hybrid FIS. Operators default to Mamdani min-max with centroid
+    defuzzification; every t-norm, s-norm and defuzzifier of the registry is accepted (docs/fis.md).
+
+    ``tsukamoto``: every output term is monotonic (ramp, sshape, zshape, concave, sigmoid) and the output is
+    the weighted average (or sum) of each term's inverse at its activation. ``hybrid``: each output is
+    Sugeno (constant/linear terms), Tsukamoto (monotonic terms and a weighted defuzzifier) or Mamdani.
+    ``group_terms``: weighted defuzzifiers weigh each output term once, its rules' strengths combined with
+    the aggregation (fuzzylite); off, each rule counts (MATLAB's Sugeno). Tsukamoto always groups.
+    """
 
     name: str = "fis"
-    type: Literal["mamdani", "sugeno"] = "mamdani"
-    and_: Literal["min", "prod"] = Field(default="min", alias="and")
-    or_: Literal["max", "probor"] = Field(default="max", alias="or")
-    implication: Literal["min", "prod"] = "min"
-    aggregation: Literal["max", "sum", "probor"] = "max"
-    defuzzification: Literal["centroid", "bisector", "mom", "som", "lom", "wtaver", "wtsum"] = "centroid"
+    type: Literal["mamdani", "sugeno", "tsukamoto", "hybrid"] = "mamdani"
+    and_: TNormName = Field(default="min", alias="and")
+    or_: SNormName = Field(default="max", alias="or")
+    implication: TNormName = "min"
+    aggregation: AggName = "max"
+    defuzzification: DefuzzName = "centroid"
+    group_terms: bool = False
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        data = handler(self)
+        if data.get("group_terms") is False:
+            data.pop("group_terms")
+        return data
     resolution: Annotated[int, Field(ge=11, le=100_001)] = 201
     exact_centroid: bool = False
     clip_inputs: bool = True
@@ -258,23 +292,59 @@ class FisSpec(StrictModel):
                 raise field_error(("outputs", i, "name"), f"duplicate variable name {v.name!r}")
         for kind, variables in (("inputs", self.inputs), ("outputs", self.outputs)):
             for i, v in enumerate(variables):
+                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None):
+                    raise field_error((kind, i), "defuzzification and aggregation belong to outputs")
                 for j, t in enumerate(v.terms):
                     sugeno_term = t.type in SUGENO_SHAPES
                     if kind == "inputs" and sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"{t.type} is a Sugeno consequent, not an input MF")
                     if kind == "outputs" and self.type == "sugeno" and not sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"Sugeno outputs take constant or linear terms, got {t.type}")
-                    if kind == "outputs" and self.type == "mamdani" and sugeno_term:
+                    if kind == "outputs" and self.type in ("mamdani", "tsukamoto") and sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"{t.type} terms need type: sugeno")
+                    if kind == "outputs" and self.type == "tsukamoto" and t.type not in REG.MONOTONIC:
+                        raise field_error((kind, i, "terms", j, "type"),
+                                          f"Tsukamoto outputs take monotonic terms ({', '.join(REG.MONOTONIC)}), got {t.type}")
                     if t.type == "linear" and len(t.params) != len(self.inputs) + 1:
                         raise field_error((kind, i, "terms", j, "params"),
                                           f"linear takes n_inputs + 1 = {len(self.inputs) + 1} parameters, got {len(t.params)}")
-        if self.type == "sugeno" and self.defuzzification not in ("wtaver", "wtsum"):
-            raise field_error(("defuzzification",), "Sugeno FIS defuzzify with wtaver or wtsum")
-        if self.type == "mamdani" and self.defuzzification == "wtsum":
-            raise field_error(("defuzzification",), "wtsum is for Sugeno; Mamdani takes centroid, bisector, mom, som, lom or wtaver")
+        for i, o in enumerate(self.outputs):
+            self._check_output(i, o)
         self._check_rules()
         return self
+
+    def output_kind(self, o: "VariableSpec") -> str:
+        """'mamdani', 'sugeno' or 'tsukamoto': how output ``o`` is inferred (see the class docstring)."""
+        if self.type != "hybrid":
+            return self.type
+        if all(t.type in SUGENO_SHAPES for t in o.terms):
+            return "sugeno"
+        if self.output_defuzz(o) in ("wtaver", "wtsum") and all(t.type in REG.MONOTONIC for t in o.terms):
+            return "tsukamoto"
+        return "mamdani"
+
+    def output_defuzz(self, o: "VariableSpec") -> str:
+        return o.defuzzification or self.defuzzification
+
+    def output_aggregation(self, o: "VariableSpec") -> str:
+        return o.aggregation or self.aggregation
+
+    def _check_output(self, i: int, o: "VariableSpec") -> None:
+        kind, d = self.output_kind(o), self.output_defuzz(o)
+        path = ("outputs", i, "defuzzification") if o.defuzzification else ("defuzzification",)
+        if kind == "mamdani" and any(t.type in SUGENO_SHAPES for t in o.terms):
+            raise field_error(("outputs", i, "terms"), "an output mixes Sugeno (constant/linear) and fuzzy terms")
+        if kind == "sugeno" and d not in ("wtaver", "wtsum"):
+            raise field_error(path, "Sugeno FIS defuzzify with wtaver or wtsum")
+        if kind == "tsukamoto" and d not in ("wtaver", "wtsum"):
+            raise field_error(path, "Tsukamoto outputs defuzzify with wtaver or wtsum")
+        if kind == "mamdani" and d == "wtsum":
+            raise field_error(path, "wtsum is for Sugeno; Mamdani takes centroid, bisector, mom, som, lom or wtaver")
+        if kind == "mamdani" and d == "wtaver":
+            for j, t in enumerate(o.terms):
+                if REG.BY_NAME[t.type].centre is None:
+                    raise field_error(("outputs", i, "terms", j, "type"),
+                                      f"{t.type} has no centre for wtaver; use a grid defuzzifier")
 
     def _check_rules(self) -> None:
         inputs = {v.name: v for v in self.inputs}

@@ -1,0 +1,9 @@
+"""The one numba decorator every FIS kernel uses.
+
+numpy's float error model (x/0 is inf or nan, as in the numpy evaluator; it also lets LLVM optimise
+divisions, which the default 'python' model guards with a branch and an exception).
+"""
+
+import numba as nb
+
+jit = nb.njit(cache=True, error_model="numpy")
