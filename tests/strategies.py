@@ -27,13 +27,23 @@ from hypothesis import strategies as st
 
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import NAMES
-from gfstool.spec.fis import FisSpec, RuleGrid
+from gfstool.spec.fis import N_PARAMS, FisSpec, RuleGrid
 
 INPUT_SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid")
 MAMDANI_OUTPUT_SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid")
 SUGENO_OUTPUT_SHAPES = ("constant", "linear")
 MAMDANI_DEFUZZ = ("centroid", "bisector", "mom", "som", "lom", "wtaver")
 SUGENO_DEFUZZ = ("wtaver", "wtsum")
+#: every fuzzy MF type of the registry (the defaults above keep the five older ones, so that existing tests
+#: draw the examples they always drew)
+ALL_SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid", "gauss2", "dsigmoid", "psigmoid", "pishape", "sshape",
+              "zshape", "ramp", "concave", "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff")
+MONOTONIC_SHAPES = ("ramp", "sshape", "zshape", "concave", "sigmoid")
+ALL_TNORMS = ("min", "prod", "bounded_difference", "drastic", "einstein", "hamacher", "nilpotent_min")
+ALL_SNORMS = ("max", "probor", "bounded_sum", "drastic_sum", "einstein_sum", "hamacher_sum", "nilpotent_max",
+              "normalized_sum", "sum")
+ALL_AGGREGATIONS = ("max", "sum", "probor", "bounded_sum", "drastic_sum", "einstein_sum", "hamacher_sum",
+                    "nilpotent_max", "normalized_sum")
 WIDTHS = (0.3, 1.0, 2.0, 5.0, 12.0, 100.1)
 
 
@@ -101,6 +111,8 @@ def term_params(draw, shape: str, rng: tuple[float, float], n_inputs: int = 1, l
     if shape == "sigmoid":
         slope = draw(st.sampled_from([-40.0, -8.0, -2.0, 2.0, 8.0, 40.0])) / w
         return [slope, pt(_lattice_point(draw, lo, hi, lattice, kl, kh))]
+    if shape in _MORE:
+        return _MORE[shape](draw, lambda: pt(_lattice_point(draw, lo, hi, lattice, kl, kh)), w)
     if shape == "constant":
         return [pt(_lattice_point(draw, lo, hi, lattice, 0, lattice))]
     if shape == "linear":
@@ -108,6 +120,52 @@ def term_params(draw, shape: str, rng: tuple[float, float], n_inputs: int = 1, l
                               min_size=n_inputs, max_size=n_inputs))
         return coefs + [pt(_lattice_point(draw, lo, hi, lattice, 0, lattice))]
     raise ValueError(shape)
+
+
+def _two_sorted(draw, point, strict=True):
+    a, b = sorted([point(), point()])
+    if strict and a == b:
+        b = a + 1e-3
+    return [a, b]
+
+
+def _slope(draw, w):
+    return draw(st.sampled_from([-40.0, -8.0, -2.0, 2.0, 8.0, 40.0])) / w
+
+
+def _width(draw, w):
+    return w * draw(st.sampled_from([0.03, 0.08, 0.15, 0.3, 0.6, 1.2]))
+
+
+def _discrete(draw, point, w):
+    n = draw(st.integers(1, 6))
+    xs = sorted(point() for _ in range(n))
+    ys = [draw(st.sampled_from([0.0, 0.25, 0.5, 1.0])) for _ in range(n)]
+    return [v for pair in zip(xs, ys) for v in pair]
+
+
+def _ramp(draw, point, w):
+    a, b = _two_sorted(draw, point)
+    return [a, b] if draw(st.booleans()) else [b, a]
+
+
+#: parameters of the registry's further MF types: draw(point) gives a lattice point, w the range width
+_MORE = {
+    "gauss2": lambda draw, point, w: [_width(draw, w), point(), _width(draw, w), point()],
+    "dsigmoid": lambda draw, point, w: [_slope(draw, w), point(), _slope(draw, w), point()],
+    "psigmoid": lambda draw, point, w: [_slope(draw, w), point(), _slope(draw, w), point()],
+    "sigdiff": lambda draw, point, w: [point(), _slope(draw, w), _slope(draw, w), point()],
+    "pishape": lambda draw, point, w: _two_sorted(draw, point) + _two_sorted(draw, point),
+    "sshape": lambda draw, point, w: _two_sorted(draw, point),
+    "zshape": lambda draw, point, w: _two_sorted(draw, point),
+    "ramp": _ramp,
+    "concave": lambda draw, point, w: [point(), point()],
+    "cosine": lambda draw, point, w: [point(), _width(draw, w)],
+    "spike": lambda draw, point, w: [point(), _width(draw, w)],
+    "rectangle": lambda draw, point, w: [point(), point()],
+    "binary": lambda draw, point, w: [point(), point()],
+    "discrete": _discrete,
+}
 
 
 @st.composite
@@ -264,15 +322,15 @@ def fis_params(draw, compiled: CompiledFis, P=(1, 4), vary_cons: bool = True, la
         m = 0
         for v in spec.inputs:
             for t in v.terms:
-                vals = draw(term_params(t.type, v.range, n_in, lattice))
-                ip[p, m] = 0.0
+                vals = draw(_redraw(t, v.range, n_in, lattice))
+                ip[p, m] = np.nan if t.type == "discrete" else 0.0
                 ip[p, m, :len(vals)] = vals
                 m += 1
         m = 0
         for v in spec.outputs:
             for t in v.terms:
-                vals = draw(term_params(t.type, v.range, n_in, lattice))
-                op[p, m] = 0.0
+                vals = draw(_redraw(t, v.range, n_in, lattice))
+                op[p, m] = np.nan if t.type == "discrete" else 0.0
                 if t.type == "constant":
                     op[p, m, -1] = vals[0]
                 else:
@@ -289,6 +347,25 @@ def fis_params(draw, compiled: CompiledFis, P=(1, 4), vary_cons: bool = True, la
     return FisParams(ip, op, cons)
 
 
+@st.composite
+def _redraw(draw, t, rng, n_in: int, lattice: int) -> list[float]:
+    """New parameters for term t of the same type (a discrete term keeps its number of points)."""
+    if t.type != "discrete":
+        return draw(term_params(t.type, rng, n_in, lattice))
+    lo, hi = rng
+    n = len(t.params) // 2
+    xs = sorted(lo + k * (hi - lo) / lattice for k in draw(st.lists(st.integers(-lattice // 5, lattice + lattice // 5),
+                                                                   min_size=n, max_size=n)))
+    ys = draw(st.lists(st.sampled_from([0.0, 0.25, 0.5, 1.0]), min_size=n, max_size=n))
+    return [v for pair in zip(xs, ys) for v in pair]
+
+
+def _n_params(t: dict, row: np.ndarray) -> int:
+    if t["type"] == "discrete":
+        return len(t["params"])
+    return N_PARAMS[t["type"]]
+
+
 def spec_with_params(spec: FisSpec, params: FisParams, p: int) -> FisSpec:
     """The FisSpec of individual ``p``: ``spec`` with its MF parameters and consequents replaced."""
     data = spec.model_dump(by_alias=True)
@@ -296,7 +373,7 @@ def spec_with_params(spec: FisSpec, params: FisParams, p: int) -> FisSpec:
     m = 0
     for v in data["inputs"]:
         for t in v["terms"]:
-            k = {"tri": 3, "trap": 4, "gauss": 2, "gbell": 3, "sigmoid": 2}[t["type"]]
+            k = _n_params(t, params.in_params[p, m])
             t["params"] = [float(a) for a in params.in_params[p, m, :k]]
             m += 1
     m = 0
@@ -308,7 +385,7 @@ def spec_with_params(spec: FisSpec, params: FisParams, p: int) -> FisSpec:
             elif t["type"] == "linear":
                 t["params"] = [float(a) for a in row[:n_in + 1]]
             else:
-                k = {"tri": 3, "trap": 4, "gauss": 2, "gbell": 3, "sigmoid": 2}[t["type"]]
+                k = _n_params(t, row)
                 t["params"] = [float(a) for a in row[:k]]
             m += 1
     cons = params.cons[p]

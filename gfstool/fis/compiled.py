@@ -137,8 +137,9 @@ def _var_arrays(variables, width: int, linear_width: int):
             types.append(CODES[t.type])
             var.append(i)
             row = np.zeros(width)
-            if t.type == "linear":
-                row[:linear_width] = t.params
+            if t.type == "linear":  # a1 .. an in the first columns, c in the last (with the constants' c)
+                row[: linear_width - 1] = t.params[:-1]
+                row[width - 1] = t.params[-1]
             elif t.type == "constant":
                 row[width - 1] = t.params[0]  # c sits where a linear term's constant sits
             elif t.type == "discrete":

@@ -260,8 +260,9 @@ def _tsukamoto_z(c: CompiledFis, params: FisParams, o: int, act: np.ndarray) -> 
     s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
     z = np.empty(act.shape)
     for j, t in enumerate(c.out_type[s0:s1]):
-        z[..., j] = BY_CODE[int(t)].tsukamoto[0](params.out_params[:, None, s0 + j, :], act[..., j])
-    return z
+        z[..., j] = BY_CODE[int(t)].tsukamoto[0](params.out_params[:, None, s0 + j, :], np.minimum(act[..., j], 1.0))
+    lo, hi = c.out_range[o]
+    return np.clip(z, lo, hi)  # a sigmoid reaches 0 and 1 only at infinity
 
 
 def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray, o: int, kind: int,

@@ -529,7 +529,8 @@ def _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x):
 
 
 @_jit
-def _weighted_out(ints, kind, out_type, out_start, in_range, op, cons, o, work, o_w, o_act, x, agg, defz):
+def _weighted_out(ints, kind, out_type, out_start, in_range, out_range, op, cons, o, work, o_w, o_act, x, agg,
+                  defz):
     """A Tsukamoto output, or a Sugeno output with grouped terms (or per-output settings): every term
     with activation a_k > 0 (its rules' strengths combined by ``agg``) gives z_k (Tsukamoto: the x where
     the term reaches a_k; Sugeno: its consequent); wtaver sum(a z) / sum(a), wtsum sum(a z)."""
@@ -561,7 +562,8 @@ def _weighted_out(ints, kind, out_type, out_start, in_range, op, cons, o, work, 
             if not (a > 0.0):
                 continue
             if kind == KIND_TSUKAMOTO:
-                z = _tsukamoto(out_type[s0 + k], op, s0 + k, a)
+                # at min(a, 1) (a sum may exceed 1), clipped to the range (a sigmoid reaches 1 only at infinity)
+                z = min(max(_tsukamoto(out_type[s0 + k], op, s0 + k, min(a, 1.0)), out_range[o, 0]), out_range[o, 1])
             else:
                 z = _sugeno_z(ints, out_type, in_range, op, s0 + k, x)
             tot += a
@@ -600,8 +602,8 @@ def fis_eval(s, ip, op, cons, x, y, work):
             v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
                                     o_act, o_g, o_muk, o_lm, o_lk, o_c, s.out_agg[o], s.out_defuzz[o])
         else:
-            v, empty = _weighted_out(ints, s.out_kind[o], s.out_type, s.out_start, s.in_range, op, cons, o, work,
-                                     o_w, o_act, x, s.out_agg[o], s.out_defuzz[o])
+            v, empty = _weighted_out(ints, s.out_kind[o], s.out_type, s.out_start, s.in_range, s.out_range, op, cons,
+                                     o, work, o_w, o_act, x, s.out_agg[o], s.out_defuzz[o])
         if empty:
             y[o] = s.default[o]
             n_empty += 1

@@ -156,7 +156,8 @@ def ref_binary(p, x):
 
 # ------------------------------------------------------------------------------------------ discrete
 # Points (x1, y1, x2, y2, ...) with x sorted: linear interpolation, the end values held outside
-# (numpy.interp, as fuzzylite's Discrete). Compiled rows are padded with nan after the last pair.
+# (numpy.interp, as fuzzylite's Discrete; at a repeated x, a jump, the rightmost point's y). Compiled rows
+# are padded with nan after the last pair.
 
 
 def np_discrete(p, x):
@@ -167,8 +168,8 @@ def np_discrete(p, x):
     last = np.maximum(count - 1, 0)
     x_last = np.take_along_axis(xs, last[..., None], -1)[..., 0]
     y_last = np.take_along_axis(ys, last[..., None], -1)[..., 0]
-    out = np.where(x <= xs[..., 0], ys[..., 0], y_last)
-    done = (x <= xs[..., 0]) | (x >= x_last)
+    out = np.where(x < xs[..., 0], ys[..., 0], y_last)
+    done = (x < xs[..., 0]) | (x >= x_last)
     for k in range(n - 1):
         x0, x1, y0, y1 = xs[..., k], xs[..., k + 1], ys[..., k], ys[..., k + 1]
         inside = ~done & (x >= x0) & (x < x1)
@@ -185,7 +186,7 @@ def nb_discrete(prm, j, x):
     n = 0
     while 2 * n + 1 < W and not math.isnan(prm[j, 2 * n]):
         n += 1
-    if x <= prm[j, 0]:
+    if x < prm[j, 0]:
         return prm[j, 1]
     if x >= prm[j, 2 * (n - 1)]:
         return prm[j, 2 * n - 1]
@@ -200,7 +201,7 @@ def nb_discrete(prm, j, x):
 
 def ref_discrete(p, x):
     xs, ys = list(p[0::2]), list(p[1::2])
-    if x <= xs[0]:
+    if x < xs[0]:
         return ys[0]
     if x >= xs[-1]:
         return ys[-1]

@@ -7,32 +7,24 @@ from __future__ import annotations
 
 import math
 
+from gfstool.fis.norms import ref_snorm, ref_tnorm
+from gfstool.fis.registry import BY_NAME
 from gfstool.spec.fis import FisSpec, RuleGrid, TermSpec
 
 
 def mu(term: TermSpec, x: float) -> float:
-    p = term.params
-    if term.type in ("tri", "trap"):
-        a, b, c, d = (p[0], p[1], p[1], p[2]) if term.type == "tri" else tuple(p)
-        if x < a or x > d:
-            return 0.0
-        if x < b:
-            return (x - a) / (b - a)
-        if x <= c:
-            return 1.0
-        return (d - x) / (d - c)
-    if term.type == "gauss":
-        z = (x - p[1]) / p[0]
-        return 0.0 if abs(z) > 1e150 else math.exp(-0.5 * z * z)  # z * z would overflow (OverflowError)
-    if term.type == "gbell":
-        try:
-            return 1.0 / (1.0 + abs((x - p[2]) / p[0]) ** (2 * p[1]))
-        except OverflowError:  # the power overflows: mu underflows to 0
-            return 0.0
-    if term.type == "sigmoid":
-        z = -p[0] * (x - p[1])
-        return 0.0 if z > 700 else 1.0 / (1.0 + math.exp(z))
-    raise ValueError(term.type)
+    """Membership of ``term`` at x: the registry's ``ref`` function (plain Python, one formula per type)."""
+    f = BY_NAME[term.type].ref
+    if f is None:
+        raise ValueError(term.type)
+    return f(list(term.params), x)
+
+
+def _fold(op, name: str, vals, start: float) -> float:
+    acc = start
+    for v in vals:
+        acc = op(name, acc, v)
+    return acc
 
 
 def _rules(spec: FisSpec):
@@ -76,8 +68,11 @@ def _rules(spec: FisSpec):
 
 def _centre(t: TermSpec) -> float:
     p = t.params
-    return {"tri": lambda: p[1], "trap": lambda: 0.5 * (p[1] + p[2]), "gauss": lambda: p[1],
-            "gbell": lambda: p[2], "sigmoid": lambda: p[1]}[t.type]()
+    mid = {"tri": (1,), "trap": (1, 2), "gauss": (1,), "gbell": (2,), "sigmoid": (1,), "gauss2": (1, 3),
+           "dsigmoid": (1, 3), "psigmoid": (1, 3), "pishape": (1, 2), "sshape": (0, 1), "zshape": (0, 1),
+           "ramp": (0, 1), "rectangle": (0, 1), "concave": (1,), "sigdiff": (0, 3), "cosine": (0,),
+           "spike": (0,), "binary": (0,)}[t.type]
+    return sum(p[i] for i in mid) / len(mid)
 
 
 def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[str, int]]]]:
@@ -95,19 +90,14 @@ def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[st
             m = mu(term, xs[var])
             vals.append(1.0 - m if negated else m)
         if conn == "and":
-            w = min(vals) if spec.and_ == "min" else math.prod(vals)
+            w = _fold(ref_tnorm, spec.and_, vals, 1.0)
         else:
-            if spec.or_ == "max":
-                w = max(vals)
-            else:
-                w = 0.0
-                for v in vals:
-                    w = w + v - w * v
+            w = _fold(ref_snorm, spec.or_, vals, 0.0)
         fired.append((w * weight, cons))
     return xs, fired
 
 
-def _aggregated(spec: FisSpec, o, rules) -> tuple[list[float], list[float]]:
+def _aggregated(spec: FisSpec, o, rules, aggregation: str | None = None) -> tuple[list[float], list[float]]:
     """Output grid and aggregated Mamdani set of output ``o`` for ``rules`` [(strength, term index)]."""
     lo, hi = o.range
     n = spec.resolution
@@ -115,18 +105,12 @@ def _aggregated(spec: FisSpec, o, rules) -> tuple[list[float], list[float]]:
     # corner falling between two grid points is seen on the same side by both evaluators
     step = (hi - lo) / (n - 1)
     ys = [lo + i * step for i in range(n - 1)] + [hi]
+    aggregation = aggregation or spec.aggregation
     g = []
     for y in ys:
         agg = 0.0
         for w, k in rules:
-            m = mu(o.terms[k], y)
-            v = min(w, m) if spec.implication == "min" else w * m
-            if spec.aggregation == "max":
-                agg = max(agg, v)
-            elif spec.aggregation == "sum":
-                agg += v
-            else:
-                agg = agg + v - agg * v
+            agg = ref_snorm(aggregation, agg, ref_tnorm(spec.implication, w, mu(o.terms[k], y)))
         g.append(agg)
     return ys, g
 
@@ -158,8 +142,46 @@ def aggregated_sets(spec: FisSpec, x) -> list[tuple[list[float], list[float]] | 
     out = []
     for o in spec.outputs:
         rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
-        out.append(None if spec.type == "sugeno" or spec.defuzzification == "wtaver" else _aggregated(spec, o, rules))
+        kind, d = spec.output_kind(o), spec.output_defuzz(o)
+        out.append(None if kind != "mamdani" or d == "wtaver" else _aggregated(spec, o, rules, spec.output_aggregation(o)))
     return out
+
+
+def _z(spec: FisSpec, t: TermSpec, xs: dict[str, float]) -> float:
+    """A Sugeno term's crisp consequent."""
+    if t.type == "constant":
+        return t.params[0]
+    return sum(a * xs[v.name] for a, v in zip(t.params, spec.inputs)) + t.params[-1]
+
+
+def _grouped(o, rules, aggregation: str) -> list[float]:
+    """Per-term activation: each term's rules' strengths folded with the aggregation s-norm from 0 (a sum
+    and probor keep this evaluator's old per-term sum for Mamdani wtaver, see evaluate._term_activations)."""
+    acts = [0.0] * len(o.terms)
+    for w, k in rules:
+        acts[k] = ref_snorm(aggregation, acts[k], w)
+    return acts
+
+
+def _weighted(spec: FisSpec, o, kind: str, d: str, rules, xs) -> float | None:
+    """Sugeno / Tsukamoto output value (None when no rule fires)."""
+    if kind == "sugeno" and not spec.group_terms:
+        pairs = [(w, _z(spec, o.terms[k], xs)) for w, k in rules]
+    else:
+        acts = _grouped(o, rules, spec.output_aggregation(o))
+        pairs = []
+        for a, t in zip(acts, o.terms):
+            if a > 0:
+                if kind == "sugeno":
+                    pairs.append((a, _z(spec, t, xs)))
+                else:  # the x where the term reaches a, inside the range (a sigmoid reaches 1 only at infinity)
+                    z = BY_NAME[t.type].tsukamoto[2](list(t.params), min(a, 1.0))  # a sum may exceed 1
+                    pairs.append((a, min(max(z, o.range[0]), o.range[1])))
+    den = sum(w for w, _ in pairs)
+    if not den > 0:
+        return None
+    num = sum(w * z for w, z in pairs)
+    return num if d == "wtsum" else num / den
 
 
 def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[float]:
@@ -168,26 +190,17 @@ def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[f
     out = []
     for o in spec.outputs:
         rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
-        if spec.type == "sugeno":
-            num = den = 0.0
-            for w, k in rules:
-                t = o.terms[k]
-                z = t.params[0] if t.type == "constant" else sum(a * xs[v.name] for a, v in zip(t.params, spec.inputs)) + t.params[-1]
-                num += w * z
-                den += w
-            if den <= 0:
-                out.append(o.default_value)
-            else:
-                out.append(num if spec.defuzzification == "wtsum" else num / den)
+        kind, d, agg = spec.output_kind(o), spec.output_defuzz(o), spec.output_aggregation(o)
+        if kind != "mamdani":
+            value = _weighted(spec, o, kind, d, rules, xs)
+            out.append(o.default_value if value is None else value)
             continue
-        if spec.defuzzification == "wtaver":
-            acts = [0.0] * len(o.terms)
-            for w, k in rules:
-                acts[k] = max(acts[k], w) if spec.aggregation == "max" else acts[k] + w
+        if d == "wtaver":
+            acts = _grouped(o, rules, "sum" if agg in ("sum", "probor") else agg)
             den = sum(acts)
             out.append(o.default_value if den <= 0 else sum(a * _centre(t) for a, t in zip(acts, o.terms)) / den)
             continue
-        ys, g = _aggregated(spec, o, rules)
-        value = defuzz_grid(spec.defuzzification, ys, g)
+        ys, g = _aggregated(spec, o, rules, agg)
+        value = defuzz_grid(d, ys, g)
         out.append(o.default_value if value is None else value)
     return out

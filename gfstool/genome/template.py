@@ -15,6 +15,7 @@ import numpy as np
 
 from gfstool.errors import SpecError
 from gfstool.expr import Expr, compile_expr
+from gfstool.fis import registry as REG
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
 from gfstool.ga.space import GeneSpace
 from gfstool.genome.repair import clip_genes, min_width, repair_params
@@ -23,8 +24,8 @@ from gfstool.spec.fis import N_PARAMS, FisSpec, RuleGrid, VariableSpec
 from gfstool.spec.genome import GenomeSpec
 from gfstool.spec.yamlload import LineMap
 
-#: shapes whose every parameter can be a free gene
-FREE_SHAPES = ("tri", "trap", "gauss", "constant")
+#: shapes whose every parameter can be a free gene (registry entries with ``free_bounds``)
+FREE_SHAPES = REG.FREE_SHAPES
 
 
 @dataclass(frozen=True)
@@ -191,6 +192,8 @@ class _Err:
 def _shape_for(tmpl_type: str | None, n: int, term_type: str, n_in: int) -> str | None:
     """The shape a template of n points gives a term of ``term_type`` (None: not determinable)."""
     def arity(shape: str) -> int:
+        if shape == "discrete":  # x/y pairs: as many as the template gives
+            return n if n >= 2 and n % 2 == 0 else -1
         return n_in + 1 if shape == "linear" else N_PARAMS[shape]
 
     if tmpl_type is not None:
@@ -201,12 +204,12 @@ def _shape_for(tmpl_type: str | None, n: int, term_type: str, n_in: int) -> str 
 
 
 def _check_side(fis: FisSpec, side: str, kind: str) -> str | None:
-    sugeno_shape = kind in ("constant", "linear")
+    sugeno_shape = kind in REG.SUGENO_SHAPES
     if side == "in" and sugeno_shape:
         return f"{kind} is a Sugeno consequent, not an input MF"
     if side == "out" and fis.type == "sugeno" and not sugeno_shape:
         return f"Sugeno outputs take constant or linear terms, got {kind}"
-    if side == "out" and fis.type == "mamdani" and sugeno_shape:
+    if side == "out" and fis.type in ("mamdani", "tsukamoto") and sugeno_shape:
         return f"{kind} terms need a Sugeno FIS"
     return None
 
@@ -234,8 +237,7 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
     fis = fis_spec
     n_in = len(fis.inputs)
     where = _locate(fis)
-    sugeno = fis.type == "sugeno"
-    K = n_in + 1 if sugeno else 4
+    K = compile_fis(fis).out_params.shape[1]  # output parameter slots (n_in + 1 for Sugeno, else 4 or more)
 
     lower: list[float] = []
     upper: list[float] = []
@@ -270,6 +272,8 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
                 "give 3 (tri) or 4 (trap) points, or name the shape, e.g. {gauss: [...]};"
             raise err(("terms", key), f"{want} parameters, got {len(tmpl.points)}")
         bad = _check_side(fis, side, kind)
+        if kind == "linear" and K != n_in + 1:
+            bad = "a linear term of a hybrid FIS (outputs with 4 parameter slots) cannot be templated"
         if bad:
             raise err(("terms", key), bad)
         sources: list[Any] = []
@@ -290,16 +294,11 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
             raise err(("free", fi), f"unknown variable {var_name!r}; variables are {list(where)}")
         side, vi, var = where[var_name]
         lo, hi = var.range
-        w = hi - lo
         for ti, t in enumerate(var.terms):
             if t.type not in FREE_SHAPES:
                 raise err(("free", fi), f"free encoding supports {', '.join(FREE_SHAPES)} terms; "
                           f"{var_name}.{t.name} is {t.type}: write a terms: template for it")
-            n = N_PARAMS[t.type]
-            if t.type == "gauss":
-                bounds = [(max(min_width(lo, hi), w / 100), w), (lo, hi)]
-            else:
-                bounds = [(lo, hi)] * n
+            bounds = REG.BY_NAME[t.type].free_bounds(lo, hi)
             cols = [add_gene(f"{var_name}.{t.name}[{k}]", b0, b1) for k, (b0, b1) in enumerate(bounds)]
             mf = _mf_index(fis, side, vi, ti)
             col0 = K - 1 if t.type == "constant" else 0

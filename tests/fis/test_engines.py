@@ -1,0 +1,104 @@
+"""Whole-FIS checks over the registry: every MF type and operator, the Tsukamoto and hybrid engines and
+grouped weighted defuzzifiers. numpy evaluator == scalar reference (tolerances and tie handling of
+tests/test_fis_reference.py), numba kernel == numpy evaluator (tests/test_fast.py's)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+from gfstool.fis import compile_fis, evaluate
+from gfstool.fis.fast import evaluate_fast
+from gfstool.spec.fis import FisSpec
+from strategies import (ALL_AGGREGATIONS, ALL_SHAPES, ALL_SNORMS, ALL_TNORMS, MONOTONIC_SHAPES, fis_dicts,
+                        fis_inputs, term_params)
+from test_fast import _compare
+from test_fis_reference import _check
+
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                           HealthCheck.filter_too_much])
+SMOOTH_OPS = dict(and_=("min", "prod", "einstein", "hamacher", "bounded_difference"),
+                  or_=("max", "probor", "einstein_sum", "hamacher_sum", "bounded_sum", "normalized_sum", "sum"),
+                  implication=("min", "prod", "einstein", "hamacher", "bounded_difference"),
+                  aggregation=("max", "sum", "probor", "einstein_sum", "hamacher_sum", "bounded_sum",
+                               "normalized_sum"))
+
+
+def _spec(d: dict) -> FisSpec:
+    try:
+        return FisSpec.model_validate(d)
+    except ValidationError as exc:  # a draw the spec refuses (e.g. wtaver of a discrete term): not a case
+        assume(False)
+        raise AssertionError from exc
+
+
+def _both(spec: FisSpec, x: np.ndarray) -> None:
+    c = compile_fis(spec)
+    y = evaluate(c, None, x)
+    _check(spec, y, x)
+    _compare(spec, c, None, x[None], evaluate_fast(c, None, x[None]))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_every_mf_type_and_continuous_operator(data):
+    """All MF types in and out; t-norms / s-norms that are continuous in their arguments (an ulp cannot
+    flip them), so the reference tolerance applies as is."""
+    d = data.draw(fis_dicts(kind="mamdani", input_shapes=ALL_SHAPES, output_shapes=ALL_SHAPES, n_inputs=(1, 2),
+                            n_terms=(1, 3), exact_centroid=False, **SMOOTH_OPS))
+    spec = _spec(d)
+    _both(spec, data.draw(fis_inputs(spec, n=(1, 4))))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(data=st.data())
+def test_every_operator_on_lattice_inputs(data):
+    """Every t-norm, s-norm and aggregation, the discontinuous ones included (drastic, nilpotent), on tri/trap
+    terms whose memberships at lattice inputs are exact enough that numpy and the reference see the same
+    side of each threshold."""
+    d = data.draw(fis_dicts(kind=("mamdani", "sugeno"), input_shapes=("tri", "trap"), n_inputs=(1, 2),
+                            n_terms=(1, 3), exact_centroid=False, and_=ALL_TNORMS, or_=ALL_SNORMS,
+                            implication=ALL_TNORMS, aggregation=ALL_AGGREGATIONS,
+                            output_shapes=None))
+    spec = _spec(d)
+    lo = np.array([v.range[0] for v in spec.inputs])
+    hi = np.array([v.range[1] for v in spec.inputs])
+    k = np.array(data.draw(st.lists(st.lists(st.integers(0, 4), min_size=len(lo), max_size=len(lo)),
+                                    min_size=1, max_size=4)), dtype=float)
+    _both(spec, lo + k * (hi - lo) / 4)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_tsukamoto(data):
+    d = data.draw(fis_dicts(kind="tsukamoto", output_shapes=MONOTONIC_SHAPES, n_inputs=(1, 2), n_terms=(1, 3),
+                            defuzzification=("wtaver", "wtsum"), aggregation=("max", "sum", "probor"),
+                            exact_centroid=False))
+    spec = _spec(d)
+    _both(spec, data.draw(fis_inputs(spec, n=(1, 4))))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_hybrid_and_grouped_terms(data):
+    """A Mamdani output (centroid) beside a Sugeno output (per-output wtaver/wtsum) and a Tsukamoto one."""
+    d = data.draw(fis_dicts(kind="mamdani", n_inputs=(1, 2), n_outputs=(3, 3), n_terms=(1, 3),
+                            defuzzification="centroid", exact_centroid=False, rules="grid"))
+    n_in = len(d["inputs"])
+    sug, tsu = d["outputs"][1], d["outputs"][2]
+    for t in sug["terms"]:
+        t["type"] = data.draw(st.sampled_from(["constant", "linear"]))
+        t["params"] = data.draw(term_params(t["type"], tuple(sug["range"]), n_in))
+    for t in tsu["terms"]:
+        t["type"] = data.draw(st.sampled_from(MONOTONIC_SHAPES))
+        t["params"] = data.draw(term_params(t["type"], tuple(tsu["range"]), n_in))
+    sug["defuzzification"] = data.draw(st.sampled_from(["wtaver", "wtsum"]))
+    tsu["defuzzification"] = data.draw(st.sampled_from(["wtaver", "wtsum"]))
+    d["type"] = "hybrid"
+    d["group_terms"] = data.draw(st.booleans())
+    spec = _spec(d)
+    c = compile_fis(spec)
+    assert list(c.out_kind) == [0, 1, 2]
+    _both(spec, data.draw(fis_inputs(spec, n=(1, 4))))
