@@ -20,8 +20,12 @@ def render(spec) -> list[Table]:
         t.add_column(col)
     for kind, variables in (("input", spec.inputs), ("output", spec.outputs)):
         for v in variables:
+            label = kind
+            if kind == "output" and (spec.type == "hybrid" or v.defuzzification or v.aggregation):
+                # per-output engine and operators (hybrid FIS, fuzzylite's per-output settings)
+                label = f"output ({spec.output_kind(v)}, {spec.output_defuzz(v)}, {spec.output_aggregation(v)})"
             for i, term in enumerate(v.terms):
-                t.add_row(v.name if i == 0 else "", kind if i == 0 else "",
+                t.add_row(v.name if i == 0 else "", label if i == 0 else "",
                           f"[{format_number(v.range[0])}, {format_number(v.range[1])}]" if i == 0 else "",
                           term.name, term.type, ", ".join(format_number(p) for p in term.params))
     tables.append(t)
@@ -51,6 +55,10 @@ def render(spec) -> list[Table]:
                 k = int(c.ante[i, j])
                 if k >= 0:
                     clauses.append(f"{v.name} is {'not ' if c.neg[i, j] else ''}{v.terms[k].name}")
+            for j, v in enumerate(spec.outputs):  # chained outputs
+                k = int(c.ante_out[i, j])
+                if k >= 0:
+                    clauses.append(f"{v.name} is {'not ' if c.neg_out[i, j] else ''}{v.terms[k].name}")
             cons = [f"{o.name} is {o.terms[int(c.cons[i, q])].name}" for q, o in enumerate(spec.outputs)
                     if c.cons[i, q] >= 0]
             if not cons:

@@ -88,6 +88,14 @@ class CompiledFis:
     out_defuzz: np.ndarray = field(default=None)  # (n_out,) each output's defuzzifier code
     out_agg: np.ndarray = field(default=None)  # (n_out,) each output's aggregation code
     group_terms: bool = False
+    ante_out: np.ndarray = field(default=None)  # (R, n_out) term of an output read by the rule, -1: none
+    neg_out: np.ndarray = field(default=None)  # (R, n_out) that clause negated
+    rule_level: np.ndarray = field(default=None)  # (R,) evaluation level (0: inputs only; see rule_levels)
+
+    @property
+    def n_levels(self) -> int:
+        """1 + the highest rule level: > 1 when rules read outputs (chained outputs)."""
+        return int(self.rule_level.max()) + 1 if self.rule_level.size else 1
 
     @property
     def uniform(self) -> bool:
@@ -174,6 +182,8 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         conn = np.zeros(n_rules, dtype=np.int64)
         weight = np.ones(n_rules)
         cons = np.full((n_rules, n_out), -1, dtype=np.int64)
+        ante_out = np.full((n_rules, n_out), -1, dtype=np.int64)
+        neg_out = np.zeros((n_rules, n_out), dtype=bool)
         for o, var in enumerate(spec.outputs):
             cons[:, o] = [-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else SF.term_index(var, c)
                           for c in grid[var.name]]
@@ -187,14 +197,21 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         cons = np.full((n_rules, n_out), -1, dtype=np.int64)
         in_pos = {v.name: i for i, v in enumerate(spec.inputs)}
         out_pos = {v.name: i for i, v in enumerate(spec.outputs)}
+        ante_out = np.full((n_rules, n_out), -1, dtype=np.int64)
+        neg_out = np.zeros((n_rules, n_out), dtype=bool)
         for r, rule in enumerate(rules):
             for var, term in rule.if_.items():
                 t = term.strip()
                 if t.lower() == "any":
                     continue
-                if t.lower().startswith("not "):
-                    neg[r, in_pos[var]] = True
+                negated = t.lower().startswith("not ")
+                if negated:
                     t = t[4:].strip()
+                if var in out_pos:  # a chained output
+                    ante_out[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], t)
+                    neg_out[r, out_pos[var]] = negated
+                    continue
+                neg[r, in_pos[var]] = negated
                 ante[r, in_pos[var]] = SF.term_index(spec.inputs[in_pos[var]], t)
             for var, term in rule.then.items():
                 cons[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], term)
@@ -220,6 +237,8 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         out_defuzz=_frozen(np.array([_DEF[spec.output_defuzz(o)] for o in spec.outputs], dtype=np.int64)),
         out_agg=_frozen(np.array([_AGG[spec.output_aggregation(o)] for o in spec.outputs], dtype=np.int64)),
         group_terms=bool(spec.group_terms),
+        ante_out=_frozen(ante_out), neg_out=_frozen(neg_out),
+        rule_level=_frozen(np.array(SF.rule_levels(spec), dtype=np.int64).reshape(n_rules)),
     )
 
 

@@ -23,8 +23,11 @@ def _as_params(compiled: CompiledFis, params: FisParams | None, P: int) -> FisPa
     return params
 
 
-def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Rule firing strengths (weight included). ``x (P, B, n_in)`` -> ``w (P, B, R)``."""
+def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray, cons: np.ndarray | None = None) -> np.ndarray:
+    """Rule firing strengths (weight included). ``x (P, B, n_in)`` -> ``w (P, B, R)``.
+
+    Rules that read outputs (chained outputs, ``compiled.n_levels > 1``) need the consequents ``cons (P, R,
+    n_out)``: their clauses on an output use that output term's activation (``_chain``)."""
     c = compiled
     if c.clip_inputs:
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
@@ -57,7 +60,29 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray) -> np.nd
         w = w_or
     else:
         w = np.where(c.conn == 1, w_or, w_and)
+    if c.n_levels > 1:
+        if cons is None:
+            raise ValueError("rules read outputs: firing needs the consequents (cons)")
+        return _chain(c, np.array(w, dtype=float), cons)
     return w * c.weight
+
+
+def _chain(c: CompiledFis, w: np.ndarray, cons: np.ndarray) -> np.ndarray:
+    """Complete the strengths of rules that read outputs, level by level. w (P, B, R) holds every rule's
+    input part (unweighted); a clause ``o is k`` is term k's activation: the weighted strengths of the
+    lower-level rules concluding it, folded with o's aggregation s-norm (``not``: 1 - that)."""
+    w[..., c.rule_level == 0] *= c.weight[c.rule_level == 0]
+    for lev in range(1, c.n_levels):
+        done = c.rule_level < lev
+        for r in np.flatnonzero(c.rule_level == lev):
+            acc = w[..., r]
+            for o in np.flatnonzero(c.ante_out[r] >= 0):
+                sel = done[None, :] & (cons[:, :, o] == c.ante_out[r, o])  # (P, R)
+                act = np_snorm_reduce(int(AGG_SNORM[c.out_agg[o]]), np.where(sel[:, None, :], w, 0.0), axis=-1)
+                m = 1.0 - act if c.neg_out[r, o] else act
+                acc = np_snorm(c.or_op, acc, m) if c.conn[r] == 1 else np_tnorm(c.and_op, acc, m)
+            w[..., r] = acc * c.weight[r]
+    return w
 
 
 def _probor(m: np.ndarray, axis: int) -> np.ndarray:
@@ -366,7 +391,7 @@ def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.nd
     step = _chunk_size(c, P, B)
     for s in range(0, B, step):
         xs = x[:, s:s + step]
-        w = firing(c, params.in_params, xs)
+        w = firing(c, params.in_params, xs, params.cons)
         if not c.uniform:
             ys, es = _mixed(c, params, w, xs)
         elif c.is_sugeno:

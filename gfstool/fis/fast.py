@@ -31,8 +31,8 @@ from gfstool.fis.registry import AGG_SNORM, CODES
 
 # layout of FastFis.ints (UNIFORM: every output has the FIS's engine, defuzzifier and aggregation)
 N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES, UNIFORM, \
-    GROUP = range(16)
-_NINTS = 16
+    GROUP, LEVELS = range(17)
+_NINTS = 17
 (GAUSS2, DSIGMOID, PSIGMOID, PISHAPE, SSHAPE, ZSHAPE, RAMP, CONCAVE, COSINE, DISCRETE, RECTANGLE, SPIKE, BINARY,
  SIGDIFF) = (CODES[k] for k in ("gauss2", "dsigmoid", "psigmoid", "pishape", "sshape", "zshape", "ramp", "concave",
                                 "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff"))
@@ -59,6 +59,9 @@ class FastFis(NamedTuple):
     out_kind: np.ndarray  # (n_out,) C.KIND_*
     out_defuzz: np.ndarray  # (n_out,) defuzzifier codes
     out_agg: np.ndarray  # (n_out,) aggregation codes
+    ante_out: np.ndarray  # (R, n_out) chained-output clauses (term index, -1 none)
+    neg_out: np.ndarray  # (R, n_out) int64 0/1
+    rule_level: np.ndarray  # (R,) evaluation level of each rule
 
 
 _CACHE: "weakref.WeakKeyDictionary[CompiledFis, FastFis]" = weakref.WeakKeyDictionary()
@@ -79,9 +82,9 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
     work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8
     ints = np.zeros(_NINTS, dtype=np.int64)
     ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES,
-          UNIFORM, GROUP]] = [
+          UNIFORM, GROUP, LEVELS]] = [
         n_in, n_out, int(c.is_sugeno), c.and_op, c.or_op, c.imp_op, c.agg_op, c.defuzz_op, N, int(exact),
-        int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms)]
+        int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms), c.n_levels]
     grid = np.stack([np.linspace(lo, hi, N) for lo, hi in c.out_range]) if n_out else np.zeros((0, N))
     s = FastFis(
         ints, np.ascontiguousarray(c.in_type, dtype=np.int64), np.ascontiguousarray(c.in_var, dtype=np.int64),
@@ -92,6 +95,9 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
         np.ascontiguousarray(c.out_range, dtype=np.float64), np.ascontiguousarray(c.default, dtype=np.float64),
         np.ascontiguousarray(grid, dtype=np.float64), np.ascontiguousarray(c.out_kind, dtype=np.int64),
         np.ascontiguousarray(c.out_defuzz, dtype=np.int64), np.ascontiguousarray(c.out_agg, dtype=np.int64),
+        np.ascontiguousarray(c.ante_out, dtype=np.int64).reshape(R, n_out),
+        np.ascontiguousarray(c.neg_out, dtype=np.int64).reshape(R, n_out),
+        np.ascontiguousarray(c.rule_level, dtype=np.int64),
     )
     _CACHE[compiled] = s
     return s
@@ -207,7 +213,8 @@ def _probor_step(acc, m):
 
 
 @_jit
-def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w):
+def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w, level,
+            chained_from):
     """mu of every input MF into work[o_mu:], rule strengths (weight included) into work[o_w:]."""
     n_in = ints[N_IN]
     Mi = in_type.shape[0]
@@ -249,7 +256,38 @@ def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, 
                 acc = min(acc, m)
         if is_or and or_prob:
             acc = -math.expm1(acc)
-        work[o_w + r] = acc * weight[r]
+        work[o_w + r] = acc * weight[r] if chained_from < 0 or level[r] == 0 else acc
+
+
+@_jit
+def _chain(s, cons, work, o_w):
+    """Rules that read outputs, level by level (see ``evaluate._chain``): ``_firing`` left their input part
+    unweighted; the clause ``o is k`` is term k's activation, the lower-level rules' (weighted) strengths
+    folded with o's aggregation s-norm."""
+    ints = s.ints
+    R = ints[N_RULES]
+    and_op = ints[AND_OP]
+    or_op = ints[OR_OP]
+    for lev in range(1, ints[LEVELS]):
+        for r in range(R):
+            if s.rule_level[r] != lev:
+                continue
+            acc = work[o_w + r]  # the input part (unweighted for rules of level > 0)
+            for o in range(ints[N_OUT]):
+                k = s.ante_out[r, o]
+                if k < 0:
+                    continue
+                sn = AGG_SNORM[s.out_agg[o]]
+                act = 0.0
+                for q in range(R):
+                    if s.rule_level[q] < lev and cons[q, o] == k:
+                        act = nb_snorm(sn, act, work[o_w + q])
+                m = 1.0 - act if s.neg_out[r, o] else act
+                if s.conn[r] == 1:
+                    acc = nb_snorm(or_op, acc, m)
+                else:
+                    acc = nb_tnorm(and_op, acc, m)
+            work[o_w + r] = acc * s.weight[r]
 
 
 @_jit
@@ -589,7 +627,9 @@ def fis_eval(s, ip, op, cons, x, y, work):
     o_lk = o_lm + 2 * kmax
     o_c = o_lk + 2 * kmax
     _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
-            0, o_w)
+            0, o_w, s.rule_level, 0 if ints[LEVELS] > 1 else -1)
+    if ints[LEVELS] > 1:
+        _chain(s, cons, work, o_w)
     n_empty = 0
     uniform = ints[UNIFORM] != 0
     for o in range(ints[N_OUT]):
@@ -620,7 +660,7 @@ def private_copy(s):
     return FastFis(s.ints.copy(), s.in_type.copy(), s.in_var.copy(), s.in_start.copy(), s.out_type.copy(),
                    s.out_start.copy(), s.ante.copy(), s.neg.copy(), s.conn.copy(), s.weight.copy(),
                    s.in_range.copy(), s.out_range.copy(), s.default.copy(), s.grid.copy(), s.out_kind.copy(),
-                   s.out_defuzz.copy(), s.out_agg.copy())
+                   s.out_defuzz.copy(), s.out_agg.copy(), s.ante_out.copy(), s.neg_out.copy(), s.rule_level.copy())
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

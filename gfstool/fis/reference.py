@@ -9,7 +9,7 @@ import math
 
 from gfstool.fis.norms import ref_snorm, ref_tnorm
 from gfstool.fis.registry import BY_NAME
-from gfstool.spec.fis import FisSpec, RuleGrid, TermSpec
+from gfstool.spec.fis import FisSpec, RuleGrid, TermSpec, rule_levels
 
 
 def mu(term: TermSpec, x: float) -> float:
@@ -57,7 +57,11 @@ def _rules(spec: FisSpec):
             negated = t.lower().startswith("not ")
             if negated:
                 t = t[4:].strip()
-            v = next(v for v in spec.inputs if v.name == var)
+            v = next((v for v in spec.inputs if v.name == var), None)
+            if v is None:  # a chained output: (output name, term index) instead of a term
+                o = next(o for o in spec.outputs if o.name == var)
+                ante[var] = ((var, o.labels.index(t)), negated)
+                continue
             ante[var] = (next(tt for tt in v.terms if tt.name == t), negated)
         cons = {}
         for var, term in rule.then.items():
@@ -83,17 +87,32 @@ def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[st
         if spec.clip_inputs:
             xv = min(max(xv, v.range[0]), v.range[1])
         xs[v.name] = xv
-    fired = []
-    for ante, conn, weight, cons in _rules(spec):
-        vals = []
-        for var, (term, negated) in ante.items():
-            m = mu(term, xs[var])
-            vals.append(1.0 - m if negated else m)
-        if conn == "and":
-            w = _fold(ref_tnorm, spec.and_, vals, 1.0)
-        else:
-            w = _fold(ref_snorm, spec.or_, vals, 0.0)
-        fired.append((w * weight, cons))
+    rules = list(_rules(spec))
+    levels = rule_levels(spec)
+    fired: list = [None] * len(rules)
+    for lev in range(max(levels, default=0) + 1):  # rules reading outputs after the rules concluding them
+        for r, (ante, conn, weight, cons) in enumerate(rules):
+            if levels[r] != lev:
+                continue
+            vals = []
+            for var, (term, negated) in ante.items():
+                if isinstance(term, tuple):  # an output term's activation from the lower-level rules
+                    o = next(o for o in spec.outputs if o.name == var)
+                    m = 0.0
+                    for q in range(len(rules)):
+                        if levels[q] < lev and rules[q][3].get(var) == term[1]:
+                            m = ref_snorm(spec.output_aggregation(o), m, fired[q][0])
+                    vals.append(1.0 - m if negated else m)
+                    continue
+                m = mu(term, xs[var])
+                vals.append(1.0 - m if negated else m)
+            inputs = [v for (var, _), v in zip(ante.items(), vals) if not isinstance(ante[var][0], tuple)]
+            outs = [v for (var, _), v in zip(ante.items(), vals) if isinstance(ante[var][0], tuple)]
+            if conn == "and":
+                w = _fold(ref_tnorm, spec.and_, inputs + outs, 1.0)
+            else:
+                w = _fold(ref_snorm, spec.or_, inputs + outs, 0.0)
+            fired[r] = (w * weight, cons)
     return xs, fired
 
 

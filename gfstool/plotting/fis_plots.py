@@ -18,7 +18,12 @@ def _mf_curves(var: VariableSpec, n: int = 801):
     x = np.linspace(lo, hi, n)
     curves = []
     for t in var.terms:
-        p = np.zeros(4)
+        if t.type == "linear":
+            continue  # a function of the inputs, no curve over this variable
+        if t.type == "constant":  # a Sugeno singleton: a unit spike at c
+            curves.append((t.name, np.where(np.abs(x - t.params[0]) <= 0.5 * (hi - lo) / (n - 1), 1.0, 0.0)))
+            continue
+        p = np.full(max(4, len(t.params)), np.nan if t.type == "discrete" else 0.0)
         p[: len(t.params)] = t.params
         curves.append((t.name, membership(CODES[t.type], p, x)))
     return x, curves
@@ -33,7 +38,8 @@ def plot_partition(ax, var: VariableSpec, unit: str = "", style: str = "-", labe
         ax.plot(x, mu, style, color=colors[(i + color_offset) % len(colors)],
                 label=(name + suffix) if label_terms else None)
     ax.set_xlim(*var.range)
-    ax.set_ylim(-0.02, 1.05)
+    lo_mu = min([0.0] + [float(np.nanmin(mu)) for _, mu in curves])  # dsigmoid may dip below 0
+    ax.set_ylim(min(-0.02, lo_mu - 0.02), 1.05)
     ax.set_xlabel(f"{var.name}" + (f" ({unit})" if unit else ""))
     ax.set_ylabel("membership")
 

@@ -373,14 +373,15 @@ class FisSpec(StrictModel):
         for r, rule in enumerate(self.rules):
             used = 0
             for var, term in rule.if_.items():
-                if var not in inputs:
+                if var not in inputs and var not in outputs:
                     raise field_error(("rules", r, "if", var), f"unknown input {var!r}; inputs are {list(inputs)}")
                 t = term.strip()
                 if t.lower() == "any":
                     continue
                 if t.lower().startswith("not "):
                     t = t[4:].strip()
-                _term_index(inputs[var], t, ("rules", r, "if", var))
+                # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
+                _term_index(inputs[var] if var in inputs else outputs[var], t, ("rules", r, "if", var))
                 used += 1
             if used == 0:
                 raise field_error(("rules", r, "if"), "a rule needs at least one input clause")
@@ -390,6 +391,37 @@ class FisSpec(StrictModel):
                 if var not in outputs:
                     raise field_error(("rules", r, "then", var), f"unknown output {var!r}; outputs are {list(outputs)}")
                 _term_index(outputs[var], term, ("rules", r, "then", var))
+        rule_levels(self)  # refuses a cycle of outputs
+
+
+def rule_levels(spec: "FisSpec") -> list[int]:
+    """Evaluation level of each explicit rule: 0 when its antecedent reads inputs only, else 1 + the highest
+    level of the rules concluding an output it reads (fuzzylite's chained outputs, evaluated in dependency
+    order). A cycle of outputs is refused, naming it."""
+    outputs = [o.name for o in spec.outputs]
+    if isinstance(spec.rules, RuleGrid):
+        return [0] * math.prod(len(v.terms) for v in spec.inputs)
+    reads = [{v for v, t in rule.if_.items() if v in outputs and t.strip().lower() != "any"} for rule in spec.rules]
+    writes = [set(rule.then) for rule in spec.rules]
+    deps = {o: set().union(*([reads[r] for r in range(len(reads)) if o in writes[r]] or [set()])) for o in outputs}
+    state: dict[str, int] = {}
+    level: dict[str, int] = {}
+
+    def visit(o: str, path: list[str]) -> int:
+        if state.get(o) == 1:
+            cycle = path[path.index(o):] + [o]
+            # the rule closing the cycle: it concludes the last output on the path and reads o
+            r = next(r for r in range(len(reads)) if cycle[-2] in writes[r] and o in reads[r])
+            raise field_error(("rules", r), f"outputs form a cycle: {' -> '.join(reversed(cycle))}")
+        if o not in level:
+            state[o] = 1
+            level[o] = 1 + max([visit(d, path + [o]) for d in deps[o]], default=-1)
+            state[o] = 2
+        return level[o]
+
+    for o in outputs:
+        visit(o, [])
+    return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
 
 
 def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:

@@ -22,7 +22,7 @@ from strategies import ALL_SHAPES, MONOTONIC_SHAPES, term_params
 SETTINGS = settings(max_examples=150, deadline=None)
 
 
-def _row(kind: str, params: list[float], width: int = 8) -> np.ndarray:
+def _row(kind: str, params: list[float], width: int = 14) -> np.ndarray:
     row = np.full(width, np.nan if kind == "discrete" else 0.0)
     row[: len(params)] = params
     return row
