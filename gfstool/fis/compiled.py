@@ -129,6 +129,26 @@ class CompiledFis:
                 and self.imp_op in (IMP_MIN, IMP_PROD) and self.uniform
                 and bool(np.all((self.out_type == TRI) | (self.out_type == TRAP))))
 
+    def beyond_classic(self) -> str | None:
+        """What this FIS uses beyond the classic engine the code exporters mirror (the five tri, trap, gauss,
+        gbell, sigmoid MFs and Sugeno consequents, min/prod, max/probor, max/sum/probor aggregation, one
+        engine for every output, no chained outputs), or None."""
+        codes = set(np.unique(np.concatenate([self.in_type, self.out_type])).tolist())
+        extra = sorted(REG.BY_CODE[k].name for k in codes if k > 6)
+        if extra:
+            return f"membership functions {', '.join(extra)}"
+        if self.and_op > AND_PROD or self.imp_op > IMP_PROD:
+            return f"t-norm {self.spec.and_ if self.and_op > AND_PROD else self.spec.implication}"
+        if self.or_op > OR_PROBOR:
+            return f"s-norm {self.spec.or_}"
+        if self.agg_op > AGG_PROBOR:
+            return f"aggregation {self.spec.aggregation}"
+        if not self.uniform:
+            return "per-output engines (tsukamoto / hybrid / per-output settings / grouped terms)"
+        if self.n_levels > 1:
+            return "chained outputs"
+        return None
+
     def params(self, size: int = 1) -> FisParams:
         """The spec's own parameters broadcast to ``size`` individuals (writable copies)."""
         return FisParams(

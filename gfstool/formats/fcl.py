@@ -24,6 +24,7 @@ from collections import Counter
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
+from gfstool.fis import registry as REG
 from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
 from gfstool.spec.fis import FisSpec
 
@@ -33,8 +34,9 @@ IMPORTABLE = True
 DESCRIPTION = "IEC 61131-7 Fuzzy Control Language (dialect iec | fuzzylite)"
 DIALECTS = ("iec", "fuzzylite")
 
-_AND = {"min": "MIN", "prod": "PROD"}
-_OR = {"max": "MAX", "probor": "ASUM"}
+# operator names from the one registry (gfstool.fis.registry)
+_AND = REG.operator_names("fcl", "tnorm")
+_OR = REG.operator_names("fcl", "snorm")
 _ACCU = {"iec": {"max": "MAX"}, "fuzzylite": {"max": "MAX", "probor": "ASUM", "sum": "UnboundedSum"}}
 _METHOD = {"iec": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM"},
            "fuzzylite": {"centroid": "COG", "bisector": "COA", "som": "LM", "lom": "RM", "mom": "MM"}}
@@ -344,8 +346,8 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
     return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}, line
 
 
-_T_IN = {"MIN": "min", "PROD": "prod"}
-_S_IN = {"MAX": "max", "ASUM": "probor"}
+_T_IN = {n: o.name for o in REG.TNORMS for n in o.formats.get("fcl", ())}
+_S_IN = {n: o.name for o in REG.SNORMS for n in o.formats.get("fcl", ()) if n not in ("PROBOR", "SUM")}
 _ACCU_IN = {"MAX": "max", "ASUM": "probor", "UNBOUNDEDSUM": "sum", "SUM": "sum"}
 _METHOD_IN = {"COG": "centroid", "COA": "bisector", "LM": "som", "RM": "lom", "MM": "mom", "COGS": "wtaver",
               "COGSS": "wtsum"}

@@ -19,6 +19,7 @@ import re
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
+from gfstool.fis import registry as REG
 from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
 from gfstool.spec.fis import FisSpec
 
@@ -27,10 +28,10 @@ SUFFIXES = (".fll",)
 IMPORTABLE = True
 DESCRIPTION = "fuzzylite FuzzyLite Language"
 
-_TNORM = {"min": "Minimum", "prod": "AlgebraicProduct"}
-_SNORM = {"max": "Maximum", "probor": "AlgebraicSum", "sum": "UnboundedSum"}
-_DEFUZZ = {"centroid": "Centroid", "bisector": "Bisector", "mom": "MeanOfMaximum", "som": "SmallestOfMaximum",
-           "lom": "LargestOfMaximum", "wtaver": "WeightedAverage", "wtsum": "WeightedSum"}
+# operator names from the one registry (gfstool.fis.registry)
+_TNORM = REG.operator_names("fll", "tnorm")
+_SNORM = REG.operator_names("fll", "snorm")
+_DEFUZZ = REG.operator_names("fll", "defuzz")
 _TNORM_IN = {v: k for k, v in _TNORM.items()}
 _SNORM_IN = {v: k for k, v in _SNORM.items()}
 _DEFUZZ_IN = {v: k for k, v in _DEFUZZ.items()}
@@ -50,8 +51,13 @@ def _term(t, n_in: int) -> str:
         body = f"Sigmoid {p[1]} {p[0]}"
     elif t.type == "constant":
         body = f"Constant {p[0]}"
-    else:
+    elif t.type == "linear":
         body = f"Linear {' '.join(p)}"
+    else:  # the registry's further types, in fuzzylite's parameter order
+        mf = REG.to_format("fll", t.type, list(t.params))
+        if mf is None:
+            raise ExportError(f"fll: term {t.name} ({t.type}) has no fuzzylite term")
+        body = f"{mf[0]} {' '.join(num(x) for x in mf[1])}"
     return f"  term: {t.name} {body}"
 
 

@@ -18,6 +18,7 @@ from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from gfstool.errors import ExportError, ParseError
+from gfstool.fis import registry as REG
 from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
 from gfstool.spec.fis import FisSpec
 
@@ -27,9 +28,11 @@ IMPORTABLE = True
 DESCRIPTION = "IEEE 1855 Fuzzy Markup Language (XML)"
 NS = "http://www.ieee1855.org"
 
-_T = {"min": "MIN", "prod": "PROD"}
-_S = {"max": "MAX", "probor": "PROBOR", "sum": "SUM"}
-_DEF = {"centroid": "COG", "bisector": "COA", "mom": "MOM", "som": "LM", "lom": "RM"}
+# operator names from the one registry (gfstool.fis.registry); WA is FML's Sugeno combination, not a
+# Mamdani defuzzifier
+_T = REG.operator_names("fml", "tnorm")
+_S = REG.operator_names("fml", "snorm")
+_DEF = {k: v for k, v in REG.operator_names("fml", "defuzz").items() if k not in ("wtaver", "wtsum")}
 _T_IN = {v: k for k, v in _T.items()}
 _S_IN = {v: k for k, v in _S.items()}
 _DEF_IN = {v: k for k, v in _DEF.items()}

@@ -25,6 +25,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.formats._common import build_spec, export_rules, ident, meta_items, meta_parse, num, parse_num
+from gfstool.fis import registry as REG
 from gfstool.spec.fis import N_PARAMS, FisSpec
 
 NAME = "matlab"
@@ -32,8 +33,9 @@ SUFFIXES = (".fis",)
 IMPORTABLE = True
 DESCRIPTION = "MATLAB/Octave Fuzzy Logic Toolbox .fis"
 
-_MF_OUT = {"tri": "trimf", "trap": "trapmf", "gauss": "gaussmf", "gbell": "gbellmf", "sigmoid": "sigmf",
-           "constant": "constant", "linear": "linear"}
+# MF names from the one registry (gfstool.fis.registry); ramp has two MATLAB names by direction
+# (linsmf / linzmf, registry.to_format / from_format), the others MATLAB's parameter order
+_MF_OUT = {k: v for k, v in REG.format_mf_names("matlab").items() if k != "ramp"}
 _MF_IN = {v: k for k, v in _MF_OUT.items()}
 _CARRIED = {"and", "or", "implication", "aggregation", "defuzzification"}
 
@@ -108,8 +110,10 @@ def to_string(spec: FisSpec) -> str:
             move = kind == "Output" or spec.clip_inputs
             lines += ["", f"[{kind}{i}]", f"Name='{v.name}'", f"Range=[{num(lo)} {num(hi)}]", f"NumMFs={len(v.terms)}"]
             for j, t in enumerate(v.terms, 1):
-                params = " ".join(num(x) for x in _outward(t, lo, hi, move))
-                lines.append(f"MF{j}='{t.name}':'{_MF_OUT[t.type]}',[{params}]")
+                mf = REG.to_format("matlab", t.type, _outward(t, lo, hi, move))
+                if mf is None:
+                    raise ExportError(f"matlab: term {v.name}.{t.name} ({t.type}) has no MATLAB membership function")
+                lines.append(f"MF{j}='{t.name}':'{mf[0]}',[{' '.join(num(x) for x in mf[1])}]")
     lines += ["", "[Rules]"]
     n_in, n_out = len(spec.inputs), len(spec.outputs)
     for r in rules:

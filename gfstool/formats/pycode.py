@@ -12,6 +12,7 @@ import inspect
 import pprint
 
 from gfstool import __version__
+from gfstool.errors import ExportError
 from gfstool.fis.compiled import compile_fis
 from gfstool.formats import _pyengine
 from gfstool.spec.fis import FisSpec
@@ -23,8 +24,12 @@ DESCRIPTION = "self-contained Python code, standard library only (export only)"
 
 
 def fis_data(spec: FisSpec) -> dict:
-    """The plain-data tables the embedded engine reads (from the compiled arrays)."""
+    """The plain-data tables the embedded engine reads (from the compiled arrays). Raises ExportError for
+    what the embedded engines do not implement (``CompiledFis.beyond_classic``)."""
     c = compile_fis(spec)
+    beyond = c.beyond_classic()
+    if beyond is not None:
+        raise ExportError(f"code export: the generated engines implement the classic FIS only, this one uses {beyond}")
 
     def terms(types, params, start, n):
         return [[(int(types[m]), [float(v) for v in params[m]]) for m in range(int(start[i]), int(start[i + 1]))]

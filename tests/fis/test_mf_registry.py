@@ -118,3 +118,11 @@ def test_format_names_round_trip():
     assert REG.operator_from("fll", "snorm", "UnboundedSum") == "sum"
     assert REG.operator_from("fcl", "snorm", "nsum") == "normalized_sum"
     assert REG.operator_names("fll", "defuzz")["wtaver"] == "WeightedAverage"
+
+
+def test_docs_list_every_type_and_operator():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "fis.md").read_text()
+    for name in [t.name for t in REG.MF_TYPES] + [o.name for o in REG.TNORMS + REG.SNORMS + REG.DEFUZZIFIERS]:
+        assert f"| `{name}` |" in doc, name
