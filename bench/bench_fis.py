@@ -4,6 +4,7 @@ Run by hand (not part of the test suite)::
 
     python bench/bench_fis.py            # ~2-4 minutes on 2 cores
     python bench/bench_fis.py --quick    # smaller time budgets
+    python bench/bench_fis.py --gfstool-only   # gfstool's evaluators only (side-by-side runs of two checkouts)
 
 Two FISs: the thesis's two-cart FIS (``specs/cart_fis.yaml``: 2 inputs, 9 rules, tri/trap) and a 3-input
 FIS with 5 triangles per variable and the full 125-rule grid. Two shapes: P = 20 individuals x B = 1 point
@@ -114,7 +115,7 @@ def bench_peer_scalar(name, make, call, spec, x, budget):
     return 1.0 / per, n
 
 
-def run(quick: bool) -> list[dict]:
+def run(quick: bool, gfstool_only: bool = False) -> list[dict]:
     budget = 0.5 if quick else 2.0
     warnings.simplefilter("ignore")
     try:
@@ -162,6 +163,8 @@ def run(quick: bool) -> list[dict]:
                 add(f"gfstool evaluate_fast (numba, {tag})", "P=1 x B=1e5", len(xb) / per, n * len(xb),
                     f"{os.cpu_count()} threads")
 
+        if gfstool_only:
+            continue
         # scikit-fuzzy
         # input universes with step 0.1 on the cart's x2 (1011 points on [0, 101]) so that its corners 49.8,
         # 50.1, 99.9, 100, 100.1 lie on scikit-fuzzy's grid
@@ -291,8 +294,9 @@ def machine() -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--gfstool-only", action="store_true", help="time gfstool's evaluators only (no peers)")
     args = ap.parse_args()
-    rows = run(args.quick)
+    rows = run(args.quick, args.gfstool_only)
     print(machine())
     for fis in dict.fromkeys(r["fis"] for r in rows):
         print(f"\n## {fis}")

@@ -27,7 +27,8 @@ def render(spec) -> list[Table]:
             for i, term in enumerate(v.terms):
                 t.add_row(v.name if i == 0 else "", label if i == 0 else "",
                           f"[{format_number(v.range[0])}, {format_number(v.range[1])}]" if i == 0 else "",
-                          term.name, term.type, ", ".join(format_number(p) for p in term.params))
+                          term.name, term.type, term.formula if term.formula is not None
+                          else ", ".join(format_number(p) for p in term.params))
     tables.append(t)
     c = compile_fis(spec)
     if c.n_in == 2 and all((c.ante >= 0).all(axis=1)) and c.n_rules == len(spec.inputs[0].terms) * len(spec.inputs[1].terms) \

@@ -34,6 +34,9 @@ from gfstool.fis.membership import CONSTANT, TRAP, TRI, mf_centre
 
 def fis_unsupported(c: CompiledFis) -> str | None:
     """Why the fused kernel cannot evaluate ``c`` (None when it can)."""
+    beyond = c.beyond_classic()  # the registry's further MFs / operators / engines: not in this kernel
+    if beyond is not None:
+        return beyond
     if not np.all(np.isin(c.in_type, (TRI, TRAP))):
         return "input MFs other than tri/trap"
     if c.is_sugeno:

@@ -91,6 +91,8 @@ class CompiledFis:
     ante_out: np.ndarray = field(default=None)  # (R, n_out) term of an output read by the rule, -1: none
     neg_out: np.ndarray = field(default=None)  # (R, n_out) that clause negated
     rule_level: np.ndarray = field(default=None)  # (R,) evaluation level (0: inputs only; see rule_levels)
+    in_funcs: tuple = ()  # ((input MF index, Expr), ...): function terms of the inputs (names: inputs, x)
+    out_funcs: tuple = ()  # ((output MF index, Expr), ...): function consequents (names: inputs)
 
     @property
     def n_levels(self) -> int:
@@ -143,6 +145,8 @@ class CompiledFis:
             return f"s-norm {self.spec.or_}"
         if self.agg_op > AGG_PROBOR:
             return f"aggregation {self.spec.aggregation}"
+        if self.in_funcs or self.out_funcs:
+            return "function terms"
         if not self.uniform:
             return "per-output engines (tsukamoto / hybrid / per-output settings / grouped terms)"
         if self.n_levels > 1:
@@ -179,6 +183,19 @@ def _var_arrays(variables, width: int, linear_width: int):
         start.append(len(types))
     return (np.array(types, dtype=np.int64), np.array(var, dtype=np.int64),
             np.array(params, dtype=float).reshape(len(types), width), np.array(start, dtype=np.int64))
+
+
+def _formulas(variables, names: list[str]) -> tuple:
+    """((global MF index, compiled Expr), ...) of the function terms of ``variables``."""
+    from gfstool.expr import compile_expr
+
+    out, m = [], 0
+    for v in variables:
+        for t in v.terms:
+            if t.type in REG.FORMULA_SHAPES:
+                out.append((m, compile_expr(t.formula, names)))
+            m += 1
+    return tuple(out)
 
 
 def compile_fis(spec: FisSpec) -> CompiledFis:
@@ -258,6 +275,8 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         out_agg=_frozen(np.array([_AGG[spec.output_aggregation(o)] for o in spec.outputs], dtype=np.int64)),
         group_terms=bool(spec.group_terms),
         ante_out=_frozen(ante_out), neg_out=_frozen(neg_out),
+        in_funcs=_formulas(spec.inputs, [v.name for v in spec.inputs] + ["x"]),
+        out_funcs=_formulas(spec.outputs, [v.name for v in spec.inputs]),
         rule_level=_frozen(np.array(SF.rule_levels(spec), dtype=np.int64).reshape(n_rules)),
     )
 

@@ -33,6 +33,10 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray, cons: np
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     xm = x[..., c.in_var]  # (P, B, Mi)
     mu = membership_mixed(c.in_type, in_params[:, None, :, :], xm)  # (P, B, Mi)
+    for j, expr in c.in_funcs:  # function terms: their formula of the (clipped) inputs and x
+        env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)}
+        env["x"] = xm[..., j]
+        mu[..., j] = np.broadcast_to(expr(env), mu.shape[:-1])
     used = c.ante >= 0  # (R, n_in)
     gidx = np.where(used, c.in_start[:-1][None, :] + np.maximum(c.ante, 0), 0)
     m = mu[..., gidx]  # (P, B, R, n_in)
@@ -277,7 +281,20 @@ def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray) -> np.nd
     const = c.out_type[s0:s1] == CONSTANT
     n_in = c.n_in
     z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :n_in]) + coef[:, None, :, -1]
-    return np.where(const, coef[:, None, :, -1], z_lin)
+    return _function_z(c, o, x, np.where(const, coef[:, None, :, -1], z_lin))
+
+
+def _function_z(c: CompiledFis, o: int, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """z (P, B, K) of output o with its function consequents' formulas of the (clipped) inputs filled in."""
+    s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+    mine = [(m - s0, e) for m, e in c.out_funcs if s0 <= m < s1]
+    if not mine:
+        return z
+    z = np.array(z, dtype=float)
+    env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)}
+    for k, expr in mine:
+        z[..., k] = np.broadcast_to(expr(env), z.shape[:-1])
+    return z
 
 
 def _tsukamoto_z(c: CompiledFis, params: FisParams, o: int, act: np.ndarray) -> np.ndarray:
@@ -346,6 +363,8 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         const = c.out_type[s0:s1] == CONSTANT
         z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :-1]) + coef[:, None, :, -1]
         z = np.where(const, coef[:, None, :, -1], z_lin)  # (P, B, K)
+        if c.out_funcs:
+            z = _function_z(c, o, x, z)
         cons = params.cons[:, :, o]
         has = cons >= 0
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)

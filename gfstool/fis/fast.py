@@ -73,6 +73,11 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
     if got is not None:
         return got
     c = compiled
+    if c.in_funcs or c.out_funcs:
+        from gfstool.errors import SpecError
+
+        raise SpecError("function terms (formulas) are evaluated by the numpy evaluator only "
+                        "(gfstool.fis.evaluate); the compiled kernel and the closed-loop simulations cannot")
     n_in, n_out, R = c.n_in, c.n_out, c.n_rules
     kmax = int(np.max(c.out_sizes)) if n_out else 1
     N = int(c.resolution)

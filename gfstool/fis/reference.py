@@ -20,6 +20,19 @@ def mu(term: TermSpec, x: float) -> float:
     return f(list(term.params), x)
 
 
+def formula_value(text: str, env: dict[str, float]) -> float:
+    """A function term's formula at scalar values, through gfstool.expr's scalar-mode Python source (code
+    regenerated from the validated tree, never the text itself) run with ``math``: an evaluation path of its
+    own, independent of ``Expr.__call__``'s numpy one."""
+    import numpy as np
+
+    from gfstool.expr import to_python_source
+
+    src = to_python_source(text, env, mode="scalar")
+    return float(eval(src, {"__builtins__": {"min": min, "max": max, "abs": abs, "float": float},  # noqa: S307
+                             "math": math, "np": np}, dict(env)))
+
+
 def _fold(op, name: str, vals, start: float) -> float:
     acc = start
     for v in vals:
@@ -104,7 +117,7 @@ def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[st
                             m = ref_snorm(spec.output_aggregation(o), m, fired[q][0])
                     vals.append(1.0 - m if negated else m)
                     continue
-                m = mu(term, xs[var])
+                m = formula_value(term.formula, {**xs, "x": xs[var]}) if term.type == "function" else mu(term, xs[var])
                 vals.append(1.0 - m if negated else m)
             inputs = [v for (var, _), v in zip(ante.items(), vals) if not isinstance(ante[var][0], tuple)]
             outs = [v for (var, _), v in zip(ante.items(), vals) if isinstance(ante[var][0], tuple)]
@@ -170,6 +183,8 @@ def _z(spec: FisSpec, t: TermSpec, xs: dict[str, float]) -> float:
     """A Sugeno term's crisp consequent."""
     if t.type == "constant":
         return t.params[0]
+    if t.type == "function":
+        return formula_value(t.formula, xs)
     return sum(a * xs[v.name] for a, v in zip(t.params, spec.inputs)) + t.params[-1]
 
 

@@ -272,11 +272,25 @@ MF_TYPES: tuple[MFType, ...] = (
            "|sig(x; rising, left) - sig(x; falling, right)|", f"{_FL_DOC} SigmoidDifference"),
 )
 
+def _np_formula(p, x):
+    """Placeholder of a ``function`` term's membership: the evaluators fill it from its compiled formula."""
+    return np.full(np.broadcast_shapes(np.shape(x), np.shape(p)[:-1]), np.nan)
+
+
+MF_TYPES = MF_TYPES + (
+    MFType("function", 21, (), _np_formula, None, None, None, _rep_none, {"fll": ("Function", ())},
+           "the term's formula of the input variables (and x, the variable's own value, for an input term), "
+           "compiled by gfstool.expr; the numpy evaluator only",
+           f"{_FL_DOC} Function (fuzzylite's Function terms read the engine's variables and x)"),
+)
+#: types defined by a formula (``TermSpec.formula``) instead of parameters
+FORMULA_SHAPES = ("function",)
+
 BY_NAME: dict[str, MFType] = {t.name: t for t in MF_TYPES}
 BY_CODE: dict[int, MFType] = {t.code: t for t in MF_TYPES}
 SHAPES: tuple[str, ...] = tuple(t.name for t in MF_TYPES)
 SUGENO_SHAPES: tuple[str, ...] = tuple(t.name for t in MF_TYPES if t.sugeno)
-N_PARAMS: dict[str, int] = {t.name: t.n_params for t in MF_TYPES if t.n_params is not None}
+N_PARAMS: dict[str, int] = {t.name: t.n_params for t in MF_TYPES if t.n_params is not None and t.params}
 MONOTONIC: tuple[str, ...] = tuple(t.name for t in MF_TYPES if t.tsukamoto is not None)
 FREE_SHAPES: tuple[str, ...] = tuple(t.name for t in MF_TYPES if t.free_bounds is not None)
 CODES: dict[str, int] = {t.name: t.code for t in MF_TYPES}
@@ -285,6 +299,8 @@ CODES: dict[str, int] = {t.name: t.code for t in MF_TYPES}
 def check_params(kind: str, params: list[float], n_inputs: int | None = None) -> str | None:
     """Why ``params`` are not valid for an MF of ``kind`` (None when they are)."""
     t = BY_NAME[kind]
+    if kind in FORMULA_SHAPES and params:
+        return f"{kind} takes a formula, not parameters"
     if t.n_params is not None and len(params) != t.n_params:
         return f"{kind} takes {t.n_params} parameters, got {len(params)}"
     if kind == "linear" and n_inputs is not None and len(params) != n_inputs + 1:

@@ -20,6 +20,16 @@ def _mf_curves(var: VariableSpec, n: int = 801):
     for t in var.terms:
         if t.type == "linear":
             continue  # a function of the inputs, no curve over this variable
+        if t.type == "function":  # a formula: drawn when it reads only its own variable x
+            from gfstool.errors import SpecError
+            from gfstool.expr import compile_expr
+
+            try:
+                e = compile_expr(t.formula, ["x"])
+            except SpecError:  # it reads other inputs: no curve over this variable alone
+                continue
+            curves.append((t.name, np.broadcast_to(e({"x": x}), x.shape)))
+            continue
         if t.type == "constant":  # a Sugeno singleton: a unit spike at c
             curves.append((t.name, np.where(np.abs(x - t.params[0]) <= 0.5 * (hi - lo) / (n - 1), 1.0, 0.0)))
             continue

@@ -55,6 +55,15 @@ def _check_identifier(value: str, what: str) -> str:
     return value
 
 
+def _drop_unset(data: dict, keys: tuple[str, ...]) -> dict:
+    """Leave out optional keys added after the file formats were fixed when they are unset, so that every
+    dump (JSON export, run.json) of a FIS that does not use them is what it always was."""
+    for k in keys:
+        if data.get(k) is None:
+            data.pop(k, None)
+    return data
+
+
 class TermSpec(StrictModel):
     """One linguistic term: a membership function (or a Sugeno consequent) with its parameters.
 
@@ -65,7 +74,14 @@ class TermSpec(StrictModel):
 
     name: str
     type: ShapeName
-    params: list[float]
+    params: list[float] = Field(default_factory=list)
+    #: ``function`` terms: a formula of the input variables (and ``x``, the variable's value, for an input
+    #: term) in gfstool.expr's language, e.g. ``"0.5 * (temperature + x) / 100"``
+    formula: str | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        return _drop_unset(handler(self), ("formula",))
 
     @model_validator(mode="before")
     @classmethod
@@ -92,21 +108,15 @@ class TermSpec(StrictModel):
         p = self.params
         if not all(math.isfinite(v) for v in p):
             raise field_error(("params",), "parameters must be finite numbers")
+        if (self.type in REG.FORMULA_SHAPES) != (self.formula is not None):
+            raise field_error(("formula",), f"a {self.type} term takes a formula" if self.formula is None
+                              else f"formula is for function terms, not {self.type}")
         why = REG.check_params(self.type, p)
         if why is not None:
             if why.startswith("points must be sorted"):
                 why = f"{self.type} {why}"
             raise field_error(("params",), why)
         return self
-
-
-def _drop_unset(data: dict, keys: tuple[str, ...]) -> dict:
-    """Leave out optional keys added after the file formats were fixed when they are unset, so that every
-    dump (JSON export, run.json) of a FIS that does not use them is what it always was."""
-    for k in keys:
-        if data.get(k) is None:
-            data.pop(k, None)
-    return data
 
 
 class VariableSpec(StrictModel):
@@ -295,6 +305,9 @@ class FisSpec(StrictModel):
                 if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None):
                     raise field_error((kind, i), "defuzzification and aggregation belong to outputs")
                 for j, t in enumerate(v.terms):
+                    if t.type in REG.FORMULA_SHAPES:
+                        self._check_formula(kind, i, j, t)
+                        continue
                     sugeno_term = t.type in SUGENO_SHAPES
                     if kind == "inputs" and sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"{t.type} is a Sugeno consequent, not an input MF")
@@ -313,11 +326,27 @@ class FisSpec(StrictModel):
         self._check_rules()
         return self
 
+    def _check_formula(self, kind: str, i: int, j: int, t: TermSpec) -> None:
+        """A function term: an input MF of the inputs and x, or a Sugeno consequent of the inputs."""
+        from gfstool.errors import SpecError
+        from gfstool.expr import compile_expr
+
+        path = (kind, i, "terms", j, "formula")
+        if kind == "outputs" and self.output_kind(self.outputs[i]) != "sugeno":
+            raise field_error(path, "function terms are input MFs or Sugeno consequents (type: sugeno or hybrid)")
+        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else [])
+        if "x" in [v.name for v in self.inputs] and kind == "inputs":
+            raise field_error(path, "x is the term's own variable in a formula: rename the input called x")
+        try:
+            compile_expr(t.formula or "", names)
+        except SpecError as exc:
+            raise field_error(path, str(exc).splitlines()[0]) from None
+
     def output_kind(self, o: "VariableSpec") -> str:
         """'mamdani', 'sugeno' or 'tsukamoto': how output ``o`` is inferred (see the class docstring)."""
         if self.type != "hybrid":
             return self.type
-        if all(t.type in SUGENO_SHAPES for t in o.terms):
+        if all(t.type in SUGENO_SHAPES or t.type in REG.FORMULA_SHAPES for t in o.terms):
             return "sugeno"
         if self.output_defuzz(o) in ("wtaver", "wtsum") and all(t.type in REG.MONOTONIC for t in o.terms):
             return "tsukamoto"
@@ -332,7 +361,7 @@ class FisSpec(StrictModel):
     def _check_output(self, i: int, o: "VariableSpec") -> None:
         kind, d = self.output_kind(o), self.output_defuzz(o)
         path = ("outputs", i, "defuzzification") if o.defuzzification else ("defuzzification",)
-        if kind == "mamdani" and any(t.type in SUGENO_SHAPES for t in o.terms):
+        if kind == "mamdani" and any(t.type in SUGENO_SHAPES + REG.FORMULA_SHAPES for t in o.terms):
             raise field_error(("outputs", i, "terms"), "an output mixes Sugeno (constant/linear) and fuzzy terms")
         if kind == "sugeno" and d not in ("wtaver", "wtsum"):
             raise field_error(path, "Sugeno FIS defuzzify with wtaver or wtsum")

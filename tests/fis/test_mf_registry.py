@@ -94,7 +94,7 @@ def test_every_type_has_a_code_names_and_three_forms():
     assert sorted(codes) == list(range(len(codes)))
     for t in REG.MF_TYPES:
         assert t.formula and t.source
-        if not t.sugeno:
+        if not t.sugeno and t.name not in REG.FORMULA_SHAPES:
             assert t.np is not None and t.nb is not None and t.ref is not None, t.name
             row = _row(t.name, [0.0, 1.0] if t.name == "discrete" else [0.1 * (k + 1) for k in range(t.n_params)])
             # the kernel's dispatch reaches the entry's own numba function
