@@ -184,7 +184,7 @@ MF1 = 'cheap':'trimf',[0 5 10]
 @pytest.mark.parametrize("text,line,what", [
     ("[System]\nName='a'\nType='fuzzy'\nNumInputs=1\nNumOutputs=1\n", 3, "Type"),
     ("[System]\nName='a'\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\n"
-     "MF1='A':'zmf',[0 1]\n", 11, "MF type 'zmf'"),
+     "MF1='A':'foomf',[0 1]\n", 11, "MF type 'foomf'"),
     ("[System]\nName='a'\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\n"
      "MF1='A':'trimf',[0 1 2]\n\n[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='B':'trimf',[0 0.5 1]\n\n[Rules]\n"
      "1, 1 (1) 1\n", 20, "expected a rule"),
