@@ -31,8 +31,8 @@ from gfstool.fis.registry import AGG_SNORM, CODES
 
 # layout of FastFis.ints (UNIFORM: every output has the FIS's engine, defuzzifier and aggregation)
 N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES, UNIFORM, \
-    GROUP, LEVELS = range(17)
-_NINTS = 17
+    GROUP, LEVELS, EXTRA = range(18)
+_NINTS = 18
 (GAUSS2, DSIGMOID, PSIGMOID, PISHAPE, SSHAPE, ZSHAPE, RAMP, CONCAVE, COSINE, DISCRETE, RECTANGLE, SPIKE, BINARY,
  SIGDIFF) = (CODES[k] for k in ("gauss2", "dsigmoid", "psigmoid", "pishape", "sshape", "zshape", "ramp", "concave",
                                 "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff"))
@@ -87,9 +87,10 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
     work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8
     ints = np.zeros(_NINTS, dtype=np.int64)
     ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES,
-          UNIFORM, GROUP, LEVELS]] = [
+          UNIFORM, GROUP, LEVELS, EXTRA]] = [
         n_in, n_out, int(c.is_sugeno), c.and_op, c.or_op, c.imp_op, c.agg_op, c.defuzz_op, N, int(exact),
-        int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms), c.n_levels]
+        int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms), c.n_levels,
+        int(c.beyond_classic() is not None)]
     grid = np.stack([np.linspace(lo, hi, N) for lo, hi in c.out_range]) if n_out else np.zeros((0, N))
     s = FastFis(
         ints, np.ascontiguousarray(c.in_type, dtype=np.int64), np.ascontiguousarray(c.in_var, dtype=np.int64),
@@ -132,6 +133,16 @@ def mf_mu(kind, prm, j, x):
         return 1.0 / (1.0 + abs((x - prm[j, 2]) / prm[j, 0]) ** (2.0 * prm[j, 1]))
     if kind == SIGMOID:
         return 1.0 / (1.0 + math.exp(-prm[j, 0] * (x - prm[j, 1])))
+    return math.nan
+
+
+@_jit
+def mf_any(kind, prm, j, x):
+    """Membership of MF ``j`` of any registry type. ``mf_mu`` stays the five classic types: kept small,
+    numba/LLVM inline it into the grid loops (with every type in one function the grid kernel ran 2.5x
+    slower, bench/bench_fis.py)."""
+    if kind <= SIGMOID:
+        return mf_mu(kind, prm, j, x)
     return _mf_more(kind, prm, j, x)
 
 
@@ -218,8 +229,7 @@ def _probor_step(acc, m):
 
 
 @_jit
-def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w, level,
-            chained_from):
+def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w):
     """mu of every input MF into work[o_mu:], rule strengths (weight included) into work[o_w:]."""
     n_in = ints[N_IN]
     Mi = in_type.shape[0]
@@ -229,6 +239,46 @@ def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, 
         if ints[CLIP]:
             xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
         work[o_mu + j] = mf_mu(in_type[j], ip, j, xv)
+    and_prod = ints[AND_OP] == C.AND_PROD
+    or_prob = ints[OR_OP] == C.OR_PROBOR
+    R = ante.shape[0]
+    for r in range(R):
+        is_or = conn[r] == 1
+        acc = 0.0 if is_or else 1.0
+        for i in range(n_in):
+            a = ante[r, i]
+            if a < 0:
+                continue
+            m = work[o_mu + in_start[i] + a]
+            if neg[r, i]:
+                m = 1.0 - m
+            if is_or:
+                if or_prob:
+                    acc = _probor_step(acc, m)
+                else:
+                    acc = max(acc, m)
+            elif and_prod:
+                acc = acc * m
+            else:
+                acc = min(acc, m)
+        if is_or and or_prob:
+            acc = -math.expm1(acc)
+        work[o_w + r] = acc * weight[r]
+
+
+@_jit
+def _firing_any(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w, level,
+            chained_from):
+    """``_firing`` for any registry MF type and operator, and chained outputs (rules of level > 0 are left
+    unweighted for ``_chain``)."""
+    n_in = ints[N_IN]
+    Mi = in_type.shape[0]
+    for j in range(Mi):
+        v = in_var[j]
+        xv = x[v]
+        if ints[CLIP]:
+            xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
+        work[o_mu + j] = mf_any(in_type[j], ip, j, xv)
     and_op = ints[AND_OP]
     or_op = ints[OR_OP]
     and_prod = and_op == C.AND_PROD
@@ -428,35 +478,17 @@ def _activations(R, K, cons, o, work, o_w, o_act, agg):
 
 
 @_jit
-def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
-                 o_lm, o_lk, o_c, agg, defz):
-    s0 = out_start[o]
-    K = out_start[o + 1] - s0
-    R = ints[N_RULES]
-    imp = ints[IMP_OP]
+def _grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s0, K, R, agg, imp):
+    """The aggregated set of output o on its grid into work[o_g:], for any registry MF type, t-norm
+    implication and s-norm aggregation (the classic grid loop stays in ``_mamdani_out``, see ``mf_any``)."""
     imp_prod = imp == C.IMP_PROD
     imp_other = imp > C.IMP_PROD
-    # per-term activation: max (or sum) over the rules whose consequent is that term
-    _activations(R, K, cons, o, work, o_w, o_act, agg)
-    if defz == C.WTAVER:
-        tot = 0.0
-        num = 0.0
-        for k in range(K):
-            a = work[o_act + k]
-            tot += a
-            num += a * _centre(out_type[s0 + k], op, s0 + k)
-        if not (tot > 0.0):
-            return 0.0, True
-        return num / tot, False
-    if ints[EXACT]:
-        return _exact_centroid(out_type, op, s0, K, out_range[o, 0], out_range[o, 1], imp_prod, work,
-                               o_act, o_lm, o_lk, o_c)
-    N = ints[RES]
     general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
+    N = ints[RES]
     for n in range(N):
         yn = grid[o, n]
         for k in range(K):
-            work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
+            work[o_muk + k] = mf_any(out_type[s0 + k], op, s0 + k, yn)
         v = 0.0
         if not general:
             for k in range(K):
@@ -492,6 +524,67 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
             if agg == C.AGG_PROBOR:
                 v = -math.expm1(v)
         work[o_g + n] = v
+
+
+@_jit
+def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
+                 o_lm, o_lk, o_c, agg, defz):
+    s0 = out_start[o]
+    K = out_start[o + 1] - s0
+    R = ints[N_RULES]
+    imp = ints[IMP_OP]
+    imp_prod = imp == C.IMP_PROD
+    imp_other = imp > C.IMP_PROD
+    # per-term activation: max (or sum) over the rules whose consequent is that term
+    _activations(R, K, cons, o, work, o_w, o_act, agg)
+    if defz == C.WTAVER:
+        tot = 0.0
+        num = 0.0
+        for k in range(K):
+            a = work[o_act + k]
+            tot += a
+            num += a * _centre(out_type[s0 + k], op, s0 + k)
+        if not (tot > 0.0):
+            return 0.0, True
+        return num / tot, False
+    if ints[EXACT]:
+        return _exact_centroid(out_type, op, s0, K, out_range[o, 0], out_range[o, 1], imp_prod, work,
+                               o_act, o_lm, o_lk, o_c)
+    N = ints[RES]
+    if ints[EXTRA]:
+        _grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s0, K, R, agg, imp)
+    else:
+        general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
+        for n in range(N):
+            yn = grid[o, n]
+            for k in range(K):
+                work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
+            v = 0.0
+            if not general:
+                for k in range(K):
+                    a = work[o_act + k]
+                    mk = work[o_muk + k]
+                    cl = a * mk if imp_prod else min(a, mk)
+                    if agg == C.AGG_MAX:
+                        if cl > v:
+                            v = cl
+                    else:
+                        v += cl
+            else:
+                for r in range(R):
+                    k = cons[r, o]
+                    if k < 0:
+                        continue
+                    wr = work[o_w + r]
+                    mk = work[o_muk + k]
+                    im = wr * mk if imp_prod else min(wr, mk)
+                    if agg == C.AGG_SUM:
+                        v += im
+                    else:
+                        v = _probor_step(v, im)
+                if agg != C.AGG_SUM:
+                    v = -math.expm1(v)
+            work[o_g + n] = v
     area = 0.0
     for n in range(N):
         area += work[o_g + n]
@@ -631,8 +724,12 @@ def fis_eval(s, ip, op, cons, x, y, work):
     o_lm = o_muk + kmax
     o_lk = o_lm + 2 * kmax
     o_c = o_lk + 2 * kmax
-    _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
-            0, o_w, s.rule_level, 0 if ints[LEVELS] > 1 else -1)
+    if ints[EXTRA]:
+        _firing_any(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x,
+                    work, 0, o_w, s.rule_level, 0 if ints[LEVELS] > 1 else -1)
+    else:
+        _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
+                0, o_w)
     if ints[LEVELS] > 1:
         _chain(s, cons, work, o_w)
     n_empty = 0
@@ -741,4 +838,4 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     return y
 
 
-__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "mf_mu", "trap_mu"]
+__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "mf_any", "mf_mu", "trap_mu"]

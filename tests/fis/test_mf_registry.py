@@ -15,7 +15,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gfstool.fis import registry as REG
-from gfstool.fis.fast import _centre, _tsukamoto, mf_mu
+from gfstool.fis.fast import _centre, _tsukamoto, mf_any
 from gfstool.fis.membership import membership, mf_centre
 from strategies import ALL_SHAPES, MONOTONIC_SHAPES, term_params
 
@@ -54,7 +54,7 @@ def test_numpy_numba_reference_agree(case):
     row = _row(kind, params)
     got_np = membership(t.code, np.broadcast_to(row, (x.size, row.size)), x)
     prm = row[None, :].copy()
-    got_nb = np.array([mf_mu(t.code, prm, 0, float(v)) for v in x])
+    got_nb = np.array([mf_any(t.code, prm, 0, float(v)) for v in x])
     want = np.array([t.ref(list(params), float(v)) for v in x])
     np.testing.assert_allclose(got_np, want, rtol=0, atol=1e-12)
     np.testing.assert_allclose(got_nb, want, rtol=0, atol=1e-12)
@@ -98,7 +98,7 @@ def test_every_type_has_a_code_names_and_three_forms():
             assert t.np is not None and t.nb is not None and t.ref is not None, t.name
             row = _row(t.name, [0.0, 1.0] if t.name == "discrete" else [0.1 * (k + 1) for k in range(t.n_params)])
             # the kernel's dispatch reaches the entry's own numba function
-            assert mf_mu(t.code, row[None].copy(), 0, 0.37) == t.nb(row[None].copy(), 0, 0.37), t.name
+            assert mf_any(t.code, row[None].copy(), 0, 0.37) == t.nb(row[None].copy(), 0, 0.37), t.name
 
 
 def test_format_names_round_trip():
