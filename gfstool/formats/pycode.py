@@ -26,8 +26,12 @@ DESCRIPTION = "self-contained Python code, standard library only (export only)"
 
 
 def fis_data(spec: FisSpec) -> dict:
-    """The plain-data tables the embedded engine reads (from the compiled arrays)."""
+    """The plain-data tables the embedded engine reads (from the compiled arrays). Raises ExportError for
+    what the embedded engines do not implement (``CompiledFis.beyond_classic``)."""
     c = compile_fis(spec)
+    beyond = c.beyond_classic()
+    if beyond is not None:
+        raise ExportError(f"code export: the generated engines implement the classic FIS only, this one uses {beyond}")
 
     def terms(types, params, start, n):
         return [[(int(types[m]), [float(v) for v in params[m]]) for m in range(int(start[i]), int(start[i + 1]))]

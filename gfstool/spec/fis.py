@@ -28,15 +28,23 @@ import math
 import re
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import Discriminator, Field, SerializerFunctionWrapHandler, Tag, field_validator, model_serializer, model_validator
 
+from gfstool.fis import registry as REG
 from gfstool.spec.base import StrictModel, field_error
 from gfstool.spec.wording import did_you_mean
 
-SHAPES = ("tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear")
-#: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS
-N_PARAMS = {"tri": 3, "trap": 4, "gauss": 2, "gbell": 3, "sigmoid": 2, "constant": 1}
-SUGENO_SHAPES = ("constant", "linear")
+#: every MF type (gfstool.fis.registry; docs/fis.md has the definitions)
+SHAPES = REG.SHAPES
+#: number of parameters per shape; ``linear`` has n_inputs + 1 and is checked against the FIS, ``discrete``
+#: takes x/y pairs
+N_PARAMS = REG.N_PARAMS
+SUGENO_SHAPES = REG.SUGENO_SHAPES
+ShapeName = Literal[REG.SHAPES]  # type: ignore[valid-type]
+TNormName = Literal[REG.TNORM_NAMES]  # type: ignore[valid-type]
+SNormName = Literal[REG.SNORM_NAMES]  # type: ignore[valid-type]
+AggName = Literal[REG.AGGREGATIONS]  # type: ignore[valid-type]
+DefuzzName = Literal[REG.DEFUZZ_NAMES]  # type: ignore[valid-type]
 #: words with a meaning in rules and grids, so not usable as term names (compared case-insensitively)
 RESERVED_TERMS = ("any", "none", "not")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -48,18 +56,35 @@ def _check_identifier(value: str, what: str) -> str:
     return value
 
 
+def _drop_unset(data: dict, keys: tuple[str, ...]) -> dict:
+    """Leave out optional keys added after the file formats were fixed when they are unset, so that every
+    dump (JSON export, run.json) of a FIS that does not use them is what it always was."""
+    for k in keys:
+        if data.get(k) is None:
+            data.pop(k, None)
+    return data
+
+
 class TermSpec(StrictModel):
     """One linguistic term: a membership function (or a Sugeno consequent) with its parameters.
 
     Parameter order follows MATLAB: tri ``a b c``, trap ``a b c d``, gauss ``sigma c``, gbell ``a b c``,
-    sigmoid ``a c`` (slope, centre), constant ``c``, linear ``a1 .. an c``.
+    sigmoid ``a c`` (slope, centre), constant ``c``, linear ``a1 .. an c``; fuzzylite's where MATLAB has no
+    such MF (the registry's ``params`` names; docs/fis.md).
     """
 
     name: str
-    type: Literal["tri", "trap", "gauss", "gbell", "sigmoid", "constant", "linear"]
-    params: list[float]
+    type: ShapeName
+    params: list[float] = Field(default_factory=list)
+    #: ``function`` terms: a formula of the input variables (and ``x``, the variable's value, for an input
+    #: term) in gfstool.expr's language, e.g. ``"0.5 * (temperature + x) / 100"``
+    formula: str | None = None
     #: the name as a file wrote it (spaces, hyphens, unicode, ``none`` ...) when ``name`` had to be derived
     label: str | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        return _drop_unset(handler(self), ("formula",))
 
     @model_validator(mode="before")
     @classmethod
@@ -92,26 +117,23 @@ class TermSpec(StrictModel):
         p = self.params
         if not all(math.isfinite(v) for v in p):
             raise field_error(("params",), "parameters must be finite numbers")
-        n = N_PARAMS.get(self.type)
-        if n is not None and len(p) != n:
-            raise field_error(("params",), f"{self.type} takes {n} parameters, got {len(p)}")
-        if self.type in ("tri", "trap") and any(a > b for a, b in zip(p, p[1:])):
-            raise field_error(("params",), f"{self.type} points must be sorted, got {p}")
-        if self.type == "tri" and p[0] == p[2]:
-            raise field_error(("params",), f"tri has zero width: {p}")
-        if self.type == "trap" and p[0] == p[3]:
-            raise field_error(("params",), f"trap has zero width: {p}")
-        if self.type == "gauss" and p[0] <= 0:
-            raise field_error(("params",), f"gauss sigma must be > 0, got {p[0]}")
-        if self.type == "gbell" and p[0] <= 0:
-            raise field_error(("params",), f"gbell width a must be > 0, got {p[0]}")
+        if (self.type in REG.FORMULA_SHAPES) != (self.formula is not None):
+            raise field_error(("formula",), f"a {self.type} term takes a formula" if self.formula is None
+                              else f"formula is for function terms, not {self.type}")
+        why = REG.check_params(self.type, p)
+        if why is not None:
+            if why.startswith("points must be sorted"):
+                why = f"{self.type} {why}"
+            raise field_error(("params",), why)
         return self
 
 
 class VariableSpec(StrictModel):
     """An input or output variable: name, universe ``range = [lo, hi]``, terms, and (outputs) a default.
 
-    ``default`` is the output used when no rule fires (the range midpoint when unset).
+    ``default`` is the output used when no rule fires (the range midpoint when unset). Outputs may set
+    their own ``defuzzification`` and ``aggregation`` (fuzzylite sets them per output; a hybrid FIS mixes
+    a centroid output with weighted-average ones); unset, the FIS's apply.
     """
 
     name: str
@@ -119,6 +141,12 @@ class VariableSpec(StrictModel):
     terms: list[TermSpec]  # an input may have none (MATLAB's NumMFs=0: an input no rule uses)
     default: float | None = None
     label: str | None = None  # display name as written in a file (see TermSpec.label)
+    defuzzification: DefuzzName | None = None
+    aggregation: AggName | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        return _drop_unset(handler(self), ("defuzzification", "aggregation"))
 
     @field_validator("name")
     @classmethod
@@ -238,15 +266,31 @@ RulesSpec = Annotated[
 
 
 class FisSpec(StrictModel):
-    """A Mamdani or Sugeno FIS. Operators default to Mamdani min-max with centroid defuzzification."""
+    """A Mamdani, Sugeno, Tsukamoto or hybrid FIS. Operators default to Mamdani min-max with centroid
+    defuzzification; every t-norm, s-norm and defuzzifier of the registry is accepted (docs/fis.md).
+
+    ``tsukamoto``: every output term is monotonic (ramp, sshape, zshape, concave, sigmoid) and the output is
+    the weighted average (or sum) of each term's inverse at its activation. ``hybrid``: each output is
+    Sugeno (constant/linear terms), Tsukamoto (monotonic terms and a weighted defuzzifier) or Mamdani.
+    ``group_terms``: weighted defuzzifiers weigh each output term once, its rules' strengths combined with
+    the aggregation (fuzzylite); off, each rule counts (MATLAB's Sugeno). Tsukamoto always groups.
+    """
 
     name: str = "fis"
-    type: Literal["mamdani", "sugeno"] = "mamdani"
-    and_: Literal["min", "prod"] = Field(default="min", alias="and")
-    or_: Literal["max", "probor"] = Field(default="max", alias="or")
-    implication: Literal["min", "prod"] = "min"
-    aggregation: Literal["max", "sum", "probor"] = "max"
-    defuzzification: Literal["centroid", "bisector", "mom", "som", "lom", "wtaver", "wtsum"] = "centroid"
+    type: Literal["mamdani", "sugeno", "tsukamoto", "hybrid"] = "mamdani"
+    and_: TNormName = Field(default="min", alias="and")
+    or_: SNormName = Field(default="max", alias="or")
+    implication: TNormName = "min"
+    aggregation: AggName = "max"
+    defuzzification: DefuzzName = "centroid"
+    group_terms: bool = False
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
+        data = handler(self)
+        if data.get("group_terms") is False:
+            data.pop("group_terms")
+        return data
     resolution: Annotated[int, Field(ge=11, le=100_001)] = 201
     exact_centroid: bool = False
     clip_inputs: bool = True
@@ -276,23 +320,78 @@ class FisSpec(StrictModel):
             raise field_error(("rules",), "a rule grid needs terms on every input; use explicit rules")
         for kind, variables in (("inputs", self.inputs), ("outputs", self.outputs)):
             for i, v in enumerate(variables):
+                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None):
+                    raise field_error((kind, i), "defuzzification and aggregation belong to outputs")
                 for j, t in enumerate(v.terms):
+                    if t.type in REG.FORMULA_SHAPES:
+                        self._check_formula(kind, i, j, t)
+                        continue
                     sugeno_term = t.type in SUGENO_SHAPES
                     if kind == "inputs" and sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"{t.type} is a Sugeno consequent, not an input MF")
                     if kind == "outputs" and self.type == "sugeno" and not sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"Sugeno outputs take constant or linear terms, got {t.type}")
-                    if kind == "outputs" and self.type == "mamdani" and sugeno_term:
+                    if kind == "outputs" and self.type in ("mamdani", "tsukamoto") and sugeno_term:
                         raise field_error((kind, i, "terms", j, "type"), f"{t.type} terms need type: sugeno")
+                    if kind == "outputs" and self.type == "tsukamoto" and t.type not in REG.MONOTONIC:
+                        raise field_error((kind, i, "terms", j, "type"),
+                                          f"Tsukamoto outputs take monotonic terms ({', '.join(REG.MONOTONIC)}), got {t.type}")
                     if t.type == "linear" and len(t.params) != len(self.inputs) + 1:
                         raise field_error((kind, i, "terms", j, "params"),
                                           f"linear takes n_inputs + 1 = {len(self.inputs) + 1} parameters, got {len(t.params)}")
-        if self.type == "sugeno" and self.defuzzification not in ("wtaver", "wtsum"):
-            raise field_error(("defuzzification",), "Sugeno FIS defuzzify with wtaver or wtsum")
-        if self.type == "mamdani" and self.defuzzification == "wtsum":
-            raise field_error(("defuzzification",), "wtsum is for Sugeno; Mamdani takes centroid, bisector, mom, som, lom or wtaver")
+        for i, o in enumerate(self.outputs):
+            self._check_output(i, o)
         self._check_rules()
         return self
+
+    def _check_formula(self, kind: str, i: int, j: int, t: TermSpec) -> None:
+        """A function term: an input MF of the inputs and x, or a Sugeno consequent of the inputs."""
+        from gfstool.errors import SpecError
+        from gfstool.expr import compile_expr
+
+        path = (kind, i, "terms", j, "formula")
+        if kind == "outputs" and self.output_kind(self.outputs[i]) != "sugeno":
+            raise field_error(path, "function terms are input MFs or Sugeno consequents (type: sugeno or hybrid)")
+        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else [])
+        if "x" in [v.name for v in self.inputs] and kind == "inputs":
+            raise field_error(path, "x is the term's own variable in a formula: rename the input called x")
+        try:
+            compile_expr(t.formula or "", names)
+        except SpecError as exc:
+            raise field_error(path, str(exc).splitlines()[0]) from None
+
+    def output_kind(self, o: "VariableSpec") -> str:
+        """'mamdani', 'sugeno' or 'tsukamoto': how output ``o`` is inferred (see the class docstring)."""
+        if self.type != "hybrid":
+            return self.type
+        if all(t.type in SUGENO_SHAPES or t.type in REG.FORMULA_SHAPES for t in o.terms):
+            return "sugeno"
+        if self.output_defuzz(o) in ("wtaver", "wtsum") and all(t.type in REG.MONOTONIC for t in o.terms):
+            return "tsukamoto"
+        return "mamdani"
+
+    def output_defuzz(self, o: "VariableSpec") -> str:
+        return o.defuzzification or self.defuzzification
+
+    def output_aggregation(self, o: "VariableSpec") -> str:
+        return o.aggregation or self.aggregation
+
+    def _check_output(self, i: int, o: "VariableSpec") -> None:
+        kind, d = self.output_kind(o), self.output_defuzz(o)
+        path = ("outputs", i, "defuzzification") if o.defuzzification else ("defuzzification",)
+        if kind == "mamdani" and any(t.type in SUGENO_SHAPES + REG.FORMULA_SHAPES for t in o.terms):
+            raise field_error(("outputs", i, "terms"), "an output mixes Sugeno (constant/linear) and fuzzy terms")
+        if kind == "sugeno" and d not in ("wtaver", "wtsum"):
+            raise field_error(path, "Sugeno FIS defuzzify with wtaver or wtsum")
+        if kind == "tsukamoto" and d not in ("wtaver", "wtsum"):
+            raise field_error(path, "Tsukamoto outputs defuzzify with wtaver or wtsum")
+        if kind == "mamdani" and d == "wtsum":
+            raise field_error(path, "wtsum is for Sugeno; Mamdani takes centroid, bisector, mom, som, lom or wtaver")
+        if kind == "mamdani" and d == "wtaver":
+            for j, t in enumerate(o.terms):
+                if REG.BY_NAME[t.type].centre is None:
+                    raise field_error(("outputs", i, "terms", j, "type"),
+                                      f"{t.type} has no centre for wtaver; use a grid defuzzifier")
 
     def _check_rules(self) -> None:
         inputs = {v.name: v for v in self.inputs}
@@ -322,15 +421,16 @@ class FisSpec(StrictModel):
         for r, rule in enumerate(self.rules):
             used = 0
             for var, term in rule.if_.items():
-                if var not in inputs:
-                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, inputs)}; "
+                if var not in inputs and var not in outputs:
+                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
                                                               f"inputs are {list(inputs)}")
                 t = term.strip()
                 if t.lower() == "any":
                     continue
                 if t.lower().startswith("not "):
                     t = t[4:].strip()
-                _term_index(inputs[var], t, ("rules", r, "if", var))
+                # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
+                _term_index(inputs[var] if var in inputs else outputs[var], t, ("rules", r, "if", var))
                 used += 1
             if used == 0:
                 raise field_error(("rules", r, "if"), "a rule needs at least one input clause")
@@ -341,6 +441,37 @@ class FisSpec(StrictModel):
                     raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
                                                                 f"outputs are {list(outputs)}")
                 _term_index(outputs[var], term, ("rules", r, "then", var))
+        rule_levels(self)  # refuses a cycle of outputs
+
+
+def rule_levels(spec: "FisSpec") -> list[int]:
+    """Evaluation level of each explicit rule: 0 when its antecedent reads inputs only, else 1 + the highest
+    level of the rules concluding an output it reads (fuzzylite's chained outputs, evaluated in dependency
+    order). A cycle of outputs is refused, naming it."""
+    outputs = [o.name for o in spec.outputs]
+    if isinstance(spec.rules, RuleGrid):
+        return [0] * math.prod(len(v.terms) for v in spec.inputs)
+    reads = [{v for v, t in rule.if_.items() if v in outputs and t.strip().lower() != "any"} for rule in spec.rules]
+    writes = [set(rule.then) for rule in spec.rules]
+    deps = {o: set().union(*([reads[r] for r in range(len(reads)) if o in writes[r]] or [set()])) for o in outputs}
+    state: dict[str, int] = {}
+    level: dict[str, int] = {}
+
+    def visit(o: str, path: list[str]) -> int:
+        if state.get(o) == 1:
+            cycle = path[path.index(o):] + [o]
+            # the rule closing the cycle: it concludes the last output on the path and reads o
+            r = next(r for r in range(len(reads)) if cycle[-2] in writes[r] and o in reads[r])
+            raise field_error(("rules", r), f"outputs form a cycle: {' -> '.join(reversed(cycle))}")
+        if o not in level:
+            state[o] = 1
+            level[o] = 1 + max([visit(d, path + [o]) for d in deps[o]], default=-1)
+            state[o] = 2
+        return level[o]
+
+    for o in outputs:
+        visit(o, [])
+    return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
 
 
 def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:
