@@ -76,7 +76,13 @@ def _construct(loader: _Loader, node: yaml.Node, path: PathKey, lines: dict[Path
 
 def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
     """Parse YAML text. Returns (data, line map). Syntax errors become SpecError naming source:line."""
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # checks every character at once
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else "?"
+        char = f"#x{exc.character:04x}" if isinstance(exc.character, int) else repr(exc.character)
+        raise SpecError(f"{source}:{line}: YAML error: unacceptable character {char} (control characters "
+                        "other than tab and newline are not allowed)") from None
     loader.name = source
     lines: dict[PathKey, int] = {}
     try:
