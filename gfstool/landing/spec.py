@@ -104,14 +104,20 @@ def _dc(dc: type, model: StrictModel, **extra: Any):
 def compile_landing(spec: LandingSpec) -> LandingConfig:
     """Validated spec -> LandingConfig (frozen dataclasses). Shape errors raise SpecError."""
     fz = spec.fuzzy
+
+    def shape(rows: list[list[float]]) -> tuple[int, ...]:  # ragged rows: (n, None), never np.array's ValueError
+        lens = {len(r) for r in rows}
+        return (len(rows), lens.pop()) if len(lens) == 1 else (len(rows), None)
+
+    for name, v, want in (("fuzzy.scales", fz.scales, (4, 3)), ("fuzzy.input_mfs", fz.input_mfs, (5, 3)),
+                          ("fuzzy.output_mfs", fz.output_mfs, (5, 3))):
+        if shape(v) != want:
+            raise SpecError(f"{name}: expected {want[0]} rows of {want[1]} numbers, got rows of "
+                            f"{[len(r) for r in v]} numbers")
     scales, in_mfs, out_mfs = (np.array(v, dtype=float) for v in (fz.scales, fz.input_mfs, fz.output_mfs))
-    for name, a, shape in (("fuzzy.scales", scales, (4, 3)), ("fuzzy.input_mfs", in_mfs, (5, 3)),
-                           ("fuzzy.output_mfs", out_mfs, (5, 3))):
-        if a.shape != shape:
-            raise SpecError(f"{name}: expected {shape[0]} rows of {shape[1]} numbers, got shape {a.shape}")
     theta = np.concatenate([np.r_[scales[i], in_mfs.ravel(), in_mfs.ravel(), out_mfs.ravel()] for i in range(4)])
     for name in ("static", "moving"):
-        if np.array(getattr(spec.pid, name)).shape != (4, 3):
+        if shape(getattr(spec.pid, name)) != (4, 3):
             raise SpecError(f"pid.{name}: expected 4 rows (x, y, z, yaw) of [kp, ki, kd]")
     scen = {k: _dc(ScenarioParams, s, motion=_dc(plat.MotionParams, s.motion)) for k, s in spec.scenarios.items()}
     return LandingConfig(
