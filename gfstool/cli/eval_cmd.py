@@ -17,20 +17,22 @@ from gfstool.errors import SpecError
 
 def read_points(path: str, n_in: int, names: list[str]) -> np.ndarray:
     """Rows of inputs from a CSV file (header optional: a first row that is not all numbers)."""
-    rows = list(csv.reader(io.StringIO(read_text(path))))
-    rows = [r for r in rows if any(c.strip() for c in r)]
+    reader = csv.reader(io.StringIO(read_text(path)))
+    rows = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]  # (line, cells)
     if not rows:
         raise SpecError(f"{path}: no rows")
     start = 0
     try:
-        [float(c) for c in rows[0]]
+        [float(c) for c in rows[0][1]]
     except ValueError:
         start = 1
-        header = [c.strip() for c in rows[0]]
+        header = [c.strip() for c in rows[0][1]]
         if header != names[: len(header)] or len(header) != n_in:
-            raise SpecError(f"{path}:1: header {header} does not match the FIS inputs {names}")
+            raise SpecError(f"{path}:{rows[0][0]}: header {header} does not match the FIS inputs {names}")
+    if start == len(rows):
+        raise SpecError(f"{path}:{rows[0][0]}: no rows of input values after the header")
     out = []
-    for i, r in enumerate(rows[start:], start=start + 1):
+    for i, r in rows[start:]:
         if len(r) != n_in:
             raise SpecError(f"{path}:{i}: expected {n_in} values (inputs {', '.join(names)}), got {len(r)}")
         try:
@@ -38,8 +40,9 @@ def read_points(path: str, n_in: int, names: list[str]) -> np.ndarray:
         except ValueError:
             raise SpecError(f"{path}:{i}: not a number in {r}") from None
     x = np.array(out, dtype=float)
-    if not np.all(np.isfinite(x)):
-        raise SpecError(f"{path}: inputs must be finite numbers")
+    bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
+    if bad.size:
+        raise SpecError(f"{path}:{rows[start + bad[0]][0]}: inputs must be finite numbers, got {out[bad[0]]}")
     return x
 
 
