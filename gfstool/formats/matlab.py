@@ -20,6 +20,7 @@ Version line, ``%``/``#`` comments, fuzzylite's ``1.000 , 2.000 (1.000) : 1`` ru
 
 from __future__ import annotations
 
+import math
 import re
 from typing import Any
 
@@ -144,13 +145,15 @@ def _unquote(vl: tuple[str, int], source: str, key: str) -> str:
 def _int(vl: tuple[str, int], source: str, key: str) -> int:
     value, line = vl
     v = parse_num(value, source, line, key)
-    if v != int(v) or v < 0:
+    if not math.isfinite(v) or v != int(v) or v < 0:
         raise ParseError(f"{source}:{line}: expected a non-negative integer for {key}, got {value!r}")
     return int(v)
 
 
 def _index(text: str, source: str, line: int, what: str) -> int:
     v = parse_num(text, source, line, what)
+    if not math.isfinite(v):
+        raise ParseError(f"{source}:{line}: expected an integer for the {what}, got {text!r}")
     if v != int(v):
         raise ParseError(f"{source}:{line}: {what} {text!r} has a hedge (fractional MF index), which gfstool "
                          "does not support; expected an integer MF index")
