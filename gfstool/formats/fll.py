@@ -321,6 +321,8 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
         line_of[("defuzzification",)] = n
         if len(parts) > 1 and parts[0] not in ("WeightedAverage", "WeightedSum"):
             r = parse_num(parts[1], source, n, "the defuzzifier resolution")
+            if not math.isfinite(r) or r != int(r):
+                raise ParseError(f"{source}:{n}: expected an integer resolution, got {parts[1]!r}")
             data["resolution"] = int(r)
             line_of[("resolution",)] = n
         elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic"):
