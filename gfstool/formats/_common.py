@@ -158,7 +158,10 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
             name = key[len("default."):]
             data.setdefault("_defaults", {})[name] = parse_num(value, source, line, key)
         elif key in ("resolution",):
-            data[key] = int(parse_num(value, source, line, key))
+            v = parse_num(value, source, line, key)
+            if not math.isfinite(v) or v != int(v):
+                raise ParseError(f"{source}:{line}: expected an integer for {key}, got {value!r}")
+            data[key] = int(v)
         elif key in ("exact_centroid", "clip_inputs"):
             if value not in ("true", "false"):
                 raise ParseError(f"{source}:{line}: expected true or false for {key}, got {value!r}")
