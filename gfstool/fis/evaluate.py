@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gfstool.errors import SpecError
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import CONSTANT, TRI, membership_mixed, mf_centre, trapezoid
@@ -228,12 +229,57 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
     return y_out, empty_out
 
 
+#: bound on the largest intermediate array for one individual at one input point; a FIS beyond it is refused
+POINT_BYTES_MAX = 256 * 2**20
+
+
+def point_width(n_in: int, n_rules: int, out_sizes: list[int], resolution: int, sugeno: bool, general: bool,
+                exact: bool, wtaver: bool) -> tuple[int, str]:
+    """Elements of the largest intermediate array for one individual at one point, and what it is.
+
+    ``general``: the per-rule aggregation path (sum or probor aggregation other than sum with prod
+    implication), (R, N) per output; else (R, K) and (K, N) for the max path; ``exact``: the exact centroid,
+    about 6 K^3 per output (candidates x terms); ``wtaver``: (R, K) only."""
+    items = [(n_rules * max(n_in, 1), f"{n_rules} rules x {n_in} inputs")]
+    for k in out_sizes:
+        if sugeno:
+            items.append((n_rules + k, f"{n_rules} rules + {k} terms"))
+            continue
+        items.append((n_rules * k, f"{n_rules} rules x {k} output terms"))
+        if wtaver:
+            continue
+        if exact:
+            items.append((6 * k ** 3 + 4 * k, f"{k} output terms (exact centroid, ~6 K^3)"))
+        elif general:
+            items.append((n_rules * resolution, f"{n_rules} rules x resolution {resolution}"))
+        else:
+            items.append((k * resolution, f"{k} output terms x resolution {resolution}"))
+    return max(items)
+
+
+def _point_width(c: CompiledFis) -> tuple[int, str]:
+    general = not (c.agg_op == C.AGG_MAX or (c.agg_op == C.AGG_SUM and c.imp_op == C.IMP_PROD))
+    return point_width(c.n_in, c.n_rules, [int(k) for k in c.out_sizes], c.resolution, c.is_sugeno, general,
+                       bool(c.exact_centroid and c.exact_ok), c.defuzz_op == C.WTAVER)
+
+
+def check_size(c: CompiledFis) -> int:
+    """Elements per individual and point (see ``point_width``); SpecError when over ``POINT_BYTES_MAX``."""
+    width, what = _point_width(c)
+    if 8 * width > POINT_BYTES_MAX:
+        raise SpecError(f"resolution: evaluating this FIS needs {8 * width / 2**20:.0f} MiB per point ({what}), "
+                        f"over the {POINT_BYTES_MAX // 2**20} MiB bound: lower the resolution or use fewer "
+                        "terms or rules")
+    return width
+
+
 def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
     width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.resolution), 1)
     if not c.is_sugeno and c.agg_op != C.AGG_MAX:
         width = max(width, c.n_rules * c.resolution)
     if c.exact_centroid:
         width = max(width, 64 * c.n_out_mfs ** 2)
+    width = max(width, _point_width(c)[0])
     per_point = 8 * P * width
     return max(1, min(B, CHUNK_BYTES // max(per_point, 1)))
 
@@ -257,13 +303,18 @@ def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.nd
     B = x.shape[1]
     y = np.empty((P, B, c.n_out))
     nf = np.empty((P, B, c.n_out), dtype=bool)
-    step = _chunk_size(c, P, B)
-    for s in range(0, B, step):
-        xs = x[:, s:s + step]
-        w = firing(c, params.in_params, xs)
-        ys, es = _sugeno(c, params, w, xs) if c.is_sugeno else _mamdani(c, params, w)
-        y[:, s:s + step] = ys
-        nf[:, s:s + step] = es
+    # individuals in slices too when even one point of all P would pass CHUNK_BYTES (results are per individual)
+    p_step = max(1, min(P, CHUNK_BYTES // max(8 * check_size(c), 1)))
+    for p0 in range(0, P, p_step):
+        ps = slice(p0, p0 + p_step)
+        sub = FisParams(params.in_params[ps], params.out_params[ps], params.cons[ps]) if p_step < P else params
+        step = _chunk_size(c, sub.size, B)
+        for s in range(0, B, step):
+            xs = x[ps, s:s + step]
+            w = firing(c, sub.in_params, xs)
+            ys, es = _sugeno(c, sub, w, xs) if c.is_sugeno else _mamdani(c, sub, w)
+            y[ps, s:s + step] = ys
+            nf[ps, s:s + step] = es
     if squeeze and P == 1:
         return y[0], nf[0]
     return y, nf
