@@ -153,7 +153,9 @@ class RuleSpec(StrictModel):
     def _from_string(cls, data: Any) -> Any:
         if not isinstance(data, str):
             return data
-        m = _RULE_RE.match(data)
+        # whitespace runs as single spaces: the same rule, and _RULE_RE's three adjacent \s+/.+? stay linear
+        # (on "if" + 4000 spaces + "x" the raw match took 325 s)
+        m = _RULE_RE.match(" ".join(data.split()))
         if not m:
             raise ValueError(f"expected 'if <var> is <term> [and|or ...] then <var> is <term> [with w]', got {data!r}")
         ante_text = m.group("ante")

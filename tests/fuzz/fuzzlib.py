@@ -262,17 +262,26 @@ def _check_fis(spec: Any) -> None:
     if not np.all(np.isfinite(y)):
         raise AssertionError(f"non-finite output {y.tolist()} at {x.tolist()}")
     back = fis_from_yaml(fis_to_yaml(spec), "<import>")
-    if normalize(back) != normalize(spec):  # the YAML may write explicit rules as a grid
+    if _rule_set(normalize(back)) != _rule_set(normalize(spec)):  # the YAML may write the rules as a grid
         raise AssertionError("the imported spec YAML does not read back to the same FIS")
+
+
+def _rule_set(spec: Any) -> tuple:
+    """A normalized spec with its rules as a sorted list (a grid lists them in cell order)."""
+    data = spec.model_dump()
+    rules = sorted(json.dumps(r, sort_keys=True) for r in data.pop("rules"))
+    return json.dumps(data, sort_keys=True), rules
 
 
 def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_s: float = TIME_LIMIT) -> Outcome:
     """Write ``data`` to a file and read it with ``reader``; classify what happened (see the module doc)."""
     path = Path(workdir) / f"case{reader.suffix}"
     path.write_bytes(data)
+    stage = "read"
     try:
         with time_limit(time_s):
             obj = reader.read(path)
+            stage = "check"  # a loaded FIS may still be refused by the evaluator (SpecError naming a field)
             if reader.is_fis:
                 _check_fis(obj)
             elif reader.name == "yaml":
@@ -282,7 +291,7 @@ def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_
     except CaseTimeout as exc:
         return Outcome("bug", f"hang: {exc}")
     except GfsError as exc:
-        why = check_message(str(exc), str(path), fields=reader.name == "yaml")
+        why = check_message(str(exc), str(path), fields=reader.name == "yaml" or stage == "check")
         return Outcome("bug", f"{type(exc).__name__}: {why}") if why else Outcome("error", str(exc))
     except (Exception, RecursionError, MemoryError) as exc:  # noqa: BLE001 - every other exception is a bug
         return _bug(exc)
