@@ -240,10 +240,11 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                     raise ParseError(f"{source}:{sec['line']}: [{kind_name}{i}] lacks {key}=")
             vname = ident(_unquote(sec["Name"], source, "Name"), source, sec["Name"][1], "a variable Name")
             rv, rn = sec["Range"]
-            rm = re.match(r"^\[\s*(\S+)[\s,]+(\S+)\s*\]$", rv.strip())
-            if not rm:
+            inner = rv.strip()[1:-1] if rv.strip()[:1] == "[" and rv.strip()[-1:] == "]" else None
+            parts = inner.replace(",", " ").split() if inner is not None else []  # no regex: linear in the line
+            if len(parts) != 2:
                 raise ParseError(f"{source}:{rn}: expected Range=[lo hi], got {rv!r}")
-            lo, hi = parse_num(rm.group(1), source, rn, "range"), parse_num(rm.group(2), source, rn, "range")
+            lo, hi = parse_num(parts[0], source, rn, "range"), parse_num(parts[1], source, rn, "range")
             line_of[vpath + ("range",)] = rn
             n_mfs = _int(sec["NumMFs"], source, "NumMFs")
             terms = []
