@@ -148,19 +148,48 @@ _TOKEN = re.compile(r"\s*(?:(:=)|(\.\.)|([-+]?(?:\d+(?:\.(?!\.)\d*)?|\.\d+)(?:[e
 _COMMENT = re.compile(r"\(\*.*?\*\)|/\*.*?\*/|//[^\n]*|#[^\n]*", re.S)
 
 
+_OPENER = re.compile(r"\(\*|/\*|//|#")
+
+
+def _comment_spans(text: str):
+    """The (start, end) spans ``_COMMENT.finditer`` finds, in linear time: the regex rescans to the end of
+    the text for every unclosed ``(*`` (quadratic: 8000 of them took 1.5 s); once no closer is found, no
+    later opener of that kind can close either."""
+    closers = {"(*": "*)", "/*": "*/"}
+    can_close = {"(*": True, "/*": True}
+    pos = 0
+    while (m := _OPENER.search(text, pos)) is not None:
+        tok, start = m.group(), m.start()
+        if tok in closers:
+            end = text.find(closers[tok], start + 2) if can_close[tok] else -1
+            if end < 0:
+                can_close[tok] = False
+                pos = start + 1
+                continue
+            yield start, end + 2
+            pos = end + 2
+        else:
+            end = text.find("\n", start)
+            end = len(text) if end < 0 else end
+            yield start, end
+            pos = end
+
+
 class _Tokens:
     def __init__(self, text: str, source: str, data: dict[str, Any]):
         self.source = source
         toks: list[tuple[str, str, int]] = []
 
-        def blank(m: re.Match) -> str:
-            body = m.group(0)
-            line = text.count("\n", 0, m.start()) + 1
+        pieces, last, line = [], 0, 1
+        for start, end in _comment_spans(text):
+            body = text[start:end]
+            line += text.count("\n", last, start)
+            pieces += [text[last:start], re.sub(r"[^\n]", " ", body)]
             inner = body[2:-2] if body.startswith(("(*", "/*")) else body.lstrip("/#")
             meta_parse(inner, source, line, data)
-            return re.sub(r"[^\n]", " ", body)
-
-        clean = _COMMENT.sub(blank, text)
+            line += body.count("\n")
+            last = end
+        clean = "".join(pieces) + text[last:]
         for n, line in enumerate(clean.split("\n"), 1):
             pos = 0
             while pos < len(line):
