@@ -141,8 +141,12 @@ def _num(elem: ET.Element, attr: str, source: str, line: int) -> float:
 def from_string(text: str, source: str = "<string>") -> FisSpec:
     """Read FML (JFML layout, namespace optional). Errors name ``source:line``."""
     data: dict[str, Any] = {}
-    for m in re.finditer(r"<!--(.*?)-->", text, re.S):
-        meta_parse(m.group(1), source, text.count("\n", 0, m.start()) + 1, data)
+    pos, last, line = 0, 0, 1  # comments by str.find: the regex <!--(.*?)--> was quadratic on unclosed ones
+    while (start := text.find("<!--", pos)) >= 0 and (end := text.find("-->", start + 4)) >= 0:
+        line += text.count("\n", last, start)
+        last = start
+        meta_parse(text[start + 4:end], source, line, data)
+        pos = end + 3
     root, lines = _parse_xml(text, source)
     ln = lambda e: lines.get(id(e), 1)  # noqa: E731
     if _local(root.tag) != "fuzzySystem":
