@@ -3,10 +3,11 @@
     nice -n 19 python scripts/fuzz_campaign.py --cases 12500 --out /tmp/fuzz-campaign   # 10^5 cases in all
 
 Each reader runs in worker subprocesses (one at a time) with the address space capped (RLIMIT_AS: the size
-after warm-up + ``--memory-mb``), a SIGALRM limit per case (``--case-seconds``) and a watchdog in this parent
+after warm-up + ``--memory-mb``), a CPU-time limit per case (``--case-seconds``, SIGPROF) and a watchdog in this parent
 that kills a worker showing no progress for ``--stall-seconds`` (a hang in C code that SIGALRM cannot
 interrupt) and records the input it was on. Inputs come from hypothesis (``fuzzlib.inputs``: mutated seed
-files and structured inputs) in batches of ``--batch`` cases, each batch with its own hypothesis seed.
+files and structured inputs) in batches of ``--batch`` cases, each batch with its own hypothesis seed. The
+import-YAML round trip (pure-Python YAML, most of a case's time) is checked on every fifth case.
 
 Writes ``OUT/summary.json`` (per reader: cases, ok, errors, bugs by signature, seconds) and ``OUT/bugs/``
 (one file per distinct bug signature: the first input that showed it, plus ``.txt`` with the outcome).
@@ -53,7 +54,7 @@ def worker(reader_name: str, cases: int, seed: int, out: Path, case_seconds: flo
         @given(data=fuzzlib.inputs(reader))
         def run(data: bytes) -> None:
             current.write_bytes(data)
-            o = fuzzlib.run_case(reader, data, wd, case_seconds)
+            o = fuzzlib.run_case(reader, data, wd, case_seconds, round_trip=sum(counts.values()) % 5 == 0)
             counts[o.kind] += 1
             if o.kind == "bug":
                 log.write(json.dumps({"bug": o.detail, "sig": o.signature(),

@@ -172,16 +172,19 @@ class CaseTimeout(BaseException):
 
 @contextlib.contextmanager
 def time_limit(seconds: float) -> Iterator[None]:
+    """Raise CaseTimeout after ``seconds`` of CPU time (ITIMER_PROF: a busy shared machine that deschedules
+    the process does not count). Code in C sees the signal when it returns; the campaign's watchdog ends a
+    worker that never returns."""
     def on_alarm(signum, frame):  # noqa: ARG001
-        raise CaseTimeout(f"over {seconds} s")
+        raise CaseTimeout(f"over {seconds} s of CPU time")
 
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old = signal.signal(signal.SIGPROF, on_alarm)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
 
 
 def _vm_size() -> int:
@@ -247,8 +250,9 @@ def check_message(msg: str, source: str, fields: bool = False) -> str | None:
     return None
 
 
-def _check_fis(spec: Any) -> None:
-    """A loaded FIS compiles, evaluates to finite outputs at its range corners and centre, and the spec YAML
+def _check_fis(spec: Any, round_trip: bool = True) -> None:
+    """A loaded FIS compiles, evaluates to finite outputs at its range corners and centre (unless a number
+    in it is so large that the output may overflow, |v| > 1e100), and (``round_trip``) the spec YAML
     ``gfstool import`` writes for it reads back to the same FIS."""
     from gfstool.fis import compile_fis, evaluate
     from gfstool.formats import normalize
@@ -259,11 +263,20 @@ def _check_fis(spec: Any) -> None:
     hi = np.array([v.range[1] for v in spec.inputs])
     x = np.stack([lo, hi, 0.5 * (lo + hi)])
     y = evaluate(c, None, x)
-    if not np.all(np.isfinite(y)):
+    if not np.all(np.isfinite(y)) and _largest(spec) <= 1e100:
         raise AssertionError(f"non-finite output {y.tolist()} at {x.tolist()}")
+    if not round_trip:
+        return
     back = fis_from_yaml(fis_to_yaml(spec), "<import>")
     if _rule_set(normalize(back)) != _rule_set(normalize(spec)):  # the YAML may write the rules as a grid
         raise AssertionError("the imported spec YAML does not read back to the same FIS")
+
+
+def _largest(spec: Any) -> float:
+    """The largest magnitude among the spec's ranges, parameters and defaults."""
+    vals = [abs(x) for v in spec.inputs + spec.outputs for x in (*v.range, *(p for t in v.terms for p in t.params),
+                                                                 v.default or 0.0)]
+    return max(vals, default=0.0)
 
 
 def _rule_set(spec: Any) -> tuple:
@@ -273,8 +286,10 @@ def _rule_set(spec: Any) -> tuple:
     return json.dumps(data, sort_keys=True), rules
 
 
-def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_s: float = TIME_LIMIT) -> Outcome:
-    """Write ``data`` to a file and read it with ``reader``; classify what happened (see the module doc)."""
+def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_s: float = TIME_LIMIT,
+             round_trip: bool = True) -> Outcome:
+    """Write ``data`` to a file and read it with ``reader``; classify what happened (see the module doc).
+    ``round_trip``: also check the import YAML (pure-Python YAML, most of a case's time)."""
     path = Path(workdir) / f"case{reader.suffix}"
     path.write_bytes(data)
     stage = "read"
@@ -283,11 +298,11 @@ def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_
             obj = reader.read(path)
             stage = "check"  # a loaded FIS may still be refused by the evaluator (SpecError naming a field)
             if reader.is_fis:
-                _check_fis(obj)
+                _check_fis(obj, round_trip)
             elif reader.name == "yaml":
                 fis = obj if isinstance(obj, FisSpec) else obj.fis() if hasattr(obj, "fis") else None
                 if fis is not None:
-                    _check_fis(fis)
+                    _check_fis(fis, round_trip)
     except CaseTimeout as exc:
         return Outcome("bug", f"hang: {exc}")
     except GfsError as exc:
@@ -408,7 +423,16 @@ def _m_splice(draw, data):
     return data
 
 
-MUTATORS = (_m_flip, _m_delete, _m_insert_bytes, _m_insert_token, _m_insert_token, _m_number, _m_number,
+def _m_flood(draw, data):
+    """A token repeated 1000-20000 times (whitespace, openers, separators): finds superlinear parsing."""
+    i = _pos(draw, data)
+    tok = draw(st.sampled_from((" ", "\t", "\n", "(*", "/*", "<!--", "(", "[", "{", ",", "1,", "a ", "and ", "- ",
+                                "#", "'", "\"", "if ", "then ", "is ", "0 ")))
+    data[i:i] = tok.encode() * draw(st.integers(1000, 20000))
+    return data
+
+
+MUTATORS = (_m_flood, _m_flip, _m_delete, _m_insert_bytes, _m_insert_token, _m_insert_token, _m_number, _m_number,
             _m_line, _m_truncate, _m_splice)
 
 
