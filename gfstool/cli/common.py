@@ -20,11 +20,18 @@ out_console = Console(highlight=False)
 STATE = {"debug": False}
 
 
+MAX_LINE = 1000  # characters of one error line; a message quoting a huge input line is cut
+
+
+def _cut(line: str) -> str:
+    return line if len(line) <= MAX_LINE else f"{line[:MAX_LINE]}... ({len(line) - MAX_LINE} more characters)"
+
+
 def error_line(msg: str) -> None:
     lines = str(msg).splitlines() or [""]
-    sys.stderr.write(f"error: {lines[0]}\n")
+    sys.stderr.write(f"error: {_cut(lines[0])}\n")
     for extra in lines[1:]:
-        sys.stderr.write(f"  {extra}\n")
+        sys.stderr.write(f"  {_cut(extra)}\n")
 
 
 def handle_errors(fn: F) -> F:
