@@ -282,8 +282,8 @@ def _largest(spec: Any) -> float:
 def _rule_set(spec: Any) -> tuple:
     """A normalized spec with its rules as a sorted list (a grid lists them in cell order)."""
     data = spec.model_dump()
-    rules = sorted(json.dumps(r, sort_keys=True) for r in data.pop("rules"))
-    return json.dumps(data, sort_keys=True), rules
+    rules = sorted(data.pop("rules"), key=lambda r: json.dumps(r, sort_keys=True))
+    return data, rules  # compared with == (so -0.0 == 0)
 
 
 def run_case(reader: Reader, data: bytes, workdir: str | os.PathLike[str], time_s: float = TIME_LIMIT,

@@ -1,0 +1,111 @@
+"""Every reader under hypothesis (CI budget; the long campaign is scripts/fuzz_campaign.py): an input loads into
+a valid, evaluable spec or fails with a GfsError naming its place; never another exception, a case past the
+CPU-time limit or an allocation past the address-space cap. ``REGRESSIONS`` holds each fault fuzzing found."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fuzzlib
+
+CASES_PER_READER = 200  # 9 readers: 1800 cases, about a minute on this machine
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _warm():
+    fuzzlib.warm_up()
+
+
+@pytest.fixture(scope="module")
+def wd():
+    with fuzzlib.workdir() as d:
+        yield d
+
+
+def check(reader: fuzzlib.Reader, data: bytes, wd: str) -> fuzzlib.Outcome:
+    with fuzzlib.memory_cap():
+        outcome = fuzzlib.run_case(reader, data, wd)
+    assert outcome.kind != "bug", f"{reader.name}: {outcome.detail}\ninput: {data[:2000]!r}"
+    return outcome
+
+
+@pytest.mark.parametrize("name", list(fuzzlib.READERS))
+@settings(max_examples=CASES_PER_READER, deadline=None, database=None,
+          suppress_health_check=list(HealthCheck))
+@given(data=st.data())
+def test_reader_loads_or_names_the_place(name, data, wd):
+    reader = fuzzlib.READERS[name]
+    check(reader, data.draw(fuzzlib.inputs(reader), label="input"), wd)
+
+
+def test_every_seed_file_loads(wd):
+    """The seeds themselves (corpus, specs, fuzzylite's examples when installed) are no bugs either."""
+    for reader in fuzzlib.READERS.values():
+        seeds = fuzzlib.seeds(reader)
+        assert seeds, reader.name
+        for s in seeds:
+            check(reader, s, wd)
+
+
+_FIS = """[System]
+Name='a'
+Type='mamdani'
+NumInputs=1
+NumOutputs=1
+[Input1]
+Name='x'
+Range={range}
+NumMFs={n}
+MF1='A':'trimf',[0 0.5 1]
+[Output1]
+Name='y'
+Range=[0 1]
+NumMFs=1
+MF1='A':'trimf',[0 0.5 1]
+[Rules]
+{rule}, 1 (1) : 1
+"""
+_FLL = """{meta}Engine: a
+InputVariable: x
+  range: 0 1
+  term: A Triangle 0 0.5 1
+OutputVariable: y
+  range: 0 1
+  defuzzifier: Centroid {res}
+  term: A Triangle 0 0.5 1
+RuleBlock: r
+  rule: if x is A then y is A
+"""
+
+#: (reader, input, a piece of the expected one-line error) for every fault fuzzing found; "" = loads fine
+REGRESSIONS = [
+    ("yaml", b"\x00case: cart\n", ":1: YAML error: unacceptable character #x0000"),
+    ("thesis", b"# name: fan\x0b\n(0, 1, 2) | (0, 1, 2) [0]\n", ":1: YAML error: unacceptable character #x000b"),
+    ("csv", b"x2,v2\n", ":1: no rows of input values after the header"),
+    ("csv", b"1,2\n\n\n3,x\n", ":4: not a number"),
+    ("csv", b"1,2\n3,nan\n", ":2: inputs must be finite numbers"),
+    ("matlab", _FIS.format(range="[0 1]", n=1, rule="inf").encode(), ":17: expected an integer for the antecedent"),
+    ("matlab", _FIS.format(range="[0 1]", n="nan", rule=1).encode(), ":9: expected a non-negative integer for NumMFs"),
+    ("matlab", _FIS.format(range="[0 1]", n=10**9, rule=1).encode(), ":9: NumMFs=1000000000 but MF2= is missing"),
+    ("matlab", _FIS.format(range="[" + "1," * 30000 + "x", n=1, rule=1).encode(), ":8: expected Range=[lo hi]"),
+    ("fll", _FLL.format(meta="", res="inf").encode(), ":7: expected an integer resolution, got 'inf'"),
+    ("fll", _FLL.format(meta="# gfstool: resolution=1e999\n", res=201).encode(), ":1: expected an integer for resolution"),
+    ("fll", _FLL.format(meta="# gfstool: resolution=nan\n", res=201).encode(), ":1: expected an integer for resolution"),
+    ("json", b'{"name": "a", "a\\nb": 1}', ":1: 'a\\nb': Extra inputs are not permitted"),
+    ("fcl", b"(*" * 30000, ":1: expected FUNCTION_BLOCK"),
+    ("fml", b"<!--" * 30000, ":1: XML syntax error"),
+    ("yaml", b"fis:\n  rules: ['if" + b" " * 4000 + b"x']\n", ": fis.inputs: Field required"),
+    ("yaml", (fuzzlib.REPO / "specs" / "landing.yaml").read_bytes().replace(
+        b"    static:\n    - [2.1, 0.015, 0.2]\n", b"    static:\n    - [2.1, 0.015]\n", 1), "pid.static: expected 4 rows"),
+]
+
+
+@pytest.mark.parametrize("name,data,expected", REGRESSIONS, ids=[f"{r[0]}-{i}" for i, r in enumerate(REGRESSIONS)])
+def test_regressions(name, data, expected, wd):
+    outcome = check(fuzzlib.READERS[name], data, wd)
+    if expected:
+        assert outcome.kind == "error" and expected in outcome.detail, outcome.detail
+    else:
+        assert outcome.kind == "ok", outcome.detail
