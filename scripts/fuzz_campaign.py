@@ -6,8 +6,12 @@ Each reader runs in worker subprocesses (one at a time) with the address space c
 after warm-up + ``--memory-mb``), a CPU-time limit per case (``--case-seconds``, SIGPROF) and a watchdog in this parent
 that kills a worker showing no progress for ``--stall-seconds`` (a hang in C code that SIGALRM cannot
 interrupt) and records the input it was on. Inputs come from hypothesis (``fuzzlib.inputs``: mutated seed
-files and structured inputs) in batches of ``--batch`` cases, each batch with its own hypothesis seed. The
+files and structured inputs), each followed by ``--extra`` cheap random mutants of it, in batches of
+``--batch`` cases, each batch with its own hypothesis seed. The
 import-YAML round trip (pure-Python YAML, most of a case's time) is checked on every fifth case.
+
+Readers can run side by side in separate invocations (``--readers a,b --out D1`` ...), then
+``--merge D1 D2 ... --out D`` combines their summaries.
 
 Writes ``OUT/summary.json`` (per reader: cases, ok, errors, bugs by signature, seconds) and ``OUT/bugs/``
 (one file per distinct bug signature: the first input that showed it, plus ``.txt`` with the outcome).
@@ -30,13 +34,19 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "tests" / "fuzz")]
 
 
-def worker(reader_name: str, cases: int, seed: int, out: Path, case_seconds: float, memory_mb: int) -> None:
-    """Run ``cases`` hypothesis cases for one reader; append one JSON line per bug and a final count line to
-    ``out``; before each case its input goes to ``out.current`` (what the watchdog reports on a stall)."""
+def worker(reader_name: str, cases: int, seed: int, out: Path, case_seconds: float, memory_mb: int,
+           extra: int = 4) -> None:
+    """Run ``cases`` cases for one reader: each hypothesis example is one input plus ``extra`` byte-level
+    mutants of it (``fuzzlib.mutate_with`` driven by a ``random.Random`` seeded by the example: the same
+    mutators, without hypothesis's per-draw cost, which was ~3/4 of a case). Appends one JSON line per bug
+    and a final count line to ``out``; each input goes to ``out.current`` first (reported on a stall)."""
     import resource
+
+    import random
 
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
+    from hypothesis import strategies as st
 
     import fuzzlib
 
@@ -49,20 +59,25 @@ def worker(reader_name: str, cases: int, seed: int, out: Path, case_seconds: flo
     with fuzzlib.workdir() as wd, open(out, "a") as log:
 
         @hseed(seed)
-        @settings(max_examples=cases, deadline=None, database=None, phases=[Phase.generate],
+        @settings(max_examples=-(-cases // (1 + extra)), deadline=None, database=None, phases=[Phase.generate],
                   suppress_health_check=list(HealthCheck))
-        @given(data=fuzzlib.inputs(reader))
-        def run(data: bytes) -> None:
-            current.write_bytes(data)
-            o = fuzzlib.run_case(reader, data, wd, case_seconds, round_trip=sum(counts.values()) % 5 == 0)
-            counts[o.kind] += 1
-            if o.kind == "bug":
-                log.write(json.dumps({"bug": o.detail, "sig": o.signature(),
-                                      "input": base64.b64encode(data).decode()}) + "\n")
-                log.flush()
-            if sum(counts.values()) % 50 == 0:
-                log.write(json.dumps({"progress": dict(counts)}) + "\n")
-                log.flush()
+        @given(base=fuzzlib.inputs(reader), mseed=st.integers(0, 2**32 - 1))
+        def run(base: bytes, mseed: int) -> None:
+            rng = random.Random(mseed)
+            for k in range(1 + extra):
+                if sum(counts.values()) >= cases:
+                    return
+                data = base if k == 0 else fuzzlib.mutate_with(rng, base, 3)
+                current.write_bytes(data)
+                o = fuzzlib.run_case(reader, data, wd, case_seconds, round_trip=sum(counts.values()) % 5 == 0)
+                counts[o.kind] += 1
+                if o.kind == "bug":
+                    log.write(json.dumps({"bug": o.detail, "sig": o.signature(),
+                                          "input": base64.b64encode(data).decode()}) + "\n")
+                    log.flush()
+                if sum(counts.values()) % 50 == 0:
+                    log.write(json.dumps({"progress": dict(counts)}) + "\n")
+                    log.flush()
 
         run()
         log.write(json.dumps({"done": counts}) + "\n")
@@ -93,7 +108,8 @@ def run_batch(name: str, batch_no: int, n: int, args, outdir: Path) -> tuple[dic
     log.unlink(missing_ok=True)
     seed = int(hashlib.sha256(f"{args.seed}:{name}:{batch_no}".encode()).hexdigest()[:8], 16)
     cmd = [sys.executable, __file__, "--worker", name, "--cases", str(n), "--seed", str(seed),
-           "--log", str(log), "--case-seconds", str(args.case_seconds), "--memory-mb", str(args.memory_mb)]
+           "--log", str(log), "--case-seconds", str(args.case_seconds), "--memory-mb", str(args.memory_mb),
+           "--extra", str(args.extra)]
     cur = log.with_suffix(".current")
     with open(log.with_suffix(".stderr"), "w") as err:
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
@@ -132,6 +148,22 @@ def _save_bugs(name: str, bugs: list[dict], outdir: Path) -> dict[str, int]:
     return by_sig
 
 
+def merge(dirs: list[str], out: Path) -> int:
+    """One summary from several campaign directories (readers run side by side); seconds are the longest."""
+    merged: dict = {"readers": {}, "parts": dirs}
+    for d in dirs:
+        part = json.loads((Path(d) / "summary.json").read_text())
+        merged.update({k: v for k, v in part.items() if k not in ("readers", "seconds")})
+        merged["readers"].update(part["readers"])
+        merged["seconds"] = max(merged.get("seconds", 0), part.get("seconds", 0))
+    merged["cases"] = sum(r["cases"] for r in merged["readers"].values())
+    merged["bugs"] = sum(r["bug"] for r in merged["readers"].values())
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(merged, indent=2) + "\n")
+    print(f"{merged['cases']} cases, {merged['bugs']} bug(s); see {out / 'summary.json'}")
+    return 1 if merged["bugs"] else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", type=int, default=12500, help="cases per reader (default 12500: 10^5 in all)")
@@ -142,12 +174,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--case-seconds", type=float, default=10.0)
     ap.add_argument("--stall-seconds", type=float, default=120.0)
     ap.add_argument("--memory-mb", type=int, default=1024)
+    ap.add_argument("--extra", type=int, default=4, help="random mutants run after each hypothesis input")
+    ap.add_argument("--merge", nargs="+", metavar="DIR", help="merge the summaries of campaigns run side by side "
+                    "(e.g. one per reader subset) into OUT/summary.json and exit")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--log", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        worker(args.worker, args.cases, args.seed, Path(args.log), args.case_seconds, args.memory_mb)
+        worker(args.worker, args.cases, args.seed, Path(args.log), args.case_seconds, args.memory_mb, args.extra)
         return 0
+    if args.merge:
+        return merge(args.merge, Path(args.out))
     import fuzzlib
 
     names = [n for n in args.readers.split(",") if n] or list(fuzzlib.READERS)
@@ -156,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown reader(s) {sorted(unknown)}; known: {', '.join(fuzzlib.READERS)}")
     outdir = Path(args.out)
     outdir.mkdir(parents=True, exist_ok=True)
-    summary = {"seed": args.seed, "cases_per_reader": args.cases, "case_seconds": args.case_seconds,
+    summary = {"seed": args.seed, "cases_per_reader": args.cases, "case_seconds": args.case_seconds, "extra": args.extra,
                "memory_mb": args.memory_mb, "fuzzylite_examples": len(fuzzlib._fuzzylite_files(".fll")),
                "readers": {}}
     t0 = time.time()

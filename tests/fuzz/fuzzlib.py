@@ -23,6 +23,7 @@ import contextlib
 import glob
 import json
 import os
+import random
 import re
 import resource
 import signal
@@ -349,8 +350,24 @@ TOKENS = ("\n", "\r\n", "\r", "\t", " ", "\x00", "\x0b", "\ufeff", "é", "\u202e
 _NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
+def _int(draw, lo: int, hi: int) -> int:
+    """An integer in [lo, hi] from a hypothesis ``draw`` or a ``random.Random`` (the campaign's extra mutants)."""
+    return draw.randint(lo, hi) if isinstance(draw, random.Random) else draw(st.integers(lo, hi))
+
+
+def _pick(draw, seq):
+    seq = list(seq)
+    return draw.choice(seq) if isinstance(draw, random.Random) else draw(st.sampled_from(seq))
+
+
+def _bytes(draw, lo: int, hi: int) -> bytes:
+    if isinstance(draw, random.Random):
+        return draw.randbytes(draw.randint(lo, hi))
+    return draw(st.binary(min_size=lo, max_size=hi))
+
+
 def _pos(draw, data: bytearray) -> int:
-    return draw(st.integers(0, len(data)))
+    return _int(draw, 0, len(data))
 
 
 def _lines(data: bytearray) -> list[bytes]:
@@ -359,27 +376,27 @@ def _lines(data: bytearray) -> list[bytes]:
 
 def _m_flip(draw, data):
     if data:
-        i = draw(st.integers(0, len(data) - 1))
-        data[i] = draw(st.integers(0, 255))
+        i = _int(draw, 0, len(data) - 1)
+        data[i] = _int(draw, 0, 255)
     return data
 
 
 def _m_delete(draw, data):
     i = _pos(draw, data)
-    j = min(len(data), i + draw(st.integers(1, 64)))
+    j = min(len(data), i + _int(draw, 1, 64))
     del data[i:j]
     return data
 
 
 def _m_insert_bytes(draw, data):
     i = _pos(draw, data)
-    data[i:i] = draw(st.binary(min_size=1, max_size=16))
+    data[i:i] = _bytes(draw, 1, 16)
     return data
 
 
 def _m_insert_token(draw, data):
     i = _pos(draw, data)
-    data[i:i] = draw(st.sampled_from(TOKENS)).encode("utf-8", "surrogatepass")
+    data[i:i] = _pick(draw, TOKENS).encode("utf-8", "surrogatepass")
     return data
 
 
@@ -387,24 +404,24 @@ def _m_number(draw, data):
     nums = list(_NUMBER.finditer(bytes(data)))
     if not nums:
         return _m_insert_token(draw, data)
-    m = draw(st.sampled_from(nums))
-    data[m.start():m.end()] = draw(st.sampled_from(INTERESTING_NUMBERS)).encode()
+    m = _pick(draw, nums)
+    data[m.start():m.end()] = _pick(draw, INTERESTING_NUMBERS).encode()
     return data
 
 
 def _m_line(draw, data):
     lines = _lines(data)
-    i = draw(st.integers(0, len(lines) - 1))
-    op = draw(st.sampled_from(("dup", "del", "swap", "repeat")))
+    i = _int(draw, 0, len(lines) - 1)
+    op = _pick(draw, ("dup", "del", "swap", "repeat"))
     if op == "dup":
         lines.insert(i, lines[i])
     elif op == "del":
         del lines[i]
     elif op == "swap":
-        j = draw(st.integers(0, len(lines) - 1))
+        j = _int(draw, 0, len(lines) - 1)
         lines[i], lines[j] = lines[j], lines[i]
     else:
-        lines[i:i + 1] = [lines[i]] * draw(st.integers(2, 2000))
+        lines[i:i + 1] = [lines[i]] * _int(draw, 2, 2000)
     return bytearray(b"\n".join(lines))
 
 
@@ -416,8 +433,8 @@ def _m_splice(draw, data):
     """Copy a span of the input elsewhere (structure-preserving: sections, terms, rules get duplicated)."""
     if not data:
         return data
-    i = draw(st.integers(0, len(data) - 1))
-    j = min(len(data), i + draw(st.integers(1, 400)))
+    i = _int(draw, 0, len(data) - 1)
+    j = min(len(data), i + _int(draw, 1, 400))
     k = _pos(draw, data)
     data[k:k] = data[i:j]
     return data
@@ -426,9 +443,9 @@ def _m_splice(draw, data):
 def _m_flood(draw, data):
     """A token repeated 1000-20000 times (whitespace, openers, separators): finds superlinear parsing."""
     i = _pos(draw, data)
-    tok = draw(st.sampled_from((" ", "\t", "\n", "(*", "/*", "<!--", "(", "[", "{", ",", "1,", "a ", "and ", "- ",
+    tok = _pick(draw, ((" ", "\t", "\n", "(*", "/*", "<!--", "(", "[", "{", ",", "1,", "a ", "and ", "- ",
                                 "#", "'", "\"", "if ", "then ", "is ", "0 ")))
-    data[i:i] = tok.encode() * draw(st.integers(1000, 20000))
+    data[i:i] = tok.encode() * _int(draw, 1000, 20000)
     return data
 
 
@@ -436,12 +453,17 @@ MUTATORS = (_m_flood, _m_flip, _m_delete, _m_insert_bytes, _m_insert_token, _m_i
             _m_line, _m_truncate, _m_splice)
 
 
+def mutate_with(draw, data: bytes, max_ops: int = 6) -> bytes:
+    """1..max_ops byte-level mutations; ``draw`` is a hypothesis draw or a ``random.Random``."""
+    buf = bytearray(data)
+    for _ in range(_int(draw, 1, max_ops)):
+        buf = _pick(draw, MUTATORS)(draw, buf)
+    return bytes(buf)
+
+
 @st.composite
 def mutate(draw, data: bytes, max_ops: int = 6) -> bytes:
-    buf = bytearray(data)
-    for _ in range(draw(st.integers(1, max_ops))):
-        buf = draw(st.sampled_from(MUTATORS))(draw, buf)
-    return bytes(buf)
+    return mutate_with(draw, data, max_ops)
 
 
 @st.composite
