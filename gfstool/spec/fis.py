@@ -120,6 +120,8 @@ class VariableSpec(StrictModel):
         lo, hi = self.range
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise field_error(("range",), f"range must be [lo, hi] with lo < hi, got [{lo}, {hi}]")
+        if self.default is not None and not math.isfinite(self.default):
+            raise field_error(("default",), f"default must be a finite number, got {self.default}")
         seen: set[str] = set()
         for i, t in enumerate(self.terms):
             if t.name in seen:
