@@ -97,6 +97,11 @@ REGRESSIONS = [
     ("fcl", b"(*" * 30000, ":1: expected FUNCTION_BLOCK"),
     ("fml", b"<!--" * 30000, ":1: XML syntax error"),
     ("yaml", b"fis:\n  rules: ['if" + b" " * 4000 + b"x']\n", ": fis.inputs: Field required"),
+    ("matlab", b"% gfstool: default.F=NaN\n" + (fuzzlib.REPO / "tests/corpus/cart.fis").read_bytes().split(b"\n", 1)[1],
+     "outputs[0].default: default must be a finite number"),
+    ("yaml", b"fis:\n  inputs: [{name: x, range: [0, 1], terms: [{name: A, tri: [0, 0.5, 1]}]}]\n"
+             b"  outputs: [{name: y, range: [0, 1], default: .nan, terms: [{name: A, tri: [0, 0.5, 1]}]}]\n"
+             b"  rules: {grid: [A]}\n", ":3: fis.outputs[0].default: default must be a finite number"),
     ("yaml", (fuzzlib.REPO / "specs" / "landing.yaml").read_bytes().replace(
         b"    static:\n    - [2.1, 0.015, 0.2]\n", b"    static:\n    - [2.1, 0.015]\n", 1), "pid.static: expected 4 rows"),
 ]
