@@ -91,6 +91,12 @@ def register(app: typer.Typer) -> None:
             console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
                           f"continue with: gfstool tune --resume {out_dir}")
             raise typer.Exit(130)
+        if result.ga.best_x is None:  # every cost was non-finite: nothing to write or report
+            from gfstool.errors import SimulationError
+
+            raise SimulationError(f"{out_dir}: every individual failed (non-finite cost) in {result.generations + 1} "
+                                  f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
+                                  f"generation are in {out_dir}/history.csv (column failed)")
         summary = result.summary()
         report = result.case.after_tune(result.problem.to_fis_spec(result.ga.best_x), result.ga.best_x) \
             if hasattr(result.case, "after_tune") else None
