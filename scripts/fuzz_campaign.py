@@ -52,6 +52,8 @@ def worker(reader_name: str, cases: int, seed: int, out: Path, case_seconds: flo
 
     reader = fuzzlib.READERS[reader_name]
     fuzzlib.warm_up()
+    with open(out, "a") as log:  # the watchdog counts stalls from here (warm-up can take minutes on a busy host)
+        log.write(json.dumps({"warm": True}) + "\n")
     _, hard = resource.getrlimit(resource.RLIMIT_AS)
     resource.setrlimit(resource.RLIMIT_AS, (fuzzlib._vm_size() + memory_mb * 2**20, hard))
     counts = {"ok": 0, "error": 0, "bug": 0}
@@ -117,9 +119,10 @@ def run_batch(name: str, batch_no: int, n: int, args, outdir: Path) -> tuple[dic
         while proc.poll() is None:
             time.sleep(1.0)
             state = (log.stat().st_size if log.exists() else 0, cur.stat().st_mtime if cur.exists() else 0)
+            limit = args.stall_seconds if state[0] else max(args.stall_seconds, 1800.0)  # warm-up: 30 min
             if state != last:
                 last, last_change = state, time.time()
-            elif time.time() - last_change > args.stall_seconds:
+            elif time.time() - last_change > limit:
                 proc.kill()
                 proc.wait()
                 stalled = True
