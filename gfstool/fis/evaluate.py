@@ -315,11 +315,15 @@ def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.nd
             ys, es = _sugeno(c, sub, w, xs) if c.is_sugeno else _mamdani(c, sub, w)
             y[ps, s:s + step] = ys
             nf[ps, s:s + step] = es
+    nan_in = np.isnan(x).any(axis=-1)  # a NaN input is no input: NaN out (not the no-rule default), so a
+    if nan_in.any():                   # closed loop's finiteness check ends that individual
+        y[nan_in] = np.nan
+        nf[nan_in] = False
     if squeeze and P == 1:
         return y[0], nf[0]
     return y, nf
 
 
 def evaluate(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
-    """``x (P, B, n_in)`` -> ``y (P, B, n_out)``; see ``evaluate_with_info``."""
+    """``x (P, B, n_in)`` -> ``y (P, B, n_out)``; see ``evaluate_with_info``. A row with a NaN input gives NaN."""
     return evaluate_with_info(compiled, params, x)[0]

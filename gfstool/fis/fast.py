@@ -548,6 +548,7 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
         _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
     elif P * B:
         _eval_serial(fast_structure(c), *fast_params(params), x, y)
+    y[np.isnan(x).any(axis=-1)] = np.nan  # as gfstool.fis.evaluate: a NaN input gives NaN, not the default
     if squeeze and P == 1:
         return y[0]
     return y
