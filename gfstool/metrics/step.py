@@ -159,9 +159,10 @@ def step_metrics(
 
     # Integral criteria.
     err = ref - ys
-    iae = _trapz(np.abs(err), t)
-    ise = _trapz(err * err, t)
-    itae = _trapz(t * np.abs(err), t)
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged trace is inf (and reported as diverged)
+        iae = _trapz(np.abs(err), t)
+        ise = _trapz(err * err, t)
+        itae = _trapz(t * np.abs(err), t)
     if u is not None:
         u = np.asarray(u, dtype=float)
         if u.shape != y.shape:

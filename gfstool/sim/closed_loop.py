@@ -154,7 +154,8 @@ def state_matrices(plant: CompiledPlant, PP: np.ndarray) -> np.ndarray:
             A = (F[1:] - F[0]).T
             Xr = rng.uniform(-100.0, 100.0, (2, n))
             Ur = u_mid + rng.uniform(-1.0, 1.0, (2, nu))
-            got = plant.rhs_numpy(0.0, Xr, Ur, p) - plant.rhs_numpy(0.0, np.zeros((2, n)), Ur, p)
+            with np.errstate(all="ignore"):  # a plant with x / 0 is refused below, without a RuntimeWarning
+                got = plant.rhs_numpy(0.0, Xr, Ur, p) - plant.rhs_numpy(0.0, np.zeros((2, n)), Ur, p)
             want = Xr @ A.T
             if not np.all(np.isfinite(A)) or not np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max()):
                 raise SpecError("sim.exact_hold needs a plant affine in its states (dx/dt = A x + b(u)); "
