@@ -94,6 +94,9 @@ def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
         raise SpecError(f"{source}{line}: YAML syntax error: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise SpecError(f"{source}: YAML error: {exc}") from None
+    except RecursionError:  # e.g. 20000 nested '[': the recursive composer / constructor run out of stack
+        raise SpecError(f"{source}: YAML error: nested too deeply (more levels than the parser's recursion "
+                        "limit allows)") from None
     finally:
         loader.dispose()
     return data, LineMap(source, lines)
