@@ -30,6 +30,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
         json.loads(text)
     except json.JSONDecodeError as exc:
         raise ParseError(f"{source}:{exc.lineno}: JSON syntax error: {exc.msg} (column {exc.colno})") from None
+    except RecursionError:
+        raise ParseError(f"{source}: JSON nested too deeply (more levels than the parser's recursion limit "
+                         "allows)") from None
     try:
         data, lines = loads_yaml(text, source)
     except SpecError as exc:  # pragma: no cover - valid JSON is valid YAML
