@@ -97,6 +97,11 @@ REGRESSIONS = [
     ("fcl", b"(*" * 30000, ":1: expected FUNCTION_BLOCK"),
     ("fml", b"<!--" * 30000, ":1: XML syntax error"),
     ("yaml", b"fis:\n  rules: ['if" + b" " * 4000 + b"x']\n", ": fis.inputs: Field required"),
+    ("json", b"[" * 20000, ": JSON nested too deeply"),
+    ("json", b'{"a":' * 5000, ": JSON nested too deeply"),
+    ("yaml", b"[" * 20000, ": YAML error: nested too deeply"),
+    ("yaml", b"- " * 3000 + b"1", ": YAML error: nested too deeply"),
+    ("thesis", b"# " + b"[" * 5000 + b"\n(0, 1, 2) | (0, 1, 2) [0]\n", ": YAML error: nested too deeply"),
     ("matlab", b"% gfstool: default.F=NaN\n" + (fuzzlib.REPO / "tests/corpus/cart.fis").read_bytes().split(b"\n", 1)[1],
      "outputs[0].default: default must be a finite number"),
     ("yaml", b"fis:\n  inputs: [{name: x, range: [0, 1], terms: [{name: A, tri: [0, 0.5, 1]}]}]\n"
