@@ -71,7 +71,10 @@ def _construct(loader: _Loader, node: yaml.Node, path: PathKey, lines: dict[Path
         return out
     if isinstance(node, yaml.SequenceNode):
         return [_construct(loader, item, path + (i,), lines) for i, item in enumerate(node.value)]
-    return loader.construct_object(node, deep=True)
+    try:
+        return loader.construct_object(node, deep=True)
+    except (ValueError, OverflowError) as exc:  # e.g. 2001-13-45 read as a date, !!float x
+        raise SpecError(f"{loader.name}:{node.start_mark.line + 1}: YAML error: {exc}") from None
 
 
 def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
@@ -94,6 +97,10 @@ def loads_yaml(text: str, source: str = "<string>") -> tuple[Any, LineMap]:
         raise SpecError(f"{source}{line}: YAML syntax error: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise SpecError(f"{source}: YAML error: {exc}") from None
+    except SpecError:
+        raise
+    except (ValueError, OverflowError) as exc:  # PyYAML's own: "\U11000000" (chr), 2001-13-45 (date), !!float x
+        raise SpecError(f"{source}:{loader.get_mark().line + 1}: YAML error: {exc}") from None
     except RecursionError:  # e.g. 20000 nested '[': the recursive composer / constructor run out of stack
         raise SpecError(f"{source}: YAML error: nested too deeply (more levels than the parser's recursion "
                         "limit allows)") from None
