@@ -97,6 +97,8 @@ REGRESSIONS = [
     ("fcl", b"(*" * 30000, ":1: expected FUNCTION_BLOCK"),
     ("fml", b"<!--" * 30000, ":1: XML syntax error"),
     ("yaml", b"fis:\n  rules: ['if" + b" " * 4000 + b"x']\n", ": fis.inputs: Field required"),
+    ("yaml", b'name: "\\U11000000"\n', ":1: YAML error: chr() arg not in range(0x110000)"),
+    ("yaml", b"case: cart\nname: 2001-13-45\n", ":2: YAML error: month must be in 1..12"),
     ("json", b"[" * 20000, ": JSON nested too deeply"),
     ("json", b'{"a":' * 5000, ": JSON nested too deeply"),
     ("yaml", b"[" * 20000, ": YAML error: nested too deeply"),
