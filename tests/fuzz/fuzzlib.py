@@ -257,6 +257,7 @@ def _check_fis(spec: Any, round_trip: bool = True) -> None:
     ``gfstool import`` writes for it reads back to the same FIS."""
     from gfstool.fis import compile_fis, evaluate
     from gfstool.formats import normalize
+    from gfstool.formats._common import flat_rules
     from gfstool.io import fis_from_yaml, fis_to_yaml
 
     c = compile_fis(spec)
@@ -269,7 +270,10 @@ def _check_fis(spec: Any, round_trip: bool = True) -> None:
     if not round_trip:
         return
     back = fis_from_yaml(fis_to_yaml(spec), "<import>")
-    if _rule_set(normalize(back)) != _rule_set(normalize(spec)):  # the YAML may write the rules as a grid
+    if not flat_rules(spec):  # a grid of only 'none' cells (valid: always the defaults) is written as it is
+        if back != spec:
+            raise AssertionError("the imported spec YAML does not read back to the same FIS")
+    elif _rule_set(normalize(back)) != _rule_set(normalize(spec)):  # the YAML may write the rules as a grid
         raise AssertionError("the imported spec YAML does not read back to the same FIS")
 
 
