@@ -44,6 +44,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ParseError(f"{source}:{exc.lineno}: JSON syntax error: {exc.msg} (column {exc.colno})") from None
+    except RecursionError:
+        raise ParseError(f"{source}: JSON nested too deeply (more levels than the parser's recursion limit "
+                         "allows)") from None
     try:
         _, lines = loads_yaml(text, source)
     except (SpecError, yaml.YAMLError):  # e.g. a character YAML does not allow in a stream: errors then name no line

@@ -20,6 +20,7 @@ Version line, ``%``/``#`` comments, fuzzylite's ``1.000 , 2.000 (1.000) : 1`` ru
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from collections import Counter
@@ -185,7 +186,7 @@ def _unquote(vl: tuple[str, int], source: str, key: str) -> str:
 def _int(vl: tuple[str, int], source: str, key: str) -> int:
     value, line = vl
     v = parse_num(value, source, line, key)
-    if v != int(v) or v < 0:
+    if not math.isfinite(v) or v != int(v) or v < 0:
         raise ParseError(f"{source}:{line}: expected a non-negative integer for {key}, got {value!r}")
     if v > 100_000:
         raise ParseError(f"{source}:{line}: {key}={value.strip()} is too large (at most 100000)")
@@ -194,6 +195,8 @@ def _int(vl: tuple[str, int], source: str, key: str) -> int:
 
 def _index(text: str, source: str, line: int, what: str) -> int:
     v = parse_num(text, source, line, what)
+    if not math.isfinite(v):
+        raise ParseError(f"{source}:{line}: expected an integer for the {what}, got {text!r}")
     if v != int(v):
         raise ParseError(f"{source}:{line}: {what} {text!r} has a hedge (fractional MF index), which gfstool "
                          "does not support; expected an integer MF index")
@@ -310,10 +313,11 @@ def _variables(sections: dict, kind_name: str, count: int, field: str, n_in: int
                 raise ParseError(f"{source}:{sec['line']}: [{kind_name}{i}] lacks {key}=")
         vname = _unquote(sec["Name"], source, "Name")
         rv, rn = sec["Range"]
-        rm = re.match(r"^\[\s*(\S+?)[\s,]+(\S+?)\s*\]$", rv.strip())
-        if not rm:
+        inner = rv.strip()[1:-1] if rv.strip()[:1] == "[" and rv.strip()[-1:] == "]" else None
+        parts = inner.replace(",", " ").split() if inner is not None else []  # no regex: linear in the line
+        if len(parts) != 2:
             raise ParseError(f"{source}:{rn}: expected Range=[lo hi], got {rv!r}")
-        lo, hi = parse_num(rm.group(1), source, rn, "range"), parse_num(rm.group(2), source, rn, "range")
+        lo, hi = parse_num(parts[0], source, rn, "range"), parse_num(parts[1], source, rn, "range")
         line_of[vpath + ("range",)] = rn
         n_mfs = _int(sec["NumMFs"], source, "NumMFs")
         terms = []

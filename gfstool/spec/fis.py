@@ -160,6 +160,8 @@ class VariableSpec(StrictModel):
         sugeno = bool(self.terms) and all(t.type in SUGENO_SHAPES for t in self.terms)
         if not (math.isfinite(lo) and math.isfinite(hi) and (lo < hi or (sugeno and lo == hi))):
             raise field_error(("range",), f"range must be [lo, hi] with lo < hi, got [{lo}, {hi}]")
+        if self.default is not None and not math.isfinite(self.default):
+            raise field_error(("default",), f"default must be a finite number, got {self.default}")
         seen: set[str] = set()
         for i, t in enumerate(self.terms):
             if t.name in seen:
@@ -193,7 +195,9 @@ class RuleSpec(StrictModel):
     def _from_string(cls, data: Any) -> Any:
         if not isinstance(data, str):
             return data
-        m = _RULE_RE.match(data)
+        # whitespace runs as single spaces: the same rule, and _RULE_RE's three adjacent \s+/.+? stay linear
+        # (on "if" + 4000 spaces + "x" the raw match took 325 s)
+        m = _RULE_RE.match(" ".join(data.split()))
         if not m:
             raise ValueError(f"expected 'if <var> is <term> [and|or ...] then <var> is <term> [with w]', got {data!r}")
         ante_text = m.group("ante")
