@@ -29,18 +29,24 @@ def _many_terms_fis(k: int, resolution: int) -> str:
     return f"{head}[Input1]\nName='x'\n{var}[Output1]\nName='y'\n{var}[Rules]\n{rules}\n"
 
 
-def test_many_output_terms_at_max_resolution_is_one_line(tmp_path):
-    """1000 output terms x resolution 100001 (a 97 KB file): 3.1 GB and 77 s for 3 points before the bound."""
+def test_many_output_terms_at_max_resolution_is_bounded(tmp_path):
+    """1000 output terms x resolution 100001 (a 97 KB file): 3.1 GB and 77 s for 3 points before the bound.
+    ``gfstool eval`` runs the numba kernel, whose working set is one output grid (bounded: a chunked run); the
+    numpy evaluator, which holds a (terms x resolution) array per point, refuses it in one line."""
     p = tmp_path / "big.fis"
     p.write_text(_many_terms_fis(1000, 100001))
-    t0 = time.process_time()
     with fuzzlib.memory_cap(512 * 2**20):
         r = runner.invoke(app, ["eval", str(p), "1.5"])
-    assert r.exit_code == 2, r.output
-    assert r.stderr == ("error: resolution: evaluating this FIS needs 763 MiB per point (1000 output terms x "
-                        "resolution 100001), over the 256 MiB bound: lower the resolution or use fewer terms or "
-                        "rules\n")
-    assert time.process_time() - t0 < 10
+    assert r.exit_code == 0, r.output
+    # x = 1.5 fires T1 = tri(1, 2, 3) at 0.5 alone: the clipped triangle's centroid is 2, to the grid step
+    y = float(r.stdout.splitlines()[-1].split(",")[-1])
+    assert abs(y - 2.0) <= (1000 + 3) / 100000
+    spec = load_fis(str(p)).spec
+    with pytest.raises(Exception) as exc:
+        evaluate(compile_fis(spec), None, np.array([[1.5]]))
+    assert str(exc.value) == ("resolution: evaluating this FIS needs 763 MiB per point (1000 output terms x "
+                              "resolution 100001), over the 256 MiB bound: lower the resolution or use fewer "
+                              "terms or rules")
 
 
 def test_num_inputs_of_a_billion_is_an_error_at_once():
