@@ -83,7 +83,8 @@ def _read_csv(path: Path) -> Any:
     from gfstool.fis import compile_fis, evaluate_with_info
 
     spec = _csv_fis()
-    x = read_points(str(path), len(spec.inputs), [v.name for v in spec.inputs])
+    x, _ = read_points(str(path), len(spec.inputs), [v.name for v in spec.inputs],
+                       [v.label or v.name for v in spec.inputs])
     y, _ = evaluate_with_info(compile_fis(spec), None, x)
     if x.shape[0] and not np.all(np.isfinite(y)):
         raise AssertionError(f"eval gave non-finite outputs for finite inputs {x[~np.isfinite(y).all(-1)][:3]}")

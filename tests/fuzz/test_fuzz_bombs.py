@@ -52,7 +52,7 @@ def test_many_output_terms_at_max_resolution_is_bounded(tmp_path):
 def test_num_inputs_of_a_billion_is_an_error_at_once():
     text = _many_terms_fis(1, 201).replace("NumInputs=1", "NumInputs=1000000000")
     t0 = time.process_time()
-    with pytest.raises(Exception, match=r"NumIn/Outputs says 1000000000 but there is no \[Input2\] section"):
+    with pytest.raises(Exception, match=r"big.fis:5: NumInputs=1000000000 is too large \(at most 100000\)"):
         import_text(text, "matlab", "big.fis")
     assert time.process_time() - t0 < 1
 
@@ -100,7 +100,7 @@ def test_csv_points_are_read_in_bounded_memory(tmp_path):
     size = p.stat().st_size / 2**20
     got = []
     peak = _peak_mib(lambda: got.append(read_points(str(p), 2, ["x2", "v2"])))
-    assert got[0].shape == (50_000, 2)
+    assert got[0][0].shape == (50_000, 2)  # (x, the data lines as written)
     assert peak < 8 * size + 8, (peak, size)  # 10^6 points: 94 MiB for 16 MiB (a list of rows: 525 MiB)
 
 
