@@ -41,13 +41,18 @@ from gfstool.spec.ga import GaSpec
 
 
 def history_csv(ga: GeneticAlgorithm) -> str:
+    """history.csv: the thesis GA's 8 columns; with ``constraints: feasibility`` also feasible, min_violation and
+    best_violation (the feasibility per generation; run.json's "feasibility" has it for every run)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(HISTORY_FIELDS)
+    extra = ga.spec.constraints == "feasibility"
+    w.writerow(HISTORY_FIELDS if extra else HISTORY_FIELDS[:8])
     for row in ga.history:
-        w.writerow([repr(v) if isinstance(v, float) else v for v in
-                    (row.generation, row.best, row.mean, row.median, row.worst, row.evaluations,
-                     round(row.elapsed_s, 3), row.failed)])
+        vals = [row.generation, row.best, row.mean, row.median, row.worst, row.evaluations,
+                round(row.elapsed_s, 3), row.failed]
+        if extra:
+            vals += [row.feasible, row.min_violation, row.best_violation]
+        w.writerow([repr(v) if isinstance(v, float) else v for v in vals])
     return buf.getvalue()
 
 
@@ -241,6 +246,10 @@ class Tune:
         best_x = self.ga.best_x
         info.update({"status": status, "generation": self.ga.generation, "evaluations": self.ga.evaluations,
                      "best_cost": self.ga.best_cost, "best_genes": best_x,
+                     "best_violation": self.ga.best_violation, "constraints": self.ga.spec.constraints,
+                     "polish_start": self.ga.polish_start,
+                     "feasibility": {"columns": ["generation", "feasible", "min_violation"],
+                                     "rows": [[h.generation, h.feasible, h.min_violation] for h in self.ga.history]},
                      "wall_s": round(self.wall0 + time.perf_counter() - t0, 3), "executor": self.ex.describe(),
                      "memory": self.memory, "peak_rss_mb": self.memory.get("peak_rss_mb")})
         if best_metrics is not None:
@@ -298,7 +307,7 @@ class Tune:
             while not ga.done:
                 X = ga.ask()
                 result = ex.map_chunks(self.problem.evaluate, X)
-                ga.tell(result["cost"])
+                ga.tell(result["cost"], result.get("violation"))
                 self.peaks.append(getattr(ex, "last_peak_rss_mb", None))
                 self._note_memory()
                 rd.save_checkpoint(ga.state_dict())

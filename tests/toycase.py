@@ -16,16 +16,20 @@ FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
 
 
 class ToyProblem:
-    def __init__(self, sleep: float = 0.0):
+    def __init__(self, sleep: float = 0.0, limit: float | None = None):
         self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
                                ("peak", "spread"))
         self.sleep = sleep
+        self.limit = limit  # a constraint peak <= limit (violation peak - limit), like the cart's wall
 
     def evaluate(self, X):
         if self.sleep:
             time.sleep(self.sleep)
         cost = (X[:, 0] - 70.0) ** 2 + (X[:, 1] - 5.0) ** 2
-        return {"cost": cost, "peak": X[:, 0].copy()}
+        out = {"cost": cost, "peak": X[:, 0].copy()}
+        if self.limit is not None:
+            out["violation.peak"] = out["violation"] = np.maximum(X[:, 0] - self.limit, 0.0)
+        return out
 
     def repair(self, X):
         return np.clip(X, self.space.lower, self.space.upper)
@@ -48,7 +52,11 @@ class ToyCase:
         self.exp = exp
 
     def problem(self):
-        return ToyProblem(float(self.exp.data.get("sleep", 0.0)))
+        limit = self.exp.data.get("limit")
+        return ToyProblem(float(self.exp.data.get("sleep", 0.0)), None if limit is None else float(limit))
+
+    def study_targets(self, fis, x):
+        return {"met": bool(abs(x[0] - 70.0) < 1.0), "checks": []}
 
     def simulate(self, fis=None, controller=None, **options):
         peak = fis.inputs[0].terms[1].params[1] if fis is not None else 65.0
@@ -59,7 +67,7 @@ class ToyCase:
 
 
 def load_case(exp):
-    unknown = set(exp.data) - {"case", "name", "ga", "sleep"}
+    unknown = set(exp.data) - {"case", "name", "ga", "sleep", "limit"}
     if unknown:
         from gfstool.errors import SpecError
 

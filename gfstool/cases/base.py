@@ -20,7 +20,9 @@ class Problem(Protocol):
     space: GeneSpace
 
     def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
-        """Costs and metrics of ``X (n, G)``: a dict with key ``cost`` (n,) and any metric (n,)."""
+        """Costs and metrics of ``X (n, G)``: a dict with key ``cost`` (n,) and any metric (n,). Named
+        constraint violations (>= 0, 0 = satisfied) go in keys ``violation.<name>`` (n,) and their sum in
+        ``violation`` (``with_violations``); ``cost`` is +inf only where the evaluation could not be completed."""
 
     def repair(self, X: np.ndarray) -> np.ndarray:
         """A valid copy of ``X`` (pure)."""
@@ -30,6 +32,21 @@ class Problem(Protocol):
 
     def to_fis_spec(self, x: np.ndarray) -> FisSpec:
         """The FIS an individual encodes (written as best.fis)."""
+
+
+VIOLATION_PREFIX = "violation."
+
+
+def with_violations(out: dict[str, np.ndarray], **named: np.ndarray) -> dict[str, np.ndarray]:
+    """``out`` plus ``violation.<name>`` for each named violation (n,) and their total ``violation`` (n,)."""
+    total = None
+    for name, v in named.items():
+        v = np.asarray(v, dtype=float).reshape(-1)
+        out[VIOLATION_PREFIX + name] = v
+        total = v.copy() if total is None else total + v
+    if total is not None:
+        out["violation"] = total
+    return out
 
 
 @dataclass

@@ -132,11 +132,16 @@ def _metrics(case: CartCase, r: LoopResult) -> dict[str, np.ndarray]:
     t_f = r.t_out
     J_eq24 = t_f / c.time_scale + c.position_weight * (L - x_track_final)
     J = t_f / c.time_scale + c.position_weight * np.abs(L - x_track_final)
+    J_completed = np.where(failed, np.inf, J)
     J = np.where(breach | failed, np.inf, J)
+    # constraint violation: metres past the tolerated wall (graded only when the run is not stopped at it)
+    depth = np.where(failed, np.nan, np.maximum(pos_max.max(axis=1) - (L + c.breach_tolerance), 0.0))
     stopped = r.status == kn.ST_BREACH
     t_lim, J_lim = rigid_body_limit(case.total_mass, L, case.plant.param(c.force_max), c.band)
     out = {
         "J": J,
+        "J_completed": J_completed,
+        "breach_depth": depth,
         "J_eq24": np.where(stopped | failed, np.nan, J_eq24),
         "t_f": np.where(stopped, np.nan, t_f),
         f"{c.track}_final": np.where(stopped, np.nan, x_track_final),
@@ -156,7 +161,8 @@ def _metrics(case: CartCase, r: LoopResult) -> dict[str, np.ndarray]:
 
 def evaluate_cart(fis: CompiledFis, params: FisParams | None, case: CartCase,
                   backend: Backend = "fast") -> dict[str, np.ndarray]:
-    """Closed-loop metrics of P individuals, each a (P,) array: J (+inf on breach/failure), J_eq24 (eq 2.4 as
+    """Closed-loop metrics of P individuals, each a (P,) array: J (+inf on breach/failure), J_completed (+inf on
+    failure only), breach_depth (m past L + breach_tolerance, >= 0; NaN on failure), J_eq24 (eq 2.4 as
     printed), t_f, x2_final, x1_max, x2_max, breach, failed, status, effort (integral of |F| dt, N s),
     limit_J and limit_t (rigid-body limit), J_ratio = J / limit_J, nfev."""
     params = fis.params(1) if params is None else params

@@ -4,7 +4,8 @@ Spec: ``specs/cart.yaml`` (``plant``, ``sim``, ``cart`` as in ``gfstool.cases.ca
 the 7-gene ``genome``; the thesis's ``ga``).
 
 - ``problem()``: the genome decoded onto the FIS, every individual simulated over the full horizon
-  (``evaluate_cart``); cost J (eq 2.4 made safe: breach = +inf, ``|L - x2(500)|``).
+  (``evaluate_cart``); cost J (eq 2.4 made safe, ``|L - x2(500)|``) and the breach depth as a constraint
+  (the thesis's breach = +inf is ``ga.constraints: death``).
 - ``simulate(fis)``: the metrics beside tables 2.2 / 2.3 (nominal masses) or table 2.4 (its mass cases).
 - ``after_tune``: the tuned FIS beside the hand-tuned one and table 2.3, and the issue's target J <= 0.3231.
 - ``plot``: figs 2.5-2.10 and the control surface (``gfstool.plotting.cart_plots``).
@@ -22,7 +23,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from gfstool.cases.base import GenomeProblem, Report
+from gfstool.cases.base import GenomeProblem, Report, with_violations
 from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, evaluate_cart,
                                 rigid_body_limit)
 from gfstool.errors import SpecError
@@ -97,10 +98,14 @@ class CartProblem(GenomeProblem):
         return evaluate_cart(self.genome.compiled, self.genome.decode(X), self.case)
 
     def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Cost J (eq 2.4 made safe; +inf only for a failed simulation) and the constraint
+        ``violation.breach``: metres past ``L + breach_tolerance`` (0 = no breach). The thesis's death
+        penalty (J = +inf on a breach) is the GA's ``constraints: death``; the metric ``J`` keeps it."""
         m = self.metrics(X)
-        return {"cost": m["J"], "t_f": m["t_f"], "x2_final": m["x2_final"], "x1_max": m["x1_max"],
-                "x2_max": m["x2_max"], "breach": m["breach"].astype(float), "effort": m["effort"],
-                "J_ratio": m["J_ratio"]}
+        out = {"cost": m["J_completed"], "t_f": m["t_f"], "x2_final": m["x2_final"], "x1_max": m["x1_max"],
+               "x2_max": m["x2_max"], "breach": m["breach"].astype(float), "effort": m["effort"],
+               "J_ratio": m["J_ratio"]}
+        return with_violations(out, breach=m["breach_depth"])
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         return {"case": "cart", "genes": {n: float(v) for n, v in zip(self.space.names, np.asarray(x, float))},
@@ -212,6 +217,14 @@ class CartStudyCase:
         if not self.nominal(case) and THESIS_24.get(self.masses(case)) is None:
             notes.append("no thesis values for these plant params")
         return notes
+
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> dict[str, Any]:
+        """The issue's target for a seed study: J <= 0.3231 on the nominal plant (None elsewhere)."""
+        if not self.nominal(self.case):
+            return {"met": None, "checks": []}
+        J = self.run(best)["J"]
+        met = J is not None and J <= TARGET_J
+        return {"met": met, "checks": [{"what": f"J <= {TARGET_J}", "value": J, "met": met}]}
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
         tuned = self.run(best)

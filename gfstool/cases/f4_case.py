@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import GenomeProblem, Report
+from gfstool.cases.base import GenomeProblem, Report, with_violations
 from gfstool.cases.f4 import (
     F4Case,
     F4Spec,
@@ -113,7 +113,11 @@ class F4Problem(GenomeProblem):
         out = {"cost": weighted_cost(self.cost, m, {"sat_frac": res.sat_frac})}
         for k in METRICS + ("overshoot",):  # the first training condition's metrics
             out[k] = np.asarray(m.get(k)[:, 0], dtype=float)
-        return out
+        band = self.spec.train.fv_band
+        if band is None:
+            return out
+        fv = np.asarray(m.get("FV"), dtype=float).reshape(out["cost"].size, -1)
+        return with_violations(out, fv=np.maximum(np.abs(fv - 1.0) - band, 0.0).max(axis=1))
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         fz = self.spec.fuzzy_pid
@@ -267,6 +271,10 @@ class F4StudyCase:
                 "(tables 3.2-3.4)"
         return Report(data, [(title, ["condition", "controller", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"],
                               rows)], notes)
+
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> dict[str, Any]:
+        """The after-tune targets of the tuned fuzzy PID alone (no pid_ga tune): for seed studies."""
+        return self.targets(self.metrics("fuzzy_pid", best), self.spec.selected_cost)
 
     @staticmethod
     def targets(fz: dict[str, dict[str, float]], cost: str) -> dict[str, Any]:

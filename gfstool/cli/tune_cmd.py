@@ -43,12 +43,47 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
     return progress, on_generation
 
 
+def _study(exp, seeds_text: str, out: Optional[str], generations: Optional[int], population: Optional[int],
+           workers: Optional[int], executor: Optional[str], scheduler: Optional[str], as_json: bool) -> None:
+    from gfstool.rundir import json_text
+    from gfstool.study import default_study_dir, parse_seeds, run_study
+    from gfstool.tune import _with_cli_overrides
+
+    seeds = parse_seeds(seeds_text)
+    exp = _with_cli_overrides(exp, None, generations, population)
+    out_dir = out or default_study_dir(exp, seeds)
+
+    def on_seed(run) -> None:
+        if not as_json:
+            met = "" if run.met is None else f"  target {'met' if run.met else 'NOT met'}"
+            console.print(f"seed {run.seed:3d}  best {_fmt(run.best_cost)}  violation {_fmt(run.best_violation)}"
+                          f"{met}  ({run.out})")
+
+    study = run_study(exp, out_dir, seeds, workers=workers, executor=executor, scheduler=scheduler,
+                      on_seed=on_seed)
+    if as_json:
+        sys.stdout.write(json_text(study.to_dict()))
+        return
+    title, cols, rows = study.table()
+    t = Table(title=title)
+    for c in cols:
+        t.add_column(c, justify="left" if c == "seed" else "right")
+    for r in rows:
+        t.add_row(*r)
+    out_console.print(t)
+    out_console.print(f"study: {out_dir}/study.json")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("tune")
     @handle_errors
     def tune_cmd(
         spec: Optional[str] = typer.Argument(None, help="Experiment spec YAML (omit with --resume)."),
         seed: Optional[int] = typer.Option(None, "--seed", help="Random seed (ga.seed)."),
+        seeds: Optional[str] = typer.Option(None, "--seeds", help="A seed study: one tune per seed (1-10, "
+                                            "1,3,5), each run directory kept under --out (default "
+                                            "runs/<name>-seedsA-B), the distribution printed and written to "
+                                            "study.json; run again to continue it."),
         generations: Optional[int] = typer.Option(None, "--generations", help="ga.termination.generations"),
         population: Optional[int] = typer.Option(None, "--population", help="ga.population (composition scaled)"),
         out: Optional[str] = typer.Option(None, "--out", "-o", help="Run directory (default runs/<name>-seed<N>)."),
@@ -81,6 +116,8 @@ def register(app: typer.Typer) -> None:
             raise SpecError("--resume takes no --set/--seed/--generations/--population/--cost: the run's spec is fixed")
         if not resume and not spec:
             raise SpecError("give a SPEC to tune, or --resume DIR")
+        if seeds is not None and (resume or seed is not None):
+            raise SpecError("--seeds runs one tune per seed: give no --seed/--resume (rerun the study to continue)")
         if workers is not None and workers < 1:
             raise SpecError(f"--workers must be >= 1, got {workers}")
         if scheduler and executor is None:
@@ -89,6 +126,9 @@ def register(app: typer.Typer) -> None:
         if cost:
             overrides.append(f"cost={cost}")
         exp = None if resume else load_experiment(spec, overrides)
+        if seeds is not None:
+            _study(exp, seeds, out, generations, population, workers, executor, scheduler, as_json)
+            return
         taken = None
         if resume or out:
             out_dir = resume or out

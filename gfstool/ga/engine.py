@@ -16,6 +16,12 @@ generation is, in this row order::
     mutated     mutated copies of `mutated` distinct crossover children
     immigrants  random genomes
 
+Constraints (``spec.constraints``, ``gfstool.ga.constraints``): ``tell`` may take a total violation (n,)
+beside the costs. ``death`` (the thesis) makes a violated cost +inf; ``feasibility`` ranks by Deb's rules in
+selection, elitism and the best-so-far. Polish (``spec.polish``, ``gfstool.ga.polish``): the GA phase stops
+after ``spec.ga_generations()`` generations and a pattern search around the best spends the rest of the
+budget ``spec.budget()``; each of its iterations is one more history row.
+
 Elites are not re-evaluated (their cost is known and the evaluation is deterministic), which saves
 ``elites`` evaluations per generation; that is why ``ask()`` returns only the rows that need evaluation:
 all P rows in generation 0, the P - elites new rows afterwards. ``population`` and ``costs`` give the whole
@@ -32,7 +38,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from gfstool.errors import GfsError, SimulationError, SpecError
+from gfstool.ga import constraints as cons
 from gfstool.ga import operators as op
+from gfstool.ga import polish as pol
 from gfstool.ga.space import GeneSpace
 from gfstool.spec.base import validate
 from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
@@ -46,7 +54,9 @@ class HistoryRow:
     """Statistics of one evaluated generation. ``best`` is the best cost so far (never increases);
     ``mean``/``median``/``worst`` are over the generation's finite costs (NaN if none); ``evaluations`` is
     cumulative; ``failed`` counts non-finite costs in the generation; ``elapsed_s`` is wall time since the run
-    started (the only field that is not reproducible)."""
+    started (the only field that is not reproducible). ``feasible``: completed evaluations with violation 0 in
+    the generation; ``min_violation``: the generation's smallest total violation (+inf if none completed);
+    ``best_violation``: the best-so-far's. Statistics are over feasible rows in feasibility mode."""
 
     generation: int
     best: float
@@ -56,6 +66,9 @@ class HistoryRow:
     evaluations: int
     elapsed_s: float
     failed: int = 0
+    feasible: int = 0
+    min_violation: float = 0.0
+    best_violation: float = 0.0
 
 
 HISTORY_FIELDS = tuple(HistoryRow.__dataclass_fields__)
@@ -92,10 +105,14 @@ class GeneticAlgorithm:
             X[: init.shape[0]] = init
         self._pop = self._repair(X)
         self._cost = np.full(P, np.nan)
+        self._viol = np.zeros(P)
         self._pending = np.ones(P, bool)
         self._gen = 0
         self._best_x: np.ndarray | None = None
         self._best_cost = math.inf
+        self._best_viol = math.inf
+        self._polish: dict[str, Any] | None = None
+        self._polish_start: int | None = None
         self._history: list[HistoryRow] = []
         self._evaluations = 0
         self._stall = 0
@@ -113,6 +130,12 @@ class GeneticAlgorithm:
         self.repair = repair
         self._real = np.flatnonzero(space.real)
         self._int = np.flatnonzero(space.integer)
+        self._mode = spec.constraints
+        self._ga_generations = spec.ga_generations()
+
+    def _key(self, v: np.ndarray) -> np.ndarray:
+        """Key violations: the violations in feasibility mode, zeros in death mode (cost says it all)."""
+        return v if self._mode == "feasibility" else np.zeros_like(v)
 
     # ------------------------------------------------------------------------------------------ ask / tell
     def ask(self) -> np.ndarray:
@@ -121,40 +144,90 @@ class GeneticAlgorithm:
             raise GfsError("the genetic algorithm has finished; nothing to ask")
         return self._pop[self._pending].copy()
 
-    def tell(self, costs: np.ndarray) -> None:
-        """Record costs (n,) for the rows of the last ``ask()``, update best and history, and breed the next
-        generation unless done. NaN and +-inf become +inf: such an individual is never the best."""
+    def tell(self, costs: np.ndarray, violations: np.ndarray | None = None) -> None:
+        """Record costs (n,) and total constraint violations (n,), >= 0, default 0, for the rows of the last
+        ``ask()``; update best and history; breed the next generation (or polish) unless done. NaN and +-inf
+        costs become +inf (a failed evaluation): such an individual is never the best."""
         if self._done:
             raise GfsError("the genetic algorithm has finished; nothing to tell")
         c = np.asarray(costs, dtype=float).reshape(-1) if np.ndim(costs) else np.asarray([costs], float)
         n = int(self._pending.sum())
         if c.size != n:
             raise SimulationError(f"tell() expected {n} costs (one per row of ask()), got shape {np.shape(costs)}")
-        c = np.where(np.isfinite(c), c, np.inf)
+        if violations is not None and np.size(violations) != n:
+            raise SimulationError(f"tell() expected {n} violations, got shape {np.shape(violations)}")
+        c, v = cons.clean(c, violations)
+        c, _ = cons.apply_mode(c, v, self._mode)
         self._cost[self._pending] = c
+        self._viol[self._pending] = v
         self._pending[:] = False
         self._evaluations += n
 
-        i = int(np.argmin(self._cost))
-        if self._cost[i] < self._best_cost:
+        kv = self._key(self._viol)
+        i = int(cons.order(self._cost, kv, self._mode)[0])
+        if cons.better(float(self._cost[i]), float(kv[i]), self._best_cost, self._best_viol_key()):
             self._best_cost = float(self._cost[i])
+            self._best_viol = float(self._viol[i])
             self._best_x = self._pop[i].copy()
             self._stall = 0
-        elif self._gen > 0:
+        elif self._gen > 0 and self._polish is None:
             self._stall += 1
-        finite = self._cost[np.isfinite(self._cost)]
-        stats = (float(finite.mean()), float(np.median(finite)), float(finite.max())) if finite.size else (
-            math.nan, math.nan, math.nan)
-        self._history.append(HistoryRow(self._gen, self._best_cost, *stats, self._evaluations, self.elapsed_s,
-                                        int(self._cost.size - finite.size)))
+        self._record()
+        if self._polish is not None:
+            self._polish = pol.update(self._polish, self._pop, self._cost, kv)
+            self._polish_next()
+            return
         term = self.spec.termination
-        self._done = (
-            self._gen >= term.generations
-            or (term.target_cost is not None and self._best_cost <= term.target_cost)
-            or (term.stagnation is not None and self._stall >= term.stagnation)
-        )
-        if not self._done:
+        target = (term.target_cost is not None and self._best_cost <= term.target_cost
+                  and self._best_viol_key() == 0)
+        self._done = (self._gen >= self._ga_generations or target
+                      or (term.stagnation is not None and self._stall >= term.stagnation))
+        if self._done and self.spec.polish is not None and not target and self._best_x is not None:
+            self._done = False
+            self._polish_start = self._gen + 1
+            kb = self._best_viol_key()
+            self._polish = pol.start(self._best_x, self._best_cost, kb, self.spec.polish.step)
+            self._polish_next()
+        elif not self._done:
             self._breed()
+
+    def _best_viol_key(self) -> float:
+        if self._mode != "feasibility":
+            return 0.0
+        return self._best_viol if self._best_x is not None else math.inf
+
+    def _record(self) -> None:
+        kv = self._key(self._viol)
+        ok = np.isfinite(self._cost)
+        feasible = ok & (self._viol == 0)
+        stat = self._cost[ok & (kv == 0)]
+        stats = (float(stat.mean()), float(np.median(stat)), float(stat.max())) if stat.size else (
+            math.nan, math.nan, math.nan)
+        vmin = float(self._viol[ok].min()) if ok.any() else math.inf
+        self._history.append(HistoryRow(self._gen, self._best_cost, *stats, self._evaluations, self.elapsed_s,
+                                        int(self._cost.size - ok.sum()), int(feasible.sum()), vmin,
+                                        self._best_viol if self._best_x is not None else math.inf))
+
+    def _polish_next(self) -> None:
+        """The next batch of the pattern search as the current 'generation', or done when the budget or the
+        step is spent."""
+        assert self._polish is not None and self.spec.polish is not None
+        left = self.spec.budget() - self._evaluations
+        X = np.empty((0, self.space.size))
+        if left > 0 and self._polish["step"] >= self.spec.polish.min_step:
+            X = pol.candidates(self._polish, self.space)
+            while X.shape[0] == 0 and self._polish["step"] >= self.spec.polish.min_step:
+                self._polish["step"] /= 2.0
+                X = pol.candidates(self._polish, self.space)
+            X = self._repair(X[:left])
+        if X.shape[0] == 0:
+            self._done = True
+            return
+        self._pop = X
+        self._cost = np.full(X.shape[0], np.nan)
+        self._viol = np.zeros(X.shape[0])
+        self._pending = np.ones(X.shape[0], bool)
+        self._gen += 1
 
     def run(
         self,
@@ -163,11 +236,14 @@ class GeneticAlgorithm:
         callback: Callable[["GeneticAlgorithm", Any], None] | None = None,
     ) -> "GeneticAlgorithm":
         """Ask/evaluate/tell until done. ``fn(X (n, G))`` returns costs (n,) or a dict with key "cost";
-        ``executor.map_chunks(fn, X)`` is used when given; ``callback(self, result)`` after every tell."""
+        with an optional "violation" (n,); ``executor.map_chunks(fn, X)`` is used when given; ``callback(self, result)`` after every tell."""
         while not self._done:
             X = self.ask()
             result = executor.map_chunks(fn, X) if executor is not None else fn(X)
-            self.tell(result["cost"] if isinstance(result, Mapping) else result)
+            if isinstance(result, Mapping):
+                self.tell(result["cost"], result.get("violation"))
+            else:
+                self.tell(result)
             if callback is not None:
                 callback(self, result)
         return self
@@ -183,9 +259,10 @@ class GeneticAlgorithm:
 
     def _select(self, n: int, exclude: np.ndarray) -> np.ndarray:
         sel = self.spec.selection
+        fit = cons.fitness(self._cost, self._key(self._viol), self._mode)
         if isinstance(sel, TournamentSpec):
-            return op.tournament_select(self._rng, self._cost, n, sel.k, exclude=exclude)
-        return op.ranked_triangular_select(self._rng, self._cost, n)
+            return op.tournament_select(self._rng, fit, n, sel.k, exclude=exclude)
+        return op.ranked_triangular_select(self._rng, fit, n)
 
     def _crossover(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
         """Two children per pair, (2 N, G), interleaved (pair 0's two children first)."""
@@ -212,7 +289,7 @@ class GeneticAlgorithm:
             # children of generation g + 1 are mutated with t = g: full-range steps at first, shrinking
             # towards 0 for the last generation (t_max = generations).
             out[:, r] = op.non_uniform_mutation(self._rng, X[:, r], lo[r], hi[r], self._gen,
-                                                self.spec.termination.generations, m.b, m.genes)
+                                                self._ga_generations, m.b, m.genes)
         if k.size:
             out[:, k] = op.redraw_mutation(self._rng, X[:, k], lo[k], hi[k], self.spec.rule_mutation.genes)
         return out
@@ -220,7 +297,7 @@ class GeneticAlgorithm:
     def _breed(self) -> None:
         comp = self.spec.composition
         G = self.space.size
-        order = np.argsort(self._cost, kind="stable")
+        order = cons.order(self._cost, self._key(self._viol), self._mode)
         elites = order[: comp.elites]
         n_pairs = (comp.crossover + 1) // 2
         children = np.empty((0, G))
@@ -238,6 +315,7 @@ class GeneticAlgorithm:
         immigrants = self._repair(self.space.sample(self._rng, comp.immigrants))
         self._pop = np.concatenate([self._pop[elites], children, mutated, immigrants])
         self._cost = np.concatenate([self._cost[elites], np.full(self._pop.shape[0] - elites.size, np.nan)])
+        self._viol = np.concatenate([self._viol[elites], np.zeros(self._pop.shape[0] - elites.size)])
         self._pending = np.arange(self._pop.shape[0]) >= elites.size
         self._gen += 1
 
@@ -258,8 +336,24 @@ class GeneticAlgorithm:
 
     @property
     def best_cost(self) -> float:
-        """Cheapest finite cost seen so far (+inf until one is finite); never increases."""
+        """Cost of the best individual so far (+inf until one is finite). Death mode: the cheapest, never
+        increases; feasibility mode: the best by Deb's rules (an infeasible one's until one is feasible)."""
         return self._best_cost
+
+    @property
+    def best_violation(self) -> float:
+        """Total violation of the best individual so far (0 = feasible; +inf before any)."""
+        return self._best_viol if self._best_x is not None else math.inf
+
+    @property
+    def violations(self) -> np.ndarray:
+        """(P,) copy of the current generation's total violations (0 for rows not evaluated yet)."""
+        return self._viol.copy()
+
+    @property
+    def polish_start(self) -> int | None:
+        """The first polish iteration's generation index, None if the polish has not started."""
+        return self._polish_start
 
     @property
     def population(self) -> np.ndarray:
@@ -295,6 +389,8 @@ class GeneticAlgorithm:
             return 1.0
         term = self.spec.termination
         p = len(self._history) / (term.generations + 1)
+        if self.spec.polish is not None:
+            p = self._evaluations / self.spec.budget()
         if term.stagnation is not None:
             p = max(p, self._stall / term.stagnation)
         return float(min(max(p, 0.0), 1.0))
@@ -309,6 +405,10 @@ class GeneticAlgorithm:
             "spec": self.spec.model_dump(mode="json"),
             "population": self._pop.copy(),
             "costs": self._cost.copy(),
+            "violations": self._viol.copy(),
+            "best_violation": self._best_viol,
+            "polish": None if self._polish is None else dict(self._polish),
+            "polish_start": self._polish_start,
             "pending": self._pending.copy(),
             "generation": self._gen,
             "best_x": None if self._best_x is None else self._best_x.copy(),
@@ -334,11 +434,18 @@ class GeneticAlgorithm:
             self._rng.bit_generator.state = rng_state
             self._pop = np.array(state["population"], dtype=float).reshape(-1, self.space.size)
             self._cost = np.array(state["costs"], dtype=float).reshape(-1)
+            # states written before constraints and polish existed have neither
+            self._viol = np.array(state.get("violations", np.zeros(self._cost.size)), dtype=float).reshape(-1)
+            self._polish = None if state.get("polish") is None else dict(state["polish"])
+            self._polish_start = None if state.get("polish_start") is None else int(state["polish_start"])
             self._pending = np.array(state["pending"], dtype=bool).reshape(-1)
             self._gen = int(state["generation"])
             self._best_x = None if state["best_x"] is None else np.array(state["best_x"], dtype=float)
             self._best_cost = float(state["best_cost"])
-            self._history = [HistoryRow(int(r[0]), *map(float, r[1:5]), int(r[5]), float(r[6]), int(r[7]))
+            bv = state.get("best_violation")
+            self._best_viol = (0.0 if self._best_x is not None else math.inf) if bv is None else float(bv)
+            self._history = [HistoryRow(int(r[0]), *map(float, r[1:5]), int(r[5]), float(r[6]), int(r[7]),
+                                        *([int(r[8]), float(r[9]), float(r[10])] if len(r) > 8 else []))
                              for r in state["history"]]
             self._evaluations = int(state["evaluations"])
             self._stall = int(state["stall"])
@@ -347,6 +454,6 @@ class GeneticAlgorithm:
             self._t0 = time.perf_counter()
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise SpecError(f"invalid GA state: {type(exc).__name__}: {exc}") from None
-        if not (self._pop.shape[0] == self._cost.size == self._pending.size):
+        if not (self._pop.shape[0] == self._cost.size == self._pending.size == self._viol.size):
             raise SpecError("invalid GA state: population, costs and pending disagree in length")
         return self

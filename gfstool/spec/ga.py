@@ -12,6 +12,9 @@ Example (all keys optional; these are the thesis's values, section 2.4)::
       rule_mutation: {type: redraw, genes: 1}
       termination: {generations: 50, target_cost: null, stagnation: null}
       seed: 1
+      constraints: death      # or feasibility (Deb's rules; docs/ga.md)
+      polish: null            # or {method: pattern, fraction: 0.2, step: 0.02}
+      thesis: false           # true: constraints death and no polish, whatever the spec says
 
 ``composition`` must sum to ``population``. Given only ``population``, the composition scales the thesis's
 proportions 3:10:5:2 (see ``scaled_composition``); given only ``composition``, the population is its sum.
@@ -132,6 +135,16 @@ class TerminationSpec(StrictModel):
     stagnation: int | None = Field(None, ge=1)
 
 
+class PolishSpec(StrictModel):
+    """A pattern search around the best individual for the last ``fraction`` of the evaluation budget
+    (``gfstool.ga.polish``); ``step`` is the first poll step as a fraction of each gene's range."""
+
+    method: Literal["pattern"] = "pattern"
+    fraction: float = Field(0.2, gt=0, lt=1, allow_inf_nan=False)
+    step: float = Field(0.02, gt=0, le=1, allow_inf_nan=False)
+    min_step: float = Field(1e-6, gt=0, allow_inf_nan=False)
+
+
 Selection = Annotated[Union[TournamentSpec, RankedTriangularSpec], Field(discriminator="type")]
 Crossover = Annotated[Union[BlxAlphaSpec, FlatSpec], Field(discriminator="type")]
 
@@ -148,12 +161,17 @@ class GaSpec(StrictModel):
     rule_mutation: RedrawSpec = Field(default_factory=RedrawSpec)
     termination: TerminationSpec = Field(default_factory=TerminationSpec)
     seed: int = Field(1, ge=0)
+    constraints: Literal["death", "feasibility"] = "death"
+    polish: PolishSpec | None = None
+    thesis: bool = False
 
     @model_validator(mode="before")
     @classmethod
     def _fill_composition(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
+        if data.get("thesis") is True:  # the thesis's GA one --set away from a spec that changed these
+            data = {**data, "constraints": "death", "polish": None}
         has_pop = data.get("population") is not None
         has_comp = data.get("composition") is not None
         if has_pop and not has_comp:
@@ -188,3 +206,17 @@ class GaSpec(StrictModel):
                 ("selection", "k"), f"tournament size {self.selection.k} cannot exceed population ({self.population})"
             )
         return self
+
+    def budget(self) -> int:
+        """Evaluations of the thesis's GA with these settings: population + generations * (population - elites);
+        a polish step spends the last part of the same budget."""
+        return self.population + self.termination.generations * (self.population - self.composition.elites)
+
+    def ga_generations(self) -> int:
+        """Bred generations of the GA phase: all of them, or, with a polish step, as many as fit in the budget
+        left once the polish fraction (rounded) is set aside."""
+        if self.polish is None:
+            return self.termination.generations
+        per = self.population - self.composition.elites
+        left = self.budget() - int(round(self.polish.fraction * self.budget())) - self.population
+        return max(0, left // per)
