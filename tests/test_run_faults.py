@@ -115,6 +115,33 @@ def test_two_kills_at_moments_then_resume(spec, reference, tmp_path):
     _same_as(out, reference)
 
 
+CONSTRAINED = ("case: toy\nname: toy\nsleep: 0.02\nlimit: 69\nga:\n  seed: 3\n  termination: {generations: 12}\n"
+               "  constraints: feasibility\n  polish: {fraction: 0.3}\n")
+
+
+def test_constrained_polished_run_killed_in_both_phases_resumes_identically(tmp_path):
+    """Feasibility rules and the polish keep resume bit-identical: one kill in the GA phase, one inside the
+    pattern search (8 GA generations, then polish iterations from generation 9)."""
+    spec = tmp_path / "toy.yaml"
+    spec.write_text(CONSTRAINED)
+    ref = tmp_path / "ref"
+    p = runproc.cli("tune", spec, "--out", ref)
+    assert p.wait(120) == 0, p.communicate()
+    info = json.loads((ref / "run.json").read_text())
+    assert info["polish_start"] == 9 and info["generation"] >= 11 and info["best_violation"] == 0.0
+    assert info["evaluations"] <= 20 + 12 * 17 and info["best_genes"][0] <= 69.0
+    out = tmp_path / "run"
+    _killed_run(spec, out, 3)
+    p = runproc.cli("tune", "--resume", out)
+    runproc.wait_for_generation(out, 10, p)
+    p.send_signal(signal.SIGKILL)
+    p.wait(10)
+    code, _, stderr = _resume(out)
+    assert code == 0, stderr
+    _same_as(out, ref)
+    assert runproc.history_rows(out)[0][-3:] == ["feasible", "min_violation", "best_violation"]
+
+
 def _session_alive(pid: int) -> bool:
     try:
         os.killpg(pid, 0)
