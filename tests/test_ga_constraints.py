@@ -154,3 +154,26 @@ def test_bad_violation_count_is_one_error():
     ga = GeneticAlgorithm(SPACE, spec(population=4))
     with pytest.raises(Exception, match="expected 4 violations"):
         ga.tell(np.zeros(4), np.zeros(3))
+
+
+def test_thesis_switch_restores_the_thesis_ga_and_polish_budget():
+    s = spec(constraints="feasibility", polish={"fraction": 0.2}, thesis=True)
+    assert (s.constraints, s.polish) == ("death", None) and s == spec(thesis=True)
+    p = spec(polish={"fraction": 0.2})
+    assert (p.budget(), p.ga_generations()) == (870, 39)  # 20 + 39 * 17 = 683 GA evaluations, 187 polish
+    assert spec().ga_generations() == 50
+
+
+def test_polish_stays_in_bounds_and_spends_exactly_the_budget():
+    space = GeneSpace(np.array([0.0, -1.0, 0.0]), np.array([1.0, 1.0, 5.0]), np.array([False, False, True]))
+    s = spec(population=8, termination={"generations": 6}, seed=3, polish={"fraction": 0.5, "step": 0.3})
+    ga = GeneticAlgorithm(space, s)
+    seen = []
+    while not ga.done:
+        X = ga.ask()
+        assert ((X >= space.lower) & (X <= space.upper)).all() and (X[:, 2] == np.round(X[:, 2])).all()
+        seen.append(X)
+        ga.tell(((X - np.array([0.9, 0.95, 4.0])) ** 2).sum(axis=1))
+    assert ga.evaluations == s.budget() and ga.polish_start == s.ga_generations() + 1
+    before = ga.history[ga.polish_start - 1].best
+    assert ga.best_cost < before  # the pattern search improved on the GA's best
