@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from gfstool.errors import SpecError
+from gfstool.errors import RunDirError, SpecError
 from gfstool.experiment import Experiment
 from gfstool.files import atomic_write_text
 from gfstool.rundir import RunDir, json_text, jsonable
@@ -133,9 +133,10 @@ def run_study(exp: Experiment, out: str, seeds: list[int], *, workers: int | Non
             viol = math.inf if info.get("best_violation", 0.0) is None else float(info.get("best_violation", 0.0))
             evals, wall = int(info["evaluations"]), float(info.get("wall_s", 0.0))
         else:
-            resume = info is not None and info.get("spec_hash") == sexp.spec_hash
-            res = run_tune(None if resume else sexp, str(d), workers=workers, executor=executor,
-                           scheduler=scheduler, resume=resume, force=not resume and d.exists())
+            if info is not None and info.get("spec_hash") != sexp.spec_hash:
+                raise RunDirError(f"{d}: holds a run of another spec or --set; give the study another --out")
+            res = run_tune(None if info is not None else sexp, str(d), workers=workers, executor=executor,
+                           scheduler=scheduler, resume=info is not None)
             case, problem, x = res.case, res.problem, res.ga.best_x
             cost, viol, evals, wall = res.best_cost, res.ga.best_violation, res.evaluations, res.wall_s
         met, checks = _targets(case, problem, x)

@@ -78,3 +78,12 @@ def test_seeds_with_seed_is_one_line(spec, tmp_path):
     assert r.exit_code != 0 and "--seeds" in r.output and "Traceback" not in r.output
     r = runner.invoke(app, ["tune", str(spec), "--seeds", "2-1", "-o", str(tmp_path / "s")])
     assert r.exit_code != 0 and "runs backwards" in r.output
+
+
+def test_a_study_directory_of_another_spec_is_not_overwritten(spec, tmp_path):
+    out = tmp_path / "study"
+    assert runner.invoke(app, ["tune", str(spec), "--seeds", "1", "-o", str(out)]).exit_code == 0
+    before = (out / "seed-1" / "run.json").read_text()
+    r = runner.invoke(app, ["tune", str(spec), "--seeds", "1", "-o", str(out), "--set", "limit=68"])
+    assert r.exit_code != 0 and "another spec" in r.output and "Traceback" not in r.output
+    assert (out / "seed-1" / "run.json").read_text() == before

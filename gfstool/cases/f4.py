@@ -99,9 +99,6 @@ class PidGaSpec(StrictModel):
     bounds: dict[Literal["kp", "ki", "kd"], tuple[float, float]] = {"kp": (0, 20), "ki": (0, 5), "kd": (0, 10)}
     cost: str | None = None
     conditions: list[str] = ["approach"]
-    #: a constraint ``violation.fv``: max over the training conditions of ``|FV - 1| - fv_band`` (>= 0);
-    #: None (the thesis): no constraint
-    fv_band: float | None = Field(None, ge=0, allow_inf_nan=False)
     population: int = Field(default=20, ge=2)
     generations: int = Field(default=50, ge=0)
     seed: int | None = Field(default=None, ge=0)
