@@ -172,6 +172,9 @@ class TrainSpec(StrictModel):
     """What the fuzzy-PID GA (``gfstool tune``) simulates: the design condition(s) only, by default."""
 
     conditions: list[str] = ["approach"]
+    #: a constraint ``violation.fv``: max over the training conditions of ``|FV - 1| - fv_band`` (>= 0);
+    #: None (the thesis): no constraint
+    fv_band: float | None = Field(None, ge=0, allow_inf_nan=False)
 
 
 class SweepSpec(StrictModel):
