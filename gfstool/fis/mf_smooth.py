@@ -108,17 +108,17 @@ def ref_sigmoid(p, x):
 
 
 def np_dsigmoid(p, x):
-    """MATLAB dsigmf [a1 c1 a2 c2]: sig(a1, c1) - sig(a2, c2) (signed, as MATLAB)."""
-    return _np_sig(p[..., 0], p[..., 1], x) - _np_sig(p[..., 2], p[..., 3], x)
+    """MATLAB dsigmf [a1 c1 a2 c2]: |sig(a1, c1) - sig(a2, c2)| (MATLAB's dsigmf.m takes the abs)."""
+    return np.abs(_np_sig(p[..., 0], p[..., 1], x) - _np_sig(p[..., 2], p[..., 3], x))
 
 
 @jit
 def nb_dsigmoid(prm, j, x):
-    return _nb_sig(prm[j, 0], prm[j, 1], x) - _nb_sig(prm[j, 2], prm[j, 3], x)
+    return abs(_nb_sig(prm[j, 0], prm[j, 1], x) - _nb_sig(prm[j, 2], prm[j, 3], x))
 
 
 def ref_dsigmoid(p, x):
-    return _ref_sig(p[0], p[1], x) - _ref_sig(p[2], p[3], x)
+    return abs(_ref_sig(p[0], p[1], x) - _ref_sig(p[2], p[3], x))
 
 
 def np_psigmoid(p, x):

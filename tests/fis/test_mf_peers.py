@@ -68,7 +68,7 @@ def test_matlab_mfs_equal_scikit_fuzzy(kind, data):
         "zshape": lambda: fuzz.zmf(x, p[0], p[1]),
         "pishape": lambda: fuzz.pimf(x, *p),
         "gauss2": lambda: fuzz.gauss2mf(x, p[1], p[0], p[3], p[2]),
-        "dsigmoid": lambda: fuzz.dsigmf(x, p[1], p[0], p[3], p[2]),
+        "dsigmoid": lambda: np.abs(fuzz.dsigmf(x, p[1], p[0], p[3], p[2])),  # MATLAB takes the abs; skfuzzy not
         "psigmoid": lambda: fuzz.psigmf(x, p[1], p[0], p[3], p[2]),
         "sigmoid": lambda: fuzz.sigmf(x, p[1], p[0]),
         "gbell": lambda: fuzz.gbellmf(x, *p),

@@ -1,5 +1,5 @@
 """Every MF type of the registry: numpy == numba == the plain-Python reference, point by point, and the
-membership stays in [0, 1] (dsigmoid, MATLAB's signed difference, in [-1, 1]).
+membership stays in [0, 1].
 
 Tolerance 1e-12 absolute: the three forms evaluate the same formula; they differ only in the order of a few
 floating-point operations (e.g. ``(x - s) / (e - s)`` clipped vs a branch), a few ulps of values <= 1.
@@ -58,7 +58,7 @@ def test_numpy_numba_reference_agree(case):
     want = np.array([t.ref(list(params), float(v)) for v in x])
     np.testing.assert_allclose(got_np, want, rtol=0, atol=1e-12)
     np.testing.assert_allclose(got_nb, want, rtol=0, atol=1e-12)
-    lo = -1.0 if kind == "dsigmoid" else 0.0
+    lo = 0.0
     assert np.all((want >= lo - 1e-15) & (want <= 1.0 + 1e-15)), (kind, params, xs, want)
 
 
