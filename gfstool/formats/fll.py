@@ -126,40 +126,38 @@ _BLOCK_KEYS = {"enabled", "conjunction", "disjunction", "implication", "activati
 
 
 def _parse_term(value: str, source: str, n: int, n_in: int) -> dict[str, Any]:
+    """One ``term: <name> <Class> <parameters...> [height]``, mapped through the registry (fuzzylite's
+    parameter order -> the spec's); a ``Function`` term keeps the rest of the line as its formula."""
     tok = value.split()
     if len(tok) < 2:
         raise ParseError(f"{source}:{n}: expected 'term: <name> <Class> <parameters...>', got {value!r}")
     name, cls = tok[0], tok[1]
-    shapes = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2, "Constant": 1}
-    if cls not in shapes and cls != "Linear":
-        raise ParseError(f"{source}:{n}: term class {cls!r} is not supported; expected one of "
-                         f"{sorted(shapes) + ['Linear']}")
+    known = REG.format_mf_names("fll")
+    inverse = {v: k for k, v in known.items()}
+    if cls not in inverse:
+        raise ParseError(f"{source}:{n}: term class {cls!r} is not supported; expected one of {sorted(inverse)}")
+    kind = inverse[cls]
+    if kind in REG.FORMULA_SHAPES:
+        formula = value.split(None, 2)[2].strip() if len(tok) > 2 else ""
+        if not formula:
+            raise ParseError(f"{source}:{n}: Function term {name!r} has no formula")
+        return {"name": name, "type": kind, "params": [], "formula": formula}
     args = [parse_num(x, source, n, f"a {cls} parameter") for x in tok[2:]]
-    if cls == "Linear":
+    if kind == "linear":
         if len(args) != n_in + 1:
             raise ParseError(f"{source}:{n}: Linear takes n_inputs + 1 = {n_in + 1} coefficients, got {len(args)}")
         return {"name": name, "type": "linear", "params": args}
-    if cls not in shapes:
-        raise ParseError(f"{source}:{n}: term class {cls!r} is not supported; expected one of "
-                         f"{sorted(shapes) + ['Linear']}")
-    k = shapes[cls]
-    if len(args) == k + 1 and cls != "Constant":
+    k = REG.BY_NAME[kind].n_params
+    if kind == "discrete":  # x y pairs, an odd count ends with the height
+        k = len(args) - len(args) % 2
+    if len(args) == k + 1 and kind != "constant":
         if args[-1] != 1.0:
             raise ParseError(f"{source}:{n}: term height {num(args[-1])} is not supported (only 1)")
         args = args[:-1]
     if len(args) != k:
         raise ParseError(f"{source}:{n}: {cls} takes {k} parameters, got {len(args)}")
-    if cls == "Triangle":
-        return {"name": name, "type": "tri", "params": args}
-    if cls == "Trapezoid":
-        return {"name": name, "type": "trap", "params": args}
-    if cls == "Gaussian":
-        return {"name": name, "type": "gauss", "params": [args[1], args[0]]}
-    if cls == "Bell":
-        return {"name": name, "type": "gbell", "params": [args[1], args[2], args[0]]}
-    if cls == "Sigmoid":
-        return {"name": name, "type": "sigmoid", "params": [args[1], args[0]]}
-    return {"name": name, "type": "constant", "params": args}
+    kind, params = REG.from_format("fll", cls, args)
+    return {"name": name, "type": kind, "params": params}
 
 
 _WORD = re.compile(r"\S+")
@@ -206,8 +204,9 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
     ante: dict[str, str] = {}
     for p in ante_parts:
         var, hedges, term = p[0], p[2:-1], p[-1]
-        if var not in inputs:
-            raise ParseError(f"{source}:{n}: unknown input variable {var!r}; inputs are {list(inputs)}")
+        if var not in inputs and var not in outputs:  # an output here: fuzzylite's chained outputs
+            raise ParseError(f"{source}:{n}: unknown variable {var!r}; inputs are {list(inputs)}, outputs "
+                             f"{list(outputs)}")
         if any(h != "not" for h in hedges) or len(hedges) > 1:
             raise ParseError(f"{source}:{n}: hedge(s) {' '.join(hedges)!r} not supported; only 'not'")
         if var in ante:
@@ -224,13 +223,53 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
     return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
 
 
+def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:
+    """Read an output's ``aggregation``/``defuzzifier`` into ``v`` (``_aggregation``, ``_defuzzification``)
+    and the FIS-wide fields (first output wins); return how it is inferred: mamdani, sugeno or tsukamoto."""
+    sugeno = bool(v["terms"]) and all(t["type"] in REG.SUGENO_SHAPES or t["type"] in REG.FORMULA_SHAPES
+                                      for t in v["terms"])
+    if "_agg" in v:
+        value, n = v.pop("_agg")
+        if value != "none":
+            if value not in _SNORM_IN:
+                raise ParseError(f"{source}:{n}: aggregation {value!r} is not supported; expected one of "
+                                 f"{sorted(_SNORM_IN)} or none")
+            v["_aggregation"] = _SNORM_IN[value]
+            data.setdefault("aggregation", _SNORM_IN[value])
+    weighted = False
+    if "_defuzz" in v:
+        value, n = v.pop("_defuzz")
+        parts = value.split()
+        if not parts or parts[0] not in _DEFUZZ_IN:
+            raise ParseError(f"{source}:{n}: defuzzifier {value!r} is not supported; expected one of {sorted(_DEFUZZ_IN)}")
+        d = _DEFUZZ_IN[parts[0]]
+        weighted = d in ("wtaver", "wtsum")
+        v["_defuzzification"] = d
+        if "defuzzification" not in data:
+            data["defuzzification"] = d
+            line_of[("defuzzification",)] = n
+        if len(parts) > 1 and not weighted:
+            r = int(parse_num(parts[1], source, n, "the defuzzifier resolution"))
+            if data.setdefault("resolution", r) != r:
+                raise ParseError(f"{source}:{n}: resolution {r} differs from another output's "
+                                 f"{data['resolution']} (gfstool's resolution is FIS-wide)")
+            line_of[("resolution",)] = n
+        elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic", "Tsukamoto"):
+            raise ParseError(f"{source}:{n}: {parts[0]} type {parts[1]!r} is not supported; expected TakagiSugeno, "
+                             "Tsukamoto or Automatic")
+    if sugeno:
+        return "sugeno"
+    if weighted and v["terms"] and all(t["type"] in REG.MONOTONIC for t in v["terms"]):
+        return "tsukamoto"
+    return "mamdani"
+
+
 def from_string(text: str, source: str = "<string>") -> FisSpec:
     """Read FLL. Errors name ``source:line``."""
     data: dict[str, Any] = {"inputs": [], "outputs": []}
     line_of: dict[tuple, int] = {}
     block: dict[str, Any] | None = None
     kind = None
-    per_output: dict[str, list[tuple[str, int]]] = {"aggregation": [], "defuzzifier": []}
     locks: list[tuple[bool, int]] = []
     rule_lines: list[tuple[str, int]] = []
     block_seen = False
@@ -256,9 +295,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             line_of[(kind, len(data[kind]))] = n
             data[kind].append(block)
             continue
-        if key == "RuleBlock":
-            if block_seen:
-                raise ParseError(f"{source}:{n}: a second RuleBlock is not supported (gfstool has one rule base)")
+        if key == "RuleBlock":  # several blocks (a hybrid file's one per output type) share one rule base
             block_seen, kind, block = True, "rules", None
             continue
         if kind is None and key == "description":
@@ -287,6 +324,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                     continue
                 if value not in table:
                     raise ParseError(f"{source}:{n}: {key} {value!r} is not supported; expected one of {sorted(table)}")
+                if data.get(field, table[value]) != table[value]:
+                    raise ParseError(f"{source}:{n}: {key} {value!r} differs from the first RuleBlock's "
+                                     f"{data[field]!r} (gfstool's operators are FIS-wide)")
                 data[field] = table[value]
                 line_of[(field,)] = n
             continue
@@ -313,9 +353,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if not math.isnan(d):
                 block["default"] = d
         elif key in ("aggregation", "accumulation"):
-            per_output["aggregation"].append((value, n))
+            block["_agg"] = (value, n)
         elif key == "defuzzifier":
-            per_output["defuzzifier"].append((value, n))
+            block["_defuzz"] = (value, n)
     if "name" not in data:
         raise ParseError(f"{source}:1: expected 'Engine: <name>'")
     for kind in ("inputs", "outputs"):
@@ -323,37 +363,18 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if "range" not in v:
                 raise ParseError(f"{source}:{v['_line']}: variable {v['name']!r} has no 'range:'")
             v.pop("_line")
-    sugeno = any(t["type"] in ("constant", "linear") for v in data["outputs"] for t in v["terms"])
-    data["type"] = "sugeno" if sugeno else "mamdani"
-    for key, values in per_output.items():
-        if len({v for v, _ in values}) > 1:
-            raise ParseError(f"{source}:{values[1][1]}: outputs with different {key}s are not supported "
-                             "(gfstool's setting is FIS-wide)")
     if len({v for v, _ in locks}) > 1:
         raise ParseError(f"{source}:{locks[-1][1]}: inputs with different lock-range are not supported "
                          "(gfstool's clip_inputs is FIS-wide)")
     if locks:
         data["clip_inputs"] = locks[0][0]
-    if per_output["aggregation"]:
-        value, n = per_output["aggregation"][0]
-        if value != "none":
-            if value not in _SNORM_IN:
-                raise ParseError(f"{source}:{n}: aggregation {value!r} is not supported; expected one of "
-                                 f"{sorted(_SNORM_IN)} or none")
-            data["aggregation"] = _SNORM_IN[value]
-    if per_output["defuzzifier"]:
-        value, n = per_output["defuzzifier"][0]
-        parts = value.split()
-        if not parts or parts[0] not in _DEFUZZ_IN:
-            raise ParseError(f"{source}:{n}: defuzzifier {value!r} is not supported; expected one of {sorted(_DEFUZZ_IN)}")
-        data["defuzzification"] = _DEFUZZ_IN[parts[0]]
-        line_of[("defuzzification",)] = n
-        if len(parts) > 1 and parts[0] not in ("WeightedAverage", "WeightedSum"):
-            r = parse_num(parts[1], source, n, "the defuzzifier resolution")
-            data["resolution"] = int(r)
-            line_of[("resolution",)] = n
-        elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic"):
-            raise ParseError(f"{source}:{n}: {parts[0]} type {parts[1]!r} is not supported; expected TakagiSugeno")
+    kinds = [_output_settings(v, source, data, line_of) for v in data["outputs"]]
+    data["type"] = kinds[0] if len(set(kinds)) == 1 else "hybrid"
+    for v in data["outputs"]:  # an output's own setting where it differs from the FIS-wide one
+        for k in ("defuzzification", "aggregation"):
+            own = v.pop("_" + k, None)
+            if own is not None and (data["type"] == "hybrid" or own != data.get(k)):
+                v[k] = own
     inputs = {v["name"]: v for v in data["inputs"]}
     outputs = {v["name"]: v for v in data["outputs"]}
     data["rules"] = []
