@@ -39,7 +39,10 @@ DESCRIPTION = "MATLAB/Octave Fuzzy Logic Toolbox .fis"
 # MF names from the one registry (gfstool.fis.registry); ramp has two MATLAB names by direction
 # (linsmf / linzmf, registry.to_format / from_format), the others MATLAB's parameter order
 _MF_OUT = {k: v for k, v in REG.format_mf_names("matlab").items() if k != "ramp"}
-_MF_IN = {v: k for k, v in _MF_OUT.items()}
+_MF_IN = {v: k for k, v in _MF_OUT.items()} | {"linsmf": "ramp", "linzmf": "ramp"}
+#: the names (and the registry's fuzzylite parameter order) fuzzylite's FisExporter writes for its own terms
+_FUZZYLITE_MF = {"rampmf": "Ramp", "cosinemf": "Cosine", "concavemf": "Concave", "discretemf": "Discrete",
+                 "rectmf": "Rectangle", "spikemf": "Spike", "binarymf": "Binary", "function": "Function"}
 _CARRIED = {"and", "or", "implication", "aggregation", "defuzzification"}
 _PLAIN = re.compile(r"^[A-Za-z0-9_]+$")
 
@@ -157,20 +160,14 @@ _MF = re.compile(r"^MF(\d+)\s*=\s*'(.*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*(.
 _RULE = re.compile(r"^([^,]*),([^(]*)\(([^)]*)\)\s*:\s*(\S+)\s*$")
 #: [System] key -> (FisSpec field, {value in the file: gfstool name}); one table per key so that new
 #: operators are one entry each
-_OPS: dict[str, tuple[str, dict[str, str]]] = {
-    "AndMethod": ("and", {"min": "min", "prod": "prod"}),
-    "OrMethod": ("or", {"max": "max", "probor": "probor"}),
-    "ImpMethod": ("implication", {"min": "min", "prod": "prod"}),
-    "AggMethod": ("aggregation", {"max": "max", "sum": "sum", "probor": "probor"}),
-    "DefuzzMethod": ("defuzzification", {k: k for k in ("centroid", "bisector", "mom", "som", "lom", "wtaver",
-                                                          "wtsum")}),
-}
+_OPS: dict[str, tuple[str, str]] = {"AndMethod": ("and", "tnorm"), "OrMethod": ("or", "snorm"),
+                                    "ImpMethod": ("implication", "tnorm"), "AggMethod": ("aggregation", "snorm"),
+                                    "DefuzzMethod": ("defuzzification", "defuzz")}
 #: [System] keys that recent MATLAB writes and that change nothing gfstool evaluates
 _IGNORED_KEYS = {"Version", "DisableStructuralChecks"}
 #: keys and values that mark a feature gfstool does not have: refused with the line and the feature
 _TYPE2_KEYS = {"TypeReductionMethod": "type-2 type reduction"}
 _UNSUPPORTED_TYPES = {"mamdanitype2": "a type-2 Mamdani FIS", "sugenotype2": "a type-2 Sugeno FIS",
-                      "tsukamoto": "a Tsukamoto FIS", "hybrid": "a hybrid FIS (outputs of different types)",
                       "larsen": "a Larsen FIS"}
 
 
@@ -264,18 +261,20 @@ def _system(system: dict, source: str, data: dict[str, Any], line_of: dict) -> t
     if kind in _UNSUPPORTED_TYPES:
         raise ParseError(f"{source}:{system['Type'][1]}: Type='{kind}': {_UNSUPPORTED_TYPES[kind]} is not supported; "
                          "expected 'mamdani' or 'sugeno'")
-    if kind not in ("mamdani", "sugeno"):
-        raise ParseError(f"{source}:{system['Type'][1]}: expected Type='mamdani' or 'sugeno', got {kind!r}")
+    if kind not in ("mamdani", "sugeno", "tsukamoto", "hybrid"):
+        raise ParseError(f"{source}:{system['Type'][1]}: expected Type='mamdani', 'sugeno', 'tsukamoto' or "
+                         f"'hybrid', got {kind!r}")
     data["type"] = kind
-    for key, (field, table) in _OPS.items():
+    for key, (field, op) in _OPS.items():
         if key in system:
             v = _unquote(system[key], source, key).lower()
             if v == "":
                 continue  # fuzzylite writes '' for an operator the system does not use
-            if v not in table:
-                raise ParseError(f"{source}:{system[key][1]}: {key} {v!r} is not supported; expected one of "
-                                 f"{sorted(table)}")
-            data[field] = table[v]
+            name = REG.operator_from("octave", op, v)
+            if name is None:
+                known = sorted(set(REG.operator_names("octave", op).values()))
+                raise ParseError(f"{source}:{system[key][1]}: {key} {v!r} is not supported; expected one of {known}")
+            data[field] = name
             line_of[(field,)] = system[key][1]
     return _int(system["NumInputs"], source, "NumInputs"), _int(system["NumOutputs"], source, "NumOutputs")
 
@@ -318,11 +317,18 @@ def _variables(sections: dict, kind_name: str, count: int, field: str, n_in: int
         n_mfs = _int(sec["NumMFs"], source, "NumMFs")
         terms = []
         for j, (_, label, mtype, ptext, mn) in enumerate(_mfs(sec, f"{kind_name}{i}", n_mfs, source)):
-            if mtype not in _MF_IN:
+            if mtype not in _MF_IN and mtype not in _FUZZYLITE_MF:
                 raise ParseError(f"{source}:{mn}: MF type {mtype!r} is not supported; expected one of "
-                                 f"{sorted(_MF_IN)}")
-            t = _MF_IN[mtype]
+                                 f"{sorted(_MF_IN) + sorted(_FUZZYLITE_MF)}")
+            line_of[vpath + ("terms", j)] = mn
+            if mtype == "function":  # fuzzylite writes a Function term's formula between the brackets
+                terms.append({"name": label, "type": "function", "params": [], "formula": ptext.strip()})
+                continue
             vals = [parse_num(x, source, mn, "an MF parameter") for x in ptext.replace(",", " ").split()]
+            if mtype in _FUZZYLITE_MF:
+                t, vals = REG.from_format("fll", _FUZZYLITE_MF[mtype], vals)
+            else:  # MATLAB's order (linzmf [a b] is ramp(b, a))
+                t, vals = REG.from_format("matlab", mtype, vals)
             k = n_in + 1 if t == "linear" else N_PARAMS.get(t, len(vals))
             if t == "constant" and len(vals) == n_in + 1 and n_in > 0 and not any(vals[:-1]):
                 vals = vals[-1:]  # MATLAB may write a constant as [0 .. 0 c]
@@ -394,6 +400,11 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
     sugeno = data["type"] == "sugeno"
     data["inputs"] = _variables(sections, "Input", n_in, "inputs", n_in, sugeno, source, data, line_of)
     data["outputs"] = _variables(sections, "Output", n_out, "outputs", n_in, sugeno, source, data, line_of)
+    if data["type"] == "hybrid":  # .fis has one DefuzzMethod: fuzzylite's Sugeno outputs take wtaver
+        for v in data["outputs"]:
+            if v["terms"] and all(t["type"] in REG.SUGENO_SHAPES or t["type"] in REG.FORMULA_SHAPES
+                                  for t in v["terms"]):
+                v["defuzzification"] = "wtaver"
     assign(data, source, data.pop("_overrides", {}))  # identifiers before rules refer to terms by index
     data["_assigned"] = True
     data["rules"] = _rules(rules, data, n_in, n_out, source, line_of)
