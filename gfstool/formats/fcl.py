@@ -261,6 +261,10 @@ _CLASSES = {"TRIAN": ("tri", 3, (0, 1, 2)), "TRIANGLE": ("tri", 3, (0, 1, 2)), "
             "SIGMOID": ("sigmoid", 2, (1, 0))}
 
 
+#: fuzzylite's FCL exporter writes its other terms by class name (upper-cased here), in FLL's parameter order
+_FLL_CLASS = {v.upper(): v for v in REG.format_mf_names("fll").values()}
+
+
 def _from_points(pts: list[tuple[float, float]], where: str, source: str, line: int) -> tuple[str, list[float]]:
     xs = [x for x, _ in pts]
     mus = tuple(m for _, m in pts)
@@ -270,9 +274,8 @@ def _from_points(pts: list[tuple[float, float]], where: str, source: str, line: 
                 (1, 1, 0): lambda: ("trap", [xs[0]] + xs), (0, 1, 1): lambda: ("trap", xs + [xs[-1]]),
                 (1, 0): lambda: ("tri", [xs[0]] + xs), (0, 1): lambda: ("tri", xs + [xs[-1]]),
                 (1, 1): lambda: ("trap", [xs[0], xs[0], xs[1], xs[1]])}
-    if mus not in patterns:
-        raise ParseError(f"{source}:{line}: points of term {where} have memberships {list(mus)}; expected a "
-                         "triangle (0 1 0), a trapezoid (0 1 1 0) or a shoulder ((1 1 0), (0 1 1), (1 0), (0 1))")
+    if mus not in patterns:  # any other point list is fuzzylite's Discrete term
+        return "discrete", [v for pt in pts for v in pt]
     return patterns[mus]()
 
 
@@ -293,13 +296,31 @@ def _term(tk: _Tokens, var: str) -> dict[str, Any]:
                 args.append(tk.number("a Linear coefficient"))
             tk.opt_sym(";")
             return {"name": name, "type": "linear", "params": args, "_line": line}
-        if cls not in _CLASSES:
-            raise ParseError(f"{tk.source}:{line}: membership function {cls!r} of {where} is not supported; expected "
-                             f"points, a singleton or one of {sorted(_CLASSES)}")
-        kind, k, order = _CLASSES[cls]
-        args = [tk.number(f"a {cls} parameter") for _ in range(k)]
+        if cls == "FUNCTION":  # fuzzylite's Function term: the rest of the term, up to ';'
+            parts = []
+            while tk.peek()[1] != ";" and tk.peek()[2] == line and tk.peek()[0] != "eof":
+                parts.append(tk.next()[1])
+            tk.opt_sym(";")
+            formula = re.sub(r"\bfabs\s*\(", "abs(", "".join(parts))  # fuzzylite's fabs is abs
+            return {"name": name, "type": "function", "params": [], "formula": formula, "_line": line}
+        if cls in _CLASSES:
+            kind, k, order = _CLASSES[cls]
+            args = [tk.number(f"a {cls} parameter") for _ in range(k)]
+            tk.opt_sym(";")
+            return {"name": name, "type": kind, "params": [args[j] for j in order], "_line": line}
+        args = []
+        while tk.peek()[0] == "num":
+            args.append(tk.number(f"a {cls} parameter"))
         tk.opt_sym(";")
-        return {"name": name, "type": kind, "params": [args[j] for j in order], "_line": line}
+        got = REG.from_format("fcl", cls, args) or _FLL_CLASS.get(cls) and REG.from_format("fll", _FLL_CLASS[cls], args)
+        if not got:
+            raise ParseError(f"{tk.source}:{line}: membership function {cls!r} of {where} is not supported; expected "
+                             f"points, a singleton or one of {sorted(set(_CLASSES) | set(_FLL_CLASS))}")
+        kind, params = got
+        n = REG.BY_NAME[kind].n_params
+        if n is not None and len(params) != n:
+            raise ParseError(f"{tk.source}:{line}: {cls} of {where} takes {n} parameters, got {len(args)}")
+        return {"name": name, "type": kind, "params": params, "_line": line}
     pts = []
     while tk.opt_sym("("):
         x = tk.number("a point's x")
@@ -329,8 +350,9 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
         if tk.peek()[1] == "(":
             raise ParseError(f"{tk.source}:{tk.line()}: parenthesised conditions are not supported")
         var = tk.ident("an input variable")
-        if var not in inputs:
-            raise ParseError(f"{tk.source}:{tk.line()}: unknown input variable {var!r}; inputs are {list(inputs)}")
+        if var not in inputs and var not in outputs:  # an output here: fuzzylite's chained outputs
+            raise ParseError(f"{tk.source}:{tk.line()}: unknown variable {var!r}; inputs are {list(inputs)}, "
+                             f"outputs {list(outputs)}")
         tk.kw("IS")
         neg = False
         if tk.is_kw("NOT"):
@@ -388,6 +410,30 @@ def _choice(tk: _Tokens, table: dict[str, str], what: str, data: dict, field: st
     tk.opt_sym(";")
 
 
+def _output_kinds(outputs: list[dict], data: dict, line_of: dict) -> None:
+    """The FIS type from each output's terms and METHOD (sugeno: constant/linear/function terms; tsukamoto:
+    monotonic terms with COGS/COGSS; else mamdani; mixed: hybrid), and per-output METHOD/ACCU where they
+    differ from the FIS-wide one (the first output's)."""
+    kinds = []
+    for v in outputs:
+        terms, d = v["terms"], v.get("_defuzzification")
+        if terms and all(t["type"] in REG.SUGENO_SHAPES or t["type"] in REG.FORMULA_SHAPES for t in terms):
+            kinds.append("sugeno")
+        elif d in ("wtaver", "wtsum") and terms and all(t["type"] in REG.MONOTONIC for t in terms):
+            kinds.append("tsukamoto")
+        else:
+            kinds.append("mamdani")
+        for k in ("defuzzification", "aggregation"):
+            if f"_{k}" in v:
+                data.setdefault(k, v[f"_{k}"])
+    data["type"] = kinds[0] if len(set(kinds)) == 1 else "hybrid"
+    for v in outputs:
+        for k in ("defuzzification", "aggregation"):
+            own = v.pop(f"_{k}", None)
+            if own is not None and (data["type"] == "hybrid" or own != data.get(k)):
+                v[k] = own
+
+
 def from_string(text: str, source: str = "<string>") -> FisSpec:
     """Read FCL in either dialect. Errors name ``source:line``."""
     data: dict[str, Any] = {}
@@ -426,15 +472,17 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                     var["range"] = tk.range()
                 elif field == "outputs" and tk.is_kw("METHOD"):
                     tk.next()
-                    _choice(tk, _METHOD_IN, "METHOD", data, "defuzzification", line_of)
+                    _choice(tk, _METHOD_IN, "METHOD", var, "_defuzzification", line_of)
                 elif field == "outputs" and tk.is_kw("ACCU"):
                     tk.next()
-                    _choice(tk, _ACCU_IN, "ACCU", data, "aggregation", line_of)
+                    _choice(tk, _ACCU_IN, "ACCU", var, "_aggregation", line_of)
                 elif field == "outputs" and tk.is_kw("DEFAULT"):
                     tk.next()
                     tk.sym(":=")
                     if tk.is_kw("NC") or tk.is_kw("NAN"):
                         tk.next()
+                        if tk.opt_sym("|"):  # fuzzylite writes 'nan | NC' (no default, not locked)
+                            tk.kw("NC")
                     else:
                         var["default"] = tk.number("the DEFAULT value")
                     tk.opt_sym(";")
@@ -467,8 +515,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             tk.next()
         else:
             raise tk.fail("VAR_INPUT, VAR_OUTPUT, FUZZIFY, DEFUZZIFY, RULEBLOCK or END_FUNCTION_BLOCK")
-    sugeno = any(t["type"] in ("constant", "linear") for v in decl["outputs"].values() for t in v["terms"])
-    data["type"] = "sugeno" if sugeno else "mamdani"
+    _output_kinds(list(decl["outputs"].values()), data, line_of)
     for field in ("inputs", "outputs"):
         out = []
         for i, v in enumerate(decl[field].values()):

@@ -181,13 +181,15 @@ def check_file(path: Path) -> Result:
         res.status, res.reason = "refused", str(exc).splitlines()[0].replace(str(path), path.name)
         return res
     c = compile_fis(spec)
-    centroid = spec.type == "mamdani" and spec.defuzzification == "centroid"
+    # the 'same rule' recomputation (test_formats_helpers.aggregated) takes rules that read inputs only
+    centroid = spec.type == "mamdani" and spec.defuzzification == "centroid" and c.n_levels == 1
     fld = reference_fld(path)
     if fld is not None:
         head, table = read_fld(fld)
         x, ref = table[:, :len(spec.inputs)], table[:, len(spec.inputs):]
         y, no_fire = evaluate_with_info(c, None, x)
-        matched = tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid else None
+        matched = (tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid
+                   else fuzzylite6_tsukamoto(c, x) if spec.type == "tsukamoto" else None)
         raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
         res.errors["fuzzylite"] = raw
         if tight is not None:
@@ -220,6 +222,63 @@ def check_file(path: Path) -> Result:
     if not res.errors:
         res.status, res.reason = "off", "no reference (no .fld table and no Octave golden)"
     return res
+
+
+def _fl6_inverse(kind: str, q: np.ndarray, w: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """fuzzylite 6.0's ``Term::tsukamoto(w, min, max)`` (git tag v6.0, src/term/*.cpp), which wrote the
+    Debian package's .fld tables; fuzzylite 7 / pyfuzzylite 8 and gfstool use the exact inverses instead.
+    SShape/ZShape take the nearer of two candidates (one past the end), Concave evaluates the MF at w,
+    Sigmoid returns the range end at w = 1 / w = 0 (Op::isEq, macheps 1e-6)."""
+    from gfstool.fis.registry import BY_NAME
+
+    mf = lambda x: BY_NAME[kind].np(q, x)  # noqa: E731
+    with np.errstate(all="ignore"):
+        if kind == "ramp":
+            return q[0] + w * (q[1] - q[0])
+        if kind == "sigmoid":
+            a, b = q
+            z = b + np.log(1.0 / w - 1.0) / -a
+            z = np.where(np.abs(w - 1.0) < 1e-6, hi if a >= 0 else lo, z)
+            return np.where(np.abs(w) < 1e-6, lo if a >= 0 else hi, z)
+        if kind in ("sshape", "zshape"):
+            s_, e_ = q
+            d2 = (e_ - s_) ** 2
+            if kind == "sshape":
+                a, b = s_ + np.sqrt(0.5 * w * d2), e_ + np.sqrt(-0.5 * (w - 1.0) * d2)
+            else:
+                a, b = s_ + np.sqrt(-0.5 * (w - 1.0) * d2), e_ + np.sqrt(0.5 * w * d2)
+            return np.where(np.abs(w - mf(a)) < np.abs(w - mf(b)), a, b)
+        if kind == "concave":
+            i, e = q
+            return (i - e) / mf(w) + 2 * e - i
+    raise ValueError(f"no fuzzylite 6 Tsukamoto inverse for {kind}")
+
+
+def fuzzylite6_tsukamoto(c, x: np.ndarray) -> np.ndarray:
+    """The weighted average of fuzzylite 6.0's Tsukamoto inverses at gfstool's firing strengths (each rule's
+    activated term once, fuzzylite's WeightedAverage): (B, n_out), NaN where no rule fires."""
+    from gfstool.fis.evaluate import firing
+
+    p = c.params(1)
+    w = firing(c, p.in_params, np.asarray(x, float)[None])[0]  # (B, R)
+    out = np.full((len(x), c.n_out), np.nan)
+    for o in range(c.n_out):
+        lo, hi = c.out_range[o]
+        num = np.zeros(len(x))
+        den = np.zeros(len(x))
+        for r in range(w.shape[1]):
+            k = int(p.cons[0, r, o])
+            if k < 0:
+                continue
+            m = int(c.out_start[o]) + k
+            kind = c.spec.outputs[o].terms[k].type
+            q = p.out_params[0, m, :2]
+            z = _fl6_inverse(kind, q, w[:, r], lo, hi)
+            num += np.where(w[:, r] > 0, w[:, r] * z, 0.0)
+            den += w[:, r]
+        with np.errstate(all="ignore"):
+            out[:, o] = np.where(den > 0, num / den, np.nan)
+    return out
 
 
 def octave_sugeno(spec, c, x: np.ndarray) -> np.ndarray:
