@@ -392,7 +392,7 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
 
 _T_IN = {n: o.name for o in REG.TNORMS for n in o.formats.get("fcl", ())}
 _S_IN = {n: o.name for o in REG.SNORMS for n in o.formats.get("fcl", ()) if n not in ("PROBOR", "SUM")}
-_ACCU_IN = {"MAX": "max", "ASUM": "probor", "UNBOUNDEDSUM": "sum", "SUM": "sum"}
+_ACCU_IN = {n: o.name for o in REG.SNORMS for n in o.formats.get("fcl", ())} | {"UNBOUNDEDSUM": "sum"}
 _METHOD_IN = {"COG": "centroid", "COA": "bisector", "LM": "som", "RM": "lom", "MM": "mom", "COGS": "wtaver",
               "COGSS": "wtsum"}
 

@@ -23,6 +23,16 @@ HERE = Path(__file__).resolve().parent
 OCTAVE_GOLDEN = HERE / "octave"
 TOL = 1e-3
 TIGHT = 1e-6
+_LOST = ("fuzzylite's FIS exporter writes an antecedent on an output (its chained rules, e.g. 'if Power is "
+         "LOW then InversePower is HIGH') as 0, so the .fis rules for {out} have no antecedent and the file "
+         "cannot express that output (MATLAB skips such rules: gfstool gives the mid-range default); "
+         "only {kept} is compared")
+#: key -> (outputs compared, why): files that cannot express some outputs of the system their table is from
+PARTIAL: dict[str, tuple[tuple[str, ...], str]] = {
+    "fuzzylite/mamdani/SimpleDimmerChained.fis": (("Power",), _LOST.format(out="InversePower", kept="Power")),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fis": (("Power",), _LOST.format(out="InversePower", kept="Power")),
+    "fuzzylite/mamdani/Laundry.fis": (("Detergent",), _LOST.format(out="Cycle", kept="Detergent")),
+}
 #: every n-th .fld row is also evaluated by Octave (evalfis runs ~85 evaluations/s, formats-notes)
 OCTAVE_STRIDE = 8
 
@@ -188,8 +198,19 @@ def check_file(path: Path) -> Result:
         head, table = read_fld(fld)
         x, ref = table[:, :len(spec.inputs)], table[:, len(spec.inputs):]
         y, no_fire = evaluate_with_info(c, None, x)
+        if res.key in PARTIAL:  # drop the outputs the file cannot express (NaN on both sides, no rule fired)
+            drop = [o for o, v in enumerate(spec.outputs) if (v.label or v.name) not in PARTIAL[res.key][0]]
+            ref = ref.copy()
+            ref[:, drop] = np.nan
+            no_fire = np.array(np.broadcast_to(no_fire, y.shape) if no_fire.ndim == 2 else
+                               np.repeat(no_fire[:, None], y.shape[1], 1))
+            no_fire[:, drop] = True
         matched = (tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid
-                   else fuzzylite6_tsukamoto(c, x) if spec.type == "tsukamoto" else None)
+                   else fuzzylite6_tsukamoto(c, x) if spec.type == "tsukamoto"
+                   else hybrid_centroid(c, spec, x, y, _resolution_of_table(path, spec)) if spec.type == "hybrid"
+                   else fuzzylite_mom(c, spec, x, y, _resolution_of_table(path, spec))
+                   if spec.type == "mamdani" and spec.defuzzification == "mom"
+                   else None)
         raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
         res.errors["fuzzylite"] = raw
         if tight is not None:
@@ -222,6 +243,49 @@ def check_file(path: Path) -> Result:
     if not res.errors:
         res.status, res.reason = "off", "no reference (no .fld table and no Octave golden)"
     return res
+
+
+def hybrid_centroid(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray:
+    """gfstool's outputs ``y (B, n_out)`` with every centroid (Mamdani) output of a hybrid FIS replaced by
+    fuzzylite's midpoint rule on ``n`` cells applied to gfstool's aggregated set (NaN where it is empty)."""
+    from test_formats_helpers import aggregated
+
+    out = np.array(y, dtype=float, copy=True)
+    for o, v in enumerate(spec.outputs):
+        if spec.output_kind(v) != "mamdani" or spec.output_defuzz(v) != "centroid":
+            continue
+        lo, hi = c.out_range[o]
+        nodes = lo + (np.arange(n) + 0.5) * (hi - lo) / n
+        g = aggregated(c, x, o, nodes)
+        area = g.sum(-1)
+        out[:, o] = np.where(area > 0, (g * nodes).sum(-1) / np.where(area > 0, area, 1.0), np.nan)
+    return out
+
+
+def fuzzylite_mom(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray:
+    """fuzzylite's MeanOfMaximum (v6.0 src/defuzzifier/MeanOfMaximum.cpp) on gfstool's aggregated set: the
+    middle of the *first* plateau at the maximum over ``n`` midpoint cells (equality to 1e-6), where MATLAB
+    and gfstool average every grid point at the maximum. Other outputs keep gfstool's ``y``. (B, n_out)."""
+    from test_formats_helpers import aggregated
+
+    out = np.array(y, dtype=float, copy=True)
+    for o, v in enumerate(spec.outputs):
+        if spec.output_defuzz(v) != "mom":
+            continue
+        lo, hi = c.out_range[o]
+        nodes = lo + (np.arange(n) + 0.5) * (hi - lo) / n
+        g = aggregated(c, x, o, nodes)
+        for b, row in enumerate(g):
+            ymax, xs, xl, same = -1.0, lo, hi, False
+            for xv, mv in zip(nodes, row):
+                if mv > ymax + 1e-6:
+                    ymax, xs, xl, same = mv, xv, xv, True
+                elif same and abs(mv - ymax) <= 1e-6:
+                    xl = xv
+                elif mv < ymax - 1e-6:
+                    same = False
+            out[b, o] = 0.5 * (xs + xl) if ymax > 0 else np.nan
+    return out
 
 
 def _fl6_inverse(kind: str, q: np.ndarray, w: np.ndarray, lo: float, hi: float) -> np.ndarray:
