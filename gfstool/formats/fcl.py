@@ -338,6 +338,16 @@ def _term(tk: _Tokens, var: str) -> dict[str, Any]:
 _STOP = {"RULE", "END_RULEBLOCK", "AND", "OR", "ACT", "ACCU"}
 
 
+_HEDGES = ("VERY", "SOMEWHAT", "EXTREMELY", "SELDOM")
+
+
+def _no_hedge(tk: _Tokens, line: int) -> None:
+    """A hedge word before a term name (fuzzylite's 'extremely Old'): refused with the line and the hedge."""
+    if tk.peek()[0] == "id" and tk.peek()[1].upper() in _HEDGES and tk.peek(1)[0] == "id":
+        raise ParseError(f"{tk.source}:{line}: hedge {tk.peek()[1]!r} (in '{tk.peek()[1]} {tk.peek(1)[1]}') is "
+                         "not supported; gfstool's rules take a term or 'not <term>'")
+
+
 def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int]:
     line = tk.kw("RULE")
     if tk.peek()[0] == "num":
@@ -358,6 +368,7 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
         if tk.is_kw("NOT"):
             tk.next()
             neg = True
+        _no_hedge(tk, line)
         term = tk.ident("a term name")
         if var in ante:
             raise ParseError(f"{tk.source}:{line}: input {var!r} appears twice in one rule")
@@ -375,6 +386,7 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
         if var not in outputs:
             raise ParseError(f"{tk.source}:{tk.line()}: unknown output variable {var!r}; outputs are {list(outputs)}")
         tk.kw("IS")
+        _no_hedge(tk, line)
         cons[var] = tk.ident("a term name")
         if tk.opt_sym(",") or (tk.is_kw("AND") and tk.peek(1)[0] == "id" and tk.peek(1)[1] in outputs):
             if tk.is_kw("AND"):

@@ -141,6 +141,7 @@ def _parse_term(value: str, source: str, n: int, n_in: int) -> dict[str, Any]:
         formula = value.split(None, 2)[2].strip() if len(tok) > 2 else ""
         if not formula:
             raise ParseError(f"{source}:{n}: Function term {name!r} has no formula")
+        formula = re.sub(r"\bfabs\s*\(", "abs(", formula)  # fuzzylite's fabs is abs
         return {"name": name, "type": kind, "params": [], "formula": formula}
     args = [parse_num(x, source, n, f"a {cls} parameter") for x in tok[2:]]
     if kind == "linear":

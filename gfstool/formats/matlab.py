@@ -189,11 +189,20 @@ def _int(vl: tuple[str, int], source: str, key: str) -> int:
     return int(v)
 
 
+#: Octave's toolkit and fuzzylite's FisExporter add a hedge to an MF index as a fraction (fuzzylite v6.0 FisExporter.cpp)
+_HEDGE_CODES = {0.3: "extremely", 0.2: "very", 0.05: "somewhat", 0.01: "seldom"}
+
+
 def _index(text: str, source: str, line: int, what: str) -> int:
     v = parse_num(text, source, line, what)
     if v != int(v):
-        raise ParseError(f"{source}:{line}: {what} {text!r} has a hedge (fractional MF index), which gfstool "
-                         "does not support; expected an integer MF index")
+        frac = round(abs(v) - int(abs(v)), 6)
+        if frac == 0.99 and int(v) == 0:
+            return 0  # fuzzylite's 'any' (0 + .99): the input is not used by the rule
+        hedge = _HEDGE_CODES.get(frac)
+        name = f"the hedge code .{str(frac)[2:]} ({hedge}, as Octave's toolkit and fuzzylite write it)" if hedge else "a hedge (fractional MF index)"
+        raise ParseError(f"{source}:{line}: {what} {text!r} has {name}, which gfstool does not support; "
+                         "expected an integer MF index")
     return int(v)
 
 
@@ -322,7 +331,8 @@ def _variables(sections: dict, kind_name: str, count: int, field: str, n_in: int
                                  f"{sorted(_MF_IN) + sorted(_FUZZYLITE_MF)}")
             line_of[vpath + ("terms", j)] = mn
             if mtype == "function":  # fuzzylite writes a Function term's formula between the brackets
-                terms.append({"name": label, "type": "function", "params": [], "formula": ptext.strip()})
+                formula = re.sub(r"\bfabs\s*\(", "abs(", ptext.strip())  # fuzzylite's fabs is abs
+                terms.append({"name": label, "type": "function", "params": [], "formula": formula})
                 continue
             vals = [parse_num(x, source, mn, "an MF parameter") for x in ptext.replace(",", " ").split()]
             if mtype in _FUZZYLITE_MF:
