@@ -17,67 +17,48 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "corpus"))
 import conformance as C  # noqa: E402
 
-_RAMP = "needs the Ramp MF (in progress)"
-_ZMF = "needs zmf / ZShape (in progress)"
-_DISCRETE = "needs the Discrete (points) MF (in progress)"
-_COSINE = "needs the Cosine MF (in progress)"
-_FUNCTION = "needs the Function term (in progress)"
-_EINSTEIN = "needs the einstein_product / einstein_sum operators (in progress)"
-_HYBRID = "needs hybrid engines, outputs of different types (in progress)"
-_TSUKAMOTO = "needs Tsukamoto engines (in progress)"
+_HEDGE = ("needs hedges ({h}): fuzzylite's and Octave's rules apply 'extremely' (x^3), 'very' (x^2), "
+          "'somewhat' (sqrt), 'seldom' to a term; gfstool's rule form takes a term or 'not <term>'")
+_TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
+          "gfstool's rules hold one clause per variable")
+_RESOLUTION = ("outputs with different centroid resolutions (200 and 500 cells): gfstool's resolution is "
+               "FIS-wide")
+_OUT_FORMULA = ("a Function term reading other outputs (diffFx = fabs(outputFx - trueFx)): gfstool's formulas "
+                "read the inputs only")
 
 #: key -> (reason, a fragment the one-line refusal must contain)
 EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
-    "fuzzylite/hybrid/ObstacleAvoidance.fcl": (f"{_HYBRID}; {_RAMP}", "'RAMP'"),
-    "fuzzylite/hybrid/ObstacleAvoidance.fis": (f"{_HYBRID}; {_RAMP}", "Type='hybrid'"),
-    "fuzzylite/hybrid/ObstacleAvoidance.fll": (f"{_HYBRID}; {_RAMP}", "'Ramp'"),
-    "fuzzylite/hybrid/tipper.fcl": (_HYBRID, "different defuzzification"),
-    "fuzzylite/hybrid/tipper.fis": (_HYBRID, "Type='hybrid'"),
-    "fuzzylite/hybrid/tipper.fll": (f"{_HYBRID} (two rule blocks, one per output type)", "second RuleBlock"),
-    "fuzzylite/mamdani/AllTerms.fcl": ("needs every fuzzylite term (in progress)", "'ZSHAPE'"),
-    "fuzzylite/mamdani/AllTerms.fis": ("needs every fuzzylite term (in progress)", "'zmf'"),
-    "fuzzylite/mamdani/AllTerms.fll": ("needs every fuzzylite term (in progress)", "'ZShape'"),
-    "fuzzylite/mamdani/Laundry.fcl": (_DISCRETE, "points of term Load.small"),
-    "fuzzylite/mamdani/Laundry.fis": (_DISCRETE, "'discretemf'"),
-    "fuzzylite/mamdani/Laundry.fll": (_DISCRETE, "'Discrete'"),
-    "fuzzylite/mamdani/ObstacleAvoidance.fcl": (_RAMP, "'RAMP'"),
-    "fuzzylite/mamdani/ObstacleAvoidance.fis": (_RAMP, "'rampmf'"),
-    "fuzzylite/mamdani/ObstacleAvoidance.fll": (_RAMP, "'Ramp'"),
-    "fuzzylite/mamdani/SimpleDimmerChained.fcl": (f"{_COSINE}; needs chained outputs (in progress)", "'COSINE'"),
-    "fuzzylite/mamdani/SimpleDimmerChained.fis": (f"{_COSINE}; needs chained outputs (in progress)", "'cosinemf'"),
-    "fuzzylite/mamdani/SimpleDimmerChained.fll": (f"{_COSINE}; needs chained outputs (in progress)", "'Cosine'"),
-    "fuzzylite/mamdani/SimpleDimmerInverse.fcl": (_COSINE, "'COSINE'"),
-    "fuzzylite/mamdani/SimpleDimmerInverse.fis": (_COSINE, "'cosinemf'"),
-    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (_COSINE, "'Cosine'"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fcl": (f"{_ZMF}; {_EINSTEIN}", "'ZSHAPE'"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fis": (f"{_ZMF}; {_EINSTEIN}", "'einstein_product'"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fll": (f"{_ZMF}; {_EINSTEIN}", "'ZShape'"),
-    "fuzzylite/original/mamdani/AllTerms.fis": ("needs every MATLAB MF (in progress)", "'zmf'"),
-    "fuzzylite/original/mamdani/AllTerms.fll": ("needs every fuzzylite term (in progress)", "'ZShape'"),
-    "fuzzylite/original/mamdani/Laundry.fll": (_DISCRETE, "'Discrete'"),
-    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (_COSINE, "'Cosine'"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": (f"{_ZMF}; {_EINSTEIN}", "'einstein_product'"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fll": (f"{_ZMF}; {_EINSTEIN}", "'ZShape'"),
-    "fuzzylite/original/takagi-sugeno/approximation.fis": (_FUNCTION, "'function'"),
-    "fuzzylite/original/takagi-sugeno/approximation.fll": (_FUNCTION, "'Function'"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_EINSTEIN, "'einstein_product'"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_EINSTEIN, "'EinsteinProduct'"),
-    "fuzzylite/original/tsukamoto/tsukamoto.fis": (f"{_TSUKAMOTO}; {_RAMP}", "'rampmf'"),
-    "fuzzylite/original/tsukamoto/tsukamoto.fll": (f"{_TSUKAMOTO}; {_RAMP}", "'Ramp'"),
-    "fuzzylite/takagi-sugeno/ObstacleAvoidance.fcl": (_RAMP, "'RAMP'"),
-    "fuzzylite/takagi-sugeno/ObstacleAvoidance.fis": (_RAMP, "'rampmf'"),
-    "fuzzylite/takagi-sugeno/ObstacleAvoidance.fll": (_RAMP, "'Ramp'"),
-    "fuzzylite/takagi-sugeno/approximation.fcl": (f"{_FUNCTION} (fuzzylite writes DEFAULT := nan | NC)", "'|'"),
-    "fuzzylite/takagi-sugeno/approximation.fis": (_FUNCTION, "'function'"),
-    "fuzzylite/takagi-sugeno/approximation.fll": (_FUNCTION, "'Function'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fcl": (_EINSTEIN, "'EPROD'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_EINSTEIN, "'einstein_product'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_EINSTEIN, "'EinsteinProduct'"),
-    "fuzzylite/tsukamoto/tsukamoto.fcl": (f"{_TSUKAMOTO}; {_RAMP}", "'RAMP'"),
-    "fuzzylite/tsukamoto/tsukamoto.fis": (_TSUKAMOTO, "Type='tsukamoto'"),
-    "fuzzylite/tsukamoto/tsukamoto.fll": (f"{_TSUKAMOTO}; {_RAMP}", "'Ramp'"),
-    "octave/investment_portfolio.fis": (f"{_ZMF}; {_EINSTEIN}", "'einstein_product'"),
-    "octave/sugeno_tip_calculator.fis": (_EINSTEIN, "'einstein_product'"),
+    "fuzzylite/mamdani/Laundry.fcl": (_TWICE, "appears twice"),
+    "fuzzylite/mamdani/Laundry.fll": (_TWICE, "appears twice"),
+    "fuzzylite/original/mamdani/Laundry.fll": (_TWICE, "appears twice"),
+    "fuzzylite/mamdani/SimpleDimmerChained.fll": (_RESOLUTION, "resolution 500"),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
+    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
+    "fuzzylite/mamdani/octave/investment_portfolio.fcl": (_HEDGE.format(h="extremely"), "hedge 'extremely'"),
+    "fuzzylite/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
+    "fuzzylite/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
+    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
+    "fuzzylite/original/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
+    "octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
+    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"),
+                                                                          "hedge code .3"),
+    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"),
+                                                                          "'extremely'"),
+    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fcl": (_HEDGE.format(h="extremely, very"),
+                                                                 "hedge 'extremely'"),
+    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
+    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"), "'extremely'"),
+    "octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
+    "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
+                                                "(fuzzylite's original file)", "beyond NumMFs=16"),
+    "fuzzylite/original/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
+    "fuzzylite/original/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
+    "fuzzylite/takagi-sugeno/approximation.fcl": (_OUT_FORMULA, "unknown name 'outputFx'"),
+    "fuzzylite/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
+    "fuzzylite/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
+    "fuzzylite/original/tsukamoto/tsukamoto.fis": ("fuzzylite's original .fis writes this Tsukamoto system as "
+                                                   "Type='sugeno' with ramp terms (no Sugeno consequent)",
+                                                   "Sugeno outputs take constant or linear terms"),
 }
 
 _QUADRATURE = ("gfstool samples the aggregated set at N = {n} nodes including both ends, fuzzylite takes the "
@@ -87,12 +68,47 @@ _OCTAVE_SUGENO = ("Octave's evalfis aggregates the firing strengths of rules tha
                   "with AggMethod (max) before the weighted average; MATLAB, fuzzylite and gfstool weight "
                   "each rule. With Octave's rule on gfstool's firing strengths the golden is reproduced "
                   "exactly ('same rule' column)")
+_QUADRATURE2 = ("gfstool samples the aggregated set at {g} nodes including both ends, fuzzylite takes the "
+                "midpoint rule on {n} cells; the two rules' centroids differ by at most one node spacing of the "
+                "coarser grid, 1/({n}-1) of the range; on gfstool's own set fuzzylite's rule gives the table to 1e-9 "
+                "(for a chained file, whose 'same rule' column is not computed, the bound is the same argument)")
 #: key -> (bound relative to the output range, why); every other file is held to conformance.TOL
 WIDER: dict[str, tuple[float, str]] = {
     "fuzzylite/mamdani/SimpleDimmer.fll": (1 / 199, _QUADRATURE.format(n=200)),
     "fuzzylite/original/mamdani/SimpleDimmer.fll": (1 / 199, _QUADRATURE.format(n=200)),
+    "fuzzylite/mamdani/ObstacleAvoidance.fll": (1 / 99, _QUADRATURE.format(n=100)),
+    "fuzzylite/hybrid/ObstacleAvoidance.fll": (1 / 99, _QUADRATURE.format(n=100)),
+    "fuzzylite/mamdani/ObstacleAvoidance.fis": (1 / 99, _QUADRATURE2.format(g=201, n=100)),
+    "fuzzylite/mamdani/ObstacleAvoidance.fcl": (1 / 99, _QUADRATURE2.format(g=201, n=100)),
+    "fuzzylite/hybrid/ObstacleAvoidance.fis": (1 / 99, _QUADRATURE2.format(g=201, n=100)),
+    "fuzzylite/hybrid/ObstacleAvoidance.fcl": (1 / 99, _QUADRATURE2.format(g=201, n=100)),
+    "fuzzylite/mamdani/AllTerms.fll": (1 / 199, _QUADRATURE.format(n=200)),
+    "fuzzylite/original/mamdani/AllTerms.fll": (1 / 199, _QUADRATURE.format(n=200)),
+    "fuzzylite/mamdani/AllTerms.fis": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
+    "fuzzylite/mamdani/AllTerms.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
+    "fuzzylite/mamdani/SimpleDimmerChained.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/takagi-sugeno/octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
     "octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
+}
+
+_FL6_TSUKAMOTO = ("the table was written by fuzzylite 6.0, whose Tsukamoto inverses of SShape/ZShape (nearer of "
+                  "two candidates, one past the end), Concave (the MF evaluated at the activation degree) and "
+                  "Sigmoid (range ends at w = 0, 1) are not the inverses (fixed in fuzzylite 7 and pyfuzzylite 8; "
+                  "gfstool uses the exact inverses); fuzzylite 6.0's inverses at gfstool's firing strengths give "
+                  "the table ('same rule' column); the Ramps output agrees exactly")
+_FL_MOM = ("fuzzylite's MeanOfMaximum is the middle of the first plateau at the maximum; MATLAB's and gfstool's "
+           "mom average every grid point at the maximum. fuzzylite's rule on gfstool's aggregated set gives "
+           "the table ('same rule' column)")
+#: key -> why: the two tools define the result differently; the raw column is reported (docs/formats.md),
+#: the 'same rule' column (the reference tool's definition on gfstool's own firing strengths) is held to
+#: TIGHT, and the raw error must still exceed TOL (else the entry is stale)
+DEFINITION: dict[str, str] = {
+    "fuzzylite/tsukamoto/tsukamoto.fcl": _FL6_TSUKAMOTO,
+    "fuzzylite/tsukamoto/tsukamoto.fis": _FL6_TSUKAMOTO,
+    "fuzzylite/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
+    "fuzzylite/original/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
+    "fuzzylite/mamdani/Laundry.fis": _FL_MOM,
 }
 
 FILES = C.corpus_files()
@@ -103,7 +119,8 @@ def test_corpus_is_complete():
     keys = {C.key(p) for p in FILES}
     assert len(keys) == 84, len(keys)
     assert sum(k.startswith("octave/") for k in keys) == 6
-    assert set(EXPECTED_REFUSALS) <= keys and set(WIDER) <= keys
+    assert set(EXPECTED_REFUSALS) <= keys and set(WIDER) <= keys and set(DEFINITION) <= keys
+    assert set(C.PARTIAL) <= keys
 
 
 @pytest.mark.parametrize("path", FILES, ids=C.key)
@@ -121,6 +138,10 @@ def test_corpus_file(path):
         assert C.octave_golden(path).exists() or C.octave_golden(path).with_suffix(".err").exists(), \
             "no Octave golden: run tests/corpus/make_conformance.py"
     bound = WIDER.get(k, (C.TOL, ""))[0]
+    if k in DEFINITION:
+        assert "fuzzylite (same rule)" in r.errors, f"{k}: no same-rule column for a definitional difference"
+        assert r.errors["fuzzylite"] > C.TOL, f"{k} agrees within {C.TOL:g} now: remove it from DEFINITION"
+        bound = float("inf")  # raw difference reported in docs/formats.md; the same-rule column is held below
     for ref, err in r.errors.items():
         if err != err:  # Octave refuses the file: the .fld comparison carries it
             assert "fuzzylite" in r.errors, f"{k}: Octave refuses it and there is no fuzzylite table"
