@@ -197,13 +197,14 @@ def test_matlab_parse_errors_name_line(text, line, what):
 
 
 @pytest.mark.parametrize("fmt,text,line,what", [
-    ("fll", "Engine: e\nInputVariable: x\n  range: 0 1\n  term: A Ramp 0 1\n", 4, "term class 'Ramp'"),
+    ("fll", "Engine: e\nInputVariable: x\n  range: 0 1\n  term: A Wedge 0 1\n", 4, "term class 'Wedge'"),
+    ("fll", "Engine: e\nInputVariable: x\n  range: 0 1\n  term: A Ramp 0 1 0.5\n", 4, "term height 0.5"),
     ("fll", "Engine: e\nInputVariable: x\n  range: 0 1\n  term: A Triangle 0 1 2\nOutputVariable: y\n  range: 0 1\n"
             "  term: B Triangle 0 1 2\nRuleBlock: r\n  rule: IF x is A then y is B\n", 9, "lower-case 'if'"),
     ("fll", "Engine: e\nInputVariable: x\n  range: 0 1\n  term: A Triangle 0 1 2\nOutputVariable: y\n  range: 0 1\n"
             "  term: B Triangle 0 1 2\nRuleBlock: r\n  rule: if x is A then y is C\n", 9, "no term 'C'"),
-    ("fcl", "FUNCTION_BLOCK f\nVAR_INPUT\n x : REAL;\nEND_VAR\nFUZZIFY x\n TERM A := (0, 0) (0.5, 0.7) (1, 0);\n"
-            "END_FUZZIFY\nEND_FUNCTION_BLOCK\n", 6, "memberships"),
+    ("fcl", "FUNCTION_BLOCK f\nVAR_INPUT\n x : REAL;\nEND_VAR\nFUZZIFY x\n TERM A := (0, 0) (1, 0.7) (0.5, 0);\n"
+            "END_FUZZIFY\nEND_FUNCTION_BLOCK\n", 6, "increasing x"),
     ("fcl", "FUNCTION_BLOCK f\nVAR_INPUT\n x : REAL;\nEND_VAR\nFUZZIFY y\nEND_FUZZIFY\n", 5, "not declared"),
     ("fml", "<fuzzySystem name='a'><knowledgeBase>\n<fuzzyVariable name='x' domainleft='0' domainright='1' type='input'>\n"
             "<fuzzyTerm name='A'><sShape param1='0' param2='1'/></fuzzyTerm></fuzzyVariable></knowledgeBase></fuzzySystem>",

@@ -136,7 +136,9 @@ def test_repeated_mf_numbers_are_read_in_file_order_as_matlab_does():
     (("Type='mamdani'", "Type='mamdanitype2'"), "rep.fis:3: Type='mamdanitype2': a type-2 Mamdani FIS is not supported"),
     (("Type='mamdani'", "Type='mamdani'\nTypeReductionMethod='karnikmendel'"), "rep.fis:4: TypeReductionMethod=: type-2"),
     (("[0 1 2]\nMF2", "[0 1 2],0.9,0.1\nMF2"), "rep.fis:12: ',0.9,0.1' after the MF parameters: a type-2 MF"),
-    (("Type='mamdani'", "Type='tsukamoto'"), "rep.fis:3: Type='tsukamoto': a Tsukamoto FIS is not supported"),
+    (("Type='mamdani'", "Type='tsukamoto'"), "rep.fis:20: outputs[0].terms[0].type: Tsukamoto outputs take "
+                                              "monotonic terms"),
+    (("Type='mamdani'", "Type='larsen'"), "rep.fis:3: Type='larsen': a Larsen FIS is not supported"),
     (("NumMFs=3\nMF1='m1'", "NumMFs=2\nMF1='m1'"), "rep.fis:14: MF line 3 of [Input1] is beyond NumMFs=2"),
     (("NumRules=3", "NumRules=3\nColour='red'"), "rep.fis:7: unknown [System] key 'Colour'"),
 ])
