@@ -242,7 +242,8 @@ def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:
         value, n = v.pop("_defuzz")
         parts = value.split()
         if not parts or parts[0] not in _DEFUZZ_IN:
-            raise ParseError(f"{source}:{n}: defuzzifier {value!r} is not supported; expected one of {sorted(_DEFUZZ_IN)}")
+            raise ParseError(f"{source}:{n}: defuzzifier {value!r} is not supported; expected one of "
+                             f"{sorted(_DEFUZZ_IN)}")
         d = _DEFUZZ_IN[parts[0]]
         weighted = d in ("wtaver", "wtsum")
         v["_defuzzification"] = d

@@ -189,7 +189,8 @@ def _int(vl: tuple[str, int], source: str, key: str) -> int:
     return int(v)
 
 
-#: Octave's toolkit and fuzzylite's FisExporter add a hedge to an MF index as a fraction (fuzzylite v6.0 FisExporter.cpp)
+#: Octave's toolkit and fuzzylite's FisExporter add a hedge to an MF index as a fraction
+#: (fuzzylite v6.0 src/imex/FisExporter.cpp)
 _HEDGE_CODES = {0.3: "extremely", 0.2: "very", 0.05: "somewhat", 0.01: "seldom"}
 
 
@@ -200,7 +201,8 @@ def _index(text: str, source: str, line: int, what: str) -> int:
         if frac == 0.99 and int(v) == 0:
             return 0  # fuzzylite's 'any' (0 + .99): the input is not used by the rule
         hedge = _HEDGE_CODES.get(frac)
-        name = f"the hedge code .{str(frac)[2:]} ({hedge}, as Octave's toolkit and fuzzylite write it)" if hedge else "a hedge (fractional MF index)"
+        name = (f"the hedge code .{str(frac)[2:]} ({hedge}, as Octave's toolkit and fuzzylite write it)" if hedge
+                else "a hedge (fractional MF index)")
         raise ParseError(f"{source}:{line}: {what} {text!r} has {name}, which gfstool does not support; "
                          "expected an integer MF index")
     return int(v)

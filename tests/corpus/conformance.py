@@ -397,10 +397,12 @@ def write_docs_table(doc: Path) -> None:
              f"{TOL:g}, {wider} within the wider bound stated in the note (from the two tools' "
              f"discretisations or rules), and {defined} differ by definition (the note says how; the reference "
              f"tool's definition applied to gfstool's firing strengths reproduces its table to {TIGHT:g}). "
-             f"{len(PARTIAL)} `.fis` files are compared on the outputs they can express (note). The 'same rule' columns apply the reference tool's own quadrature "
+             f"{len(PARTIAL)} `.fis` files are compared on the outputs they can express (note). "
+             f"The 'same rule' columns apply the reference tool's own quadrature "
              f"(fuzzylite: midpoint on its resolution; Octave: trapz on 201 points) or Octave's Sugeno "
              f"aggregation to gfstool's aggregated sets: max {max(same):.1e} over {len(same)} comparisons, so "
-             f"what remains in the raw columns is the discretisation (or the definition, where the note says so). Errors are max |gfstool - reference| / "
+             f"what remains in the raw columns is the discretisation (or the definition, where the note says so). "
+             f"Errors are max |gfstool - reference| / "
              f"(hi - lo) over the reference's rows (.fld: 1024; Octave: every {OCTAVE_STRIDE}th of them).", "",
              "| file | rows | fuzzylite .fld | same rule | Octave evalfis | same rule | note |",
              "|---|---|---|---|---|---|---|"]

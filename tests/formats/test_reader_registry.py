@@ -135,7 +135,8 @@ def test_fll_tsukamoto_and_chained_outputs():
             "DEFUZZIFY y\n RANGE := (0 .. 1);\n TERM b := Triangle 0 0.5 1;\n METHOD : COG;\nEND_DEFUZZIFY\n"
             "RULEBLOCK r\n RULE 1 : if x is very a then y is b;\nEND_RULEBLOCK\nEND_FUNCTION_BLOCK\n",
      r"t\.fcl:18: hedge 'very' \(in 'very a'\) is not supported"),
-    ("matlab", _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10").replace("1, 1 (1)", "1.2, 1 (1)"),
+    ("matlab",
+     _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10").replace("1, 1 (1)", "1.2, 1 (1)"),
      r"t\.matlab:\d+: antecedent index '1.2' has the hedge code .2 \(very"),
 ])
 def test_hedges_are_refused_naming_the_line_and_the_hedge(fmt, text, what):
