@@ -4,7 +4,10 @@ by tests/corpus/make_conformance.py; see tests/corpus/conformance.py for the ref
 
 No silent skips: a file gfstool refuses fails unless it is on EXPECTED_REFUSALS with its reason, and a listed
 file that gfstool now reads fails too (shrink the list). A file whose error exceeds 1e-3 of its output range
-fails unless it is on WIDER with the bound derived from the two tools' discretisations.
+fails unless it is on WIDER with the bound derived from the two tools' discretisations, or on DEFINITION (the
+two tools define the result differently: the reference tool's definition applied to gfstool's firing
+strengths must then reproduce its table to TIGHT). conformance.PARTIAL lists the .fis files that cannot
+express some outputs of the system their table is from (fuzzylite's chained rules), compared on the rest.
 """
 
 from __future__ import annotations
