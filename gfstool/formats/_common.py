@@ -53,9 +53,12 @@ def flat_rules(spec: FisSpec) -> list[FlatRule]:
         return out
     in_pos = {v.name: i for i, v in enumerate(spec.inputs)}
     out_pos = {v.name: i for i, v in enumerate(spec.outputs)}
-    for rule in spec.rules:
+    for k, rule in enumerate(spec.rules):
         ante = []
         for var, term in rule.if_.items():
+            if var in out_pos and var not in in_pos:
+                raise ExportError(f"rule {k + 1} reads output {var!r} (a chained output): the format's rules "
+                                  "index inputs only")
             t = term.strip()
             if t.lower() == "any":
                 continue

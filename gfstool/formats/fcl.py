@@ -90,6 +90,9 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
         raise ExportError(f"fcl: unknown dialect {dialect!r}; expected one of {DIALECTS}")
     iec = dialect == "iec"
     sugeno = spec.type == "sugeno"
+    if spec.type in ("hybrid", "tsukamoto"):
+        raise ExportError(f"fcl: a {spec.type} FIS is not written (the FCL writer gives every output one METHOD; "
+                          "the reader takes fuzzylite's per-output METHOD); export it as fll")
     rules = export_rules(spec, NAME)
     for v in spec.outputs:
         for t in v.terms:

@@ -53,7 +53,9 @@ def writable(name: str, path: str = "") -> bool:
 
 def _term(t, n_in: int, name: str) -> str:
     p = [num(x) for x in t.params]
-    if t.type == "tri":
+    if t.type in REG.FORMULA_SHAPES:
+        body = f"Function {t.formula}"
+    elif t.type == "tri":
         body = f"Triangle {' '.join(p)}"
     elif t.type == "trap":
         body = f"Trapezoid {' '.join(p)}"
@@ -79,7 +81,8 @@ def to_string(spec: FisSpec) -> str:
     """The spec as FLL. Raises ExportError for Mamdani ``wtaver`` (fuzzylite's WeightedAverage of Mamdani
     terms is Tsukamoto-style, not gfstool's average of MF centres)."""
     sugeno = spec.type == "sugeno"
-    if not sugeno and spec.defuzzification == "wtaver":
+    kinds = [spec.output_kind(v) for v in spec.outputs]
+    if any(kd == "mamdani" and spec.output_defuzz(v) == "wtaver" for kd, v in zip(kinds, spec.outputs)):
         raise ExportError("fll: Mamdani defuzzification 'wtaver' (weighted average of MF centres) has no fuzzylite "
                           "equivalent (fuzzylite's WeightedAverage needs Takagi-Sugeno or Tsukamoto terms)")
     carried = {"and", "or", "defuzzification", "clip_inputs"}
@@ -98,10 +101,12 @@ def to_string(spec: FisSpec) -> str:
                   f"  lock-range: {'true' if spec.clip_inputs else 'false'}"]
         lines += [_term(t, n_in, w[f"i{k}.{j}"]) for j, t in enumerate(v.terms)]
     for k, v in enumerate(spec.outputs):
-        defuzz = (f"{_DEFUZZ[spec.defuzzification]} TakagiSugeno" if sugeno
-                  else f"{_DEFUZZ[spec.defuzzification]} {spec.resolution}")
+        d, weighted = spec.output_defuzz(v), kinds[k] != "mamdani"  # each output's own kind (hybrid)
+        defuzz = (f"{_DEFUZZ[d]} {'TakagiSugeno' if kinds[k] == 'sugeno' else 'Tsukamoto'}" if weighted
+                  else f"{_DEFUZZ[d]} {spec.resolution}")
+        agg = "none" if weighted else _SNORM[v.aggregation or spec.aggregation]
         lines += [f"OutputVariable: {w[f'o{k}']}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
-                  "  lock-range: false", f"  aggregation: {'none' if sugeno else _SNORM[spec.aggregation]}",
+                  "  lock-range: false", f"  aggregation: {agg}",
                   f"  defuzzifier: {defuzz}", f"  default: {num(v.default_value)}", "  lock-previous: false"]
         lines += [_term(t, n_in, w[f"o{k}.{j}"]) for j, t in enumerate(v.terms)]
     lines += ["RuleBlock: rules", "  enabled: true", f"  conjunction: {_TNORM[spec.and_]}",

@@ -77,6 +77,8 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
 
     def term(t):
         out: dict[str, Any] = {"name": t.name, t.type: _Flow(_plain(t.params))}
+        if t.formula is not None:
+            out["formula"] = t.formula
         if t.label is not None:
             out["label"] = t.label
         return out
@@ -88,6 +90,9 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
         out.update({"range": _Flow(_plain(list(v.range))), "terms": [term(t) for t in v.terms]})
         if v.default is not None:
             out["default"] = _plain(v.default)
+        for k in ("defuzzification", "aggregation"):  # an output's own setting (hybrid, fuzzylite files)
+            if getattr(v, k, None) is not None:
+                out[k] = getattr(v, k)
         return out
 
     data = spec.model_dump(by_alias=True, exclude_none=True)
@@ -96,6 +101,8 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
         fis["label"] = spec.label
     fis |= {k: data[k] for k in ("type", "and", "or", "implication", "aggregation", "defuzzification",
                                  "resolution", "exact_centroid", "clip_inputs")}
+    if spec.group_terms:
+        fis["group_terms"] = True
     fis["inputs"] = [var(v) for v in spec.inputs]
     fis["outputs"] = [var(v) for v in spec.outputs]
     grid = data["rules"]["grid"] if isinstance(data["rules"], dict) else _grid_of(spec)
