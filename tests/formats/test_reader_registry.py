@@ -150,3 +150,27 @@ def test_fuzzylite_any_code_in_a_fis_rule_means_the_input_is_unused():
     spec = import_text(text, "matlab", "t.fis")
     # 'x is any' leaves no antecedent: the rule has no effect (skipped, as MATLAB skips a 0 rule)
     assert len(spec.rules) == 1 and spec.rules[0].if_ == {"x": "a"}
+
+
+def test_a_hybrid_fll_round_trips_through_fll_and_yaml_and_a_chained_rule_is_refused_by_index_formats():
+    from gfstool.errors import ExportError
+    from gfstool.formats import export
+
+    text = ("Engine: e\nInputVariable: x\n  range: 0 1\n  term: lo Ramp 1 0\n  term: hi Ramp 0 1\n"
+            "OutputVariable: y\n  range: 0 1\n  aggregation: none\n  defuzzifier: WeightedSum Automatic\n"
+            "  term: up SShape 0 1\n  term: down Ramp 1 0\n"
+            "OutputVariable: z\n  range: 0 1\n  aggregation: AlgebraicSum\n  defuzzifier: Centroid 101\n"
+            "  term: small Triangle 0 0 0.5\n  term: big Cosine 0.7 0.6\n"
+            "RuleBlock: r\n  conjunction: Minimum\n  disjunction: Maximum\n  implication: AlgebraicProduct\n"
+            "  rule: if x is hi then y is up and z is big\n  rule: if x is lo then y is down and z is small\n")
+    spec = import_text(text, "fll", "t.fll")
+    x = np.linspace(0, 1, 11)[:, None]
+    y = evaluate(compile_fis(spec), None, x)
+    for fmt in ("fll", "yaml"):
+        back = import_text(export(spec, fmt), fmt, f"t.{fmt}")
+        assert back.type == "hybrid" and [o.defuzzification for o in back.outputs] == ["wtsum", "centroid"]
+        assert np.allclose(evaluate(compile_fis(back), None, x), y, atol=1e-12, equal_nan=True)
+    chained = import_text(text.replace("if x is lo then y is down and z is small",
+                                       "if y is down then z is small"), "fll", "t.fll")
+    with pytest.raises(ExportError, match="rule 2 reads output 'y'"):
+        export(chained, "matlab")
