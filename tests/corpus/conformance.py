@@ -23,6 +23,16 @@ HERE = Path(__file__).resolve().parent
 OCTAVE_GOLDEN = HERE / "octave"
 TOL = 1e-3
 TIGHT = 1e-6
+_LOST = ("fuzzylite's FIS exporter writes an antecedent on an output (its chained rules, e.g. 'if Power is "
+         "LOW then InversePower is HIGH') as 0, so the .fis rules for {out} have no antecedent and the file "
+         "cannot express that output (MATLAB skips such rules: gfstool gives the mid-range default); "
+         "only {kept} is compared")
+#: key -> (outputs compared, why): files that cannot express some outputs of the system their table is from
+PARTIAL: dict[str, tuple[tuple[str, ...], str]] = {
+    "fuzzylite/mamdani/SimpleDimmerChained.fis": (("Power",), _LOST.format(out="InversePower", kept="Power")),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fis": (("Power",), _LOST.format(out="InversePower", kept="Power")),
+    "fuzzylite/mamdani/Laundry.fis": (("Detergent",), _LOST.format(out="Cycle", kept="Detergent")),
+}
 #: every n-th .fld row is also evaluated by Octave (evalfis runs ~85 evaluations/s, formats-notes)
 OCTAVE_STRIDE = 8
 
@@ -181,13 +191,26 @@ def check_file(path: Path) -> Result:
         res.status, res.reason = "refused", str(exc).splitlines()[0].replace(str(path), path.name)
         return res
     c = compile_fis(spec)
-    centroid = spec.type == "mamdani" and spec.defuzzification == "centroid"
+    # the 'same rule' recomputation (test_formats_helpers.aggregated) takes rules that read inputs only
+    centroid = spec.type == "mamdani" and spec.defuzzification == "centroid" and c.n_levels == 1
     fld = reference_fld(path)
     if fld is not None:
         head, table = read_fld(fld)
         x, ref = table[:, :len(spec.inputs)], table[:, len(spec.inputs):]
         y, no_fire = evaluate_with_info(c, None, x)
-        matched = tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid else None
+        if res.key in PARTIAL:  # drop the outputs the file cannot express (NaN on both sides, no rule fired)
+            drop = [o for o, v in enumerate(spec.outputs) if (v.label or v.name) not in PARTIAL[res.key][0]]
+            ref = ref.copy()
+            ref[:, drop] = np.nan
+            no_fire = np.array(np.broadcast_to(no_fire, y.shape) if no_fire.ndim == 2 else
+                               np.repeat(no_fire[:, None], y.shape[1], 1))
+            no_fire[:, drop] = True
+        matched = (tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid
+                   else fuzzylite6_tsukamoto(c, x) if spec.type == "tsukamoto"
+                   else hybrid_centroid(c, spec, x, y, _resolution_of_table(path, spec)) if spec.type == "hybrid"
+                   else fuzzylite_mom(c, spec, x, y, _resolution_of_table(path, spec))
+                   if spec.type == "mamdani" and spec.defuzzification == "mom"
+                   else None)
         raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
         res.errors["fuzzylite"] = raw
         if tight is not None:
@@ -222,6 +245,106 @@ def check_file(path: Path) -> Result:
     return res
 
 
+def hybrid_centroid(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray:
+    """gfstool's outputs ``y (B, n_out)`` with every centroid (Mamdani) output of a hybrid FIS replaced by
+    fuzzylite's midpoint rule on ``n`` cells applied to gfstool's aggregated set (NaN where it is empty)."""
+    from test_formats_helpers import aggregated
+
+    out = np.array(y, dtype=float, copy=True)
+    for o, v in enumerate(spec.outputs):
+        if spec.output_kind(v) != "mamdani" or spec.output_defuzz(v) != "centroid":
+            continue
+        lo, hi = c.out_range[o]
+        nodes = lo + (np.arange(n) + 0.5) * (hi - lo) / n
+        g = aggregated(c, x, o, nodes)
+        area = g.sum(-1)
+        out[:, o] = np.where(area > 0, (g * nodes).sum(-1) / np.where(area > 0, area, 1.0), np.nan)
+    return out
+
+
+def fuzzylite_mom(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray:
+    """fuzzylite's MeanOfMaximum (v6.0 src/defuzzifier/MeanOfMaximum.cpp) on gfstool's aggregated set: the
+    middle of the *first* plateau at the maximum over ``n`` midpoint cells (equality to 1e-6), where MATLAB
+    and gfstool average every grid point at the maximum. Other outputs keep gfstool's ``y``. (B, n_out)."""
+    from test_formats_helpers import aggregated
+
+    out = np.array(y, dtype=float, copy=True)
+    for o, v in enumerate(spec.outputs):
+        if spec.output_defuzz(v) != "mom":
+            continue
+        lo, hi = c.out_range[o]
+        nodes = lo + (np.arange(n) + 0.5) * (hi - lo) / n
+        g = aggregated(c, x, o, nodes)
+        for b, row in enumerate(g):
+            ymax, xs, xl, same = -1.0, lo, hi, False
+            for xv, mv in zip(nodes, row):
+                if mv > ymax + 1e-6:
+                    ymax, xs, xl, same = mv, xv, xv, True
+                elif same and abs(mv - ymax) <= 1e-6:
+                    xl = xv
+                elif mv < ymax - 1e-6:
+                    same = False
+            out[b, o] = 0.5 * (xs + xl) if ymax > 0 else np.nan
+    return out
+
+
+def _fl6_inverse(kind: str, q: np.ndarray, w: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """fuzzylite 6.0's ``Term::tsukamoto(w, min, max)`` (git tag v6.0, src/term/*.cpp), which wrote the
+    Debian package's .fld tables; fuzzylite 7 / pyfuzzylite 8 and gfstool use the exact inverses instead.
+    SShape/ZShape take the nearer of two candidates (one past the end), Concave evaluates the MF at w,
+    Sigmoid returns the range end at w = 1 / w = 0 (Op::isEq, macheps 1e-6)."""
+    from gfstool.fis.registry import BY_NAME
+
+    mf = lambda x: BY_NAME[kind].np(q, x)  # noqa: E731
+    with np.errstate(all="ignore"):
+        if kind == "ramp":
+            return q[0] + w * (q[1] - q[0])
+        if kind == "sigmoid":
+            a, b = q
+            z = b + np.log(1.0 / w - 1.0) / -a
+            z = np.where(np.abs(w - 1.0) < 1e-6, hi if a >= 0 else lo, z)
+            return np.where(np.abs(w) < 1e-6, lo if a >= 0 else hi, z)
+        if kind in ("sshape", "zshape"):
+            s_, e_ = q
+            d2 = (e_ - s_) ** 2
+            if kind == "sshape":
+                a, b = s_ + np.sqrt(0.5 * w * d2), e_ + np.sqrt(-0.5 * (w - 1.0) * d2)
+            else:
+                a, b = s_ + np.sqrt(-0.5 * (w - 1.0) * d2), e_ + np.sqrt(0.5 * w * d2)
+            return np.where(np.abs(w - mf(a)) < np.abs(w - mf(b)), a, b)
+        if kind == "concave":
+            i, e = q
+            return (i - e) / mf(w) + 2 * e - i
+    raise ValueError(f"no fuzzylite 6 Tsukamoto inverse for {kind}")
+
+
+def fuzzylite6_tsukamoto(c, x: np.ndarray) -> np.ndarray:
+    """The weighted average of fuzzylite 6.0's Tsukamoto inverses at gfstool's firing strengths (each rule's
+    activated term once, fuzzylite's WeightedAverage): (B, n_out), NaN where no rule fires."""
+    from gfstool.fis.evaluate import firing
+
+    p = c.params(1)
+    w = firing(c, p.in_params, np.asarray(x, float)[None])[0]  # (B, R)
+    out = np.full((len(x), c.n_out), np.nan)
+    for o in range(c.n_out):
+        lo, hi = c.out_range[o]
+        num = np.zeros(len(x))
+        den = np.zeros(len(x))
+        for r in range(w.shape[1]):
+            k = int(p.cons[0, r, o])
+            if k < 0:
+                continue
+            m = int(c.out_start[o]) + k
+            kind = c.spec.outputs[o].terms[k].type
+            q = p.out_params[0, m, :2]
+            z = _fl6_inverse(kind, q, w[:, r], lo, hi)
+            num += np.where(w[:, r] > 0, w[:, r] * z, 0.0)
+            den += w[:, r]
+        with np.errstate(all="ignore"):
+            out[:, o] = np.where(den > 0, num / den, np.nan)
+    return out
+
+
 def octave_sugeno(spec, c, x: np.ndarray) -> np.ndarray:
     """Octave's Sugeno evaluation on gfstool's firing strengths: rules concluding the same output term are
     aggregated with AggMethod (max here) before the weighted average (fuzzy-logic-toolkit 0.4.6 evalfis;
@@ -251,7 +374,7 @@ def write_docs_table(doc: Path) -> None:
     import sys
 
     sys.path.insert(0, str(HERE.parent / "formats"))
-    from test_conformance import EXPECTED_REFUSALS, WIDER
+    from test_conformance import DEFINITION, EXPECTED_REFUSALS, WIDER
 
     results = [check_file(p) for p in corpus_files()]
     ok = [r for r in results if r.status == "ok"]
@@ -263,17 +386,23 @@ def write_docs_table(doc: Path) -> None:
     raw = [[v for k, v in r.errors.items() if v == v and "same" not in k] for r in ok]
     within = sum(all(v <= TOL for v in e) for e in raw)
     tight = sum(all(v <= TIGHT for v in e) for e in raw)
+    defined = sum(r.key in DEFINITION for r in ok)
+    wider = len(ok) - within - defined
     same = [v for r in ok for k, v in r.errors.items() if "same" in k]
     n_fis = sum(r.key.endswith(".fis") for r in results)
     lines = ["<!-- conformance:begin (generated by python tests/corpus/make_conformance.py --docs) -->", "",
              f"**{len(results)} files** ({n_fis} `.fis`, the rest `.fll` / `.fcl`): **{len(ok)} imported and "
              f"evaluated**, {len(refused)} refused, each on the test's explicit list with its reason. Of the "
              f"{len(ok)}: {tight} agree with every reference to {TIGHT:g} of the output range, {within} within "
-             f"{TOL:g}, and {len(ok) - within} within the wider bound stated in the note (from the two tools' "
-             f"discretisations or rules). The 'same rule' columns apply the reference tool's own quadrature "
+             f"{TOL:g}, {wider} within the wider bound stated in the note (from the two tools' "
+             f"discretisations or rules), and {defined} differ by definition (the note says how; the reference "
+             f"tool's definition applied to gfstool's firing strengths reproduces its table to {TIGHT:g}). "
+             f"{len(PARTIAL)} `.fis` files are compared on the outputs they can express (note). "
+             f"The 'same rule' columns apply the reference tool's own quadrature "
              f"(fuzzylite: midpoint on its resolution; Octave: trapz on 201 points) or Octave's Sugeno "
              f"aggregation to gfstool's aggregated sets: max {max(same):.1e} over {len(same)} comparisons, so "
-             f"what remains in the raw columns is the discretisation. Errors are max |gfstool - reference| / "
+             f"what remains in the raw columns is the discretisation (or the definition, where the note says so). "
+             f"Errors are max |gfstool - reference| / "
              f"(hi - lo) over the reference's rows (.fld: 1024; Octave: every {OCTAVE_STRIDE}th of them).", "",
              "| file | rows | fuzzylite .fld | same rule | Octave evalfis | same rule | note |",
              "|---|---|---|---|---|---|---|"]
@@ -283,7 +412,9 @@ def write_docs_table(doc: Path) -> None:
             lines.append(f"| `{r.key}` | - | - | - | - | - | refused: {why} |")
             continue
         e = r.errors
-        note = WIDER[r.key][1] if r.key in WIDER else r.reason
+        note = (WIDER[r.key][1] if r.key in WIDER else DEFINITION[r.key] if r.key in DEFINITION else r.reason)
+        if r.key in PARTIAL:
+            note = "; ".join(n for n in (PARTIAL[r.key][1], note) if n)
         lines.append(f"| `{r.key}` | {r.rows} | {fmt(e.get('fuzzylite'))} | {fmt(e.get('fuzzylite (same rule)'))} "
                      f"| {fmt(e.get('octave', e.get('octave refuses')))} | {fmt(e.get('octave (same rule)'))} | {note} |")
     lines += ["", "<!-- conformance:end -->"]
