@@ -111,5 +111,8 @@ def test_non_finite_numbers_are_refused(repo, fmt):
     spec = load_fis(repo / "specs" / "fan.yaml").spec
     data = spec.model_dump(by_alias=True)
     data["outputs"][0]["default"] = float("inf")
+    with pytest.raises(ValueError, match="default must be a finite number"):
+        FisSpec.model_validate(data)  # the spec refuses it; the exporter still guards a spec built in code
+    bad = spec.model_copy(update={"outputs": [spec.outputs[0].model_copy(update={"default": float("inf")})]})
     with pytest.raises(ExportError, match="non-finite"):
-        export(FisSpec.model_validate(data), fmt)
+        export(bad, fmt)

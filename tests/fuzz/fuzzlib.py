@@ -256,6 +256,7 @@ def _check_fis(spec: Any, round_trip: bool = True) -> None:
     """A loaded FIS compiles, evaluates to finite outputs at its range corners and centre (unless a number
     in it is so large that the output may overflow, |v| > 1e100), and (``round_trip``) the spec YAML
     ``gfstool import`` writes for it reads back to the same FIS."""
+    from gfstool.errors import ExportError
     from gfstool.fis import compile_fis, evaluate
     from gfstool.formats import normalize
     from gfstool.formats._common import flat_rules
@@ -271,7 +272,11 @@ def _check_fis(spec: Any, round_trip: bool = True) -> None:
     if not round_trip:
         return
     back = fis_from_yaml(fis_to_yaml(spec), "<import>")
-    if not flat_rules(spec):  # a grid of only 'none' cells (valid: always the defaults) is written as it is
+    try:
+        flat = flat_rules(spec)
+    except ExportError:  # chained outputs (a rule reads an output) have no flat interchange form
+        flat = None
+    if not flat:  # a grid of only 'none' cells (valid: always the defaults) is written as it is
         if back != spec:
             raise AssertionError("the imported spec YAML does not read back to the same FIS")
     elif _rule_set(normalize(back)) != _rule_set(normalize(spec)):  # the YAML may write the rules as a grid
