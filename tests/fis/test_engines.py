@@ -102,3 +102,11 @@ def test_hybrid_and_grouped_terms(data):
     c = compile_fis(spec)
     assert list(c.out_kind) == [0, 1, 2]
     _both(spec, data.draw(fis_inputs(spec, n=(1, 4))))
+
+
+def test_dsigmoid_is_the_absolute_difference_under_hamacher():
+    """Found by test_every_mf_type_and_continuous_operator: an output dsigmoid whose two sigmoids cross nowhere
+    on the range (a signed difference is negative everywhere); with MATLAB's abs (dsigmf.m) numpy, numba and the
+    reference agree."""
+    d = {'name': 'random', 'type': 'mamdani', 'and': 'min', 'or': 'max', 'implication': 'hamacher', 'aggregation': 'max', 'defuzzification': 'centroid', 'resolution': 11, 'exact_centroid': False, 'clip_inputs': True, 'inputs': [{'name': 'x0', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}, {'name': 'T1', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}]}, {'name': 'x1', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}, {'name': 'T1', 'type': 'sigdiff', 'params': [0.0, -133.33333333333334, -133.33333333333334, 0.003]}]}], 'outputs': [{'name': 'y0', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}]}, {'name': 'y1', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'dsigmoid', 'params': [-133.33333333333334, 0.0, -133.33333333333334, 0.006]}]}], 'rules': {'grid': {'y0': [0, 0, 0, 0], 'y1': [0, 0, 0, 0]}}}
+    _both(_spec(d), np.array([[0.0, 0.0]]))
