@@ -15,7 +15,7 @@ after the kill, while orphaned workers of the killed tune may still run: the loc
     python scripts/kill_campaign.py --executor dask-local --workers 2
     python scripts/kill_campaign.py --spec examples/dc_motor.yaml --generations 8 --kills 6
 
-Prints one line per trial and a summary (``--markdown`` for docs/reliability_runs.md); exit code 1 if any
+Prints one line per trial and a summary (``--markdown`` for docs/reliability.md); exit code 1 if any
 trial lost anything (a result differing from the uninterrupted run, a resume that failed, a temp file left).
 """
 

@@ -2,7 +2,7 @@
 write included, resumes to the identical best.fis and history; a checkpoint truncated or altered on disk is
 detected by its checksum and the previous good generation is resumed instead; a full disk and a read-only run
 directory give one line and leave every file already written intact. The long campaign is
-scripts/kill_campaign.py (figures in docs/reliability_runs.md)."""
+scripts/kill_campaign.py (figures in docs/reliability.md)."""
 
 from __future__ import annotations
 
