@@ -53,7 +53,10 @@ def read_points(path: str, n_in: int, names: list[str],
     body = "\n".join(lines)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # fromstring's "could not be read to its end"
-        flat = np.fromstring(body.replace("\n", ","), dtype=float, sep=",")
+        try:
+            flat = np.fromstring(body.replace("\n", ","), dtype=float, sep=",")
+        except ValueError:  # numpy 2 raises where numpy 1 warned (found by fuzzing): name the bad row
+            flat = np.empty(0)
     if flat.size != len(lines) * n_in or not _commas_per_line_are(body, len(lines), n_in - 1):
         _raise_bad_row(path, numbered or list(enumerate(lines, 1 + skip)), n_in, names)
     x = flat.reshape(len(lines), n_in)

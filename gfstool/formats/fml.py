@@ -188,7 +188,14 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if var.get("combination", "WA") != "WA":
                 raise ParseError(f"{source}:{ln(var)}: combination {var.get('combination')!r} is not supported; expected WA")
             for t in var:
-                vals = [float((x.text or "").strip()) for x in t if _local(x.tag) == "tskValue"]
+                vals = []
+                for x in t:
+                    if _local(x.tag) == "tskValue":
+                        try:
+                            vals.append(float((x.text or "").strip()))
+                        except ValueError:  # found by fuzzing: '- - -' as a value was a traceback
+                            raise ParseError(f"{source}:{ln(x)}: expected a number in <tskValue>, got "
+                                             f"{(x.text or '').strip()[:40]!r}") from None
                 order = t.get("order", "0")
                 if order == "0" and len(vals) == 1:
                     term = {"name": t.get("name"), "type": "constant", "params": vals}

@@ -86,6 +86,7 @@ REGRESSIONS = [
     ("csv", b"x2,v2\n", ": no rows after the header"),
     ("csv", b"1,2\n\n\n3,x\n", ":4: not a number"),
     ("csv", b"1,2\n3,nan\n", ":2: inputs must be finite numbers"),
+    ("csv", b"x2,v2\n- - -,1\n", ":2: not a number"),  # numpy 2's fromstring raises (campaign on main)
     ("matlab", _FIS.format(range="[0 1]", n=1, rule="inf").encode(), ":17: expected an integer for the antecedent"),
     ("matlab", _FIS.format(range="[0 1]", n="nan", rule=1).encode(), ":9: expected a non-negative integer for NumMFs"),
     ("matlab", _FIS.format(range="[0 1]", n=10**9, rule=1).encode(), ":9: NumMFs=1000000000 is too large (at most 100000)"),
@@ -96,6 +97,7 @@ REGRESSIONS = [
     ("json", b'{"name": "a", "a\\nb": 1}', ":1: 'a\\nb': unknown key 'a\\nb'"),
     ("fcl", b"(*" * 30000, ":1: expected FUNCTION_BLOCK"),
     ("fml", b"<!--" * 30000, ":1: XML syntax error"),
+    ("fml", '<?xml version="1.0" encoding="UTF-8"?>\n<fuzzySystem xmlns="http://www.ieee1855.org" name="s">\n  <knowledgeBase>\n    <fuzzyVariable name="x" domainleft="0" domainright="1" type="input">\n      <fuzzyTerm name="A" complement="false">\n        <triangularShape param1="0" param2="0" param3="1"/>\n      </fuzzyTerm>\n    </fuzzyVariable>\n    <tskVariable name="y" domainleft="0" domainright="1" type="output" combination="WA" defaultValue="0.5">\n      <tskTerm name="c" order="0">\n        <tskValue>- - -</tskValue>\n      </tskTerm>\n    </tskVariable>\n  </knowledgeBase>\n</fuzzySystem>\n'.encode(), ":11: expected a number in <tskValue>"),  # campaign on main
     ("yaml", b"fis:\n  rules: ['if" + b" " * 4000 + b"x']\n", ": fis.inputs: missing required key 'inputs'"),
     ("yaml", b'name: "\\U11000000"\n', ":1: YAML error: chr() arg not in range(0x110000)"),
     ("yaml", b"case: cart\nname: 2001-13-45\n", ":2: YAML error: month must be in 1..12"),
