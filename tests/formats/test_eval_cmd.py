@@ -34,14 +34,15 @@ def test_row_kernel_equals_the_numpy_evaluator(data):
 
 def test_csv_json_npy_agree_and_keep_the_input_text(repo, tmp_path):
     rng = np.random.default_rng(1)
-    x = np.c_[rng.uniform(0, 100, 300), rng.uniform(-1, 1, 300)]
+    x = np.c_[rng.uniform(0, 100, 300), rng.uniform(-1, 1, 300)].tolist()  # Python floats: repr is the number
     pts = tmp_path / "p.csv"
     pts.write_text("x2,v2\n" + "\n".join(f"{a!r}, {b!r}" for a, b in x) + "\n")
+    x = np.array(x)
     spec = str(repo / "specs/cart_fis.yaml")
     r = runner.invoke(app, ["eval", spec, "--csv", str(pts)])
     assert r.exit_code == 0, r.output
     lines = r.stdout.splitlines()
-    assert lines[0] == "x2,v2,F" and len(lines) == 301 and lines[1].startswith(f"{x[0, 0]!r}, {x[0, 1]!r},")
+    assert lines[0] == "x2,v2,F" and len(lines) == 301 and lines[1].startswith(f"{float(x[0, 0])!r}, {float(x[0, 1])!r},")
     y_csv = np.array([float(ln.rsplit(",", 1)[1]) for ln in lines[1:]])
     r = runner.invoke(app, ["eval", spec, "--csv", str(pts), "--format", "json"])
     doc = json.loads(r.stdout)
