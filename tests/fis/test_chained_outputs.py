@@ -71,7 +71,7 @@ def test_a_cycle_is_refused_naming_it(rules, cycle):
 
 @pytest.mark.peers
 def test_equals_pyfuzzylite():
-    fl = pytest.importorskip("fuzzylite")
+    import fuzzylite as fl  # peers environment: missing is a failure, not a skip
     fll = """Engine: chained
 InputVariable: x
   range: 0.0 1.0

@@ -29,7 +29,7 @@ def _fis(terms, **kw):
 
 @pytest.mark.peers
 def test_fll_of_every_fuzzylite_type_reads_back_in_pyfuzzylite():
-    fl = pytest.importorskip("fuzzylite")
+    import fuzzylite as fl  # peers environment: missing is a failure, not a skip
     spec = _fis(TERMS, and_="einstein", or_="hamacher_sum")
     text = export(spec, "fll")
     assert "EinsteinProduct" in text and "HamacherSum" in text

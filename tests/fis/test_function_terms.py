@@ -57,7 +57,7 @@ def test_bad_formulas_are_refused_naming_the_field(change, msg):
 
 @pytest.mark.peers
 def test_equals_pyfuzzylite():
-    fl = pytest.importorskip("fuzzylite")
+    import fuzzylite as fl  # peers environment: missing is a failure, not a skip
     fll = """Engine: f
 InputVariable: e
   range: -1.0 1.0

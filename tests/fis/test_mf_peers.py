@@ -21,7 +21,10 @@ from gfstool.spec.fis import FisSpec
 from strategies import ALL_SHAPES, term_params
 
 pytestmark = pytest.mark.peers
-fl = pytest.importorskip("fuzzylite")
+try:
+    import fuzzylite as fl
+except ImportError:  # the main environment, where these tests are deselected (-m 'not peers'); selected
+    fl = None        # without pyfuzzylite they fail on fl, never skip
 
 FL_SHAPES = tuple(s for s in ALL_SHAPES if "fll" in REG.BY_NAME[s].formats)
 
