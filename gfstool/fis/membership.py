@@ -24,6 +24,14 @@ def membership(kind: int, p: np.ndarray, x: np.ndarray) -> np.ndarray:
     return t.np(p, x)
 
 
+def term_membership(kind: str, params, x: np.ndarray) -> np.ndarray:
+    """mu of one term given by its spec ``kind`` and ``params`` over ``x``, its parameters laid out as in the
+    compiled arrays (at least 4 slots; unused slots 0, or NaN for a discrete term's missing points)."""
+    p = np.full(max(4, len(params)), np.nan if kind == "discrete" else 0.0)
+    p[: len(params)] = params
+    return membership(CODES[kind], p, x)
+
+
 def membership_mixed(types: np.ndarray, p: np.ndarray, x: np.ndarray) -> np.ndarray:
     """mu for MFs of mixed types. ``types (M,)``, ``p (..., M, W)``, ``x (..., M)`` -> ``(..., M)``."""
     present = np.unique(types)

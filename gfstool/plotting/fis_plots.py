@@ -8,7 +8,7 @@ import numpy as np
 
 from gfstool.fis.compiled import compile_fis
 from gfstool.fis.evaluate import evaluate
-from gfstool.fis.membership import CODES, membership
+from gfstool.fis.membership import term_membership
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot
 from gfstool.spec.fis import FisSpec, VariableSpec
 
@@ -33,9 +33,7 @@ def _mf_curves(var: VariableSpec, n: int = 801):
         if t.type == "constant":  # a Sugeno singleton: a unit spike at c
             curves.append((t.name, np.where(np.abs(x - t.params[0]) <= 0.5 * (hi - lo) / (n - 1), 1.0, 0.0)))
             continue
-        p = np.full(max(4, len(t.params)), np.nan if t.type == "discrete" else 0.0)
-        p[: len(t.params)] = t.params
-        curves.append((t.name, membership(CODES[t.type], p, x)))
+        curves.append((t.name, term_membership(t.type, t.params, x)))
     return x, curves
 
 

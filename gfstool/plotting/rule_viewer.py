@@ -7,15 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from gfstool.fis.explain import Explanation
-from gfstool.fis.membership import CODES, membership
+from gfstool.fis.membership import term_membership
 from gfstool.plotting.style import pyplot
-from gfstool.spec.fis import TermSpec
-
-
-def _mu(t: TermSpec, x: np.ndarray) -> np.ndarray:
-    p = np.zeros(4)
-    p[:len(t.params)] = t.params
-    return membership(CODES[t.type], p, x)
 
 
 def rule_viewer_figure(e: Explanation, max_rules: int = 40):
@@ -39,7 +32,7 @@ def rule_viewer_figure(e: Explanation, max_rules: int = 40):
                 name = ante["term"]
                 neg = name.startswith("not ")
                 t = next(t for t in by_input[v.name].terms if t.name == (name[4:] if neg else name))
-                mu = _mu(t, x)
+                mu = term_membership(t.type, t.params, x)
                 mu = 1 - mu if neg else mu
                 ax.plot(x, mu, color="0.3", lw=0.8)
                 ax.fill_between(x, 0, np.minimum(mu, ante["mu"]), color="tab:orange" if r.fired else "0.85",
@@ -51,7 +44,7 @@ def rule_viewer_figure(e: Explanation, max_rules: int = 40):
             if mamdani and oe.implied is not None and o.name in r.consequents:
                 k = [t.name for t in o.terms].index(r.consequents[o.name])
                 y = oe.grid
-                ax.plot(y, _mu(o.terms[k], y), color="0.3", lw=0.8)
+                ax.plot(y, term_membership(o.terms[k].type, o.terms[k].params, y), color="0.3", lw=0.8)
                 ax.fill_between(y, 0, oe.implied[r.index - 1], color="tab:blue", lw=0)
             elif o.name in r.consequents:
                 share = r.value_share.get(o.name)
