@@ -116,9 +116,8 @@ def _take_debug(args: list[str]) -> list[str]:
     return args
 
 
-class CleanCommand(typer.core.TyperCommand):
-    """A subcommand whose help reads ``--seed N``, ``--force`` and ``FIS [VALUES]...`` (typer's defaults
-    print ``<int>``, ``<bool>`` and ``{fis}``), and which takes the global ``--debug`` after its name too."""
+class _CleanHelp:
+    """Option help without typer's ``<int>`` / ``<bool>`` metavars, for a command or a group."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -130,6 +129,11 @@ class CleanCommand(typer.core.TyperCommand):
         if opt is not None:
             _clean_param(opt)
         return opt
+
+
+class CleanCommand(_CleanHelp, typer.core.TyperCommand):
+    """A subcommand whose help reads ``--seed N``, ``--force`` and ``FIS [VALUES]...`` (typer's defaults
+    print ``<int>``, ``<bool>`` and ``{fis}``), and which takes the global ``--debug`` after its name too."""
 
     def collect_usage_pieces(self, ctx: Any) -> list[str]:
         pieces = [self.options_metavar] if self.options_metavar else []
@@ -139,19 +143,8 @@ class CleanCommand(typer.core.TyperCommand):
         return super().parse_args(ctx, _take_debug(list(args)))
 
 
-class CleanGroup(typer.core.TyperGroup):
+class CleanGroup(_CleanHelp, typer.core.TyperGroup):
     """The top-level group, with the same clean option help as ``CleanCommand``."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        for p in self.params:
-            _clean_param(p)
-
-    def get_help_option(self, ctx: Any) -> Any:
-        opt = super().get_help_option(ctx)
-        if opt is not None:
-            _clean_param(opt)
-        return opt
 
 
 class App(typer.Typer):
