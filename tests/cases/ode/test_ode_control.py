@@ -116,6 +116,8 @@ def test_derivative_on_the_measurement_has_no_kick_at_a_reference_step(tmp_path)
     k = 500  # t = 0.5 s, a sample
     assert np.all(F["measurement"][:k] == 0.0) and np.all(F["error"][:k] == 0.0)
     jump = F["error"][k] - F["measurement"][k]
+    # the filtered derivative's first step is the closed form KD N / (1 + N h) times the unit step, a handful of
+    # float operations on both sides: rel 1e-12 is many ulps above their rounding
     assert jump == pytest.approx(KD * 40.0 / (1 + 40.0 * H), rel=1e-12)
 
 
