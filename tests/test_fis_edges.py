@@ -184,7 +184,10 @@ _MEMORY_SCRIPT = textwrap.dedent("""
     y = evaluate(c, None, x)
     dt = time.perf_counter() - t
     assert y.shape == (n, c.n_out) and np.all(np.isfinite(y))
-    print(json.dumps({"rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "seconds": dt}))
+    # VmHWM is this image's own peak; ru_maxrss after fork + exec carries the parent's (pytest's) RSS at the fork
+    hwm = [line for line in open("/proc/self/status") if line.startswith("VmHWM:")]
+    kib = int(hwm[0].split()[1]) if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"rss_mib": kib / 1024, "seconds": dt}))
 """)
 
 
