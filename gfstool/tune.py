@@ -29,6 +29,7 @@ from typing import Any, Callable
 import numpy as np
 
 from gfstool import __version__
+from gfstool.cases.base import FAILURE_PREFIX, failure_counts
 from gfstool.coverage import prune_candidates
 from gfstool.errors import ExportError, RunDirError, SpecError, WriteError
 from gfstool.experiment import Experiment, apply_overrides
@@ -72,6 +73,8 @@ class TuneResult:
     executor: dict[str, Any] = field(default_factory=dict)
     memory: dict[str, Any] = field(default_factory=dict)
     prune_candidates: list[dict[str, Any]] | None = None
+    #: {reason: evaluations} over the whole run (elites are not re-evaluated, so each is counted once)
+    failures: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
@@ -80,8 +83,17 @@ class TuneResult:
         mem = {k: self.memory.get(k) for k in ("peak_rss_mb", "memory_budget_mb", "max_rows")}
         return jsonable({"best_cost": self.best_cost, "generations": self.generations,
                          "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
-                         "status": self.status, **ex, **mem, "metrics": self.best_metrics,
+                         "status": self.status, **ex, **mem, "failures": self.failures, "metrics": self.best_metrics,
                          "prune_candidates": self.prune_candidates})
+
+
+def total_failures(per_generation: list[dict[str, int]]) -> dict[str, int]:
+    """{reason: count} summed over the generations, largest first."""
+    total: dict[str, int] = {}
+    for counts in per_generation:
+        for reason, n in counts.items():
+            total[reason] = total.get(reason, 0) + int(n)
+    return dict(sorted(total.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def executor_settings(recorded: dict[str, Any] | None, executor: str | None, workers: int | None,
@@ -127,8 +139,8 @@ def resume_command(out: str, settings: dict[str, Any]) -> str:
 def _best_metrics(problem: Any, x: np.ndarray | None) -> dict[str, Any]:
     if x is None:
         return {}
-    res = problem.evaluate(x[None, :])
-    return {k: np.asarray(v).reshape(-1)[0].item() for k, v in res.items()}
+    res = problem.evaluate(x[None, :])  # the best is never a failure: its failure flags are all 0, not shown
+    return {k: np.asarray(v).reshape(-1)[0].item() for k, v in res.items() if not k.startswith(FAILURE_PREFIX)}
 
 
 def _with_cli_overrides(exp: Experiment, seed: int | None, generations: int | None,
@@ -215,6 +227,8 @@ class Tune:
                 self.notes.append(note)
             self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
                        GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
+            if state is not None and "failures" in state:  # the checkpoint's counts match its generation
+                info = {**info, "failures": {"per_generation": state["failures"]}}
         else:
             self._created = _claim_new_dir(rd, force)
             self.ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
@@ -234,6 +248,8 @@ class Tune:
         self.ex.max_rows = rows_for_budget(self.per_row, memory_budget_mb, concurrency(self.ex))
         peaks = list((info.get("memory") or {}).get("peak_rss_mb_per_generation", []))
         self.peaks: list[float | None] = peaks[:len(self.ga.history)]  # a resume keeps its checkpoint's
+        failures = list((info.get("failures") or {}).get("per_generation", []))
+        self.failures: list[dict[str, int]] = failures[:len(self.ga.history)]
         self.memory: dict[str, Any] = {}
 
     @property
@@ -255,7 +271,8 @@ class Tune:
                      "feasibility": {"columns": ["generation", "feasible", "min_violation"],
                                      "rows": [[h.generation, h.feasible, h.min_violation] for h in self.ga.history]},
                      "wall_s": round(self.wall0 + time.perf_counter() - t0, 3), "executor": self.ex.describe(),
-                     "memory": self.memory, "peak_rss_mb": self.memory.get("peak_rss_mb")})
+                     "memory": self.memory, "peak_rss_mb": self.memory.get("peak_rss_mb"),
+                     "failures": {"total": total_failures(self.failures), "per_generation": self.failures}})
         if best_metrics is not None:
             info["best_metrics"] = best_metrics
         if prune is not None:
@@ -314,9 +331,10 @@ class Tune:
                 X = ga.ask()
                 result = ex.map_chunks(self.problem.evaluate, X)
                 ga.tell(result["cost"], result.get("violation"))
+                self.failures.append(failure_counts(result))
                 self.peaks.append(getattr(ex, "last_peak_rss_mb", None))
                 self._note_memory()
-                rd.save_checkpoint(ga.state_dict())
+                rd.save_checkpoint({**ga.state_dict(), "failures": self.failures})  # counts resume with the GA
                 atomic_write_text(rd.history, history_csv(ga), make_parents=False)
                 self._write_best()
                 self._save("running", t0)
@@ -339,7 +357,8 @@ class Tune:
             raise RunDirError(f"{exc}; the run stopped {where}, every file already written is intact: {fix} and "
                               f"continue with {self.resume_command()}") from None
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
-                          status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune)
+                          status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,
+                          total_failures(self.failures))
 
     def close(self) -> None:
         """Stop the executor, then release the lock (so no worker still runs when another process may resume)."""

@@ -4,6 +4,8 @@ nothing crashes (library: values or GfsError; CLI: one line)."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -93,11 +95,15 @@ def test_ode_tune_where_every_individual_fails_ends_with_one_line(repo, tmp_path
                             "--generations", "1", "--population", "4", "-o", str(out)])
     assert r.exit_code == 1, r.output
     err = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
-    assert err == [f"error: {out}: every individual failed (non-finite cost) in 2 generation(s), 7 evaluations: "
+    assert err == [f"error: {out}: every individual failed (non-finite state 7) in 2 generation(s), 7 evaluations: "
                    f"no best FIS; failures per generation are in {out}/history.csv (column failed)"]
     assert "Traceback" not in r.output
     rows = (out / "history.csv").read_text().splitlines()
     assert rows[0].endswith(",failed") and [row.split(",")[-1] for row in rows[1:]] == ["4", "4"]
+    # 4 + 3 evaluations (the elite is not re-evaluated), each counted once under its reason
+    failures = json.loads((out / "run.json").read_text())["failures"]
+    assert failures == {"total": {"non-finite state": 7},
+                        "per_generation": [{"non-finite state": 4}, {"non-finite state": 3}]}
 
 
 # ------------------------------------------------------------------------------------------------- F-4

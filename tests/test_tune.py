@@ -57,6 +57,25 @@ def test_run_directory_contents(spec, tmp_path):
     assert (out / "checkpoint.json").exists()
 
 
+def test_failures_are_counted_by_reason_and_never_best(tmp_path):
+    spec = tmp_path / "toy.yaml"
+    spec.write_text("case: toy\nname: toy\nfail_above: 68\nnan_below: 58\nga:\n  seed: 4\n"
+                    "  termination: {generations: 6}\n")
+    out = tmp_path / "run"
+    r = tune(spec, "--out", out)
+    assert r.exit_code == 0, r.output
+    info = json.loads((out / "run.json").read_text())
+    per_gen = info["failures"]["per_generation"]
+    hist = (out / "history.csv").read_text().splitlines()
+    failed = [int(line.split(",")[-1]) for line in hist[1:]]
+    assert [sum(g.values()) for g in per_gen] == failed and sum(failed) > 0
+    total = info["failures"]["total"]
+    assert set(total) == {"peak past limit", "non-finite cost"} and sum(total.values()) == sum(failed)
+    assert 58 <= info["best_metrics"]["peak"] <= 68 and "failure.peak past limit" not in info["best_metrics"]
+    shown = ", ".join(f"{k} {v}" for k, v in total.items())
+    assert f"failed evaluations" in r.stdout and f"{sum(failed)} ({shown})" in " ".join(r.stdout.split())
+
+
 def test_same_seed_same_best_and_history(spec, tmp_path):
     for name in ("a", "b"):
         assert tune(spec, "--out", tmp_path / name).exit_code == 0
@@ -125,7 +144,8 @@ def _wait_for_generation(out: Path, gen: int, proc, timeout=60.0):
 
 def test_resume_after_sigkill_matches_uninterrupted_run(tmp_path):
     spec = tmp_path / "toy.yaml"
-    spec.write_text("case: toy\nname: toy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 15}\n")
+    spec.write_text("case: toy\nname: toy\nsleep: 0.05\nfail_above: 69\nga:\n  seed: 3\n"
+                    "  termination: {generations: 15}\n")
     ref = tmp_path / "ref"
     p = _cli("tune", spec, "--out", ref)
     assert p.wait(120) == 0, p.communicate()
@@ -145,7 +165,9 @@ def test_resume_after_sigkill_matches_uninterrupted_run(tmp_path):
         return [line.split(",")[:6] for line in (d / "history.csv").read_text().splitlines()]
 
     assert rows(out) == rows(ref)
-    assert json.loads((out / "run.json").read_text())["status"] == "finished"
+    info, ref_info = (json.loads((d / "run.json").read_text()) for d in (out, ref))
+    assert info["status"] == "finished"
+    assert info["failures"] == ref_info["failures"] and info["failures"]["total"]  # counts survive the kill
 
 
 def test_ctrl_c_saves_and_says_how_to_resume(tmp_path):

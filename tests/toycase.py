@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import Report, with_failures
 from gfstool.ga.space import GeneSpace
 from gfstool.io import fis_from_yaml
 from gfstool.spec.fis import FisSpec
@@ -16,17 +16,26 @@ FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
 
 
 class ToyProblem:
-    def __init__(self, sleep: float = 0.0, limit: float | None = None):
+    def __init__(self, sleep: float = 0.0, limit: float | None = None, fail_above: float | None = None,
+                 nan_below: float | None = None):
         self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
                                ("peak", "spread"))
         self.sleep = sleep
         self.limit = limit  # a constraint peak <= limit (violation peak - limit), like the cart's wall
+        self.fail_above = fail_above  # peak > fail_above: the evaluation fails (+inf, reason "peak past limit")
+        self.nan_below = nan_below  # peak < nan_below: a NaN cost with no reason given
 
     def evaluate(self, X):
         if self.sleep:
             time.sleep(self.sleep)
         cost = (X[:, 0] - 70.0) ** 2 + (X[:, 1] - 5.0) ** 2
         out = {"cost": cost, "peak": X[:, 0].copy()}
+        if self.fail_above is not None:
+            failed = X[:, 0] > self.fail_above
+            out["cost"] = np.where(failed, np.inf, out["cost"])
+            with_failures(out, **{"peak past limit": failed})
+        if self.nan_below is not None:
+            out["cost"] = np.where(X[:, 0] < self.nan_below, np.nan, out["cost"])
         if self.limit is not None:
             out["violation.peak"] = out["violation"] = np.maximum(X[:, 0] - self.limit, 0.0)
         return out
@@ -52,8 +61,9 @@ class ToyCase:
         self.exp = exp
 
     def problem(self):
-        limit = self.exp.data.get("limit")
-        return ToyProblem(float(self.exp.data.get("sleep", 0.0)), None if limit is None else float(limit))
+        d = self.exp.data
+        opt = {k: (None if d.get(k) is None else float(d[k])) for k in ("limit", "fail_above", "nan_below")}
+        return ToyProblem(float(d.get("sleep", 0.0)), **opt)
 
     def study_targets(self, fis, x):
         return {"met": bool(abs(x[0] - 70.0) < 1.0), "checks": []}
@@ -67,7 +77,7 @@ class ToyCase:
 
 
 def load_case(exp):
-    unknown = set(exp.data) - {"case", "name", "ga", "sleep", "limit"}
+    unknown = set(exp.data) - {"case", "name", "ga", "sleep", "limit", "fail_above", "nan_below"}
     if unknown:
         from gfstool.errors import SpecError
 

@@ -22,7 +22,8 @@ class Problem(Protocol):
     def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """Costs and metrics of ``X (n, G)``: a dict with key ``cost`` (n,) and any metric (n,). Named
         constraint violations (>= 0, 0 = satisfied) go in keys ``violation.<name>`` (n,) and their sum in
-        ``violation`` (``with_violations``); ``cost`` is +inf only where the evaluation could not be completed."""
+        ``violation`` (``with_violations``); ``cost`` is +inf only where the evaluation could not be completed,
+        and why goes in keys ``failure.<reason>`` (n,) flags (``with_failures``)."""
 
     def repair(self, X: np.ndarray) -> np.ndarray:
         """A valid copy of ``X`` (pure)."""
@@ -35,6 +36,10 @@ class Problem(Protocol):
 
 
 VIOLATION_PREFIX = "violation."
+#: ``failure.<reason>`` (n,) flags: why an evaluation could not be completed (its cost is then non-finite)
+FAILURE_PREFIX = "failure."
+#: the reason counted for a non-finite cost no ``failure.<reason>`` flag explains
+UNEXPLAINED_FAILURE = "non-finite cost"
 
 
 def with_violations(out: dict[str, np.ndarray], **named: np.ndarray) -> dict[str, np.ndarray]:
@@ -47,6 +52,31 @@ def with_violations(out: dict[str, np.ndarray], **named: np.ndarray) -> dict[str
     if total is not None:
         out["violation"] = total
     return out
+
+
+def with_failures(out: dict[str, np.ndarray], **named: np.ndarray) -> dict[str, np.ndarray]:
+    """``out`` plus ``failure.<reason>`` (n,) float flags (1 = this individual failed for that reason)."""
+    for name, flag in named.items():
+        out[FAILURE_PREFIX + name] = np.asarray(flag, dtype=bool).reshape(-1).astype(float)
+    return out
+
+
+def failure_counts(out: dict[str, np.ndarray]) -> dict[str, int]:
+    """{reason: individuals} of one evaluated batch: the ``failure.<reason>`` flags, and
+    ``UNEXPLAINED_FAILURE`` for the non-finite costs none of them flags. Reasons that count 0 are left out."""
+    cost = np.asarray(out["cost"], dtype=float).reshape(-1)
+    explained = np.zeros(cost.shape, dtype=bool)
+    counts: dict[str, int] = {}
+    for key, flag in out.items():
+        if key.startswith(FAILURE_PREFIX):
+            f = np.asarray(flag, dtype=float).reshape(-1) > 0
+            explained |= f
+            if f.any():
+                counts[key[len(FAILURE_PREFIX):]] = int(f.sum())
+    rest = int((~np.isfinite(cost) & ~explained).sum())
+    if rest:
+        counts[UNEXPLAINED_FAILURE] = rest
+    return counts
 
 
 @dataclass

@@ -23,7 +23,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from gfstool.cases.base import GenomeProblem, Report, with_violations
+from gfstool.cases.base import GenomeProblem, Report, with_failures, with_violations
 from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, evaluate_cart,
                                 rigid_body_limit)
 from gfstool.errors import SpecError
@@ -31,6 +31,7 @@ from gfstool.fis.compiled import compile_fis
 from gfstool.plants.ode import PlantSpec
 from gfstool.sim import kernel as kn
 from gfstool.sim.closed_loop import SimSpec
+from gfstool.sim.settings import ST_MAX_STEPS, ST_NONFINITE, ST_SMALL_STEP, STATUS_NAMES
 from gfstool.spec.base import StrictModel, validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.genome import GenomeSpec
@@ -106,7 +107,9 @@ class CartProblem(GenomeProblem):
         out = {"cost": m["J_completed"], "t_f": m["t_f"], "x2_final": m["x2_final"],
                "x1_max_minus_L_mm": 1e3 * (m["x1_max"] - wall), "x2_max_minus_L_mm": 1e3 * (m["x2_max"] - wall),
                "breach": m["breach"].astype(float), "effort": m["effort"], "J_ratio": m["J_ratio"]}
-        return with_violations(out, breach=m["breach_depth"])
+        status = m["status"]
+        reasons = {STATUS_NAMES[k]: status == k for k in (ST_SMALL_STEP, ST_NONFINITE, ST_MAX_STEPS)}
+        return with_failures(with_violations(out, breach=m["breach_depth"]), **reasons)
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         return {"case": "cart", "genes": {n: float(v) for n, v in zip(self.space.names, np.asarray(x, float))},

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import GenomeProblem, Report, with_violations
+from gfstool.cases.base import GenomeProblem, Report, with_failures, with_violations
 from gfstool.cases.f4 import (
     F4Case,
     F4Spec,
@@ -114,6 +114,8 @@ class F4Problem(GenomeProblem):
         out = {"cost": weighted_cost(self.cost, m, {"sat_frac": res.sat_frac})}
         for k in METRICS + ("overshoot",):  # the first training condition's metrics
             out[k] = np.asarray(m.get(k)[:, 0], dtype=float)
+        diverged = np.asarray(m.diverged, dtype=bool).reshape(out["cost"].size, -1).any(axis=1)
+        with_failures(out, diverged=diverged)  # a condition went past the divergence bound (or non-finite)
         band = self.spec.train.fv_band
         if band is None:
             return out

@@ -34,13 +34,13 @@ from typing import Any, Literal, Optional, Union
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import GenomeProblem, Report
+from gfstool.cases.base import GenomeProblem, Report, with_failures
 from gfstool.cases.ode_control import CompiledController, ControllerSpec, Law, check_controller, vector_function
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
 from gfstool.plants.ode import CompiledPlant, OdePlantSpec, PlantSpec, compile_plant
-from gfstool.sim.lockstep import BASE_METRICS, REASONS, LockstepResult, Tracker, lockstep, n_steps_of
+from gfstool.sim.lockstep import BASE_METRICS, OK, REASONS, LockstepResult, Tracker, lockstep, n_steps_of
 from gfstool.spec.base import StrictModel, field_error, validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.genome import GenomeSpec
@@ -425,7 +425,8 @@ class OdeProblem(GenomeProblem):
         out = {"cost": run.cost}
         for k in list(self.spec.cost.terms) + ["failed"]:
             out[k] = run.metrics[k].mean(axis=1)
-        return out
+        reason = run.loop.reason.reshape(run.trace_cost.shape)  # (P, S): a failed scenario's reason code
+        return with_failures(out, **{REASONS[code]: (reason == code).any(axis=1) for code in REASONS if code != OK})
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         sc = self.genome.scales(np.asarray(x, dtype=float)[None])

@@ -159,7 +159,8 @@ def register(app: typer.Typer) -> None:
         if result.ga.best_x is None:  # every cost was non-finite: nothing to write or report
             from gfstool.errors import SimulationError
 
-            raise SimulationError(f"{out_dir}: every individual failed (non-finite cost) in {result.generations + 1} "
+            why = ", ".join(f"{reason} {n}" for reason, n in result.failures.items())
+            raise SimulationError(f"{out_dir}: every individual failed ({why}) in {result.generations + 1} "
                                   f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
                                   f"generation are in {out_dir}/history.csv (column failed)")
         summary = result.summary()
@@ -180,6 +181,9 @@ def register(app: typer.Typer) -> None:
                   "peak_rss_mb", "memory_budget_mb", "max_rows"):
             if rows.get(k) is not None:
                 t.add_row(k, _fmt(rows[k]))
+        n_failed = sum(result.failures.values())
+        t.add_row("failed evaluations", f"{n_failed}" + (" (" + ", ".join(f"{reason} {n}" for reason, n in
+                                                               result.failures.items()) + ")" if n_failed else ""))
         for k, v in result.best_metrics.items():
             if k != "cost":
                 t.add_row(k, _fmt(v))
