@@ -108,43 +108,85 @@ def _seed_exp(exp: Experiment, seed: int) -> Experiment:
     return _with_cli_overrides(exp, seed, None, None)
 
 
+def _seed_run(exp: Experiment, root: Path, seed: int, workers: int | None, executor: str | None,
+              scheduler: str | None) -> SeedRun:
+    """Tune seed ``seed`` into ``root/seed-N``: resumed if unfinished, reused if finished with the same spec."""
+    from gfstool.tune import run_tune
+
+    d = root / f"seed-{seed}"
+    rd = RunDir(d)
+    info = rd.read_info() if (d / "run.json").exists() else None
+    sexp = _seed_exp(exp, seed)
+    if info is not None and info.get("status") == "finished" and info.get("spec_hash") == sexp.spec_hash:
+        case = sexp.load_case()
+        problem = case.problem()
+        x = None if info.get("best_genes") is None else np.asarray(info["best_genes"], dtype=float)
+        cost = math.inf if info.get("best_cost") is None else float(info["best_cost"])
+        viol = math.inf if info.get("best_violation", 0.0) is None else float(info.get("best_violation", 0.0))
+        evals, wall = int(info["evaluations"]), float(info.get("wall_s", 0.0))
+    else:
+        if info is not None and info.get("spec_hash") != sexp.spec_hash:
+            raise RunDirError(f"{d}: holds a run of another spec or --set; give the study another --out")
+        res = run_tune(None if info is not None else sexp, str(d), workers=workers, executor=executor,
+                       scheduler=scheduler, resume=info is not None)
+        case, problem, x = res.case, res.problem, res.ga.best_x
+        cost, viol, evals, wall = res.best_cost, res.ga.best_violation, res.evaluations, res.wall_s
+    met, checks = _targets(case, problem, x)
+    return SeedRun(seed, str(d), cost, viol, evals, wall, met, checks)
+
+
+def _parallel_seeds(executor: str | None, workers: int | None) -> int:
+    """How many seeds run at once: ``--workers N`` with the process executor (the default for N > 1) runs N
+    seeds side by side, each evaluated in its own process (no per-generation traffic, the same results);
+    the local and Dask executors run the seeds one after another."""
+    if executor in (None, "process") and workers is not None and workers > 1:
+        return int(workers)
+    return 1
+
+
 def run_study(exp: Experiment, out: str, seeds: list[int], *, workers: int | None = None,
               executor: str | None = None, scheduler: str | None = None,
               on_seed: Callable[[SeedRun], None] | None = None) -> Study:
     """Tune ``exp`` once per seed into ``out/seed-N`` (resuming unfinished ones, reusing finished ones) and
-    write ``out/study.json`` after every seed."""
-    from gfstool.tune import run_tune
-
+    write ``out/study.json`` after every seed; with ``--workers N`` (process executor) N seeds at a time."""
     if not seeds:
         raise SpecError("--seeds: no seeds given")
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     study = Study(exp.path, list(exp.overrides), str(root), [])
-    for seed in seeds:
-        d = root / f"seed-{seed}"
-        rd = RunDir(d)
-        info = rd.read_info() if (d / "run.json").exists() else None
-        sexp = _seed_exp(exp, seed)
-        if info is not None and info.get("status") == "finished" and info.get("spec_hash") == sexp.spec_hash:
-            case = sexp.load_case()
-            problem = case.problem()
-            x = None if info.get("best_genes") is None else np.asarray(info["best_genes"], dtype=float)
-            cost = math.inf if info.get("best_cost") is None else float(info["best_cost"])
-            viol = math.inf if info.get("best_violation", 0.0) is None else float(info.get("best_violation", 0.0))
-            evals, wall = int(info["evaluations"]), float(info.get("wall_s", 0.0))
-        else:
-            if info is not None and info.get("spec_hash") != sexp.spec_hash:
-                raise RunDirError(f"{d}: holds a run of another spec or --set; give the study another --out")
-            res = run_tune(None if info is not None else sexp, str(d), workers=workers, executor=executor,
-                           scheduler=scheduler, resume=info is not None)
-            case, problem, x = res.case, res.problem, res.ga.best_x
-            cost, viol, evals, wall = res.best_cost, res.ga.best_violation, res.evaluations, res.wall_s
-        met, checks = _targets(case, problem, x)
-        run = SeedRun(seed, str(d), cost, viol, evals, wall, met, checks)
+
+    def done(run: SeedRun) -> None:
         study.runs.append(run)
+        study.runs.sort(key=lambda r: r.seed)
         atomic_write_text(root / "study.json", json_text(study.to_dict()), make_parents=False)
         if on_seed is not None:
             on_seed(run)
+
+    k = min(_parallel_seeds(executor, workers), len(seeds))
+    if k == 1:
+        for seed in seeds:
+            done(_seed_run(exp, root, seed, workers, executor, scheduler))
+        return study
+    import multiprocessing
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from gfstool.ga.executor import _exit_with_parent
+
+    methods = multiprocessing.get_all_start_methods()  # never fork a process that may run numba threads
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_exit_with_parent,
+                             initargs=(os.getpid(),)) as pool:
+        pending = {pool.submit(_seed_run, exp, root, seed, None, "local", None) for seed in seeds}
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    done(f.result())
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            raise
     return study
 
 

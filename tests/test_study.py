@@ -87,3 +87,44 @@ def test_a_study_directory_of_another_spec_is_not_overwritten(spec, tmp_path):
     r = runner.invoke(app, ["tune", str(spec), "--seeds", "1", "-o", str(out), "--set", "limit=68"])
     assert r.exit_code != 0 and "another spec" in r.output and "Traceback" not in r.output
     assert (out / "seed-1" / "run.json").read_text() == before
+
+
+def test_seeds_in_parallel_equal_seeds_in_turn(tmp_path):
+    """``--workers 2`` runs two seeds at once, each in its own process: every seed's run directory holds the
+    same history and best FIS as the seeds run one after another (a real example: the toy case is not
+    importable in the child processes)."""
+    repo = Path(__file__).resolve().parents[1]
+    args = ["tune", str(repo / "examples/dc_motor.yaml"), "--seeds", "1-3", "--generations", "1",
+            "--population", "6", "--json"]
+    seq = runner.invoke(app, [*args, "-o", str(tmp_path / "seq")])
+    par = runner.invoke(app, [*args, "-o", str(tmp_path / "par"), "--workers", "2"])
+    assert seq.exit_code == 0 and par.exit_code == 0, (seq.output, par.output)
+    a, b = json.loads(seq.stdout), json.loads(par.stdout)
+    assert [r["seed"] for r in b["runs"]] == [1, 2, 3]
+    assert [r["best_cost"] for r in a["runs"]] == [r["best_cost"] for r in b["runs"]]
+    for seed in (1, 2, 3):
+        for name in ("history.csv", "best.fis"):
+            ra = (tmp_path / "seq" / f"seed-{seed}" / name).read_text()
+            rb = (tmp_path / "par" / f"seed-{seed}" / name).read_text()
+            if name == "history.csv":  # elapsed_s (column 7) is wall time
+                ra, rb = ([ln.split(",")[:6] + ln.split(",")[7:] for ln in r.splitlines()] for r in (ra, rb))
+            assert ra == rb, (seed, name)
+
+
+def test_plot_of_a_study_draws_the_spread_of_the_seeds(spec, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from gfstool.plotting.history import read_history, study_figure
+
+    out = tmp_path / "study"
+    assert runner.invoke(app, ["tune", str(spec), "--seeds", "1-3", "-o", str(out)]).exit_code == 0
+    r = runner.invoke(app, ["plot", str(out), "--format", "png"])
+    assert r.exit_code == 0, r.output
+    assert r.stdout.split() == [str(out / "figures" / "study_history.png")]
+    assert (out / "figures" / "study_history.png").stat().st_size > 5000
+    hist = {s: read_history(out / f"seed-{s}" / "history.csv") for s in (1, 2, 3)}
+    ax = study_figure(hist).axes[0]
+    median = ax.lines[-1].get_ydata()
+    np.testing.assert_array_equal(median, np.median(np.stack([h["best"] for h in hist.values()]), axis=0))
+    assert len(ax.lines) == 4  # one thin line per seed and the median

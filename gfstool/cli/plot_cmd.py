@@ -15,8 +15,8 @@ def register(app: typer.Typer) -> None:
     @app.command("plot")
     @handle_errors
     def plot_cmd(
-        target: str = typer.Argument(..., help="A run directory, a spec YAML, or a trace directory "
-                                     "(simulate --trace DIR)."),
+        target: str = typer.Argument(..., help="A run directory, a spec YAML, a seed study "
+                                     "(tune --seeds) or a trace directory (simulate --trace DIR)."),
         fis: Optional[str] = typer.Option(None, "--fis", help="With a spec: plot this FIS."),
         out: Optional[str] = typer.Option(None, "--out", "-o", help="Figure directory (default: RUN_DIR/figures)."),
         fmt: List[str] = typer.Option(["png", "svg"], "--format", help="Figure formats."),
@@ -30,11 +30,20 @@ def register(app: typer.Typer) -> None:
         from gfstool.io import load_fis
         from gfstool.rundir import RunDir
 
+        bad = [f for f in fmt if f not in ("png", "svg", "pdf")]
+        if bad:
+            raise SpecError(f"--format {bad[0]!r}: expected png, svg or pdf")
         p = Path(target)
         if p.is_dir() and (p / "trace.json").exists():  # simulate --trace DIR: the rule-activation heatmap
             from gfstool.coverage import trace_figures
 
             for path in trace_figures(p, out or str(p), tuple(fmt)):
+                typer.echo(path)
+            return
+        if p.is_dir() and (p / "study.json").exists():  # tune --seeds: the spread of the seeds' histories
+            from gfstool.plotting.history import study_figures
+
+            for path in study_figures(p, out or str(p / "figures"), tuple(fmt)):
                 typer.echo(path)
             return
         run_dir = None
@@ -49,9 +58,6 @@ def register(app: typer.Typer) -> None:
         else:
             exp = load_experiment(target, list(set_ or []))
             out_dir = out or "figures"
-        bad = [f for f in fmt if f not in ("png", "svg", "pdf")]
-        if bad:
-            raise SpecError(f"--format {bad[0]!r}: expected png, svg or pdf")
         case = exp.load_case()
         paths = case.plot(out_dir, fis=fis_spec, run_dir=run_dir, formats=tuple(fmt))
         from gfstool.coverage import case_trace_figures

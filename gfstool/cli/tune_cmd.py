@@ -94,7 +94,8 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(False, "--force", help="Overwrite an existing run directory."),
         workers: Optional[int] = typer.Option(None, "--workers", help="Evaluate the population in N processes "
                                               "(--executor process, the default for N > 1) or N dask-local "
-                                              "workers (default 1; with --resume: the run's)."),
+                                              "workers (default 1; with --resume: the run's; with --seeds and "
+                                              "the process executor: N seeds at a time)."),
         executor: Optional[str] = typer.Option(None, "--executor", help="Where to evaluate: local | process | "
                                                "dask (needs --scheduler) | dask-local (a LocalCluster of N workers); "
                                                "with --resume: the run's unless given."),

@@ -41,3 +41,46 @@ def history_figures(history: dict[str, np.ndarray], cost_label: str = "cost J"):
     ax.legend(frameon=False)
     mean_fig.tight_layout()
     return best_fig, mean_fig
+
+
+def study_figure(histories: dict[int, dict[str, np.ndarray]], cost_label: str = "cost"):
+    """The spread of a seed study: each seed's best cost per evaluation count (thin lines), their median and
+    their min-max band, on the evaluations every seed reached (histories may differ in length)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(COLUMN_W, 2.5))
+    for seed, h in sorted(histories.items()):
+        ax.step(h["evaluations"], h["best"], where="post", color="0.65", linewidth=0.6)
+    grids = [h for h in histories.values() if h and np.isfinite(h["best"]).any()]
+    if grids:
+        n = min(len(h["best"]) for h in grids)
+        ev = np.median(np.stack([h["evaluations"][:n] for h in grids]), axis=0)
+        best = np.stack([h["best"][:n] for h in grids])
+        with np.errstate(invalid="ignore"):
+            lo, med, hi = np.nanmin(best, 0), np.nanmedian(best, 0), np.nanmax(best, 0)
+        ax.fill_between(ev, lo, hi, step="post", alpha=0.2, label=f"min-max of {len(grids)} seeds")
+        ax.step(ev, med, where="post", color="C0", label="median")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel(f"best {cost_label}")
+    ax.set_title(f"Seed study: best so far ({len(histories)} seeds)")
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def study_figures(study_dir: str | Path, out_dir: str | Path, formats: tuple[str, ...]) -> list[str]:
+    """Draw ``study_dir/study.json``'s seeds (their history.csv files) into ``out_dir``; the paths written."""
+    import json
+
+    from gfstool.plotting.style import save
+
+    root = Path(study_dir)
+    info = json.loads((root / "study.json").read_text())
+    histories = {}
+    for run in info.get("runs", []):
+        path = Path(run["out"]) if Path(run["out"]).is_absolute() else root / Path(run["out"]).name
+        if not (path / "history.csv").exists():
+            path = root / f"seed-{run['seed']}"  # the study directory was moved
+        if (path / "history.csv").exists():
+            histories[int(run["seed"])] = read_history(path / "history.csv")
+    fig = study_figure(histories)
+    return save(fig, out_dir, "study_history", formats)
