@@ -22,6 +22,7 @@ from gfstool.plants.ode import CompiledPlant, PlantSpec, compile_plant
 from gfstool.sim import kernel as kn
 from gfstool.sim.closed_loop import LoopResult, Monitor, SimSpec, Wiring, simulate
 from gfstool.spec.base import StrictModel, field_error, validate
+from gfstool.spec.wording import did_you_mean
 from gfstool.spec.yamlload import load_yaml
 
 Backend = Literal["fast", "reference"]
@@ -55,10 +56,31 @@ class CartCostSpec(StrictModel):
         return self
 
 
+def check_cart_names(plant: PlantSpec, cart: CartCostSpec) -> None:
+    """The cost's names exist in the plant (``cart.wall`` ... are params, ``cart.positions`` states), or a
+    ``field_error`` at the bad one with the closest valid name."""
+    params, states = list(plant.params), list(plant.states)
+    named = [(("wall",), cart.wall), (("force_max",), cart.force_max),
+             *((("masses", i), m) for i, m in enumerate(cart.masses))]
+    for path, name in named:
+        if name not in params:
+            raise field_error(("cart", *path), f"{name!r} is not a plant param{did_you_mean(name, params)}; "
+                                               f"params are {params}")
+    for i, name in enumerate(cart.positions):
+        if name not in states:
+            raise field_error(("cart", "positions", i), f"{name!r} is not a plant state"
+                                                         f"{did_you_mean(name, states)}; states are {states}")
+
+
 class CartCaseSpec(StrictModel):
     plant: PlantSpec
     sim: SimSpec = Field(default_factory=SimSpec)
     cart: CartCostSpec = Field(default_factory=CartCostSpec)
+
+    @model_validator(mode="after")
+    def _names(self) -> "CartCaseSpec":
+        check_cart_names(self.plant, self.cart)
+        return self
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,11 +21,11 @@ from functools import cached_property
 from typing import Any, Literal, Optional
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from gfstool.cases.base import GenomeProblem, Report, with_failures, with_violations
-from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, evaluate_cart,
-                                rigid_body_limit)
+from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, check_cart_names,
+                                evaluate_cart, rigid_body_limit)
 from gfstool.errors import SpecError
 from gfstool.fis.compiled import compile_fis
 from gfstool.plants.ode import PlantSpec
@@ -60,6 +60,11 @@ class CaseSpec(StrictModel):
     fis: FisSpec
     genome: Optional[GenomeSpec] = None
     ga: Optional[dict[str, Any]] = None
+
+    @model_validator(mode="after")
+    def _names(self) -> "CaseSpec":
+        check_cart_names(self.plant, self.cart)
+        return self
 
     def cart_case(self) -> CartCase:
         return CartCase.from_spec(CartCaseSpec(plant=self.plant, sim=self.sim, cart=self.cart))

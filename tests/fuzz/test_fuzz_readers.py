@@ -113,6 +113,11 @@ REGRESSIONS = [
              b"  rules: {grid: [A]}\n", ":3: fis.outputs[0].default: default must be a finite number"),
     ("yaml", (fuzzlib.REPO / "specs" / "landing.yaml").read_bytes().replace(
         b"    static:\n    - [2.1, 0.015, 0.2]\n", b"    static:\n    - [2.1, 0.015]\n", 1), "pid.static: expected 4 rows"),
+    # campaign seed 2027: a cart cost naming no plant param was a SpecError without a place
+    ("yaml", (fuzzlib.REPO / "specs" / "cart.yaml").read_bytes().replace(b"masses: [m1, m2]", b"masses: ['', m2]", 1),
+     "cart.masses[0]: '' is not a plant param"),
+    ("yaml", (fuzzlib.REPO / "specs" / "cart.yaml").read_bytes().replace(b"  masses: [m1, m2]", b"  positions: [x3, x2]\n  masses: [m1, m2]", 1),
+     "cart.positions[0]: 'x3' is not a plant state"),
 ]
 
 
