@@ -1,8 +1,9 @@
 """Closed-loop rule coverage of a case's controller: traces per scenario, coverage for ``simulate --json``,
 and the rules that never fire in any training scenario (prune candidates, recorded by ``tune``).
 
-A case offers traces with ``trace_scenarios() -> [name]`` and ``rule_traces(fis, fis_header, scenarios)``
-(a list of ``gfstool.fis.explain.RuleTrace``); cases without them have no coverage.
+A case offers traces through ``Case.supports_traces``, ``trace_scenarios() -> [name]`` and
+``rule_traces(fis, fis_header, scenarios)`` (a list of ``gfstool.fis.explain.RuleTrace``); cases without them
+(the base class's defaults) have no coverage.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from gfstool.cases.base import Case, Problem, Report
 from gfstool.errors import SpecError
 from gfstool.spec.fis import FisSpec
 
@@ -20,15 +22,14 @@ DEFAULT_THRESHOLD = 0.05
 CONTROL_TOL = 1e-9
 
 
-def supports_traces(case: Any) -> bool:
-    return (hasattr(case, "rule_traces") and hasattr(case, "trace_scenarios")
-            and getattr(case, "records_traces", True))
+def supports_traces(case: Case) -> bool:
+    return case.supports_traces()
 
 
-def scenario_name(case: Any, scenario: str | None) -> str:
+def scenario_name(case: Case, scenario: str | None) -> str:
     """``scenario`` checked against the case's (default: the first); SpecError naming the closest one."""
-    if not supports_traces(case):
-        raise SpecError(f"case {getattr(case, 'name', '?')!r} does not record rule traces "
+    if not case.supports_traces():
+        raise SpecError(f"case {case.name!r} does not record rule traces "
                         "(available for the cart case and ode cases whose FIS gives the plant input)")
     names = case.trace_scenarios()
     if scenario is None:
@@ -42,7 +43,7 @@ def scenario_name(case: Any, scenario: str | None) -> str:
     return scenario
 
 
-def traces(case: Any, fis: FisSpec | None, fis_header: dict | None = None, scenario: str | None = None,
+def traces(case: Case, fis: FisSpec | None, fis_header: dict | None = None, scenario: str | None = None,
            all_scenarios: bool = False) -> list:
     """Traces of ``scenario`` (default: the first) or of every scenario."""
     pick = case.trace_scenarios() if all_scenarios else [scenario_name(case, scenario)]
@@ -72,14 +73,14 @@ def coverage_doc(trs: list, threshold: float = DEFAULT_THRESHOLD) -> dict[str, A
     }
 
 
-def prune_candidates(case: Any, problem: Any, x: np.ndarray | None) -> list[dict[str, Any]] | None:
+def prune_candidates(case: Case, problem: Problem, x: np.ndarray | None) -> list[dict[str, Any]] | None:
     """The tuned FIS's rules that fire in no training scenario; None when the case records no traces."""
-    if x is None or not supports_traces(case):
+    if x is None or not case.supports_traces():
         return None
     from gfstool.fis.explain import never_fired
 
     fis = problem.to_fis_spec(np.asarray(x, dtype=float))
-    header = problem.fis_header(x) if hasattr(problem, "fis_header") else None
+    header = problem.fis_header(x)
     return never_fired(traces(case, fis, header, all_scenarios=True))
 
 
@@ -119,13 +120,13 @@ def write_trace(tr, out_dir: str) -> list[str]:
     return [str(out / "trace.csv"), str(out / "trace.json")]
 
 
-def add_to_report(case: Any, report: Any, fis: FisSpec | None, header: dict | None, trace_dir: str | None,
+def add_to_report(case: Case, report: Report, fis: FisSpec | None, header: dict | None, trace_dir: str | None,
                   scenario: str | None, as_json: bool) -> None:
     """``simulate``: rule coverage into the report's data (``--json``, cases that record traces), and with
     ``--trace`` the trace files, a note and the coverage table of the traced scenario."""
     if trace_dir or scenario:
         scenario = scenario_name(case, scenario)  # one-line error for a case without traces / a bad name
-    elif not as_json or not supports_traces(case):
+    elif not as_json or not case.supports_traces():
         return
     trs = traces(case, fis, header, all_scenarios=True)
     report.data["rule_coverage"] = coverage_doc(trs)
@@ -180,10 +181,10 @@ def trace_figures(trace_dir, out_dir: str, formats: tuple[str, ...]) -> list[str
     return save(rule_activation_figure(read_trace(str(trace_dir))), out_dir, "rule_activation", formats)
 
 
-def case_trace_figures(case: Any, fis: FisSpec | None, run_dir: str | None, out_dir: str,
+def case_trace_figures(case: Case, fis: FisSpec | None, run_dir: str | None, out_dir: str,
                        formats: tuple[str, ...]) -> list[str]:
     """``gfstool plot``'s rule-activation heatmap of the first scenario (cases that record traces)."""
-    if not supports_traces(case):
+    if not case.supports_traces():
         return []
     from pathlib import Path
 

@@ -4,7 +4,8 @@ distribution of the results (``gfstool tune SPEC --seeds 1-10``).
 Layout: ``STUDY/seed-N/`` (an ordinary run directory: ``gfstool tune --resume STUDY/seed-N`` continues it) and
 ``STUDY/study.json`` (rewritten after every seed). Running the same study again resumes unfinished seeds and
 reuses finished ones, so an interrupted study loses at most one seed's unfinished generations. A seed meets the
-target when the case's ``study_targets(fis, x)`` says so (cart: J <= 0.3231; F-4: the after-tune targets).
+target when the case's ``study_targets(fis, x)`` says so (cart: J <= 0.3231; F-4: the after-tune targets; cases
+without a target: ``Case.study_targets``'s default, met = None). The seeds' tunes skip the after-tune report.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from gfstool.cases.base import Case, Problem
 from gfstool.errors import RunDirError, SpecError
 from gfstool.experiment import Experiment
 from gfstool.files import atomic_write_text
@@ -95,11 +97,11 @@ class Study:
                 ["seed", "best cost", "violation", "evaluations", "target met", "wall (s)"], rows)
 
 
-def _targets(case: Any, problem: Any, x: np.ndarray | None) -> tuple[bool | None, list[dict[str, Any]]]:
-    if x is None or not hasattr(case, "study_targets"):
+def _targets(case: Case, problem: Problem, x: np.ndarray | None) -> tuple[bool | None, list[dict[str, Any]]]:
+    if x is None:
         return None, []
     t = case.study_targets(problem.to_fis_spec(x), x)
-    return t.get("met"), list(t.get("checks", []))
+    return t["met"], list(t["checks"])
 
 
 def _seed_exp(exp: Experiment, seed: int) -> Experiment:
@@ -136,7 +138,7 @@ def run_study(exp: Experiment, out: str, seeds: list[int], *, workers: int | Non
             if info is not None and info.get("spec_hash") != sexp.spec_hash:
                 raise RunDirError(f"{d}: holds a run of another spec or --set; give the study another --out")
             res = run_tune(None if info is not None else sexp, str(d), workers=workers, executor=executor,
-                           scheduler=scheduler, resume=info is not None)
+                           scheduler=scheduler, resume=info is not None, after_tune=False)
             case, problem, x = res.case, res.problem, res.ga.best_x
             cost, viol, evals, wall = res.best_cost, res.ga.best_violation, res.evaluations, res.wall_s
         met, checks = _targets(case, problem, x)

@@ -29,6 +29,7 @@ from typing import Any, Callable
 import numpy as np
 
 from gfstool import __version__
+from gfstool.cases.base import Case, Problem, Report
 from gfstool.coverage import prune_candidates
 from gfstool.errors import ExportError, RunDirError, SpecError, WriteError
 from gfstool.experiment import Experiment, apply_overrides
@@ -67,11 +68,14 @@ class TuneResult:
     wall_s: float
     status: str
     ga: GeneticAlgorithm
-    case: Any
-    problem: Any
+    case: Case
+    problem: Problem
     executor: dict[str, Any] = field(default_factory=dict)
     memory: dict[str, Any] = field(default_factory=dict)
     prune_candidates: list[dict[str, Any]] | None = None
+    #: the case's after-tune report of the best individual (``Case.after_tune``); None when the case has none,
+    #: no individual has a finite cost, or the tune was run with ``after_tune=False``
+    report: Report | None = None
 
     def summary(self) -> dict[str, Any]:
         ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
@@ -81,7 +85,8 @@ class TuneResult:
         return jsonable({"best_cost": self.best_cost, "generations": self.generations,
                          "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
                          "status": self.status, **ex, **mem, "metrics": self.best_metrics,
-                         "prune_candidates": self.prune_candidates})
+                         "prune_candidates": self.prune_candidates,
+                         **({"report": self.report.data} if self.report is not None else {})})
 
 
 def executor_settings(recorded: dict[str, Any] | None, executor: str | None, workers: int | None,
@@ -271,8 +276,7 @@ class Tune:
 
         fis = problem.to_fis_spec(ga.best_x)
         extra = {"best_cost": jsonable(ga.best_cost), "generation": ga.generation}
-        if hasattr(problem, "fis_header"):
-            extra.update(problem.fis_header(ga.best_x))
+        extra.update(problem.fis_header(ga.best_x) or {})
         try:
             text = thesis.to_file_text(fis, exp.path, extra)
         except ExportError:  # not expressible as a thesis string (e.g. Gaussian MFs): the YAML form
@@ -284,8 +288,8 @@ class Tune:
     def _note_memory(self) -> None:
         ex, known = self.ex, [v for v in self.peaks if v is not None]
         self.memory.update({"memory_budget_mb": self.budget, "bytes_per_individual": self.per_row,
-                            "max_rows": ex.max_rows, "chunks_last_generation": getattr(ex, "last_chunks", None),
-                            "peak_rss_kind": getattr(ex, "peak_rss_kind", None),
+                            "max_rows": ex.max_rows, "chunks_last_generation": ex.last_chunks,
+                            "peak_rss_kind": ex.peak_rss_kind,
                             "peak_rss_mb": round(max(known), 1) if known else None,
                             "peak_rss_mb_per_generation": [None if v is None else round(v, 1) for v in self.peaks]})
 
@@ -300,9 +304,11 @@ class Tune:
             rd.write_spec(self.exp)
 
     # -- the loop
-    def run(self, on_generation: Callable[[GeneticAlgorithm], None] | None = None) -> TuneResult:
-        """Run the GA to its end, writing the run directory after every generation. A failed write (full disk,
-        read-only directory) stops the run with one RunDirError; the files already written stay as they were."""
+    def run(self, on_generation: Callable[[GeneticAlgorithm], None] | None = None, *,
+            after_tune: bool = True) -> TuneResult:
+        """Run the GA to its end, writing the run directory after every generation, then (``after_tune``) the
+        case's after-tune report of the best individual. A failed write (full disk, read-only directory) stops
+        the run with one RunDirError; the files already written stay as they were."""
         ga, ex, rd = self.ga, self.ex, self.rd
         t0 = time.perf_counter()
         status, metrics, prune = "running", {}, None
@@ -314,7 +320,7 @@ class Tune:
                 X = ga.ask()
                 result = ex.map_chunks(self.problem.evaluate, X)
                 ga.tell(result["cost"], result.get("violation"))
-                self.peaks.append(getattr(ex, "last_peak_rss_mb", None))
+                self.peaks.append(ex.last_peak_rss_mb)
                 self._note_memory()
                 rd.save_checkpoint(ga.state_dict())
                 atomic_write_text(rd.history, history_csv(ga), make_parents=False)
@@ -338,8 +344,11 @@ class Tune:
             fix = "make room" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else f"make {rd.path} writable"
             raise RunDirError(f"{exc}; the run stopped {where}, every file already written is intact: {fix} and "
                               f"continue with {self.resume_command()}") from None
+        report = None
+        if after_tune and ga.best_x is not None:
+            report = self.case.after_tune(self.problem.to_fis_spec(ga.best_x), ga.best_x)
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
-                          status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune)
+                          status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune, report)
 
     def close(self) -> None:
         """Stop the executor, then release the lock (so no worker still runs when another process may resume)."""
@@ -378,6 +387,7 @@ def run_tune(
     force: bool = False,
     on_generation: Callable[[GeneticAlgorithm], None] | None = None,
     memory_budget_mb: float | None = None,
+    after_tune: bool = True,
 ) -> TuneResult:
     """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).
 
@@ -386,12 +396,13 @@ def run_tune(
     "executor_settings" (a resume uses them unless given others) and what was seen under "executor".
     ``memory_budget_mb``: memory the evaluation may use at once (all workers together; default: the run's
     recorded budget when resuming, else 1024); with the Problem's ``bytes_per_individual`` it caps the rows of
-    a chunk. Results do not depend on it."""
+    a chunk. Results do not depend on it. ``after_tune``: compute the case's after-tune report
+    (``TuneResult.report``; a seed study, which checks ``Case.study_targets`` instead, skips it)."""
     tune = Tune(exp, out, seed=seed, generations=generations, population=population, workers=workers,
                 executor=executor, scheduler=scheduler, resume=resume, force=force,
                 memory_budget_mb=memory_budget_mb)
     try:
-        return tune.run(on_generation)
+        return tune.run(on_generation, after_tune=after_tune)
     finally:
         tune.close()
 

@@ -110,5 +110,5 @@ def test_short_seeded_tune_is_deterministic_and_improves(spec, tmp_path):
     loaded = load_fis(tmp_path / "a" / "best.fis")
     th, _ = a.case.theta_from(loaded.spec, loaded.header)
     np.testing.assert_allclose(th, a.problem.theta(a.ga.best_x), atol=1e-12)
-    rep = a.case.after_tune(loaded.spec, a.ga.best_x)
+    rep = a.report  # run_tune's after-tune report: the held-out comparison of the best FLC
     assert set(rep.data["heldout"]["moving"]) == {"tuned", "hand", "pid"}

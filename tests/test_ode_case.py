@@ -346,7 +346,7 @@ def test_short_seeded_tune_improves_and_is_deterministic(tmp_path, dc):
     data = json.loads(r.stdout)
     assert data["cost"] == pytest.approx(a.best_cost, rel=1e-12)
     assert set(data["scales"]) == {"ke", "kd", "ku"}
-    rep = a.case.after_tune(a.problem.to_fis_spec(a.ga.best_x), a.ga.best_x)
+    rep = a.report  # run_tune's after-tune report (Case.after_tune of the best genome)
     assert rep.data["before"]["cost"] == pytest.approx(HAND_COST, rel=1e-6)
     assert rep.data["tuned"]["cost"] == pytest.approx(a.best_cost, rel=1e-12)
     assert rep.data["improvement"] > 0.1

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import time
+from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import FORMATS, Case, Problem, Report, Targets
 from gfstool.ga.space import GeneSpace
 from gfstool.io import fis_from_yaml
 from gfstool.spec.fis import FisSpec
@@ -15,7 +16,7 @@ from gfstool.spec.fis import FisSpec
 FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
 
 
-class ToyProblem:
+class ToyProblem(Problem):
     def __init__(self, sleep: float = 0.0, limit: float | None = None):
         self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
                                ("peak", "spread"))
@@ -45,7 +46,7 @@ class ToyProblem:
         return FisSpec.model_validate(data)
 
 
-class ToyCase:
+class ToyCase(Case):
     name = "toy"
 
     def __init__(self, exp):
@@ -55,14 +56,16 @@ class ToyCase:
         limit = self.exp.data.get("limit")
         return ToyProblem(float(self.exp.data.get("sleep", 0.0)), None if limit is None else float(limit))
 
-    def study_targets(self, fis, x):
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         return {"met": bool(abs(x[0] - 70.0) < 1.0), "checks": []}
 
-    def simulate(self, fis=None, controller=None, **options):
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         peak = fis.inputs[0].terms[1].params[1] if fis is not None else 65.0
         return Report({"peak": peak}, [("toy", ["quantity", "value"], [["peak", peak]])])
 
-    def plot(self, out_dir, fis=None, run_dir=None, formats=("png",)):
+    def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         return []
 
 

@@ -23,7 +23,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from gfstool.cases.base import GenomeProblem, Report, with_violations
+from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_violations
 from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, evaluate_cart,
                                 rigid_body_limit)
 from gfstool.errors import SpecError
@@ -113,7 +113,7 @@ class CartProblem(GenomeProblem):
                 "plant_params": {k: float(v) for k, v in self.spec.plant.params.items()}}
 
 
-class CartStudyCase:
+class CartStudyCase(Case):
     name = "cart"
 
     def __init__(self, spec: CaseSpec, path: str = "<spec>", overrides: list[str] | None = None):
@@ -162,6 +162,9 @@ class CartStudyCase:
         fis = fis if fis is not None else self.spec.fis
         return cart_trajectory(compile_fis(fis), None, case or self.case)
 
+    def supports_traces(self) -> bool:
+        return True
+
     def trace_scenarios(self) -> list[str]:
         return ["plant"]
 
@@ -182,11 +185,12 @@ class CartStudyCase:
 
     # -------------------------------------------------------------------------------------- commands
 
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, **options: Any) -> Report:
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         if controller not in (None, "fis", "hand", "hand_tuned"):
             raise SpecError(f"unknown controller {controller!r}: the cart case runs one FIS (the spec's "
                             "hand-tuned FIS, or --fis FILE)")
-        case, notes = self.plant_case(options.get("fis_header"))
+        case, notes = self.plant_case(fis_header)
         m = self.run(fis, case)
         which = "hand-tuned (spec)" if fis is None else f"FIS {fis.name!r}"
         data: dict[str, Any] = {"fis": which, **m,
@@ -237,7 +241,7 @@ class CartStudyCase:
             notes.append("no thesis values for these plant params")
         return notes
 
-    def study_targets(self, best: FisSpec, x: np.ndarray) -> dict[str, Any]:
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         """The issue's target for a seed study: J <= 0.3231 on the nominal plant (None elsewhere)."""
         if not self.nominal(self.case):
             return {"met": None, "checks": []}
@@ -268,7 +272,7 @@ class CartStudyCase:
         return Report(data, [("two-cart system: GA-tuned vs hand-tuned (tables 2.2, 2.3)", cols, rows)], notes)
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import cart_plots
 
         return cart_plots.case_figures(self, out_dir, fis, run_dir, formats)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import GenomeProblem, Report, with_violations
+from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_violations
 from gfstool.cases.f4 import (
     F4Case,
     F4Spec,
@@ -127,7 +127,7 @@ class F4Problem(GenomeProblem):
                             "outputs": {"Kp": fz.out_scale[0], "Ki": fz.out_scale[1], "Kd": fz.out_scale[2]}}}  # type: ignore[union-attr]
 
 
-class F4StudyCase:
+class F4StudyCase(Case):
     name = "f4"
 
     def __init__(self, spec: F4Spec, path: str = "<spec>"):
@@ -203,11 +203,9 @@ class F4StudyCase:
 
     # ------------------------------------------------------------------------------------- commands
 
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, **options: Any) -> Report:
-        sweep = options.get("sweep")
-        if sweep:
-            return run_sweep(self, sweep, controller, fis, options.get("out"),
-                             tuple(options.get("formats") or ("png", "svg")))
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
+        """Metrics per condition beside the thesis's (``fis_header`` is not needed: the scaling is the spec's)."""
         if controller is None:
             controller = "fuzzy_pid" if (fis is not None or self.spec.fuzzy_pid is not None) \
                 and "fuzzy_pid" in self.spec.controllers else next(iter(self.spec.controllers), None)
@@ -235,6 +233,11 @@ class F4StudyCase:
         cols = ["condition", "source", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"]
         return Report(data, [(f"F-4 {controller}" + (f" (thesis: cost {cost})" if controller == "fuzzy_pid" else ""),
                               cols, rows)], notes)
+
+    def sweep(self, sweep: str, controller: str | None = None, fis: FisSpec | None = None, *,
+              out: str | None = None, formats: tuple[str, ...] = FORMATS) -> Report:
+        """The degradation sweep (``run_sweep``); its figure goes to ``out`` (default ``figures``)."""
+        return run_sweep(self, sweep, controller, fis, out, tuple(formats))
 
     def _seed(self) -> int:
         return self.spec.ga.seed if self.spec.ga is not None else 1
@@ -274,12 +277,12 @@ class F4StudyCase:
         return Report(data, [(title, ["condition", "controller", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"],
                               rows)], notes)
 
-    def study_targets(self, best: FisSpec, x: np.ndarray) -> dict[str, Any]:
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         """The after-tune targets of the tuned fuzzy PID alone (no pid_ga tune): for seed studies."""
         return self.targets(self.metrics("fuzzy_pid", best), self.spec.selected_cost)
 
     @staticmethod
-    def targets(fz: dict[str, dict[str, float]], cost: str) -> dict[str, Any]:
+    def targets(fz: dict[str, dict[str, float]], cost: str) -> Targets:
         """The issue's targets for the tuned fuzzy PID (see docs/f4.md)."""
         if not fz or "approach" not in fz:
             return {"met": None, "checks": []}
@@ -299,7 +302,7 @@ class F4StudyCase:
         return {"met": all(c["met"] for c in checks) if checks else None, "checks": checks}
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import f4_plots
 
         return f4_plots.case_figures(self, out_dir, fis, run_dir, formats)

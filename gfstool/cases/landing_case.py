@@ -19,7 +19,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import Report
+from gfstool.cases.base import FORMATS, Case, Report
 from gfstool.errors import GfsError, SpecError
 from gfstool.landing.controllers import AXES, LABELS, N_AXIS, N_THETA, axis_fis_spec, decode_theta
 from gfstool.landing.montecarlo import STATS, monte_carlo
@@ -148,7 +148,7 @@ def theta_header(theta: np.ndarray) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------- case
 
 
-class LandingCase:
+class LandingCase(Case):
     name = "landing"
 
     def __init__(self, spec: CaseSpec):
@@ -188,10 +188,8 @@ class LandingCase:
         return th, notes
 
     # -- reports
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, fis_header: dict | None = None,
-                 **options: Any) -> Report:
-        if options.get("sweep"):
-            raise SpecError("--sweep is not available for the landing case")
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         ctls = ["fuzzy", "pid"] if controller is None else [controller]
         for c in ctls:
             if c not in ("fuzzy", "pid"):
@@ -231,7 +229,7 @@ class LandingCase:
         return self.heldout(self.problem().theta(x))
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         """Figures 4.7-4.9/4.12-4.13, top view and mode timeline for PID and the FLC (a run's tuned FLC when
         ``run_dir`` or ``fis`` is given), on the first evaluation seed of every evaluation scenario."""
         from gfstool.landing.sim import simulate as simulate_landing

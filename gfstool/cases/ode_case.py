@@ -34,7 +34,7 @@ from typing import Any, Literal, Optional, Union
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import GenomeProblem, Report
+from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report
 from gfstool.cases.ode_control import CompiledController, ControllerSpec, Law, check_controller, vector_function
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr
@@ -440,7 +440,7 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-class OdeCase:
+class OdeCase(Case):
     name = "ode"
 
     def __init__(self, spec: CaseSpec, path: str = "<spec>"):
@@ -511,10 +511,8 @@ class OdeCase:
             rows.append(row)
         return rows
 
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, fis_header: dict | None = None,
-                 **options: Any) -> Report:
-        if options.get("sweep"):
-            raise SpecError("--sweep is not available for the ode case")
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         if controller not in (None, "fis"):
             raise SpecError(f"--controller {controller!r}: the ode case runs the spec's controller (controller.type: "
                             f"{self.spec.controller.type}; change it with --set controller.type=...), its FIS "
@@ -562,15 +560,14 @@ class OdeCase:
         return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
                       ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
 
-    @property
-    def records_traces(self) -> bool:
+    def supports_traces(self) -> bool:
         """Rule traces exist for a FIS that gives the plant inputs (not for a pid or a gain-scheduling FIS)."""
         return self.loop.control.type == "fis" and self.spec.fis is not None
 
     def trace_scenarios(self) -> list[str]:
         return list(self.loop.scenarios)
 
-    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict | None = None,
+    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict[str, Any] | None = None,
                     scenarios: list[str] | None = None, max_points: int = 20_000) -> list:
         """Rule activity at the control steps of each scenario (``gfstool.fis.explain.trace``); the recorded
         plant inputs are checked against the FIS outputs recomputed from the recorded FIS inputs."""
@@ -602,7 +599,7 @@ class OdeCase:
         return self.run_fis(fis, scales, record=points)
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import ode_plots
 
         header = None

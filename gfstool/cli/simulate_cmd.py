@@ -1,4 +1,5 @@
-"""``gfstool simulate SPEC [--fis FILE] [--controller NAME] [--json]``."""
+"""``gfstool simulate SPEC [--fis FILE] [--controller NAME] [--json]``; ``--sweep`` runs the case's robustness
+sweep instead (``Case.sweep``: the F-4 case's; the others reject it naming the case)."""
 
 from __future__ import annotations
 
@@ -6,28 +7,10 @@ import sys
 from typing import List, Optional
 
 import typer
-from rich.table import Table
 
-from gfstool.cli.common import console, handle_errors, out_console
+from gfstool.cli.common import console, handle_errors
+from gfstool.cli.render import print_report
 from gfstool.errors import SpecError
-
-
-def _cell(v) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return "-" if v is None else str(v)
-
-
-def print_report(report) -> None:
-    for title, cols, rows in report.tables:
-        t = Table(title=title)
-        for c in cols:
-            t.add_column(c, justify="right" if c not in cols[:1] else "left")
-        for r in rows:
-            t.add_row(*[_cell(v) for v in r])
-        out_console.print(t)
-    for n in report.notes:
-        out_console.print(n)
 
 
 def register(app: typer.Typer) -> None:
@@ -55,12 +38,11 @@ def register(app: typer.Typer) -> None:
         show_compile_notice(console)
 
         fis_spec = None
-        options: dict = {}
+        header = None
         if fis:
             loaded = load_fis(fis)
             fis_spec = loaded.spec
-            if loaded.header:
-                options["fis_header"] = loaded.header
+            header = loaded.header or None
             if spec is None:
                 spec = spec_of_fis(fis) or loaded.source_spec  # a run directory's own resolved spec first
                 if spec is None:
@@ -73,12 +55,12 @@ def register(app: typer.Typer) -> None:
         exp = load_experiment(spec, list(set_ or []))
         case = exp.load_case()
         if sweep:
-            options["sweep"] = sweep
-            options["out"] = out
-        report = case.simulate(fis_spec, controller, **options)
+            report = case.sweep(sweep, controller, fis_spec, out=out)
+        else:
+            report = case.simulate(fis_spec, controller, fis_header=header)
         from gfstool.coverage import add_to_report
 
-        add_to_report(case, report, fis_spec, options.get("fis_header"), trace_dir, trace_scenario, as_json)
+        add_to_report(case, report, fis_spec, header, trace_dir, trace_scenario, as_json)
         if as_json:
             sys.stdout.write(json_text(report.data))
         else:

@@ -8,9 +8,9 @@ from typing import Any, Callable, List, Optional
 
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-from rich.table import Table
 
 from gfstool.cli.common import console, handle_errors, out_console
+from gfstool.cli.render import print_report, table
 from gfstool.errors import SpecError
 
 
@@ -66,13 +66,7 @@ def _study(exp, seeds_text: str, out: Optional[str], generations: Optional[int],
     if as_json:
         sys.stdout.write(json_text(study.to_dict()))
         return
-    title, cols, rows = study.table()
-    t = Table(title=title)
-    for c in cols:
-        t.add_column(c, justify="left" if c == "seed" else "right")
-    for r in rows:
-        t.add_row(*r)
-    out_console.print(t)
+    out_console.print(table(*study.table()))
     out_console.print(f"study: {out_dir}/study.json")
 
 
@@ -162,34 +156,22 @@ def register(app: typer.Typer) -> None:
             raise SimulationError(f"{out_dir}: every individual failed (non-finite cost) in {result.generations + 1} "
                                   f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
                                   f"generation are in {out_dir}/history.csv (column failed)")
-        summary = result.summary()
-        report = result.case.after_tune(result.problem.to_fis_spec(result.ga.best_x), result.ga.best_x) \
-            if hasattr(result.case, "after_tune") else None
-        if report is not None:
-            summary["report"] = report.data
+        summary = result.summary()  # with the case's after-tune report under "report" (TuneResult.report)
         if as_json:
             sys.stdout.write(json_text(summary))
             return
-        t = Table(title=f"tune {out_dir}",
-                  caption="metrics: the best individual's, as its cost computed them (case: ode and landing: "
-                          "means over the scenarios; f4: the first training condition)")
-        t.add_column("quantity")
-        t.add_column("value", justify="right")
         rows = {**summary, "best_cost": result.best_cost}
-        for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler",
-                  "peak_rss_mb", "memory_budget_mb", "max_rows"):
-            if rows.get(k) is not None:
-                t.add_row(k, _fmt(rows[k]))
-        for k, v in result.best_metrics.items():
-            if k != "cost":
-                t.add_row(k, _fmt(v))
-        out_console.print(t)
+        cells = [[k, _fmt(rows[k])] for k in ("best_cost", "generations", "evaluations", "wall_s", "executor",
+                                              "workers", "scheduler", "peak_rss_mb", "memory_budget_mb", "max_rows")
+                 if rows.get(k) is not None]
+        cells += [[k, _fmt(v)] for k, v in result.best_metrics.items() if k != "cost"]
+        out_console.print(table(f"tune {out_dir}", ["quantity", "value"], cells,
+                                caption="metrics: the best individual's, as its cost computed them (case: ode and "
+                                        "landing: means over the scenarios; f4: the first training condition)"))
         if summary.get("prune_candidates") is not None:
             out_console.print("rules that fire in no training scenario (prune candidates): "
                               + ("; ".join(f"{r['index']}: {r['rule']}" for r in summary["prune_candidates"]) or "none"))
-        if report is not None:
-            from gfstool.cli.simulate_cmd import print_report
-
-            print_report(report)
+        if result.report is not None:
+            print_report(result.report)
         best = tune.rd.best_fis
         out_console.print(f"best FIS: {best}   (gfstool simulate --fis {best})")

@@ -34,7 +34,19 @@ EvalFn = Callable[[np.ndarray], Any]
 
 
 class Executor(Protocol):
+    """Every executor (serial, process, dask): ``max_rows`` is set by the tune; the other three are what its
+    last ``map_chunks`` saw (chunks, peak RSS in MiB and how it was measured)."""
+
+    max_rows: int | None
+    last_chunks: int
+    last_peak_rss_mb: float | None
+    peak_rss_kind: str | None
+
     def map_chunks(self, fn: EvalFn, X: np.ndarray) -> Result: ...
+
+    def describe(self) -> dict[str, Any]:
+        """What run.json records: ``kind`` and the executor's own keys (``workers``, ``threads``, ``scheduler``)."""
+        ...
 
 
 def _check(result: Any, n: int) -> Result:
@@ -82,9 +94,10 @@ DEFAULT_MEMORY_BUDGET_MB = 1024.0
 
 
 def bytes_per_individual(problem: Any) -> float | None:
-    """A Problem's optional estimate of the memory one individual's evaluation needs (bytes): an attribute or a
-    method ``bytes_per_individual``; None when it has none (or it is not a positive number)."""
-    v = getattr(problem, "bytes_per_individual", None)
+    """A Problem's estimate of the memory one individual's evaluation needs (bytes): its
+    ``bytes_per_individual``, a number or a method returning one (``gfstool.cases.base.Problem``'s default is
+    None); None when it is unknown (or not a positive number)."""
+    v = problem.bytes_per_individual
     if callable(v):
         v = v()
     try:
@@ -105,9 +118,9 @@ def rows_for_budget(per_row_bytes: float | None, budget_mb: float | None, concur
     return max(1, int(budget_mb * 2 ** 20 // (max(1, int(concurrent)) * per_row_bytes)))
 
 
-def concurrency(executor: Any) -> int:
+def concurrency(executor: Executor) -> int:
     """How many chunks an executor evaluates at once (its worker processes or threads)."""
-    d = executor.describe() if hasattr(executor, "describe") else {}
+    d = executor.describe()
     return max(1, int(d.get("threads") or d.get("workers") or 1))
 
 

@@ -22,6 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
+from gfstool.cases.base import Problem
 from gfstool.errors import SpecError
 from gfstool.ga.space import GeneSpace
 from gfstool.genome import build_genome
@@ -131,7 +132,7 @@ def tuning_cost(cfg: LandingConfig, metrics: dict, kinds_idx: list[np.ndarray], 
     return base + tail_weight * tail
 
 
-class LandingProblem:
+class LandingProblem(Problem):
     """The GA problem: genes -> theta -> seeded FLC landings on fixed training scenarios -> cost (P,).
 
     The training scenarios are fixed for the whole run (every individual, every generation), so elites'

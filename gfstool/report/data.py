@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from gfstool.cases.base import Case
 from gfstool.errors import RunDirError
 from gfstool.files import read_text
 from gfstool.spec.fis import FisSpec
@@ -115,16 +116,15 @@ def _trace_data(tr) -> dict[str, Any]:
     }
 
 
-def _gene_ranges(case: Any) -> dict[str, list[float]]:
-    """Gene name -> [lo, hi] of the case's genome (empty when the case has none)."""
+def _gene_ranges(case: Case) -> dict[str, list[float]]:
+    """Gene name -> [lo, hi] of the case's genome (empty when the spec has nothing to tune)."""
     from gfstool.errors import GfsError
 
     try:
         space = case.problem().space
-    except (GfsError, AttributeError):  # a case without a genome problem shows no ranges
+    except GfsError:  # e.g. a spec without a genome: no ranges
         return {}
-    lo, hi = np.asarray(getattr(space, "lower", [])), np.asarray(getattr(space, "upper", []))
-    return {n: [float(a), float(b)] for n, a, b in zip(space.names, lo, hi)}
+    return {n: [float(a), float(b)] for n, a, b in zip(space.names, space.lower, space.upper)}
 
 
 def collect(run_dir: str | Path) -> dict[str, Any]:
@@ -166,12 +166,12 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
                                            "mfs": mf_curves(hand)},
         "after_tune": None, "traces": {}, "coverage": None,
     }
-    if hasattr(case, "after_tune") and x.size:
+    if x.size:
         rep = case.after_tune(best, x)
         if rep is not None:
             data["after_tune"] = {"tables": [{"title": t, "columns": c, "rows": r} for t, c, r in rep.tables],
                                   "notes": rep.notes}
-    if cov.supports_traces(case):
+    if case.supports_traces():
         trs = cov.traces(case, best, header, all_scenarios=True)
         data["coverage"] = cov.coverage_doc(trs)
         data["traces"]["tuned"] = _trace_data(trs[0])

@@ -1,0 +1,40 @@
+"""How the commands print results: rich tables of a ``Report`` (``simulate``, the report a ``tune`` ends
+with) and of plain (title, columns, rows) tables (``tune``'s summary and seed study). First column left, the
+others right-aligned; stdout (``out_console``)."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from rich.table import Table
+
+from gfstool.cases.base import Report
+from gfstool.cli.common import out_console
+
+
+def cell(v: Any) -> str:
+    """A report cell: floats to 6 significant digits, None as '-'."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return "-" if v is None else str(v)
+
+
+def table(title: str, cols: Sequence[str], rows: Sequence[Sequence[str]], caption: str | None = None) -> Table:
+    """A rich table of already formatted cells: the first column (and any column named like it) left-aligned."""
+    t = Table(title=title, caption=caption)
+    for c in cols:
+        t.add_column(c, justify="right" if c not in cols[:1] else "left")
+    for r in rows:
+        t.add_row(*r)
+    return t
+
+
+def print_report(report: Report) -> None:
+    """Every table of ``report`` (cells through ``cell``), then its notes, one per line."""
+    for title, cols, rows in report.tables:
+        out_console.print(table(title, cols, [[cell(v) for v in r] for r in rows]))
+    for n in report.notes:
+        out_console.print(n)
+
+
+__all__ = ["cell", "print_report", "table"]
