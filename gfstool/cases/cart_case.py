@@ -271,11 +271,27 @@ class CartStudyCase(Case):
         data = {"tuned": tuned, "hand": hand, "genes": [float(v) for v in x]}
         return Report(data, [("two-cart system: GA-tuned vs hand-tuned (tables 2.2, 2.3)", cols, rows)], notes)
 
+    def figure_runs(self, fis: FisSpec | None = None
+                    ) -> tuple[dict[str, FisSpec], dict[str, dict[str, np.ndarray]]]:
+        """The figures' FISs (label -> spec: the hand-tuned one and ``fis`` as "GA-tuned") and their trajectories
+        over the whole horizon (label -> columns; the linear tail records no rows, so it is off here)."""
+        specs: dict[str, FisSpec] = {"hand-tuned": self.spec.fis}
+        if fis is not None:
+            specs["GA-tuned"] = fis
+        case = self.case
+        runs = {}
+        for label, s in specs.items():
+            tr = self.trajectory(s, case.with_sim(tail="none"))
+            past = max(tr["x1"].max(), tr["x2"].max()) > case.wall + case.cost.breach_tolerance
+            runs[label + (" (breach: stopped)" if past else "")] = tr
+        return specs, runs
+
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import cart_plots
 
-        return cart_plots.case_figures(self, out_dir, fis, run_dir, formats)
+        specs, runs = self.figure_runs(fis)
+        return cart_plots.case_figures(specs, runs, self.case, out_dir, run_dir, formats)
 
 
 def mass_limit(m1: float, m2: float) -> float:

@@ -301,11 +301,22 @@ class F4StudyCase(Case):
             checks.append({"what": "approach Ts <= 5 s", "value": f"{a['Ts']:.3f}", "met": a["Ts"] <= 5.0})
         return {"met": all(c["met"] for c in checks) if checks else None, "checks": checks}
 
+    def figure_runs(self, fis: FisSpec | None = None) -> tuple[dict[str, SimResult], tuple | None, list]:
+        """What the figures draw: controller name -> SimResult on every condition (the fuzzy PID with ``fis``
+        if given), the fuzzy PID's (SimResult, gains) (None without one), and its [template, ``fis``]."""
+        steps = {n: self.run(n, fis if n == "fuzzy_pid" else None) for n in self.controller_names()}
+        if "fuzzy_pid" not in self.spec.controllers:
+            return steps, None, []
+        gains = self.run("fuzzy_pid", fis, gains=True)
+        return steps, gains, [self.fuzzy_structure(None)[1], fis]
+
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import f4_plots
 
-        return f4_plots.case_figures(self, out_dir, fis, run_dir, formats)
+        steps, gains, specs = self.figure_runs(fis)
+        return f4_plots.case_figures(steps, gains, specs, float(self.spec.settings.reference),
+                                     self.spec.selected_cost, out_dir, run_dir, formats)
 
 
 # ---------------------------------------------------------------------------------------------- sweep

@@ -610,7 +610,18 @@ class OdeCase(Case):
             best = RunDir(run_dir).best_fis
             if best.exists():
                 header = read_header(best.read_text())
-        return ode_plots.case_figures(self, out_dir, fis, header, run_dir, formats)
+        runs = self.figure_runs(fis, header, "tuned" if run_dir is not None else None)
+        return ode_plots.case_figures(self, runs, out_dir, fis, run_dir, formats)
+
+    def figure_runs(self, fis: FisSpec | None, header: dict[str, Any] | None = None,
+                    label: str | None = None) -> dict[str, Run]:
+        """Recorded responses for the figures: the hand-written controller (scales 1) and, with ``fis``, that
+        FIS with the header's scales (labelled ``label``, default "FIS <name>")."""
+        runs = {"hand-written": self.responses(None, {n: 1.0 for n in self.spec.scale_names})}
+        if fis is not None:
+            scales, _ = self.scales_from(header)
+            runs[label or f"FIS {fis.name}"] = self.responses(fis, scales)
+        return runs
 
 
 def _fmt_cost(v: float | None) -> str:

@@ -89,21 +89,20 @@ def sweep_figure(values: np.ndarray, results: dict[str, dict[str, Any]], param: 
     return fig
 
 
-def case_figures(study, out_dir: str, fis=None, run_dir: str | None = None,
+def case_figures(steps: dict[str, Any], gains: tuple[Any, np.ndarray] | None, fis_specs: list, reference: float,
+                 cost: str, out_dir: str, run_dir: str | None = None,
                  formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
-    """Every F-4 figure for the spec's controllers (the fuzzy PID with ``fis`` if given)."""
+    """Every F-4 figure from simulated results (``F4StudyCase.figure_runs``): ``steps`` controller name ->
+    SimResult, ``gains`` the fuzzy PID's (SimResult, gains) or None without one, ``fis_specs`` its [template,
+    tuned FIS] (either None when absent), ``reference`` the step (deg), ``cost`` the history's cost name."""
     from gfstool.plotting.fis_plots import partitions_figure
 
     paths: list[str] = []
-    ref = float(study.spec.settings.reference)
-    for name in study.controller_names():
-        res = study.run(name, fis if name == "fuzzy_pid" else None)
-        paths += save(step_figure(res, name, ref), out_dir, f"step_{name}", formats)
-    if "fuzzy_pid" in study.spec.controllers:
-        res, gains = study.run("fuzzy_pid", fis, gains=True)
-        paths += save(gains_figure(res, gains), out_dir, "fuzzy_pid_gains", formats)
-        _, template = study.fuzzy_structure(None)
-        specs = [s for s in (template, fis) if s is not None]
+    for name, res in steps.items():
+        paths += save(step_figure(res, name, reference), out_dir, f"step_{name}", formats)
+    if gains is not None:
+        paths += save(gains_figure(*gains), out_dir, "fuzzy_pid_gains", formats)
+        specs = [s for s in fis_specs if s is not None]
         if specs:
             labels = ["template", "tuned"] if len(specs) == 2 else []
             units = {v.name: "normalized, (v + 2.5)/5" for v in specs[0].inputs}
@@ -114,7 +113,7 @@ def case_figures(study, out_dir: str, fis=None, run_dir: str | None = None,
 
         h = read_history(RunDir(run_dir).history)
         if h:
-            best, mean = history_figures(h, f"cost ({study.spec.selected_cost})")
+            best, mean = history_figures(h, f"cost ({cost})")
             paths += save(best, out_dir, "history_best", formats)
             paths += save(mean, out_dir, "history_mean", formats)
     return paths

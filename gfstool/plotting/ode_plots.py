@@ -50,16 +50,13 @@ def response_figure(case, runs: dict[str, Any], scenario: int = 0):
     return fig
 
 
-def case_figures(case, out_dir: str, fis=None, header: dict | None = None, run_dir: str | None = None,
+def case_figures(case, runs: dict[str, Any], out_dir: str, fis=None, run_dir: str | None = None,
                  formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
-    """Response per scenario (hand-written, and tuned when ``fis`` is given), partitions, GA history."""
+    """Response per scenario from recorded runs (label -> ``Run``: the hand-written controller, and the tuned
+    one when ``fis`` is given; ``OdeCase.figure_runs``), partitions, GA history. ``case`` gives the loop's
+    structure (states, inputs, scenarios, bounds) and the spec's FIS."""
     from gfstool.plotting.fis_plots import partitions_figure
 
-    ones = {n: 1.0 for n in case.spec.scale_names}
-    runs = {"hand-written": case.responses(None, ones)}
-    if fis is not None:
-        scales, _ = case.scales_from(header)
-        runs["tuned" if run_dir is not None else f"FIS {fis.name}"] = case.responses(fis, scales)
     paths: list[str] = []
     for s, name in enumerate(case.loop.scenarios):
         paths += save(response_figure(case, runs, s), out_dir, f"response_{name}", formats)
