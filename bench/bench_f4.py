@@ -51,14 +51,16 @@ def main() -> None:
         c_np[np.isfinite(c_np)], c_fast[np.isfinite(c_fast)], rtol=1e-9)
 
     with tempfile.TemporaryDirectory() as d:
-        r = run_tune(exp_for("fast"), f"{d}/fast", seed=a.seed, generations=G, population=P)
+        r = run_tune(exp_for("fast"), f"{d}/fast", seed=a.seed, generations=G, population=P, after_tune=False)
         fast_tune, fast_best = r.wall_s, r.best_cost
         if a.full_numpy:
-            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=G, population=P)
+            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=G, population=P,
+                          after_tune=False)
             np_tune, np_note = r2.wall_s, f"measured, best {r2.best_cost:.4g}"
         else:
             g = a.numpy_generations
-            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=g, population=P)
+            r2 = run_tune(exp_for("numpy"), f"{d}/np", seed=a.seed, generations=g, population=P,
+                          after_tune=False)
             np_tune = r2.wall_s / (g + 1) * (G + 1)
             np_note = f"extrapolated from {g + 1} evaluated generations"
 

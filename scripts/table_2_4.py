@@ -124,7 +124,7 @@ def main(argv=None) -> int:
             gen0 = src
         t0 = time.perf_counter()
         res = run_tune(exp, str(Path(args.out) / f"m{m1:g}_{m2:g}"), seed=args.seed, generations=args.generations,
-                       population=args.population, workers=args.workers, force=True)
+                       population=args.population, workers=args.workers, force=True, after_tune=False)
         wall = time.perf_counter() - t0
         tuned = study.run(res.problem.to_fis_spec(res.ga.best_x))
         limit = hand["limit_J"]
