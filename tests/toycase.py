@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import time
+from typing import Any
 
 import numpy as np
 
-from gfstool.cases.base import Report, with_failures
+from gfstool.cases.base import FORMATS, Case, Problem, Report, Targets, with_failures
 from gfstool.ga.space import GeneSpace
 from gfstool.io import fis_from_yaml
 from gfstool.spec.fis import FisSpec
@@ -15,7 +16,7 @@ from gfstool.spec.fis import FisSpec
 FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
 
 
-class ToyProblem:
+class ToyProblem(Problem):
     def __init__(self, sleep: float = 0.0, limit: float | None = None, fail_above: float | None = None,
                  nan_below: float | None = None):
         self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
@@ -54,7 +55,7 @@ class ToyProblem:
         return FisSpec.model_validate(data)
 
 
-class ToyCase:
+class ToyCase(Case):
     name = "toy"
 
     def __init__(self, exp):
@@ -65,14 +66,16 @@ class ToyCase:
         opt = {k: (None if d.get(k) is None else float(d[k])) for k in ("limit", "fail_above", "nan_below")}
         return ToyProblem(float(d.get("sleep", 0.0)), **opt)
 
-    def study_targets(self, fis, x):
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         return {"met": bool(abs(x[0] - 70.0) < 1.0), "checks": []}
 
-    def simulate(self, fis=None, controller=None, **options):
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         peak = fis.inputs[0].terms[1].params[1] if fis is not None else 65.0
         return Report({"peak": peak}, [("toy", ["quantity", "value"], [["peak", peak]])])
 
-    def plot(self, out_dir, fis=None, run_dir=None, formats=("png",)):
+    def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         return []
 
 

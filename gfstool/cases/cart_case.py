@@ -23,7 +23,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import GenomeProblem, Report, with_failures, with_violations
+from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
 from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, check_cart_names,
                                 evaluate_cart, rigid_body_limit)
 from gfstool.errors import SpecError
@@ -121,7 +121,7 @@ class CartProblem(GenomeProblem):
                 "plant_params": {k: float(v) for k, v in self.spec.plant.params.items()}}
 
 
-class CartStudyCase:
+class CartStudyCase(Case):
     name = "cart"
 
     def __init__(self, spec: CaseSpec, path: str = "<spec>", overrides: list[str] | None = None):
@@ -170,6 +170,9 @@ class CartStudyCase:
         fis = fis if fis is not None else self.spec.fis
         return cart_trajectory(compile_fis(fis), None, case or self.case)
 
+    def supports_traces(self) -> bool:
+        return True
+
     def trace_scenarios(self) -> list[str]:
         return ["plant"]
 
@@ -190,11 +193,12 @@ class CartStudyCase:
 
     # -------------------------------------------------------------------------------------- commands
 
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, **options: Any) -> Report:
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         if controller not in (None, "fis", "hand", "hand_tuned"):
             raise SpecError(f"unknown controller {controller!r}: the cart case runs one FIS (the spec's "
                             "hand-tuned FIS, or --fis FILE)")
-        case, notes = self.plant_case(options.get("fis_header"))
+        case, notes = self.plant_case(fis_header)
         m = self.run(fis, case)
         which = "hand-tuned (spec)" if fis is None else f"FIS {fis.name!r}"
         data: dict[str, Any] = {"fis": which, **m,
@@ -245,7 +249,7 @@ class CartStudyCase:
             notes.append("no thesis values for these plant params")
         return notes
 
-    def study_targets(self, best: FisSpec, x: np.ndarray) -> dict[str, Any]:
+    def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         """The issue's target for a seed study: J <= 0.3231 on the nominal plant (None elsewhere)."""
         if not self.nominal(self.case):
             return {"met": None, "checks": []}
@@ -275,11 +279,27 @@ class CartStudyCase:
         data = {"tuned": tuned, "hand": hand, "genes": [float(v) for v in x]}
         return Report(data, [("two-cart system: GA-tuned vs hand-tuned (tables 2.2, 2.3)", cols, rows)], notes)
 
+    def figure_runs(self, fis: FisSpec | None = None
+                    ) -> tuple[dict[str, FisSpec], dict[str, dict[str, np.ndarray]]]:
+        """The figures' FISs (label -> spec: the hand-tuned one and ``fis`` as "GA-tuned") and their trajectories
+        over the whole horizon (label -> columns; the linear tail records no rows, so it is off here)."""
+        specs: dict[str, FisSpec] = {"hand-tuned": self.spec.fis}
+        if fis is not None:
+            specs["GA-tuned"] = fis
+        case = self.case
+        runs = {}
+        for label, s in specs.items():
+            tr = self.trajectory(s, case.with_sim(tail="none"))
+            past = max(tr["x1"].max(), tr["x2"].max()) > case.wall + case.cost.breach_tolerance
+            runs[label + (" (breach: stopped)" if past else "")] = tr
+        return specs, runs
+
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import cart_plots
 
-        return cart_plots.case_figures(self, out_dir, fis, run_dir, formats)
+        specs, runs = self.figure_runs(fis)
+        return cart_plots.case_figures(specs, runs, self.case, out_dir, run_dir, formats)
 
 
 def mass_limit(m1: float, m2: float) -> float:

@@ -34,7 +34,7 @@ from typing import Any, Literal, Optional, Union
 import numpy as np
 from pydantic import Field, model_validator
 
-from gfstool.cases.base import GenomeProblem, Report, with_failures
+from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, with_failures
 from gfstool.cases.ode_control import CompiledController, ControllerSpec, Law, check_controller, vector_function
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr
@@ -441,7 +441,7 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-class OdeCase:
+class OdeCase(Case):
     name = "ode"
 
     def __init__(self, spec: CaseSpec, path: str = "<spec>"):
@@ -512,10 +512,8 @@ class OdeCase:
             rows.append(row)
         return rows
 
-    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, fis_header: dict | None = None,
-                 **options: Any) -> Report:
-        if options.get("sweep"):
-            raise SpecError("--sweep is not available for the ode case")
+    def simulate(self, fis: FisSpec | None = None, controller: str | None = None, *,
+                 fis_header: dict[str, Any] | None = None) -> Report:
         if controller not in (None, "fis"):
             raise SpecError(f"--controller {controller!r}: the ode case runs the spec's controller (controller.type: "
                             f"{self.spec.controller.type}; change it with --set controller.type=...), its FIS "
@@ -563,15 +561,14 @@ class OdeCase:
         return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
                       ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
 
-    @property
-    def records_traces(self) -> bool:
+    def supports_traces(self) -> bool:
         """Rule traces exist for a FIS that gives the plant inputs (not for a pid or a gain-scheduling FIS)."""
         return self.loop.control.type == "fis" and self.spec.fis is not None
 
     def trace_scenarios(self) -> list[str]:
         return list(self.loop.scenarios)
 
-    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict | None = None,
+    def rule_traces(self, fis: FisSpec | None = None, fis_header: dict[str, Any] | None = None,
                     scenarios: list[str] | None = None, max_points: int = 20_000) -> list:
         """Rule activity at the control steps of each scenario (``gfstool.fis.explain.trace``); the recorded
         plant inputs are checked against the FIS outputs recomputed from the recorded FIS inputs."""
@@ -603,7 +600,7 @@ class OdeCase:
         return self.run_fis(fis, scales, record=points)
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
-             formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
+             formats: tuple[str, ...] = FORMATS) -> list[str]:
         from gfstool.plotting import ode_plots
 
         header = None
@@ -614,7 +611,18 @@ class OdeCase:
             best = RunDir(run_dir).best_fis
             if best.exists():
                 header = read_header(best.read_text())
-        return ode_plots.case_figures(self, out_dir, fis, header, run_dir, formats)
+        runs = self.figure_runs(fis, header, "tuned" if run_dir is not None else None)
+        return ode_plots.case_figures(self, runs, out_dir, fis, run_dir, formats)
+
+    def figure_runs(self, fis: FisSpec | None, header: dict[str, Any] | None = None,
+                    label: str | None = None) -> dict[str, Run]:
+        """Recorded responses for the figures: the hand-written controller (scales 1) and, with ``fis``, that
+        FIS with the header's scales (labelled ``label``, default "FIS <name>")."""
+        runs = {"hand-written": self.responses(None, {n: 1.0 for n in self.spec.scale_names})}
+        if fis is not None:
+            scales, _ = self.scales_from(header)
+            runs[label or f"FIS {fis.name}"] = self.responses(fis, scales)
+        return runs
 
 
 def _fmt_cost(v: float | None) -> str:
