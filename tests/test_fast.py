@@ -4,6 +4,8 @@ Tolerance 1e-9 * scale (scale = max(1, |output range|, |y|)): both compute the s
 order of floating-point operations. Bisector, mom, som and lom pick grid points by comparisons; there a
 rounding difference can flip a near-tie, so a mismatch of exactly one grid step is accepted when, and only
 when, the numpy aggregated set itself has a near-tie there (checked with the grid values, see ``_near_tie``).
+A Tsukamoto output adds the slack of its terms' inverses over an activation rounding error
+(``test_fis_reference._tsukamoto_slack``): an S-shape's inverse turns one ulp at its top into 7e-9 of its width.
 """
 
 from __future__ import annotations
@@ -38,7 +40,12 @@ def _compare(spec, c, params, x, y_fast):
     lo, hi = c.out_range[:, 0], c.out_range[:, 1]
     scale = np.maximum.reduce([np.ones_like(lo), np.abs(lo), np.abs(hi)])
     scale = np.maximum(scale, np.abs(y_ref))
-    bad = np.abs(y_fast - y_ref) > 1e-9 * scale
+    tol = 1e-9 * scale
+    if params is None and spec.type in ("tsukamoto", "hybrid"):  # the inverse's conditioning, per point
+        from test_fis_reference import _tsukamoto_slack
+
+        tol = tol + np.array([[_tsukamoto_slack(spec, xb) for xb in xp] for xp in np.asarray(x)])
+    bad = np.abs(y_fast - y_ref) > tol
     if not bad.any():
         return
     pickers = spec.type == "mamdani" and spec.defuzzification in ("bisector", "mom", "som", "lom") \

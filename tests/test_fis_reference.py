@@ -40,12 +40,45 @@ def _tie_values(spec, x, o) -> list[float]:
     return [defuzz_grid(d, ys, g, at_max=m) for m in (0.0, 1e-9)]
 
 
+EPS = np.finfo(float).eps
+
+
+def _tsukamoto_slack(spec, x) -> np.ndarray:
+    """(n_out,) extra tolerance of Tsukamoto outputs, from the inverse's conditioning. The two evaluators'
+    activations differ by rounding only: each of a rule's at most ``n_in`` t-norm steps and each of a term's
+    s-norm folds (the kernel folds probor in log space, the reference as ``a + b - ab``) is within 2 ulp of 1,
+    so ``|da| <= 4 eps (n_in + n_rules)``. A term's inverse can amplify that without bound where its slope is
+    0: an S-shape near its top is ``z = b - (b - a) sqrt((1 - a) / 2)``, so ``da = eps`` moves z by ``(b - a)
+    * 7e-9``. The slack of a term is how far the reference's own inverse moves over ``a +- da`` (clipped to the
+    output range, as both evaluators clip), weighted as the output weights the term."""
+    from gfstool.fis.reference import _fire, _grouped
+    from gfstool.fis.registry import BY_NAME
+
+    out = np.zeros(len(spec.outputs))
+    if spec.type not in ("tsukamoto", "hybrid"):
+        return out
+    _, fired = _fire(spec, x)
+    da = 4 * EPS * (len(spec.inputs) + len(fired))
+    for j, o in enumerate(spec.outputs):
+        if spec.output_kind(o) != "tsukamoto":
+            continue
+        acts = _grouped(o, [(w, c[o.name]) for w, c in fired if o.name in c], spec.output_aggregation(o))
+        den = sum(acts)
+        for a, t in zip(acts, o.terms):
+            if a > 0 and den > 0:
+                inv = BY_NAME[t.type].tsukamoto[2]
+                zs = [min(max(inv(list(t.params), min(max(v, 1e-300), 1.0)), o.range[0]), o.range[1])
+                      for v in (a - da, min(a, 1.0), a + da)]
+                out[j] += a / den * (max(zs) - min(zs)) + (o.range[1] - o.range[0]) * da / den
+    return out
+
+
 def _check(spec, y, x):
     """y (B, n_out) from the vectorized path vs the reference on each row of x."""
     for b in range(x.shape[0]):
         ref = np.array(evaluate_scalar(spec, x[b]))
         assert np.all(np.isfinite(y[b])), (x[b], y[b])
-        tol = 1e-9 * _scale(spec, ref)
+        tol = 1e-9 * _scale(spec, ref) + _tsukamoto_slack(spec, x[b])
         bad = np.abs(y[b] - ref) > tol
         if np.any(bad) and spec.type == "mamdani" and spec.defuzzification in ("bisector", "mom", "som", "lom"):
             for o in np.flatnonzero(bad):

@@ -70,6 +70,23 @@ def test_every_operator_on_lattice_inputs(data):
     _both(spec, lo + k * (hi - lo) / 4)
 
 
+def test_tsukamoto_sshape_at_its_top_within_the_derived_bound():
+    """Found by hypothesis: a rule at full strength and one at 0.036 on the same S-shape [0, 0.135], probor
+    aggregation: the kernel's log-space probor gives 1 exactly, the reference's a + b - ab 1 - 2^-53, and the
+    inverse turns that ulp into 0.135 * sqrt(2^-54) = 1.0e-9 (over the fixed 1e-9 alone)."""
+    d = {"name": "random", "type": "tsukamoto", "and": "min", "or": "max", "implication": "min",
+         "aggregation": "probor", "defuzzification": "wtaver", "resolution": 11,
+         "inputs": [{"name": "x0", "range": [0.0, 0.3], "terms": [{"name": "T0", "type": "gauss", "params": [0.009, 0.0]},
+                                                                  {"name": "T1", "type": "gauss", "params": [0.009, 0.0]}]},
+                    {"name": "x1", "range": [0.0, 0.3], "terms": [{"name": "T0", "type": "tri", "params": [0.0, 0.0, 0.003]},
+                                                                  {"name": "T1", "type": "tri", "params": [0.0, 0.0, 0.003]},
+                                                                  {"name": "T2", "type": "tri", "params": [-0.003, -0.003, 0.081]}]}],
+         "outputs": [{"name": "y0", "range": [0.0, 0.3], "terms": [{"name": "T0", "type": "sshape", "params": [0.0, 0.135]},
+                                                                   {"name": "T1", "type": "sshape", "params": [0.0, 0.001]}]}],
+         "rules": [{"if": {"x0": "T0"}, "then": {"y0": "T0"}}, {"if": {"x1": "not T2"}, "then": {"y0": "T0"}}]}
+    _both(_spec(d), np.array([[0.0, 0.0]]))
+
+
 @SETTINGS
 @given(data=st.data())
 def test_tsukamoto(data):
