@@ -44,6 +44,8 @@ from gfstool.spec.ga import GaSpec
 def history_csv(ga: GeneticAlgorithm) -> str:
     """history.csv: the thesis GA's 8 columns; with ``constraints: feasibility`` also feasible, min_violation and
     best_violation (the feasibility per generation; run.json's "feasibility" has it for every run)."""
+    if hasattr(ga, "history_csv"):  # NSGA-II: its own columns (gfstool.ga.nsga2)
+        return ga.history_csv()
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     extra = ga.spec.constraints == "feasibility"
@@ -174,8 +176,9 @@ class Tune:
     def __init__(self, exp: Experiment | None, out: str, *, seed: int | None = None,
                  generations: int | None = None, population: int | None = None, workers: int | None = None,
                  executor: str | None = None, scheduler: str | None = None, resume: bool = False,
-                 force: bool = False, memory_budget_mb: float | None = None) -> None:
+                 force: bool = False, memory_budget_mb: float | None = None, pick: str | None = None) -> None:
         self.rd = RunDir(out)
+        self.pick = pick
         self.notes: list[str] = []
         self.ex: Any = None
         self._created = False
@@ -208,19 +211,29 @@ class Tune:
             memory_budget_mb = float((info.get("memory") or {}).get("memory_budget_mb", DEFAULT_MEMORY_BUDGET_MB))
         if not memory_budget_mb > 0:
             raise SpecError(f"--memory-budget must be > 0 MB, got {memory_budget_mb:g}")
+        from gfstool import pareto
+
+        multi = pareto.uses_nsga2(problem, ga_spec, self.pick)
         if resume:
             rd.remove_temp_files()
             state, note = rd.load_checkpoint()
             if note:
                 self.notes.append(note)
-            self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
-                       GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
+            if multi:
+                self.ga = pareto.optimizer(problem, ga_spec, state, self.pick or info.get("pick"))
+            else:
+                self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
+                           GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
         else:
             self._created = _claim_new_dir(rd, force)
-            self.ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
+            self.ga = (pareto.optimizer(problem, ga_spec, None, self.pick) if multi else
+                       GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
             info = {"gfstool_version": __version__, "spec_path": exp.path, "overrides": exp.overrides,
                     "spec": exp.data, "spec_hash": exp.spec_hash, "case": exp.case, "seed": ga_spec.seed,
                     "genes": list(problem.space.names)}
+        if multi:
+            info.update({"optimizer": "nsga2", "objectives": list(self.ga.objectives),
+                              "pick": str(self.ga.pick)})
         self.info, self.resume, self.force = info, resume, force
         self.wall0 = float(info.get("wall_s", 0.0)) if resume else 0.0
         self.ex = make_executor(settings["executor"], settings["workers"], settings["scheduler"])
@@ -250,7 +263,8 @@ class Tune:
         best_x = self.ga.best_x
         info.update({"status": status, "generation": self.ga.generation, "evaluations": self.ga.evaluations,
                      "best_cost": self.ga.best_cost, "best_genes": best_x,
-                     "best_violation": self.ga.best_violation, "constraints": self.ga.spec.constraints,
+                     "best_violation": self.ga.best_violation,
+                     "constraints": "feasibility" if hasattr(self.ga, "objectives") else self.ga.spec.constraints,
                      "polish_start": self.ga.polish_start,
                      "feasibility": {"columns": ["generation", "feasible", "min_violation"],
                                      "rows": [[h.generation, h.feasible, h.min_violation] for h in self.ga.history]},
@@ -280,6 +294,13 @@ class Tune:
 
             text = fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
         atomic_write_text(self.rd.best_fis, text, make_parents=False)
+
+    def _write_front(self) -> None:
+        """NSGA-II: pareto.csv and pareto/member-NN.fis (``gfstool.pareto``)."""
+        if hasattr(self.ga, "objectives"):
+            from gfstool.pareto import write_run_front
+
+            write_run_front(self.rd.path, self.ga, self.problem, self.exp.path)
 
     def _note_memory(self) -> None:
         ex, known = self.ex, [v for v in self.peaks if v is not None]
@@ -313,16 +334,25 @@ class Tune:
             while not ga.done:
                 X = ga.ask()
                 result = ex.map_chunks(self.problem.evaluate, X)
-                ga.tell(result["cost"], result.get("violation"))
+                if hasattr(ga, "objectives"):  # NSGA-II: objectives (n, k) and the named violations
+                    from gfstool.pareto import tell_args
+
+                    ga.tell(*tell_args(ga, result))
+                else:
+                    ga.tell(result["cost"], result.get("violation"))
                 self.peaks.append(getattr(ex, "last_peak_rss_mb", None))
                 self._note_memory()
                 rd.save_checkpoint(ga.state_dict())
                 atomic_write_text(rd.history, history_csv(ga), make_parents=False)
                 self._write_best()
+                self._write_front()
                 self._save("running", t0)
                 if on_generation is not None:
                     on_generation(ga)
             status = "finished"
+            if hasattr(ga, "objectives"):  # a resumed finished run may have a new --pick
+                self._write_best()
+                self._write_front()
             metrics = _best_metrics(self.problem, ga.best_x)
             prune = prune_candidates(self.case, self.problem, ga.best_x)
             self._save(status, t0, metrics, prune)
@@ -378,6 +408,7 @@ def run_tune(
     force: bool = False,
     on_generation: Callable[[GeneticAlgorithm], None] | None = None,
     memory_budget_mb: float | None = None,
+    pick: str | None = None,
 ) -> TuneResult:
     """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).
 
@@ -386,10 +417,11 @@ def run_tune(
     "executor_settings" (a resume uses them unless given others) and what was seen under "executor".
     ``memory_budget_mb``: memory the evaluation may use at once (all workers together; default: the run's
     recorded budget when resuming, else 1024); with the Problem's ``bytes_per_individual`` it caps the rows of
-    a chunk. Results do not depend on it."""
+    a chunk. Results do not depend on it. ``pick``: with several objectives, which Pareto-front member becomes
+    best.fis (``knee`` or ``weights=a,b,...``; default the spec's ``objectives.pick``, on resume the run's)."""
     tune = Tune(exp, out, seed=seed, generations=generations, population=population, workers=workers,
                 executor=executor, scheduler=scheduler, resume=resume, force=force,
-                memory_budget_mb=memory_budget_mb)
+                memory_budget_mb=memory_budget_mb, pick=pick)
     try:
         return tune.run(on_generation)
     finally:

@@ -39,6 +39,7 @@ from gfstool.spec.wording import did_you_mean
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.ga import GaSpec
 from gfstool.spec.genome import GenomeSpec
+from gfstool.spec.objectives import ObjectivesSpec
 from gfstool.spec.yamlload import load_yaml
 
 # --------------------------------------------------------------------------------------------- spec
@@ -202,6 +203,9 @@ class F4Spec(StrictModel):
     ga: GaSpec | None = None
     train: TrainSpec = TrainSpec()
     sweep: SweepSpec = SweepSpec()
+    #: several objectives (metric names, aggregated over the training conditions as ``cost:`` aggregates):
+    #: ``gfstool tune`` runs NSGA-II and writes the Pareto front (docs/f4.md, "Pareto front")
+    objectives: ObjectivesSpec | None = None
 
     @property
     def selected_cost(self) -> str:
@@ -244,6 +248,10 @@ class F4Spec(StrictModel):
         for key in ("base", "toward"):
             if getattr(self.sweep, key) not in self.conditions:
                 raise field_error(("sweep", key), f"unknown condition {getattr(self.sweep, key)!r}")
+        if self.objectives is not None:
+            from gfstool.metrics.objectives import OBJECTIVE_NAMES
+
+            self.objectives.validate_names(OBJECTIVE_NAMES)
         if self.genome is not None and (fz is None or fz.arrangement != "mimo"):
             raise field_error(("genome",), "the genome applies to the mimo fuzzy PID (fuzzy_pid.arrangement: "
                                            "mimo); write the three-FIS arrangement as one FIS with a rule list")

@@ -38,6 +38,7 @@ from gfstool.errors import SimulationError, SpecError
 from gfstool.spec.wording import did_you_mean
 from gfstool.fis.compiled import compile_fis
 from gfstool.metrics.cost import weighted_cost
+from gfstool.metrics.objectives import objective_values, with_objectives
 from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
 
@@ -114,11 +115,23 @@ class F4Problem(GenomeProblem):
         out = {"cost": weighted_cost(self.cost, m, {"sat_frac": res.sat_frac})}
         for k in METRICS + ("overshoot",):  # the first training condition's metrics
             out[k] = np.asarray(m.get(k)[:, 0], dtype=float)
+        if self.spec.objectives is not None:
+            names = self.objective_names
+            with_objectives(out, names, objective_values(names, m, self.cost.aggregate, {"sat_frac": res.sat_frac}))
         band = self.spec.train.fv_band
         if band is None:
             return out
         fv = np.asarray(m.get("FV"), dtype=float).reshape(out["cost"].size, -1)
         return with_violations(out, fv=np.maximum(np.abs(fv - 1.0) - band, 0.0).max(axis=1))
+
+    @property
+    def objective_names(self) -> tuple[str, ...]:
+        """The spec's ``objectives:`` (several: NSGA-II; ``evaluate`` adds ``objective.<name>`` (n,))."""
+        return tuple(self.spec.objectives.names) if self.spec.objectives is not None else ()
+
+    @property
+    def violation_names(self) -> tuple[str, ...]:
+        return ("fv",) if self.spec.train.fv_band is not None else ()
 
     def fis_header(self, x: np.ndarray) -> dict[str, Any]:
         fz = self.spec.fuzzy_pid

@@ -21,6 +21,8 @@ def register(app: typer.Typer) -> None:
         out: Optional[str] = typer.Option(None, "--out", "-o", help="Figure directory (default: RUN_DIR/figures)."),
         fmt: List[str] = typer.Option(["png", "svg"], "--format", help="Figure formats."),
         set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a spec field: PATH=VALUE."),
+        mark: Optional[List[str]] = typer.Option(None, "--mark", help="With an NSGA-II run directory: place the "
+                                                 "best of this other run (same genes) on the Pareto front."),
     ) -> None:
         """Write the case study's figures (paper quality) as PNG and SVG."""
         import matplotlib
@@ -52,10 +54,16 @@ def register(app: typer.Typer) -> None:
         bad = [f for f in fmt if f not in ("png", "svg", "pdf")]
         if bad:
             raise SpecError(f"--format {bad[0]!r}: expected png, svg or pdf")
+        if mark and run_dir is None:
+            raise SpecError("--mark needs a run directory of an NSGA-II run (pareto.csv) as the target")
         case = exp.load_case()
         paths = case.plot(out_dir, fis=fis_spec, run_dir=run_dir, formats=tuple(fmt))
         from gfstool.coverage import case_trace_figures
 
         paths += case_trace_figures(case, fis_spec, run_dir, out_dir, tuple(fmt))
+        if run_dir is not None:
+            from gfstool.pareto import front_figures
+
+            paths += front_figures(run_dir, out_dir, list(mark or []), tuple(fmt))
         for path in paths:
             typer.echo(path)

@@ -36,11 +36,14 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
     def on_generation(ga) -> None:
         h = ga.history[-1]
         rate = ga.evaluations / max(ga.elapsed_s - compile_seconds(), 1e-9)  # kernel compile left out
-        progress.update(task, completed=ga.progress, gen=h.generation, best=_fmt(h.best),
-                        mean=_fmt(h.mean), rate=f"{rate:.0f}")
+        if hasattr(ga, "objectives"):  # NSGA-II: the picked member's objectives and the front's size
+            best = " ".join(_fmt(float(getattr(h, f"{o}_pick"))) for o in ga.objectives)
+            mean = f"front {h.front}"
+        else:
+            best, mean = _fmt(h.best), _fmt(h.mean)
+        progress.update(task, completed=ga.progress, gen=h.generation, best=best, mean=mean, rate=f"{rate:.0f}")
         if not console.is_terminal and not as_json:
-            console.print(f"gen {h.generation:3d}  best {_fmt(h.best)}  mean {_fmt(h.mean)}  "
-                          f"evals {h.evaluations}")
+            console.print(f"gen {h.generation:3d}  best {best}  mean {mean}  evals {h.evaluations}")
 
     return progress, on_generation
 
@@ -102,6 +105,9 @@ def register(app: typer.Typer) -> None:
                                                 "tcp://HOST:8786 (--executor dask)."),
         cost: Optional[str] = typer.Option(None, "--cost", help="Named cost of the spec (sets cost=NAME)."),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+        pick: Optional[str] = typer.Option(None, "--pick", help="With several objectives (NSGA-II): the Pareto-"
+                                           "front member that becomes best.fis: knee | weights=a,b,... "
+                                           "(default: the spec's objectives.pick, else knee; docs/ga.md)."),
         memory_budget: Optional[float] = typer.Option(None, "--memory-budget", metavar="MB", help="Memory the "
                                                       "evaluation may use at once, all workers together (default "
                                                       "1024, or the run's when resuming): a population that "
@@ -130,6 +136,12 @@ def register(app: typer.Typer) -> None:
             overrides.append(f"cost={cost}")
         exp = None if resume else load_experiment(spec, overrides)
         if seeds is not None:
+            from gfstool.pareto import objective_names
+
+            if pick is not None or len(objective_names(exp.load_case().problem())) > 1:
+                raise SpecError("--seeds studies a single cost; several objectives (NSGA-II) give one Pareto "
+                                "front per run")
+        if seeds is not None:
             _study(exp, seeds, out, generations, population, workers, executor, scheduler, as_json)
             return
         taken = None
@@ -140,7 +152,7 @@ def register(app: typer.Typer) -> None:
         # everything is validated (spec, executor settings, run directory and its lock) before the bar is drawn
         tune = prepare_tune(exp, out_dir, seed=seed, generations=generations, population=population,
                             workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
-                            force=force, memory_budget_mb=memory_budget)
+                            force=force, memory_budget_mb=memory_budget, pick=pick)
         try:
             if taken:
                 console.print(f"{taken} exists: this run goes to {out_dir}")
@@ -175,7 +187,10 @@ def register(app: typer.Typer) -> None:
                           "means over the scenarios; f4: the first training condition)")
         t.add_column("quantity")
         t.add_column("value", justify="right")
-        rows = {**summary, "best_cost": result.best_cost}
+        bc = result.best_cost
+        if hasattr(result.ga, "objectives"):  # the picked front member's objectives
+            bc = ", ".join(f"{o} {_fmt(float(v))}" for o, v in zip(result.ga.objectives, bc))
+        rows = {**summary, "best_cost": bc}
         for k in ("best_cost", "generations", "evaluations", "wall_s", "executor", "workers", "scheduler",
                   "peak_rss_mb", "memory_budget_mb", "max_rows"):
             if rows.get(k) is not None:
@@ -192,4 +207,7 @@ def register(app: typer.Typer) -> None:
 
             print_report(report)
         best = tune.rd.best_fis
+        if hasattr(result.ga, "objectives"):
+            out_console.print(f"Pareto front: {result.ga.front().size} members in {out_dir}/pareto.csv and "
+                              f"{out_dir}/pareto/; best.fis is the {result.ga.pick} member (--pick)")
         out_console.print(f"best FIS: {best}   (gfstool simulate --fis {best})")

@@ -14,7 +14,7 @@ from gfstool.plotting.style import COLUMN_W, pyplot
 def read_history(path: str | Path) -> dict[str, np.ndarray]:
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    if not rows:
+    if not rows or "best" not in rows[0]:  # no history, or an NSGA-II one (its figures: gfstool.pareto)
         return {}
     return {k: np.array([float(r[k]) if r[k] not in ("", "nan") else math.nan for r in rows]) for k in rows[0]}
 

@@ -164,6 +164,8 @@ class GaSpec(StrictModel):
     constraints: Literal["death", "feasibility"] = "death"
     polish: PolishSpec | None = None
     thesis: bool = False
+    #: nsga2: several objectives (the case's ``objectives:``, gfstool.ga.nsga2); chosen by default with them
+    optimizer: Literal["ga", "nsga2"] = "ga"
 
     @model_validator(mode="before")
     @classmethod
