@@ -6,13 +6,13 @@ equal vectors do not dominate each other (both stay on the front).
 Normalisation (for both picks): each objective is mapped to [0, 1] by the front's own minimum and maximum
 (an objective with zero range maps to 0).
 
-Knee: the extremes are, for each objective j, the member with the least normalised f_j (ties: the least sum of
-the normalised objectives, then the lowest index). Through the k extremes goes the hyperplane ``n . f = 1``
-(``E n = 1``, E the (k, k) matrix of the extremes; k = 2 a line, k = 3 a plane). The knee is the member of
-largest signed distance ``(1 - n . f) / |n|`` from it, positive on the side of the ideal point (0, ..., 0): the
-member that bulges most towards the ideal. When the extremes do not span a hyperplane (fewer distinct extremes
-than objectives, E singular), the plane ``sum f = mean over extremes of sum f`` (normal (1, ..., 1)) is used.
-Ties: the lowest index.
+Knee: normalisation puts the front's ideal point at 0 and its nadir at 1, so the extremes of the normalised
+front are the unit corners e_1 .. e_k (for two objectives exactly the front's two end members, (0, 1) and
+(1, 0)). Through them goes the hyperplane ``sum_j f_j = 1`` (k = 2 a line, k = 3 a plane); the knee is the member
+of largest signed distance ``(1 - sum_j f_j) / sqrt(k)`` from it, positive on the side of the ideal point: the
+member that bulges most towards the ideal (for k objectives the same member as ``weights=1,...,1``). Ties: the
+lowest index. (The plane through the k extreme *members* themselves is ill-conditioned on real fronts where two
+extremes nearly coincide; on the F-4 front it picked the member of the front's largest overshoot, docs/f4.md.)
 
 Weights ``w`` (k,): the member of least ``sum_j w_j f_norm_j``; ties: the lowest index.
 
@@ -72,26 +72,10 @@ def normalise(F: np.ndarray) -> np.ndarray:
 
 
 def knee_distances(F: np.ndarray) -> np.ndarray:
-    """(m,) signed distances of the normalised members from the hyperplane through the extremes (module doc)."""
+    """(m,) signed distances ``(1 - sum_j f_norm_j) / sqrt(k)`` of the normalised members from the hyperplane
+    through the normalised extremes e_1 .. e_k (module doc); positive towards the ideal point."""
     N = normalise(F)
-    m, k = N.shape
-    s = N.sum(axis=1)
-    ext = [int(np.lexsort((np.arange(m), s, N[:, j]))[0]) for j in range(k)]
-    E = N[ext]
-    n = None
-    if len(set(ext)) == k:
-        try:
-            n = np.linalg.solve(E, np.ones(k))
-        except np.linalg.LinAlgError:
-            n = None
-        if n is not None and (not np.all(np.isfinite(n)) or np.linalg.cond(E) > 1e12):
-            n = None
-    if n is None:
-        c = float(E.sum(axis=1).mean())
-        if c <= 0:  # every extreme at the ideal point: the front is one point
-            return np.zeros(m)
-        n = np.ones(k) / c
-    return (1.0 - N @ n) / float(np.linalg.norm(n))
+    return (1.0 - N.sum(axis=1)) / math.sqrt(N.shape[1])
 
 
 def pick(F: np.ndarray, rule: Pick) -> int:

@@ -56,8 +56,11 @@ def test_knee_on_a_hand_made_three_objective_front():
     assert knee_distances(G)[-1] < 0 and pick(G, KNEE) == 4
 
 
-def test_knee_when_the_extremes_do_not_span_a_plane():
-    # two members, three objectives: the fallback plane sum f = const picks the one of least sum
+def test_knee_is_the_least_normalised_sum():
+    # the plane through the normalised extremes is sum f = 1: the knee is the equal-weights member
+    rng = np.random.default_rng(1)
+    G = rng.random((40, 3))
+    assert pick(G, KNEE) == pick(G, parse_pick("weights=1,1,1"))
     F = np.array([[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
     assert pick(F, KNEE) == 0
     assert pick(np.array([[2.0, 3.0]]), KNEE) == 0
