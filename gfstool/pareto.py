@@ -309,3 +309,17 @@ def front_figures(run_dir: str | Path, out_dir: str | Path, marks: Sequence[str]
     placed = dict(mark_of(run_dir, m) for m in marks)
     fig = front_figure(front, placed, f"Pareto front of {Path(run_dir).name} ({len(front['members'])} members)")
     return save(fig, out_dir, "pareto_front", tuple(formats))
+
+
+def clear_front(run_dir: str | Path) -> None:
+    """Remove an earlier run's front files (``--force``): pareto.csv, pareto/member-*.fis, their temp files."""
+    import contextlib
+
+    run_dir = Path(run_dir)
+    sub = run_dir / PARETO_DIR
+    for p in [run_dir / PARETO_CSV, *run_dir.glob(f".{PARETO_CSV}.*.tmp"),
+              *(sub.glob("member-*.fis") if sub.is_dir() else ()), *(sub.glob(".member-*.tmp") if sub.is_dir() else ())]:
+        with contextlib.suppress(FileNotFoundError):
+            p.unlink()
+    with contextlib.suppress(OSError):
+        sub.rmdir()

@@ -314,7 +314,10 @@ class Tune:
         rd = self.rd
         if not self.resume:
             if self.force:
+                from gfstool.pareto import clear_front
+
                 rd.clear()
+                clear_front(rd.path)
             rd.remove_temp_files()
             rd.write_spec(self.exp)
         elif not rd.spec.exists():  # a run directory from before the spec copy

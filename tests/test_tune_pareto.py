@@ -70,6 +70,16 @@ def test_pick_weights_and_repick_on_resume(tmp_path):
     assert json.loads((out / "run.json").read_text())["pick"] == "weights=0,1"
 
 
+def test_force_removes_an_earlier_front(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert tune(write_spec(tmp_path), "--out", out).exit_code == 0
+    monkeypatch.setitem(CASES, "toy", "toycase")
+    single = tmp_path / "toy.yaml"
+    single.write_text("case: toy\nname: toy\nga:\n  termination: {generations: 2}\n")
+    assert tune(single, "--out", out, "--force").exit_code == 0
+    assert not (out / "pareto.csv").exists() and not (out / "pareto").exists()
+
+
 def test_constraint_keeps_the_front_feasible(tmp_path):
     out = tmp_path / "run"
     assert tune(write_spec(tmp_path, "min_peak: 66\n"), "--out", out).exit_code == 0
