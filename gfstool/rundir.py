@@ -12,6 +12,7 @@ Layout (names relative to the directory; see ``RunDir``)::
     checkpoint.json       the complete GA state after the last whole generation (checksummed, atomic)
     checkpoint.prev.json  the generation before it, resumed from when checkpoint.json is damaged
     checkpoint.bad.json   a damaged checkpoint set aside by a resume (kept for inspection)
+    pareto.csv, pareto/   NSGA-II runs: the Pareto front and one FIS per member (``gfstool.pareto``)
     .lock                 the pid of the process holding the directory's exclusive lock
     figures/              ``gfstool plot DIR`` output
 
