@@ -236,6 +236,20 @@ class Nsga2:
         return self._done
 
     @property
+    def population(self) -> np.ndarray:
+        """(P, G) copy of the surviving population (genomes as evaluated); (0, G) before the first tell."""
+        if self._alg.pop is None or len(self._alg.pop) == 0:
+            return np.empty((0, self.space.size))
+        return self._pop_arrays()[0]
+
+    @property
+    def costs(self) -> np.ndarray:
+        """(P, k) objectives of ``population``."""
+        if self._alg.pop is None or len(self._alg.pop) == 0:
+            return np.empty((0, self.k))
+        return self._pop_arrays()[1]
+
+    @property
     def best_x(self) -> np.ndarray | None:
         fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
         return None if fr is None or fr.size == 0 else fr.X[fr.picked].copy()
@@ -355,7 +369,10 @@ class Nsga2:
         """Ask/evaluate/tell until done; ``fn(X)`` returns (F (n, k), V) or F."""
         while not self._done:
             out = fn(self.ask())
-            self.tell(*out) if isinstance(out, tuple) else self.tell(out)
+            if isinstance(out, tuple):
+                self.tell(*out)
+            else:
+                self.tell(out)
         return self
 
 

@@ -49,6 +49,7 @@ def reload(state):
 
 
 def test_budget_is_the_ga_budget():
+    assert Nsga2(SPACE, spec(), objectives=("f1", "f2")).population.shape == (0, SPACE.size)
     o = run(Nsga2(SPACE, spec(), objectives=("f1", "f2")))
     assert o.evaluations == spec().budget() == 20 + 15 * 17
     assert o.generation == 15 and len(o.history) == 16 and o.progress == 1.0
@@ -98,7 +99,8 @@ def test_front_is_mutually_non_dominated_and_equals_pymoos_sort():
     for i in range(fr.size):
         for j in range(fr.size):
             assert not dominates(fr.F[i], fr.F[j])
-    F = np.asarray(o._alg.pop.get("F"))
+    F = o.costs
+    assert F.shape == (20, 2) and o.population.shape == (20, SPACE.size)
     first = NonDominatedSorting().do(F, only_non_dominated_front=True)
     assert sorted(map(tuple, F[first])) == sorted(map(tuple, fr.F))
     # the front's members are sorted by the first objective, the picked one is best_x
