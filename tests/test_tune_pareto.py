@@ -158,3 +158,13 @@ def test_plot_draws_the_front_and_marks(tmp_path):
     assert (out / "figures" / "pareto_front.png").stat().st_size > 1000
     r = runner.invoke(app, ["plot", str(spec), "--mark", str(other)])
     assert r.exit_code != 0 and "--mark needs a run directory" in r.output
+
+
+def test_workers_give_the_identical_front(tmp_path):
+    spec = write_spec(tmp_path)
+    a, b = tmp_path / "serial", tmp_path / "procs"
+    assert tune(spec, "--out", a).exit_code == 0
+    r = tune(spec, "--out", b, "--workers", "2")
+    assert r.exit_code == 0, r.output
+    assert (a / "pareto.csv").read_text() == (b / "pareto.csv").read_text()
+    assert (a / "best.fis").read_text() == (b / "best.fis").read_text()
