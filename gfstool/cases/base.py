@@ -53,6 +53,22 @@ class Problem(ABC):
     def to_fis_spec(self, x: np.ndarray) -> FisSpec:
         """The FIS an individual encodes (written as best.fis)."""
 
+    @property
+    def objective_names(self) -> tuple[str, ...]:
+        """Several named objectives (``evaluate`` then adds ``objective.<name>`` (n,)): NSGA-II runs; () a
+        single cost."""
+        return ()
+
+    @property
+    def violation_names(self) -> tuple[str, ...]:
+        """The named constraints ``evaluate`` returns as ``violation.<name>`` (NSGA-II keeps them apart)."""
+        return ()
+
+    @property
+    def objectives_pick(self) -> str | None:
+        """The spec's rule for the Pareto-front member that becomes best.fis (``knee``, ``weights=...``)."""
+        return None
+
     def fis_header(self, x: np.ndarray) -> dict[str, Any] | None:
         """What best.fis's header records beside the FIS for individual ``x (G,)`` (genes, scales, plant
         params: what ``simulate --fis best.fis`` needs to fly the tuned controller); None: nothing."""
