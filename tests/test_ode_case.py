@@ -65,8 +65,10 @@ def _raw(dc):
     ("scenarios.heavy.initial.q=1", "scenarios.heavy.initial.q", "unknown state 'q'"),
     ("reference.signal=sin(t)", "reference", "exactly one of step"),
     ("reference.step=amp", "reference.step", "unknown name 'amp'"),
-    ("sim.method=dop853", "sim.method", "'rk4' or 'euler'"),
+    ("sim.method=rk5", "sim.method", "'rk4', 'euler'"),
     ("sim.dt=0", "sim.dt", "greater than 0"),
+    ("sim.exact_hold=true", "sim.exact_hold", "is for case: cart"),
+    ("sim.method=zoh", "sim.control_dt", "use method: dop853 with control_dt"),
     ("genome.scales.kz=[0.5, 2]", "genome.scales.kz", "not used by any controller"),
     ("plant.derivatives.i=(V - R * i) / LL", "plant.derivatives.i", "unknown name 'LL'"),
     ("ga.population=1", "ga.population", ""),
@@ -103,7 +105,7 @@ def test_missing_wiring_is_named(tmp_path, dc):
 
 
 def test_steps_must_divide_the_horizon(dc):
-    with pytest.raises(SpecError, match=r"sim\.horizon = 0\.40005 is not a whole number of sim\.dt"):
+    with pytest.raises(SpecError, match=r"sim\.t_end = 0\.40005 is not a whole number of sim\.dt"):
         _case(dc, "sim.horizon=0.40005")
     with pytest.raises(SpecError, match=r"sim\.control_dt = 0\.00015 is not a whole number of sim\.dt"):
         _case(dc, "sim.control_dt=0.00015")
@@ -174,21 +176,28 @@ def test_gain_fis_is_linear(tmp_path):
     assert np.allclose(evaluate_fast(fis, None, x)[:, 0], KP * x[:, 0] + KD * x[:, 1], atol=1e-12)
 
 
-def test_lockstep_rk4_matches_solve_ivp_on_a_linear_loop(tmp_path):
+def test_rk4_matches_solve_ivp_on_a_linear_loop(tmp_path):
     """RK4 at dt = 1 ms with the FIS in every stage vs DOP853 at 1e-12: states agree to 1e-9 (RK4's global
-    error here is ~1e-11), and the IAE to 1e-6 (the trapezoidal rule on the 1 ms grid, ~1e-7)."""
+    error here is ~1e-11). The IAE is a state of the integrated system (RK4 too, its error O(dt^4)): within
+    1e-9 of the exact integral, where the old trapezoidal rule on the 1 ms grid (gfstool.sim.lockstep's
+    Tracker) is 8e-9 off."""
     case = _loop(tmp_path, _linear_spec())
     run = case.run_fis(None, record=3001)
     t = run.loop.t
     assert t.shape == (3001,)
     ref = _scipy(1e9, t)
     assert np.max(np.abs(run.loop.X[:, 0, :] - ref.y.T)) < 1e-9
-    e = np.abs(1.0 - ref.y[0])
-    iae = float(np.sum(0.5 * (e[1:] + e[:-1]) * np.diff(t)))
-    assert run.metrics["iae"][0, 0] == pytest.approx(iae, abs=1e-9)
     fine = solve_ivp(lambda s, z: [*_scipy_rhs(z), abs(1.0 - z[0])], (0, 3.0), [0.2, -0.1, 0.0],
                      method="DOP853", rtol=1e-12, atol=1e-12)
-    assert run.metrics["iae"][0, 0] == pytest.approx(fine.y[2, -1], abs=1e-6)
+    exact = fine.y[2, -1]
+    assert run.metrics["iae"][0, 0] == pytest.approx(exact, abs=1e-9)
+    e = np.abs(1.0 - ref.y[0])
+    trapezoid = float(np.sum(0.5 * (e[1:] + e[:-1]) * np.diff(t)))
+    assert abs(trapezoid - exact) > 5 * abs(run.metrics["iae"][0, 0] - exact)
+    # the numpy loop (sim.method rk4 there too) keeps the trapezoidal rule: its old value
+    old = OdeLoop(case.spec, engine="numpy").run(*_hand(case), record=3001)
+    assert old.metrics["iae"][0, 0] == pytest.approx(trapezoid, abs=1e-9)
+    assert np.max(np.abs(old.loop.X - run.loop.X)) < 1e-12
 
 
 def _scipy_rhs(z, F_max=1e9):
@@ -316,9 +325,19 @@ def test_python_plant_matches_the_ode_plant(tmp_path, dc):
     py["plant"] = {k: v for k, v in data["plant"].items() if k != "derivatives"}
     py["plant"]["type"] = "python"
     py["plant"]["function"] = "test_ode_case:dc_motor_rhs"
-    a = _case(_write(tmp_path, data, "a.yaml")).simulate().data
+    a = _case(_write(tmp_path, data, "a.yaml"))
     b = _case(_write(tmp_path, py, "b.yaml")).simulate().data
-    assert b["cost"] == pytest.approx(a["cost"], rel=1e-12)
+    # the python plant runs on the numpy loop, as the ode plant can
+    old = OdeLoop(a.spec, engine="numpy").run(*_hand(a), record=0)
+    assert b["cost"] == pytest.approx(float(old.cost[0]), rel=1e-12)
+    # and the compiled engine differs from the numpy loop only by the metrics' quadrature (trapezoidal rule
+    # on the 0.1 ms grid there; the same RK4 states)
+    assert b["cost"] == pytest.approx(a.simulate().data["cost"], rel=1e-6)
+
+
+def _hand(case):
+    fis = compile_fis(case.spec.fis)
+    return fis, fis.params(1)
 
 
 def dc_motor_rhs(t, X, U, p):

@@ -40,7 +40,10 @@ from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
 from gfstool.plants.ode import CompiledPlant, OdePlantSpec, PlantSpec, compile_plant
-from gfstool.sim.lockstep import BASE_METRICS, REASONS, LockstepResult, Tracker, lockstep, n_steps_of
+from gfstool.sim.closed_loop import SimSpec
+from gfstool.sim.lockstep import LockstepResult, Tracker, lockstep
+from gfstool.sim.ode_engine import (BASE_METRICS, REASONS, EngineResult, OdeEngine, control_period, metrics,
+                                   n_steps_of)
 from gfstool.spec.base import StrictModel, field_error, validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.genome import GenomeSpec
@@ -62,17 +65,6 @@ class ReferenceSpec(StrictModel):
         if (self.step is None) == (self.signal is None):
             raise ValueError("give exactly one of step: (an amplitude) and signal: (an expression of t)")
         return self
-
-
-class LoopSimSpec(StrictModel):
-    """Fixed-step integration: ``horizon`` (s, number or expression of the params) in steps of ``dt``;
-    ``control_dt``: None = the controller in every RK stage (continuous), else its sample period (a multiple
-    of dt; zero-order hold)."""
-
-    method: Literal["rk4", "euler"] = "rk4"
-    dt: float = Field(gt=0)
-    horizon: Number
-    control_dt: Optional[float] = Field(default=None, gt=0)
 
 
 class CostSpec(StrictModel):
@@ -120,7 +112,7 @@ class CaseSpec(StrictModel):
     ga: Optional[dict[str, Any]] = None
     controller: ControllerSpec
     reference: ReferenceSpec
-    sim: LoopSimSpec
+    sim: SimSpec
     cost: CostSpec
     scenarios: dict[str, ScenarioSpec] = Field(default_factory=lambda: {"nominal": ScenarioSpec()})
 
@@ -194,11 +186,29 @@ class CaseSpec(StrictModel):
                     raise field_error(("scenarios", s, "initial", x), f"unknown state {x!r}; states are "
                                       f"{list(pl.states)}")
                 _expr(v, params, ("scenarios", s, "initial", x))
-        if isinstance(self.sim.horizon, str):
-            _expr(self.sim.horizon, params, ("sim", "horizon"))
-        elif not (math.isfinite(self.sim.horizon) and self.sim.horizon > 0):
-            raise field_error(("sim", "horizon"), f"horizon must be a positive time in s, got {self.sim.horizon}")
+        _check_sim(self.sim, params, isinstance(pl, OdePlantSpec))
         return self
+
+
+def _check_sim(sim: SimSpec, params: list[str], compiled: bool) -> None:
+    """What the unified ``sim:`` (gfstool.sim.closed_loop.SimSpec) means under case: ode."""
+    if "t_end" not in sim.model_fields_set:
+        raise field_error(("sim",), "give the simulated time: t_end (or horizon) in s, a number or an "
+                          "expression of the plant params")
+    if isinstance(sim.t_end, str):
+        _expr(sim.t_end, params, ("sim", "t_end"))
+    for key in ("exact_hold", "tail"):
+        if key in sim.model_fields_set and getattr(sim, key) not in (False, "none"):
+            raise field_error(("sim", key), f"sim.{key} is for case: cart (a FIS reading plant states directly); "
+                              "case: ode integrates with dop853, rk45, rk4, euler or zoh: remove it")
+    if sim.method == "zoh" and sim.control_dt is not None:
+        raise field_error(("sim", "control_dt"), "method zoh samples every dt; for another period use method: "
+                          "dop853 with control_dt")
+    if sim.method in ("rk4", "euler") and "dt" not in sim.model_fields_set:
+        raise field_error(("sim", "dt"), f"method {sim.method} needs its fixed step dt (s)")
+    if not compiled and sim.method not in ("rk4", "euler"):
+        raise field_error(("sim", "method"), f"a python plant runs on the numpy fixed-step loop: method rk4 or "
+                          f"euler, not {sim.method} (write the plant as type: ode for the adaptive methods)")
 
 
 # ------------------------------------------------------------------------------------------ compiled
@@ -222,7 +232,7 @@ class Run:
     metrics: dict[str, np.ndarray]
     trace_cost: np.ndarray
     cost: np.ndarray
-    loop: LockstepResult
+    loop: EngineResult | LockstepResult
     y: np.ndarray | None = None
     r: np.ndarray | None = None
     fis_in: np.ndarray | None = None  # (K, P, S, n_in) the FIS inputs at the recorded steps
@@ -232,8 +242,13 @@ class Run:
 class OdeLoop:
     """The compiled closed loop of a spec: plant, scenarios, wiring expressions, metrics and cost."""
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: CaseSpec, engine: Literal["compiled", "numpy"] = "compiled"):
+        """``engine``: ``compiled`` (gfstool.sim.ode_engine; a python plant always runs on ``numpy``, the
+        fixed-step loop of gfstool.sim.lockstep, which the benchmark and the tests compare against)."""
         self.spec = spec
+        self.use_engine = engine == "compiled" and isinstance(spec.plant, OdePlantSpec)
+        if not self.use_engine and spec.sim.method not in ("rk4", "euler"):
+            raise SpecError(f"sim.method {spec.sim.method}: the numpy loop has rk4 and euler")
         self.plant: CompiledPlant = compile_plant(spec.plant)
         pl = spec.plant
         self.states, self.inputs = tuple(pl.states), tuple(pl.inputs)
@@ -256,17 +271,20 @@ class OdeLoop:
             for x, b in spec.cost.bounds.items():
                 self.bounds[s, self.states.index(x)] = abs(_value(b, env))
             self.refs.append(sc.reference or spec.reference)
-        horizons = {_value(spec.sim.horizon, dict(zip(self.param_names, map(float, row)))) for row in self.PS}
+        horizons = {_value(spec.sim.t_end, dict(zip(self.param_names, map(float, row)))) for row in self.PS}
         if len(horizons) != 1:
-            raise SpecError(f"sim.horizon = {spec.sim.horizon!r} differs between scenarios ({sorted(horizons)}); "
-                            "the lockstep loop needs one horizon")
+            raise SpecError(f"sim.t_end = {spec.sim.t_end!r} differs between scenarios ({sorted(horizons)}); "
+                            "the scenarios share one horizon")
         self.t_end = horizons.pop()
         if not (math.isfinite(self.t_end) and self.t_end > 0):
-            raise SpecError(f"sim.horizon = {spec.sim.horizon!r} evaluates to {self.t_end}; it must be > 0 s")
+            raise SpecError(f"sim.t_end = {spec.sim.t_end!r} evaluates to {self.t_end}; it must be > 0 s")
+        self.period = control_period(spec.sim)
+        self.hold = 0
         try:
-            n_steps_of(self.t_end, spec.sim.dt)
-            self.hold = 0 if spec.sim.control_dt is None else n_steps_of(spec.sim.control_dt, spec.sim.dt,
-                                                                         "sim.control_dt", "sim.dt")
+            if spec.sim.method in ("rk4", "euler"):
+                n_steps_of(self.t_end, spec.sim.dt)
+                if self.period is not None:
+                    self.hold = n_steps_of(self.period, spec.sim.dt, "sim.control_dt", "sim.dt")
         except SimulationError as exc:
             raise SpecError(str(exc)) from None
         names = list(self.states) + self.param_names
@@ -318,6 +336,8 @@ class OdeLoop:
         C = [_compact(env0[c]) for c in self.const_names]
         f_y = self.f_y
         x0 = rep(self.x0)
+        if self.use_engine:
+            return self._run_engine(fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record)
         law = Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi), P, S,
                   log={} if record and fis is not None and self.control.type == "fis" else None)
         control, z0 = self.control.law(law, x0)
@@ -350,6 +370,36 @@ class OdeLoop:
                 run.fis_in = np.stack([a[4] for a in at]).reshape(K, P, S, -1)
                 run.u_of = lambda k, Y: np.minimum(np.maximum(
                     f_out(at[k][1], Y, at[k][2], at[k][0], at[k][3], C), u_lo), u_hi)
+        return run
+
+    @cached_property
+    def engine(self) -> OdeEngine:
+        return OdeEngine(self)
+
+    def _run_engine(self, fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record) -> Run:
+        """The compiled engine (gfstool.sim.ode_engine): every method, the controller in every stage or sampled."""
+        S = len(self.scenarios)
+        N = P * S
+        y0 = self.f_y(x0, 0.0, C)[:, 0]
+        r_final = np.array(reference(self.t_end), dtype=float)
+        band = np.full(N, self.spec.cost.band)
+        if self.spec.cost.band_mode == "relative":
+            band = band * np.abs(r_final - y0)
+        res, raw, quad = self.engine.run(fis, params, env0, P, band, r_final, rep(self.bounds), record)
+        m = {k: v.reshape(P, S) for k, v in metrics(raw, quad, y0, r_final, band, self.t_end, self.states,
+                                                    self.inputs).items()}
+        m["failed"] = res.failed.reshape(P, S).astype(float)
+        per = self.trace_cost(m)
+        run = Run(m, per, self.aggregate(per), res)
+        if record:
+            K = res.t.shape[0]
+            run.y = np.stack([self.f_y(res.X[k], t, C)[:, 0] for k, t in enumerate(res.t)]).reshape(K, P, S)
+            run.r = np.stack([reference(t) for t in res.t]).reshape(K, P, S)
+            if fis is not None and self.control.type == "fis":
+                run.fis_in = res.fis_in.reshape(K, P, S, -1)
+                f_out = self.control.f_out
+                run.u_of = lambda k, Y: np.minimum(np.maximum(f_out(res.X[k], Y, res.E[k][:, 1:], res.t[k],
+                                                                    res.E[k][:, 0], C), u_lo), u_hi)
         return run
 
     def _reference(self, ref: ReferenceSpec):
@@ -523,8 +573,7 @@ class OdeCase:
         run = self.run_fis(fis, scales)
         data = self.summary(run)
         data.update({"case": "ode", "name": self.spec.name, "fis": getattr(fis or self.spec.fis, "name", None), "scales": scales,
-                     "sim": {"method": self.spec.sim.method, "dt": self.spec.sim.dt, "horizon": self.loop.t_end,
-                             "control_dt": self.spec.sim.control_dt}})
+                     "sim": self._sim_data()})
         cols = {s: {**d} for s, d in data["scenarios"].items()}
         data["controller"] = self.spec.controller.type
         what = {"fis": f"FIS {data['fis']!r}", "fuzzy_pid": f"fuzzy PID (FIS {data['fis']!r})",
@@ -538,11 +587,21 @@ class OdeCase:
         unsettled = [f"{s}: {d['not_settled']}" for s, d in cols.items() if d.get("not_settled")]
         if unsettled:
             notes.append("not settled: " + "; ".join(unsettled))
+        sim = self.spec.sim
+        how = f"dt {sim.dt:g} s" if sim.method in ("rk4", "euler") else f"rtol {sim.rtol:g}, atol {sim.atol:g}"
+        period = self.loop.period
         notes.append(f"cost = {' + '.join(f'{w:g} {k}' for k, w in self.spec.cost.terms.items())} per scenario "
-                     f"(+inf on failure); {self.spec.sim.method}, dt {self.spec.sim.dt:g} s, horizon "
-                     f"{self.loop.t_end:g} s" + (f", controller sampled every {self.spec.sim.control_dt:g} s"
-                                                if self.spec.sim.control_dt else ", continuous controller"))
+                     f"(+inf on failure); {sim.method}, {how}, horizon {self.loop.t_end:g} s"
+                     + (f", controller sampled every {period:g} s" if period else ", continuous controller"))
         return Report(data, tables, notes)
+
+    def _sim_data(self) -> dict[str, Any]:
+        sim = self.spec.sim
+        d: dict[str, Any] = {"method": sim.method, "dt": sim.dt, "horizon": self.loop.t_end,
+                             "control_dt": sim.control_dt}
+        if sim.method not in ("rk4", "euler"):
+            d.update(rtol=sim.rtol, atol=sim.atol)
+        return d
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
         """The hand-written controller (spec fis:, scales 1) against the tuned one, per scenario."""
@@ -578,8 +637,13 @@ class OdeCase:
 
         spec = fis if fis is not None else self.spec.fis
         scales, _ = self.scales_from(fis_header)
-        K = int(round(self.loop.t_end / self.spec.sim.dt))
-        run = self.run_fis(spec, scales, record=K // self.loop.hold if self.loop.hold else min(K, max_points))
+        period = self.loop.period
+        if period is not None:  # one row per control sample
+            K = max(1, int(math.floor(self.loop.t_end / period + 1e-9)))
+        else:
+            K = int(round(self.loop.t_end / self.spec.sim.dt)) if self.spec.sim.method in ("rk4", "euler") \
+                else max_points
+        run = self.run_fis(spec, scales, record=min(K, max_points) if period is None else K)
         names = list(self.loop.scenarios)
         out = []
         for s, name in enumerate(names):

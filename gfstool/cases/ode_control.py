@@ -145,7 +145,7 @@ def check_controller(spec: Any, taken: dict[str, str], base: list[str], fis_out:
             raise field_error(cl + ("tracking_time",), "tracking_time is for anti_windup: backcalc")
     sig = channel_names(ctl, set(taken))
     names = base + list(sig)
-    sampled = spec.sim.control_dt is not None
+    sampled = spec.sim.control_dt is not None or spec.sim.method == "zoh"
     used: set[str] = set()
     if ctl.type == "fis":
         fis_in = [v.name for v in spec.fis.inputs]
@@ -282,7 +282,8 @@ class CompiledController:
                  base: list[str]):
         ctl = spec.controller
         self.spec, self.type, self.inputs = spec, ctl.type, inputs
-        self.dt_c = spec.sim.control_dt
+        self.dt_c = spec.sim.control_dt if spec.sim.control_dt is not None or spec.sim.method != "zoh" \
+            else spec.sim.dt
         taken = set(states) | set(inputs) | set(spec.plant.params) | set(ctl.gains) | set(spec.scale_names)
         self.chans = channels(ctl)
         self.sig = channel_names(ctl, taken)

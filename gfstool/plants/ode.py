@@ -317,6 +317,18 @@ def _codegen(spec: OdePlantSpec) -> tuple[str, Any, Callable[..., np.ndarray], b
     return source, mod, rhs_numpy, autonomous
 
 
+#: the generated wiring module of a ``case: ode`` controller (``gfstool.sim.ode_wiring``)
+WIRING_TEMPLATE = Path(__file__).with_name("templates") / "ode_wiring.py.tmpl"
+
+
+def wiring_module(measure: str, observe: str, outputs: str):
+    """The generated module with the cfuncs ``measure``, ``observe``, ``outputs`` (each given as the source of
+    its ``def``, emitted from validated expression trees), cached on disk like a plant's."""
+    source = string.Template(WIRING_TEMPLATE.read_text()).substitute(measure=measure, observe=observe,
+                                                                      outputs=outputs)
+    return generated_module("wiring", source)
+
+
 def _import(path: str) -> Callable[..., np.ndarray]:
     mod, _, name = path.partition(":")
     try:

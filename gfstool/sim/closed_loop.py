@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Mapping, Sequence, Union
+from typing import Any, Literal, Mapping, Optional, Sequence, Union
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import compile_expr
@@ -38,9 +38,12 @@ class SimSpec(StrictModel):
     (default) integrates to t_end. exact_hold: for a plant affine in its states (dx/dt = A x + b(u)), while
     every FIS input stays where all its memberships are constant (so the FIS output is), the plant is stepped
     exactly with matrix exponentials instead of the Runge-Kutta method (``gfstool.sim.hold``).
+    control_dt (``case: ode``): the controller's sample period (zero-order hold; the steps end on every
+    sample), null = the controller inside every stage; ``zoh`` is ``dop853`` with ``control_dt = dt``.
+    ``euler`` (``case: ode``): explicit first-order fixed step. ``horizon`` is accepted for ``t_end``.
     """
 
-    method: Literal["dop853", "rk45", "rk4", "zoh"] = "dop853"
+    method: Literal["dop853", "rk45", "rk4", "euler", "zoh"] = "dop853"
     rtol: float = Field(default=1e-10, gt=0, lt=1)
     atol: float = Field(default=1e-10, gt=0)
     dt: float = Field(default=0.01, gt=0)
@@ -50,6 +53,16 @@ class SimSpec(StrictModel):
     tail: Literal["none", "linear"] = "none"
     exact_hold: bool = False
     tail_quiet: float = Field(default=1e-6, gt=0)
+    control_dt: Optional[float] = Field(default=None, gt=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _horizon(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "horizon" in data:
+            if "t_end" in data:
+                raise ValueError("give t_end or horizon (the same: the simulated time in s), not both")
+            data = {("t_end" if k == "horizon" else k): v for k, v in data.items()}
+        return data
 
     @field_validator("t_end")
     @classmethod
@@ -175,6 +188,9 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     """
     if plant.rhs_cfunc is None:
         raise SimulationError("a 'python' plant has no compiled right-hand side; use gfstool.sim.reference")
+    if sim.method == "euler" or sim.control_dt is not None:
+        raise SpecError("sim.method euler and sim.control_dt are for case: ode; here the sampled controller is "
+                        "method: zoh with its period dt")
     P = params.size
     n, nu = plant.n_states, plant.n_inputs
     # writable C copies: a read-only array is another numba type, i.e. another compilation

@@ -1,0 +1,618 @@
+"""The compiled closed loop of a ``case: ode`` spec: one simulation per call, on the engine's integrators.
+
+The integrated state is ``w = [x (n) | z (n_z) | q (n_q)]``: the plant's states, the continuous controller's
+states (per stateful error channel its integral ``ie`` and derivative-filter state ``x_f``; none when the
+controller is sampled, whose channel states are discrete) and the quadratures of the metrics,
+``q = [int |e|, int e^2, int t |e|, int |u_j| (n_u), int u_j^2 (n_u)]`` with ``e = r - y``. The controller
+block is ``u = sat(outputs(FIS(observe(y))))``: ``measure``, ``observe`` and ``outputs`` are cfuncs generated
+from the spec's expressions (``gfstool.sim.ode_wiring``), the FIS is ``gfstool.fis.fast.fis_eval``.
+
+Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` are the engine's adaptive steps
+(``gfstool.sim.stepping.adaptive_step``, scipy's tableaus and step control) called with the closed-loop
+derivative ``loop_rhs`` as their right-hand side (``hold`` on, so the engine's own FIS block is not used:
+the bundle ``B`` travels where the engine passes plant params); ``rk4`` / ``euler`` fixed steps of ``dt``.
+A sampled controller (``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the integrator's steps end
+on every sample. Monitors run on every accepted step (adaptive steps: also at 8 points of the step's cubic
+Hermite interpolant): peak and trough of y, last time outside the band, max |e|, max |x_i|; bounds and
+non-finite states end a run (``FAILED_*``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from gfstool.fis.fast import FastFis, fis_eval
+from gfstool.sim.dense import dense_eval, hermite
+from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER, RK45_STAGES, \
+    SAFETY
+from gfstool.sim.settings import M_RK45
+from gfstool.sim.stepping import error_norm
+
+jit = nb.njit(error_model="numpy", cache=True)
+
+M_EULER = 4  # beside gfstool.sim.settings.M_DOP853, M_RK45, M_RK4 (M_ZOH is dop853 with a sampled controller)
+T_FIS, T_PID, T_FUZZY_PID = 0, 1, 2
+AW_NONE, AW_CLAMP, AW_BACKCALC = 0, 1, 2
+OK, NONFINITE, BOUND, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4
+# result row (res[q])
+O_STATUS, O_TFAIL, O_TOUT, O_NFEV, O_NSTEP, O_NREJ, O_YMAX, O_YMIN, O_EMAX, O_EFIN, O_N = range(11)
+# channel config columns: ints (derivative 1 = error, anti_windup, actuator, stateful), floats
+CI_DERIV, CI_AW, CI_ACT, CI_STATE = range(4)
+CF_NF, CF_TT, CF_LO, CF_HI = range(4)
+
+
+class OdeSettings(NamedTuple):
+    method: int
+    rtol: float
+    atol: float
+    dt: float  # fixed step (rk4, euler)
+    t_end: float
+    max_step: float
+    max_steps: int
+    ctl_dt: float  # controller sample period; 0 = continuous
+    ctype: int  # T_FIS, T_PID, T_FUZZY_PID
+    rec_dt: float  # recorded rows at t = k rec_dt (and t_end); 0 = none
+    band_t: float  # the settling band is watched from here on (0)
+
+
+class Bundle(NamedTuple):
+    """Everything ``loop_rhs`` needs for one simulation (passed where the engine passes plant params)."""
+
+    measure: object
+    observe: object
+    outputs: object
+    plant: object
+    fis: FastFis
+    ip: np.ndarray
+    op: np.ndarray
+    cons: np.ndarray
+    pc: np.ndarray  # (n_c,) params, gains, scales, reference selector
+    u_lo: np.ndarray
+    u_hi: np.ndarray
+    ch_i: np.ndarray  # (n_ch, 4) int64
+    ch_f: np.ndarray  # (n_ch, 4)
+    zidx: np.ndarray  # (n_ch,) int64 index of the channel's (ie, x_f) pair in z, -1 none
+    n: int
+    n_z: int
+    hold: bool  # loop_rhs: u is the held input (sampled controller), else the controller runs
+    m: np.ndarray  # scratch: measure (2 + 2 n_ch)
+    E: np.ndarray  # (1 + 3 n_ch) r, then (e, de, ie) per channel
+    xin: np.ndarray
+    yout: np.ndarray
+    YE: np.ndarray  # (n_out + 1 + 3 n_ch)
+    uraw: np.ndarray
+    x: np.ndarray
+    dx: np.ndarray
+    work: np.ndarray
+    dummy: np.ndarray
+
+
+@jit
+def fis_outputs(B, t, x):
+    """FIS of the current B.E -> B.uraw (the plant inputs before saturation); B.xin holds the FIS inputs."""
+    B.observe(t, x, B.pc, B.E, B.xin)
+    fis_eval(B.fis, B.ip, B.op, B.cons, B.xin, B.yout, B.work)
+    no = B.yout.shape[0]
+    for o in range(no):
+        B.YE[o] = B.yout[o]
+    for k in range(B.E.shape[0]):
+        B.YE[no + k] = B.E[k]
+    B.outputs(t, x, B.pc, B.YE, B.uraw)
+
+
+@jit
+def signals(B, t, x, e, mm):
+    """measure at (t, x): B.m, B.E[0] = r, e[k] (errors) and mm[k] (what de differentiates) per channel."""
+    B.measure(t, x, B.pc, B.dummy, B.m)
+    B.E[0] = B.m[0]
+    for k in range(e.shape[0]):
+        yk = B.m[2 + 2 * k]
+        e[k] = B.m[3 + 2 * k] - yk
+        mm[k] = e[k] if B.ch_i[k, CI_DERIV] == 1 else -yk
+        B.E[1 + 3 * k] = e[k]
+
+
+@jit
+def loop_rhs(t, w, u, B, dw):
+    """Derivative of w at t. Held (B.hold): u is the input; else the continuous controller runs on w and u
+    receives the saturated input (controller states' derivatives with conditional integration)."""
+    n = B.n
+    nu = u.shape[0]
+    x = B.x
+    for i in range(n):
+        x[i] = w[i]
+    nch = B.ch_i.shape[0]
+    if B.hold:  # the sampled controller's E and FIS inputs stay those of its last sample
+        B.measure(t, x, B.pc, B.dummy, B.m)
+    else:
+        e = np.empty(nch)
+        mm = np.empty(nch)
+        signals(B, t, x, e, mm)
+        for k in range(nch):
+            j = B.zidx[k]
+            if j >= 0:
+                ie = min(max(w[n + 2 * j], B.ch_f[k, CF_LO]), B.ch_f[k, CF_HI])
+                nf = B.ch_f[k, CF_NF]
+                B.E[2 + 3 * k] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
+                B.E[3 + 3 * k] = ie
+        fis_outputs(B, t, x)
+        for j in range(nu):
+            u[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
+        for k in range(nch):
+            j = B.zidx[k]
+            if j >= 0:
+                ie = w[n + 2 * j]
+                d = e[k]
+                a = B.ch_i[k, CI_ACT]
+                if B.ch_i[k, CI_AW] == AW_CLAMP and a >= 0 and B.uraw[a] != u[a] and ie * e[k] >= 0:
+                    d = 0.0
+                if (ie >= B.ch_f[k, CF_HI] and e[k] > 0) or (ie <= B.ch_f[k, CF_LO] and e[k] < 0):
+                    d = 0.0
+                dw[n + 2 * j] = d
+                nf = B.ch_f[k, CF_NF]
+                dw[n + 2 * j + 1] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
+    B.plant(t, x, u, B.pc, B.dx)
+    for i in range(n):
+        dw[i] = B.dx[i]
+    q = n + B.n_z
+    ae = abs(B.m[0] - B.m[1])
+    dw[q] = ae
+    dw[q + 1] = ae * ae
+    dw[q + 2] = t * ae
+    for j in range(nu):
+        dw[q + 3 + j] = abs(u[j])
+        dw[q + 3 + nu + j] = u[j] * u[j]
+    return 0
+
+
+# ------------------------------------------------------------------------------------ sampled controller
+
+@jit
+def tracking_time(tt, kp, ki, kd, dt):
+    """gfstool.controllers.pid._tracking_time for one simulation."""
+    if not math.isnan(tt):
+        return tt
+    ti = kp / ki if ki > 0 else np.inf
+    td = kd / kp if kp > 0 else 0.0
+    v = math.sqrt(ti * td) if td > 0 else ti
+    return v if (math.isfinite(v) and v > 0) else dt
+
+
+@jit
+def pid_signals(zs, e, m, dt, nf, corr):
+    """Candidate (e_int, e_der) of gfstool.controllers.pid.pid_signals; zs = (e_int, e_prev, e_der, u_unsat,
+    excess)."""
+    e_int = zs[0] + dt * (e + corr)
+    de = m - zs[1]
+    if math.isnan(nf):
+        e_der = de / dt
+    else:
+        e_der = (zs[2] + nf * de) / (1.0 + nf * dt)
+    return e_int, e_der
+
+
+@jit
+def sample(B, st, t, x, zd, gains, U):
+    """The sampled controller at (t, x): held input U (n_u,), discrete channel states zd (n_ch, 5) updated.
+    gains (19,): [0:3] kp, ki, kd (pid) or the out_scale of Kp, Ki, Kd (fuzzy_pid); per FIS input i of a
+    fuzzy_pid: offset [6 + i], scale [9 + i], signal [12 + i] (0 e, 1 ie, 2 de); per FIS output o its gain
+    [15 + o]; [18] the controller's channel."""
+    nch = B.ch_i.shape[0]
+    nu = U.shape[0]
+    dt = st.ctl_dt
+    e = np.empty(nch)
+    mm = np.empty(nch)
+    signals(B, t, x, e, mm)
+    if st.ctype == T_FIS:
+        for k in range(nch):
+            B.E[2 + 3 * k] = 0.0
+            B.E[3 + 3 * k] = 0.0
+            if B.ch_i[k, CI_STATE]:
+                ie, de = pid_signals(zd[k], e[k], mm[k], dt, B.ch_f[k, CF_NF], 0.0)
+                B.E[2 + 3 * k] = de
+                B.E[3 + 3 * k] = min(max(ie, B.ch_f[k, CF_LO]), B.ch_f[k, CF_HI])
+        fis_outputs(B, t, x)
+        held = False
+        for k in range(nch):
+            a = B.ch_i[k, CI_ACT]
+            if B.ch_i[k, CI_STATE] and B.ch_i[k, CI_AW] == AW_CLAMP and a >= 0:
+                sat = min(max(B.uraw[a], B.u_lo[a]), B.u_hi[a])
+                if sat != B.uraw[a] and abs(B.E[3 + 3 * k]) > abs(zd[k, 0]):
+                    B.E[3 + 3 * k] = zd[k, 0]
+                    held = True
+        if held:
+            fis_outputs(B, t, x)
+        for j in range(nu):
+            U[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
+        for k in range(nch):
+            if B.ch_i[k, CI_STATE]:
+                zd[k, 0] = B.E[3 + 3 * k]
+                zd[k, 1] = mm[k]
+                zd[k, 2] = B.E[2 + 3 * k]
+        return
+    # pid / fuzzy_pid on the controller's channel gains[18]
+    k = int(gains[18])
+    a = B.ch_i[k, CI_ACT]
+    nf = B.ch_f[k, CF_NF]
+    aw = B.ch_i[k, CI_AW]
+    lo, hi = B.u_lo[a], B.u_hi[a]
+    ek, mk = e[k], mm[k]
+    if st.ctype == T_PID:
+        kp, ki, kd = gains[0], gains[1], gains[2]
+        corr = 0.0
+        if aw == AW_BACKCALC:
+            tt = tracking_time(B.ch_f[k, CF_TT], kp, ki, kd, dt)
+            corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
+        e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
+    else:
+        e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, 0.0)
+        sig = (ek, e_int, e_der)
+        for i in range(B.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
+            B.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
+        fis_eval(B.fis, B.ip, B.op, B.cons, B.xin, B.yout, B.work)
+        g = np.zeros(3)
+        for o in range(B.yout.shape[0]):
+            gi = int(gains[15 + o])
+            g[gi] = gains[gi] * B.yout[o]
+        kp, ki, kd = g[0], g[1], g[2]
+        if aw == AW_BACKCALC:
+            tt = tracking_time(B.ch_f[k, CF_TT], kp, ki, kd, dt)
+            corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
+            e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
+    u = kp * ek + ki * e_int + kd * e_der
+    if aw == AW_CLAMP:
+        push = ki * ek
+        if (u > hi and push > 0) or (u < lo and push < 0):
+            e_int = zd[k, 0]
+            u = kp * ek + ki * e_int + kd * e_der
+    u_sat = min(max(u, lo), hi)
+    B.E[2 + 3 * k] = e_der
+    B.E[3 + 3 * k] = e_int
+    for i in range(B.YE.shape[0] - B.E.shape[0]):
+        B.YE[i] = 0.0
+    for i in range(B.E.shape[0]):
+        B.YE[B.YE.shape[0] - B.E.shape[0] + i] = B.E[i]
+    B.outputs(t, x, B.pc, B.YE, B.uraw)
+    B.uraw[a] = u_sat
+    for j in range(nu):
+        U[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
+    zd[k, 0] = e_int
+    zd[k, 1] = mk
+    zd[k, 2] = e_der
+    zd[k, 3] = u
+    zd[k, 4] = U[a] - u
+
+
+# ------------------------------------------------------------------------------------------- monitors
+
+@jit
+def watch(B, t, w, band, r_final, bound, xabs, out):
+    """Monitors at one point (t, w): y peak/trough, last time outside the band, |e| max, |x_i| max; returns
+    the failure code (0 ok, NONFINITE, BOUND) of the plant state."""
+    n = B.n
+    x = B.x
+    for i in range(n):
+        x[i] = w[i]
+    B.measure(t, x, B.pc, B.dummy, B.m)
+    r, y = B.m[0], B.m[1]
+    ae = abs(r - y)
+    out[O_YMAX] = max(out[O_YMAX], y - r_final)
+    out[O_YMIN] = max(out[O_YMIN], r_final - y)
+    out[O_EMAX] = max(out[O_EMAX], ae)
+    out[O_EFIN] = ae
+    if ae > band:
+        out[O_TOUT] = t
+    code = OK
+    for i in range(n):
+        if not math.isfinite(w[i]):
+            return NONFINITE
+        a = abs(w[i])
+        xabs[i] = max(xabs[i], a)
+        if a > bound[i]:
+            code = BOUND
+    return code
+
+
+@jit
+def record(rec, nrec, t, w, u, B, ncols_x):
+    """Row nrec of rec = (t, x, u, FIS inputs, E) when there is room."""
+    if nrec < rec.shape[0]:
+        c = 0
+        rec[nrec, c] = t
+        c += 1
+        for i in range(ncols_x):
+            rec[nrec, c] = w[i]
+            c += 1
+        for j in range(u.shape[0]):
+            rec[nrec, c] = u[j]
+            c += 1
+        for i in range(B.xin.shape[0]):
+            rec[nrec, c] = B.xin[i]
+            c += 1
+        for i in range(B.E.shape[0]):
+            rec[nrec, c] = B.E[i]
+            c += 1
+        nrec += 1
+    return nrec
+
+
+@jit
+def fixed_step(B, method, t, w, h, u, K, tmp, wn):
+    """One rk4 or euler step of loop_rhs from (t, w) (K[0] = f at (t, w) on entry) into wn."""
+    m = w.shape[0]
+    if method == M_EULER:
+        for i in range(m):
+            wn[i] = w[i] + h * K[0, i]
+        return 1
+    for i in range(m):
+        tmp[i] = w[i] + h / 2 * K[0, i]
+    loop_rhs(t + h / 2, tmp, u, B, K[1])
+    for i in range(m):
+        tmp[i] = w[i] + h / 2 * K[1, i]
+    loop_rhs(t + h / 2, tmp, u, B, K[2])
+    for i in range(m):
+        tmp[i] = w[i] + h * K[2, i]
+    loop_rhs(t + h, tmp, u, B, K[3])
+    for i in range(m):
+        wn[i] = w[i] + h / 6 * (K[0, i] + 2 * K[1, i] + 2 * K[2, i] + K[3, i])
+    return 4
+
+
+@jit
+def stages(B, t, w, h, A, C, K, U, s_from, s_to, tmp):
+    """Stages s_from..s_to-1 of an explicit RK step of loop_rhs (gfstool.sim.stepping.stages' loop)."""
+    m = w.shape[0]
+    for s in range(s_from, s_to):
+        for i in range(m):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            tmp[i] = w[i] + acc * h
+        loop_rhs(t + C[s] * h, tmp, U[s], B, K[s])
+
+
+@jit
+def adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_step, rtol, atol, K, U, tmp, wn):
+    """One accepted step of the embedded pair from (t, w): gfstool.sim.stepping.adaptive_step's step control
+    (scipy's) on loop_rhs, called directly (a jitted derivative passed through the engine's inlined stepping
+    levels makes numba refuse to cache the kernel, or miss its cache in every new process: measured).
+    Returns (code 0 ok / 3 step too small / 1 non-finite, h, t_new, next h_abs, nfev, nrej)."""
+    m = w.shape[0]
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    h_abs = min(max(h_abs, min_step), max_step)
+    rejected = False
+    nfev = 0
+    nrej = 0
+    while True:
+        if h_abs < min_step:
+            return SMALL_STEP, 0.0, t, h_abs, nfev, nrej
+        t_new = min(t + h_abs, t_bound)
+        h = t_new - t
+        h_abs = abs(h)
+        stages(B, t, w, h, Am, Cm, K, U, np.int64(1), ns, tmp)
+        for i in range(m):
+            acc = 0.0
+            for j in range(ns):
+                acc += K[j, i] * Bm[j]
+            wn[i] = w[i] + h * acc
+        loop_rhs(t + h, wn, U[ns], B, K[ns])
+        nfev += ns
+        for i in range(m):
+            if not math.isfinite(wn[i]):
+                return NONFINITE, h, t_new, h_abs, nfev, nrej
+        en = error_norm(method, tab, K, ns, w, wn, h, rtol, atol)
+        if en < 1.0:
+            factor = MAX_FACTOR if en == 0.0 else min(MAX_FACTOR, SAFETY * en ** expo)
+            if rejected:
+                factor = min(1.0, factor)
+            return OK, h, t_new, h_abs * factor, nfev, nrej
+        h_abs *= max(MIN_FACTOR, SAFETY * en ** expo)
+        rejected = True
+        nrej += 1
+
+
+@jit
+def first_step(B, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
+    """scipy's select_initial_step (gfstool.sim.stepping.initial_step) on loop_rhs."""
+    m = w.shape[0]
+    length = abs(t_bound - t)
+    if length == 0.0:
+        return 0.0
+    d0 = d1 = 0.0
+    for i in range(m):
+        sc = atol + abs(w[i]) * rtol
+        d0 += (w[i] / sc) ** 2
+        d1 += (f0[i] / sc) ** 2
+    d0 = math.sqrt(d0 / m)
+    d1 = math.sqrt(d1 / m)
+    h0 = min(1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1, length)
+    for i in range(m):
+        w1[i] = w[i] + h0 * f0[i]
+    loop_rhs(t + h0, w1, u, B, f1)
+    d2 = 0.0
+    for i in range(m):
+        sc = atol + abs(w[i]) * rtol
+        d2 += ((f1[i] - f0[i]) / sc) ** 2
+    d2 = math.sqrt(d2 / m) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
+    return min(100 * h0, h1, length, max_step)
+
+
+@jit
+def _crossing(B, t, h, w, F, band, lo, hi):
+    """Last s in [lo, hi] (fractions of the step) where |r - y| > band on the step's interpolant (outside at
+    lo, inside at hi): bisection; returns that time."""
+    wx = np.empty(B.n)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        for i in range(B.n):
+            wx[i] = dense_eval(F, w, i, mid)
+        B.measure(t + mid * h, wx, B.pc, B.dummy, B.m)
+        if abs(B.m[0] - B.m[1]) > band:
+            lo = mid
+        else:
+            hi = mid
+    return t + lo * h
+
+
+@nb.njit(nogil=True, error_model="numpy", cache=True)
+def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec):
+    """One closed loop from w0 over [0, st.t_end] (see the module); fills out (O_N,), xabs (n,), wfin (m,) and
+    up to rec.shape[0] rows of rec; returns the number of rows."""
+    m = w0.shape[0]
+    n = B.n
+    nu = B.u_lo.shape[0]
+    method = st.method
+    adapt = method != 2 and method != M_EULER  # M_RK4 = 2
+    sampled = st.ctl_dt > 0.0
+    if method == M_RK45:
+        Am, Bm, Cm, ns, order = tab.A45, tab.B45, tab.C45, RK45_STAGES, RK45_ERR_ORDER
+    else:
+        Am, Bm, Cm, ns, order = tab.A, tab.B, tab.C, DOP853_STAGES, DOP853_ERR_ORDER
+    if not adapt:
+        ns = 4
+    expo = -1.0 / (order + 1)
+    w = w0.copy()
+    wn = np.empty(m)
+    tmp = np.empty(m)
+    f1 = np.empty(m)
+    u1 = np.empty(nu)
+    K = np.zeros((16, m))
+    Us = np.zeros((16, nu))
+    F = np.zeros((7, m))
+    uh = np.zeros(nu)
+    for k in range(O_N):
+        out[k] = 0.0
+    out[O_YMAX] = -np.inf
+    out[O_YMIN] = -np.inf
+    out[O_TOUT] = -1.0
+    for i in range(n):
+        xabs[i] = 0.0
+    status = OK
+    t = 0.0
+    nfev = nstep = nrej = 0
+    nch = B.ch_i.shape[0]
+    e0 = np.empty(nch)
+    m0 = np.empty(nch)
+    signals(B, t, w[:n].copy(), e0, m0)
+    for k in range(nch):  # no derivative kick: the filter and the previous sample start at the signal
+        zd[k, 1] = m0[k]
+        if B.zidx[k] >= 0:
+            w[n + 2 * B.zidx[k] + 1] = m0[k]
+    if sampled:
+        sample(B, st, t, w[:n].copy(), zd, gains, uh)
+    loop_rhs(t, w, uh, B, K[0])
+    nfev += 1
+    status = watch(B, t, w, band, r_final, bound, xabs, out)
+    if status != OK:
+        out[O_TFAIL] = 0.0
+    nrec = record(rec, np.int64(0), t, w, uh, B, n)
+    hold_steps = int(round(st.ctl_dt / st.dt)) if (sampled and not adapt) else 0
+    K_steps = int(round(st.t_end / st.dt)) if not adapt else 0
+    rec_every = int(round(st.rec_dt / st.dt)) if (not adapt and st.rec_dt > 0) else 0
+    g_next = 1  # next recorded grid row (adapt)
+    h_abs = 0.0
+    if adapt:
+        t_first = min(st.t_end, st.ctl_dt) if sampled else st.t_end
+        u1[:] = uh
+        h_abs = first_step(B, t, w, K[0], t_first, st.max_step, order, st.rtol, st.atol, u1, tmp, f1)
+        nfev += 1
+    k_s = 1
+    kstep = 0
+    while status == OK and t < st.t_end:
+        if adapt:
+            t_bound = min(k_s * st.ctl_dt, st.t_end) if sampled else st.t_end
+            for r in range(16):  # the held input in every stage (a continuous controller overwrites it)
+                for j in range(nu):
+                    Us[r, j] = uh[j]
+            code, h, t_new, h_abs, nf, nr = adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
+                                                     st.max_step, st.rtol, st.atol, K, Us, tmp, wn)
+            nfev += nf
+            nrej += nr
+            if code != OK:
+                status = code
+                break
+        else:
+            h = st.dt
+            nfev += fixed_step(B, method, t, w, h, uh, K, tmp, wn)
+            kstep += 1
+            t_new = kstep * st.dt
+            loop_rhs(t_new, wn, uh, B, K[ns])
+            nfev += 1
+        nstep += 1
+        if nstep > st.max_steps:
+            status = MAX_STEPS
+            break
+        if adapt:  # monitors inside the step, on its cubic Hermite interpolant
+            hermite(F, w, wn, K[0], K[ns], h)
+            prev_out = out[O_TOUT] == t
+            for j in range(1, 8):
+                for i in range(m):
+                    tmp[i] = dense_eval(F, w, i, j / 8.0)
+                was = out[O_TOUT]
+                status = watch(B, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
+                now_out = out[O_TOUT] != was
+                if prev_out and not now_out:
+                    out[O_TOUT] = _crossing(B, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
+                prev_out = now_out
+                if status != OK:
+                    out[O_TFAIL] = t + j / 8.0 * h
+                    break
+            if status != OK:
+                break
+            was = out[O_TOUT]
+            status = watch(B, t_new, wn, band, r_final, bound, xabs, out)
+            if prev_out and out[O_TOUT] == was:
+                out[O_TOUT] = _crossing(B, t, h, w, F, band, 7.0 / 8.0, 1.0)
+            while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
+                s = (g_next * st.rec_dt - t) / h
+                for i in range(m):
+                    tmp[i] = dense_eval(F, w, i, s)
+                if not sampled:
+                    loop_rhs(g_next * st.rec_dt, tmp, u1, B, f1)
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, u1, B, n)
+                else:
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, uh, B, n)
+                g_next += 1
+        else:
+            status = watch(B, t_new, wn, band, r_final, bound, xabs, out)
+        t = t_new
+        for i in range(m):
+            w[i] = wn[i]
+            K[0, i] = K[ns, i]
+        if status != OK:
+            out[O_TFAIL] = t
+            break
+        if sampled and ((adapt and t == t_bound and t < st.t_end) or (hold_steps and kstep % hold_steps == 0)):
+            sample(B, st, t, w[:n].copy(), zd, gains, uh)
+            loop_rhs(t, w, uh, B, K[0])
+            nfev += 1
+            k_s += 1
+        if adapt:
+            if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or t >= st.t_end):
+                if sampled:
+                    nrec = record(rec, nrec, t, w, uh, B, n)
+                else:
+                    loop_rhs(t, w, u1, B, f1)
+                    nrec = record(rec, nrec, t, w, u1, B, n)
+                g_next += 1
+        elif rec_every and (kstep % rec_every == 0 or kstep == K_steps):
+            nrec = record(rec, nrec, t, w, uh, B, n)
+        if not adapt and kstep >= K_steps:
+            break
+    out[O_STATUS] = status
+    out[O_NFEV] = nfev
+    out[O_NSTEP] = nstep
+    out[O_NREJ] = nrej
+    if status == OK:
+        out[O_TFAIL] = np.nan
+    for i in range(m):
+        wfin[i] = w[i]
+    return nrec
