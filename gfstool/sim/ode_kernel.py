@@ -7,14 +7,15 @@ controller is sampled, whose channel states are discrete) and the quadratures of
 block is ``u = sat(outputs(FIS(observe(y))))``: ``measure``, ``observe`` and ``outputs`` are cfuncs generated
 from the spec's expressions (``gfstool.sim.ode_wiring``), the FIS is ``gfstool.fis.fast.fis_eval``.
 
-Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` are the engine's adaptive steps
-(``gfstool.sim.stepping.adaptive_step``, scipy's tableaus and step control) called with the closed-loop
-derivative ``loop_rhs`` as their right-hand side (``hold`` on, so the engine's own FIS block is not used:
-the bundle ``B`` travels where the engine passes plant params); ``rk4`` / ``euler`` fixed steps of ``dt``.
-A sampled controller (``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the integrator's steps end
-on every sample. Monitors run on every accepted step (adaptive steps: also at 8 points of the step's cubic
-Hermite interpolant): peak and trough of y, last time outside the band, max |e|, max |x_i|; bounds and
-non-finite states end a run (``FAILED_*``).
+Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` with the engine's tableaus (``gfstool.sim.rk``),
+error norm (``gfstool.sim.stepping.error_norm``) and scipy's step control, on ``loop_rhs`` (``adaptive``,
+``first_step``: the engine's ``adaptive_step`` / ``initial_step`` loops, which call the engine's own FIS block;
+a jitted derivative passed through them made numba miss its disk cache in every process); ``rk4`` / ``euler``
+fixed steps of ``dt``. A sampled controller (``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the
+steps end on every sample. Monitors run at every step end (adaptive steps: also at 7 points of the step's
+cubic Hermite interpolant, the last band crossing refined by bisection on it): peak and trough of y, last time
+outside the band, max |e|, max |x_i|; a state bound exceeded or a non-finite state ends a run (``BOUND``,
+``NONFINITE``).
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ from gfstool.sim.settings import M_RK45
 from gfstool.sim.stepping import error_norm
 
 jit = nb.njit(error_model="numpy", cache=True)
+#: inlined where called: a call passes the bundle's ~25 arrays, and each field read from it costs a reference
+#: count pair; inlined, numba prunes them (measured: 1 us per closed-loop derivative called, 5x the work)
+jit_inline = nb.njit(error_model="numpy", inline="always")
 
 M_EULER = 4  # beside gfstool.sim.settings.M_DOP853, M_RK45, M_RK4 (M_ZOH is dop853 with a sampled controller)
 T_FIS, T_PID, T_FUZZY_PID = 0, 1, 2
@@ -91,7 +95,7 @@ class Bundle(NamedTuple):
     dummy: np.ndarray
 
 
-@jit
+@jit_inline
 def fis_outputs(B, t, x):
     """FIS of the current B.E -> B.uraw (the plant inputs before saturation); B.xin holds the FIS inputs."""
     B.observe(t, x, B.pc, B.E, B.xin)
@@ -104,7 +108,7 @@ def fis_outputs(B, t, x):
     B.outputs(t, x, B.pc, B.YE, B.uraw)
 
 
-@jit
+@jit_inline
 def signals(B, t, x, e, mm):
     """measure at (t, x): B.m, B.E[0] = r, e[k] (errors) and mm[k] (what de differentiates) per channel."""
     B.measure(t, x, B.pc, B.dummy, B.m)
@@ -116,7 +120,7 @@ def signals(B, t, x, e, mm):
         B.E[1 + 3 * k] = e[k]
 
 
-@jit
+@jit_inline
 def loop_rhs(t, w, u, B, dw):
     """Derivative of w at t. Held (B.hold): u is the input; else the continuous controller runs on w and u
     receives the saturated input (controller states' derivatives with conditional integration)."""
@@ -289,7 +293,7 @@ def sample(B, st, t, x, zd, gains, U):
 
 # ------------------------------------------------------------------------------------------- monitors
 
-@jit
+@jit_inline
 def watch(B, t, w, band, r_final, bound, xabs, out):
     """Monitors at one point (t, w): y peak/trough, last time outside the band, |e| max, |x_i| max; returns
     the failure code (0 ok, NONFINITE, BOUND) of the plant state."""
@@ -317,7 +321,7 @@ def watch(B, t, w, band, r_final, bound, xabs, out):
     return code
 
 
-@jit
+@jit_inline
 def record(rec, nrec, t, w, u, B, ncols_x):
     """Row nrec of rec = (t, x, u, FIS inputs, E) when there is room."""
     if nrec < rec.shape[0]:
