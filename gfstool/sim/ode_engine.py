@@ -225,18 +225,17 @@ class OdeEngine:
         bundles = []
         for q in range(N):
             p = pidx[q]
-            bundles.append(ok.Bundle(
-                mod.measure, mod.observe, mod.outputs, plant_fn, s_fis, ip[p], op[p], cons[p], PC[q],
-                u_lo[q], u_hi[q], self.ch_i, self.ch_f, self.zidx, n, self.n_z, not self.continuous,
-                np.zeros(2 + 2 * nch), np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out),
-                np.zeros(no_ye + 1 + 3 * nch), np.zeros(nu), np.zeros(n), np.zeros(n), np.zeros(s_fis.ints[WORK]),
-                np.zeros(1)))
+            H = ok.Hot(mod.measure, plant_fn, PC[q], np.zeros(2 + 2 * nch), n, self.n_z)
+            C = ok.Cold(mod.observe, mod.outputs, s_fis, ip[p], op[p], cons[p], u_lo[q], u_hi[q], self.ch_i.copy(),
+                        self.ch_f.copy(), self.zidx.copy(), np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out),
+                        np.zeros(no_ye + 1 + 3 * nch), np.zeros(nu), np.zeros(s_fis.ints[WORK]))
+            bundles.append((H if not self.continuous else (H, C), H, C))
         band = np.ascontiguousarray(band, dtype=float)
         r_final = np.ascontiguousarray(r_final, dtype=float)
         bounds = np.ascontiguousarray(np.broadcast_to(bounds, (N, n)), dtype=float)
 
         def one(q: int) -> None:
-            NREC[q] = ok.simulate_ode(bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
+            NREC[q] = ok.simulate_ode(*bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
                                       bounds[q], OUT[q], XABS[q], WFIN[q], REC[q])
         _run_all(one, N)
         status = OUT[:, ok.O_STATUS].astype(np.int64)
@@ -285,7 +284,13 @@ def _run_all(one, N: int) -> None:
         return
     first = 0
     if not _kernel_cached():
-        with compiling(kn.cache_location()):
+        import warnings
+
+        from numba.core.errors import NumbaIRAssumptionWarning
+
+        with compiling(kn.cache_location()), warnings.catch_warnings():
+            # numba's own pedantic check on the inlined overload (ode_kernel.loop_rhs); the code is right
+            warnings.simplefilter("ignore", NumbaIRAssumptionWarning)
             one(0)
         first = 1
     k = min(kn.threads(), N - first)

@@ -25,6 +25,8 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from gfstool.fis.fast import FastFis, fis_eval
 from gfstool.sim.dense import dense_eval, hermite
@@ -34,8 +36,8 @@ from gfstool.sim.settings import M_RK45
 from gfstool.sim.stepping import error_norm
 
 jit = nb.njit(error_model="numpy", cache=True)
-#: inlined where called: a call passes the bundle's ~25 arrays, and each field read from it costs a reference
-#: count pair; inlined, numba prunes them (measured: 1 us per closed-loop derivative called, 5x the work)
+#: inlined where called (the closed-loop derivative runs in every stage); every array of a tuple that crosses a
+#: function level, inlined or not, costs reference counts (~20 ns each, measured), hence the small ``Hot``
 jit_inline = nb.njit(error_model="numpy", inline="always")
 
 M_EULER = 4  # beside gfstool.sim.settings.M_DOP853, M_RK45, M_RK4 (M_ZOH is dop853 with a sampled controller)
@@ -63,114 +65,135 @@ class OdeSettings(NamedTuple):
     band_t: float  # the settling band is watched from here on (0)
 
 
-class Bundle(NamedTuple):
-    """Everything ``loop_rhs`` needs for one simulation (passed where the engine passes plant params)."""
+class Hot(NamedTuple):
+    """What the held-input derivative needs (small: every array of a tuple crossing a function level costs
+    reference counts, ~20 ns each per call, measured; see docs/benchmarks.md)."""
 
     measure: object
+    plant: object
+    pc: np.ndarray  # (n_c,) params, gains, scales, reference selector
+    m: np.ndarray  # scratch: measure (2 + 2 n_ch)
+    n: int
+    n_z: int
+
+
+class Cold(NamedTuple):
+    """The controller of one simulation: wiring cfuncs, FIS, channels and scratch."""
+
     observe: object
     outputs: object
-    plant: object
     fis: FastFis
     ip: np.ndarray
     op: np.ndarray
     cons: np.ndarray
-    pc: np.ndarray  # (n_c,) params, gains, scales, reference selector
     u_lo: np.ndarray
     u_hi: np.ndarray
     ch_i: np.ndarray  # (n_ch, 4) int64
     ch_f: np.ndarray  # (n_ch, 4)
     zidx: np.ndarray  # (n_ch,) int64 index of the channel's (ie, x_f) pair in z, -1 none
-    n: int
-    n_z: int
-    hold: bool  # loop_rhs: u is the held input (sampled controller), else the controller runs
-    m: np.ndarray  # scratch: measure (2 + 2 n_ch)
     E: np.ndarray  # (1 + 3 n_ch) r, then (e, de, ie) per channel
     xin: np.ndarray
     yout: np.ndarray
     YE: np.ndarray  # (n_out + 1 + 3 n_ch)
     uraw: np.ndarray
-    x: np.ndarray
-    dx: np.ndarray
     work: np.ndarray
-    dummy: np.ndarray
 
 
 @jit_inline
-def fis_outputs(B, t, x):
-    """FIS of the current B.E -> B.uraw (the plant inputs before saturation); B.xin holds the FIS inputs."""
-    B.observe(t, x, B.pc, B.E, B.xin)
-    fis_eval(B.fis, B.ip, B.op, B.cons, B.xin, B.yout, B.work)
-    no = B.yout.shape[0]
+def fis_outputs(H, C, t, x):
+    """FIS of the current C.E -> C.uraw (the plant inputs before saturation); C.xin holds the FIS inputs."""
+    C.observe(t, x, H.pc, C.E, C.xin)
+    fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
+    no = C.yout.shape[0]
     for o in range(no):
-        B.YE[o] = B.yout[o]
-    for k in range(B.E.shape[0]):
-        B.YE[no + k] = B.E[k]
-    B.outputs(t, x, B.pc, B.YE, B.uraw)
+        C.YE[o] = C.yout[o]
+    for k in range(C.E.shape[0]):
+        C.YE[no + k] = C.E[k]
+    C.outputs(t, x, H.pc, C.YE, C.uraw)
 
 
 @jit_inline
-def signals(B, t, x, e, mm):
-    """measure at (t, x): B.m, B.E[0] = r, e[k] (errors) and mm[k] (what de differentiates) per channel."""
-    B.measure(t, x, B.pc, B.dummy, B.m)
-    B.E[0] = B.m[0]
+def signals(H, C, t, x, e, mm):
+    """measure at (t, x): H.m, C.E[0] = r, e[k] (errors) and mm[k] (what de differentiates) per channel."""
+    H.measure(t, x, H.pc, H.m, H.m)
+    C.E[0] = H.m[0]
     for k in range(e.shape[0]):
-        yk = B.m[2 + 2 * k]
-        e[k] = B.m[3 + 2 * k] - yk
-        mm[k] = e[k] if B.ch_i[k, CI_DERIV] == 1 else -yk
-        B.E[1 + 3 * k] = e[k]
+        yk = H.m[2 + 2 * k]
+        e[k] = H.m[3 + 2 * k] - yk
+        mm[k] = e[k] if C.ch_i[k, CI_DERIV] == 1 else -yk
+        C.E[1 + 3 * k] = e[k]
 
 
 @jit_inline
-def loop_rhs(t, w, u, B, dw):
-    """Derivative of w at t. Held (B.hold): u is the input; else the continuous controller runs on w and u
-    receives the saturated input (controller states' derivatives with conditional integration)."""
-    n = B.n
+def _quadratures(t, u, H, dw):
+    q = H.n + H.n_z
     nu = u.shape[0]
-    x = B.x
-    for i in range(n):
-        x[i] = w[i]
-    nch = B.ch_i.shape[0]
-    if B.hold:  # the sampled controller's E and FIS inputs stay those of its last sample
-        B.measure(t, x, B.pc, B.dummy, B.m)
-    else:
-        e = np.empty(nch)
-        mm = np.empty(nch)
-        signals(B, t, x, e, mm)
-        for k in range(nch):
-            j = B.zidx[k]
-            if j >= 0:
-                ie = min(max(w[n + 2 * j], B.ch_f[k, CF_LO]), B.ch_f[k, CF_HI])
-                nf = B.ch_f[k, CF_NF]
-                B.E[2 + 3 * k] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
-                B.E[3 + 3 * k] = ie
-        fis_outputs(B, t, x)
-        for j in range(nu):
-            u[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
-        for k in range(nch):
-            j = B.zidx[k]
-            if j >= 0:
-                ie = w[n + 2 * j]
-                d = e[k]
-                a = B.ch_i[k, CI_ACT]
-                if B.ch_i[k, CI_AW] == AW_CLAMP and a >= 0 and B.uraw[a] != u[a] and ie * e[k] >= 0:
-                    d = 0.0
-                if (ie >= B.ch_f[k, CF_HI] and e[k] > 0) or (ie <= B.ch_f[k, CF_LO] and e[k] < 0):
-                    d = 0.0
-                dw[n + 2 * j] = d
-                nf = B.ch_f[k, CF_NF]
-                dw[n + 2 * j + 1] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
-    B.plant(t, x, u, B.pc, B.dx)
-    for i in range(n):
-        dw[i] = B.dx[i]
-    q = n + B.n_z
-    ae = abs(B.m[0] - B.m[1])
+    ae = abs(H.m[0] - H.m[1])
     dw[q] = ae
     dw[q + 1] = ae * ae
     dw[q + 2] = t * ae
     for j in range(nu):
         dw[q + 3 + j] = abs(u[j])
         dw[q + 3 + nu + j] = u[j] * u[j]
+
+
+@jit_inline
+def held_rhs(t, w, u, H, dw):
+    """Derivative of w at t with the input u held (a sampled controller): plant and quadratures."""
+    H.measure(t, w, H.pc, H.m, H.m)
+    H.plant(t, w, u, H.pc, dw)
+    _quadratures(t, u, H, dw)
     return 0
+
+
+@jit_inline
+def cont_rhs(t, w, u, H, C, dw):
+    """Derivative of w at t with the continuous controller running on w; u receives the saturated input
+    (controller states' derivatives with conditional integration)."""
+    n = H.n
+    nu = u.shape[0]
+    nch = C.ch_i.shape[0]
+    e = np.empty(nch)
+    mm = np.empty(nch)
+    signals(H, C, t, w, e, mm)
+    for k in range(nch):
+        j = C.zidx[k]
+        if j >= 0:
+            ie = min(max(w[n + 2 * j], C.ch_f[k, CF_LO]), C.ch_f[k, CF_HI])
+            nf = C.ch_f[k, CF_NF]
+            C.E[2 + 3 * k] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
+            C.E[3 + 3 * k] = ie
+    fis_outputs(H, C, t, w)
+    for j in range(nu):
+        u[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
+    for k in range(nch):
+        j = C.zidx[k]
+        if j >= 0:
+            ie = w[n + 2 * j]
+            d = e[k]
+            a = C.ch_i[k, CI_ACT]
+            if C.ch_i[k, CI_AW] == AW_CLAMP and a >= 0 and C.uraw[a] != u[a] and ie * e[k] >= 0:
+                d = 0.0
+            if (ie >= C.ch_f[k, CF_HI] and e[k] > 0) or (ie <= C.ch_f[k, CF_LO] and e[k] < 0):
+                d = 0.0
+            dw[n + 2 * j] = d
+            nf = C.ch_f[k, CF_NF]
+            dw[n + 2 * j + 1] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
+    H.plant(t, w, u, H.pc, dw)  # writes dw[:n] only
+    _quadratures(t, u, H, dw)
+    return 0
+
+
+def loop_rhs(t, w, u, D, dw):
+    """The closed-loop derivative: ``D`` is a ``Hot`` (the input u held) or a pair (Hot, Cold) (the continuous
+    controller in the derivative); chosen when numba types the call."""
+
+
+@overload(loop_rhs, inline="always")
+def _loop_rhs(t, w, u, D, dw):
+    if isinstance(D, types.BaseNamedTuple):
+        return lambda t, w, u, D, dw: held_rhs(t, w, u, D, dw)
+    return lambda t, w, u, D, dw: cont_rhs(t, w, u, D[0], D[1], dw)
 
 
 # ------------------------------------------------------------------------------------ sampled controller
@@ -200,71 +223,71 @@ def pid_signals(zs, e, m, dt, nf, corr):
 
 
 @jit
-def sample(B, st, t, x, zd, gains, U):
+def sample(H, C, st, t, x, zd, gains, U):
     """The sampled controller at (t, x): held input U (n_u,), discrete channel states zd (n_ch, 5) updated.
     gains (19,): [0:3] kp, ki, kd (pid) or the out_scale of Kp, Ki, Kd (fuzzy_pid); per FIS input i of a
     fuzzy_pid: offset [6 + i], scale [9 + i], signal [12 + i] (0 e, 1 ie, 2 de); per FIS output o its gain
     [15 + o]; [18] the controller's channel."""
-    nch = B.ch_i.shape[0]
+    nch = C.ch_i.shape[0]
     nu = U.shape[0]
     dt = st.ctl_dt
     e = np.empty(nch)
     mm = np.empty(nch)
-    signals(B, t, x, e, mm)
+    signals(H, C, t, x, e, mm)
     if st.ctype == T_FIS:
         for k in range(nch):
-            B.E[2 + 3 * k] = 0.0
-            B.E[3 + 3 * k] = 0.0
-            if B.ch_i[k, CI_STATE]:
-                ie, de = pid_signals(zd[k], e[k], mm[k], dt, B.ch_f[k, CF_NF], 0.0)
-                B.E[2 + 3 * k] = de
-                B.E[3 + 3 * k] = min(max(ie, B.ch_f[k, CF_LO]), B.ch_f[k, CF_HI])
-        fis_outputs(B, t, x)
+            C.E[2 + 3 * k] = 0.0
+            C.E[3 + 3 * k] = 0.0
+            if C.ch_i[k, CI_STATE]:
+                ie, de = pid_signals(zd[k], e[k], mm[k], dt, C.ch_f[k, CF_NF], 0.0)
+                C.E[2 + 3 * k] = de
+                C.E[3 + 3 * k] = min(max(ie, C.ch_f[k, CF_LO]), C.ch_f[k, CF_HI])
+        fis_outputs(H, C, t, x)
         held = False
         for k in range(nch):
-            a = B.ch_i[k, CI_ACT]
-            if B.ch_i[k, CI_STATE] and B.ch_i[k, CI_AW] == AW_CLAMP and a >= 0:
-                sat = min(max(B.uraw[a], B.u_lo[a]), B.u_hi[a])
-                if sat != B.uraw[a] and abs(B.E[3 + 3 * k]) > abs(zd[k, 0]):
-                    B.E[3 + 3 * k] = zd[k, 0]
+            a = C.ch_i[k, CI_ACT]
+            if C.ch_i[k, CI_STATE] and C.ch_i[k, CI_AW] == AW_CLAMP and a >= 0:
+                sat = min(max(C.uraw[a], C.u_lo[a]), C.u_hi[a])
+                if sat != C.uraw[a] and abs(C.E[3 + 3 * k]) > abs(zd[k, 0]):
+                    C.E[3 + 3 * k] = zd[k, 0]
                     held = True
         if held:
-            fis_outputs(B, t, x)
+            fis_outputs(H, C, t, x)
         for j in range(nu):
-            U[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
+            U[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
         for k in range(nch):
-            if B.ch_i[k, CI_STATE]:
-                zd[k, 0] = B.E[3 + 3 * k]
+            if C.ch_i[k, CI_STATE]:
+                zd[k, 0] = C.E[3 + 3 * k]
                 zd[k, 1] = mm[k]
-                zd[k, 2] = B.E[2 + 3 * k]
+                zd[k, 2] = C.E[2 + 3 * k]
         return
     # pid / fuzzy_pid on the controller's channel gains[18]
     k = int(gains[18])
-    a = B.ch_i[k, CI_ACT]
-    nf = B.ch_f[k, CF_NF]
-    aw = B.ch_i[k, CI_AW]
-    lo, hi = B.u_lo[a], B.u_hi[a]
+    a = C.ch_i[k, CI_ACT]
+    nf = C.ch_f[k, CF_NF]
+    aw = C.ch_i[k, CI_AW]
+    lo, hi = C.u_lo[a], C.u_hi[a]
     ek, mk = e[k], mm[k]
     if st.ctype == T_PID:
         kp, ki, kd = gains[0], gains[1], gains[2]
         corr = 0.0
         if aw == AW_BACKCALC:
-            tt = tracking_time(B.ch_f[k, CF_TT], kp, ki, kd, dt)
+            tt = tracking_time(C.ch_f[k, CF_TT], kp, ki, kd, dt)
             corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
         e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
     else:
         e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, 0.0)
         sig = (ek, e_int, e_der)
-        for i in range(B.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
-            B.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
-        fis_eval(B.fis, B.ip, B.op, B.cons, B.xin, B.yout, B.work)
+        for i in range(C.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
+            C.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
+        fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
         g = np.zeros(3)
-        for o in range(B.yout.shape[0]):
+        for o in range(C.yout.shape[0]):
             gi = int(gains[15 + o])
-            g[gi] = gains[gi] * B.yout[o]
+            g[gi] = gains[gi] * C.yout[o]
         kp, ki, kd = g[0], g[1], g[2]
         if aw == AW_BACKCALC:
-            tt = tracking_time(B.ch_f[k, CF_TT], kp, ki, kd, dt)
+            tt = tracking_time(C.ch_f[k, CF_TT], kp, ki, kd, dt)
             corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
             e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
     u = kp * ek + ki * e_int + kd * e_der
@@ -274,16 +297,16 @@ def sample(B, st, t, x, zd, gains, U):
             e_int = zd[k, 0]
             u = kp * ek + ki * e_int + kd * e_der
     u_sat = min(max(u, lo), hi)
-    B.E[2 + 3 * k] = e_der
-    B.E[3 + 3 * k] = e_int
-    for i in range(B.YE.shape[0] - B.E.shape[0]):
-        B.YE[i] = 0.0
-    for i in range(B.E.shape[0]):
-        B.YE[B.YE.shape[0] - B.E.shape[0] + i] = B.E[i]
-    B.outputs(t, x, B.pc, B.YE, B.uraw)
-    B.uraw[a] = u_sat
+    C.E[2 + 3 * k] = e_der
+    C.E[3 + 3 * k] = e_int
+    for i in range(C.YE.shape[0] - C.E.shape[0]):
+        C.YE[i] = 0.0
+    for i in range(C.E.shape[0]):
+        C.YE[C.YE.shape[0] - C.E.shape[0] + i] = C.E[i]
+    C.outputs(t, x, H.pc, C.YE, C.uraw)
+    C.uraw[a] = u_sat
     for j in range(nu):
-        U[j] = min(max(B.uraw[j], B.u_lo[j]), B.u_hi[j])
+        U[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
     zd[k, 0] = e_int
     zd[k, 1] = mk
     zd[k, 2] = e_der
@@ -294,15 +317,12 @@ def sample(B, st, t, x, zd, gains, U):
 # ------------------------------------------------------------------------------------------- monitors
 
 @jit_inline
-def watch(B, t, w, band, r_final, bound, xabs, out):
+def watch(H, t, w, band, r_final, bound, xabs, out):
     """Monitors at one point (t, w): y peak/trough, last time outside the band, |e| max, |x_i| max; returns
     the failure code (0 ok, NONFINITE, BOUND) of the plant state."""
-    n = B.n
-    x = B.x
-    for i in range(n):
-        x[i] = w[i]
-    B.measure(t, x, B.pc, B.dummy, B.m)
-    r, y = B.m[0], B.m[1]
+    n = H.n
+    H.measure(t, w, H.pc, H.m, H.m)
+    r, y = H.m[0], H.m[1]
     ae = abs(r - y)
     out[O_YMAX] = max(out[O_YMAX], y - r_final)
     out[O_YMIN] = max(out[O_YMIN], r_final - y)
@@ -322,7 +342,7 @@ def watch(B, t, w, band, r_final, bound, xabs, out):
 
 
 @jit_inline
-def record(rec, nrec, t, w, u, B, ncols_x):
+def record(rec, nrec, t, w, u, C, ncols_x):
     """Row nrec of rec = (t, x, u, FIS inputs, E) when there is room."""
     if nrec < rec.shape[0]:
         c = 0
@@ -334,18 +354,18 @@ def record(rec, nrec, t, w, u, B, ncols_x):
         for j in range(u.shape[0]):
             rec[nrec, c] = u[j]
             c += 1
-        for i in range(B.xin.shape[0]):
-            rec[nrec, c] = B.xin[i]
+        for i in range(C.xin.shape[0]):
+            rec[nrec, c] = C.xin[i]
             c += 1
-        for i in range(B.E.shape[0]):
-            rec[nrec, c] = B.E[i]
+        for i in range(C.E.shape[0]):
+            rec[nrec, c] = C.E[i]
             c += 1
         nrec += 1
     return nrec
 
 
 @jit
-def fixed_step(B, method, t, w, h, u, K, tmp, wn):
+def fixed_step(D, method, t, w, h, u, K, tmp, wn):
     """One rk4 or euler step of loop_rhs from (t, w) (K[0] = f at (t, w) on entry) into wn."""
     m = w.shape[0]
     if method == M_EULER:
@@ -354,20 +374,20 @@ def fixed_step(B, method, t, w, h, u, K, tmp, wn):
         return 1
     for i in range(m):
         tmp[i] = w[i] + h / 2 * K[0, i]
-    loop_rhs(t + h / 2, tmp, u, B, K[1])
+    loop_rhs(t + h / 2, tmp, u, D, K[1])
     for i in range(m):
         tmp[i] = w[i] + h / 2 * K[1, i]
-    loop_rhs(t + h / 2, tmp, u, B, K[2])
+    loop_rhs(t + h / 2, tmp, u, D, K[2])
     for i in range(m):
         tmp[i] = w[i] + h * K[2, i]
-    loop_rhs(t + h, tmp, u, B, K[3])
+    loop_rhs(t + h, tmp, u, D, K[3])
     for i in range(m):
         wn[i] = w[i] + h / 6 * (K[0, i] + 2 * K[1, i] + 2 * K[2, i] + K[3, i])
     return 4
 
 
 @jit
-def stages(B, t, w, h, A, C, K, U, s_from, s_to, tmp):
+def stages(D, t, w, h, A, C, K, U, s_from, s_to, tmp):
     """Stages s_from..s_to-1 of an explicit RK step of loop_rhs (gfstool.sim.stepping.stages' loop)."""
     m = w.shape[0]
     for s in range(s_from, s_to):
@@ -376,11 +396,11 @@ def stages(B, t, w, h, A, C, K, U, s_from, s_to, tmp):
             for j in range(s):
                 acc += K[j, i] * A[s, j]
             tmp[i] = w[i] + acc * h
-        loop_rhs(t + C[s] * h, tmp, U[s], B, K[s])
+        loop_rhs(t + C[s] * h, tmp, U[s], D, K[s])
 
 
 @jit
-def adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_step, rtol, atol, K, U, tmp, wn):
+def adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_step, rtol, atol, K, U, tmp, wn):
     """One accepted step of the embedded pair from (t, w): gfstool.sim.stepping.adaptive_step's step control
     (scipy's) on loop_rhs, called directly (a jitted derivative passed through the engine's inlined stepping
     levels makes numba refuse to cache the kernel, or miss its cache in every new process: measured).
@@ -397,13 +417,13 @@ def adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_ste
         t_new = min(t + h_abs, t_bound)
         h = t_new - t
         h_abs = abs(h)
-        stages(B, t, w, h, Am, Cm, K, U, np.int64(1), ns, tmp)
+        stages(D, t, w, h, Am, Cm, K, U, np.int64(1), ns, tmp)
         for i in range(m):
             acc = 0.0
             for j in range(ns):
                 acc += K[j, i] * Bm[j]
             wn[i] = w[i] + h * acc
-        loop_rhs(t + h, wn, U[ns], B, K[ns])
+        loop_rhs(t + h, wn, U[ns], D, K[ns])
         nfev += ns
         for i in range(m):
             if not math.isfinite(wn[i]):
@@ -420,7 +440,7 @@ def adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_ste
 
 
 @jit
-def first_step(B, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
+def first_step(D, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
     """scipy's select_initial_step (gfstool.sim.stepping.initial_step) on loop_rhs."""
     m = w.shape[0]
     length = abs(t_bound - t)
@@ -436,7 +456,7 @@ def first_step(B, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
     h0 = min(1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1, length)
     for i in range(m):
         w1[i] = w[i] + h0 * f0[i]
-    loop_rhs(t + h0, w1, u, B, f1)
+    loop_rhs(t + h0, w1, u, D, f1)
     d2 = 0.0
     for i in range(m):
         sc = atol + abs(w[i]) * rtol
@@ -450,16 +470,16 @@ def first_step(B, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
 
 
 @jit
-def _crossing(B, t, h, w, F, band, lo, hi):
+def _crossing(H, t, h, w, F, band, lo, hi):
     """Last s in [lo, hi] (fractions of the step) where |r - y| > band on the step's interpolant (outside at
     lo, inside at hi): bisection; returns that time."""
-    wx = np.empty(B.n)
+    wx = np.empty(H.n)
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        for i in range(B.n):
+        for i in range(H.n):
             wx[i] = dense_eval(F, w, i, mid)
-        B.measure(t + mid * h, wx, B.pc, B.dummy, B.m)
-        if abs(B.m[0] - B.m[1]) > band:
+        H.measure(t + mid * h, wx, H.pc, H.m, H.m)
+        if abs(H.m[0] - H.m[1]) > band:
             lo = mid
         else:
             hi = mid
@@ -467,12 +487,12 @@ def _crossing(B, t, h, w, F, band, lo, hi):
 
 
 @nb.njit(nogil=True, error_model="numpy", cache=True)
-def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec):
+def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec):
     """One closed loop from w0 over [0, st.t_end] (see the module); fills out (O_N,), xabs (n,), wfin (m,) and
     up to rec.shape[0] rows of rec; returns the number of rows."""
     m = w0.shape[0]
-    n = B.n
-    nu = B.u_lo.shape[0]
+    n = H.n
+    nu = C.u_lo.shape[0]
     method = st.method
     adapt = method != 2 and method != M_EULER  # M_RK4 = 2
     sampled = st.ctl_dt > 0.0
@@ -502,22 +522,22 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
     status = OK
     t = 0.0
     nfev = nstep = nrej = 0
-    nch = B.ch_i.shape[0]
+    nch = C.ch_i.shape[0]
     e0 = np.empty(nch)
     m0 = np.empty(nch)
-    signals(B, t, w[:n].copy(), e0, m0)
+    signals(H, C, t, w[:n].copy(), e0, m0)
     for k in range(nch):  # no derivative kick: the filter and the previous sample start at the signal
         zd[k, 1] = m0[k]
-        if B.zidx[k] >= 0:
-            w[n + 2 * B.zidx[k] + 1] = m0[k]
+        if C.zidx[k] >= 0:
+            w[n + 2 * C.zidx[k] + 1] = m0[k]
     if sampled:
-        sample(B, st, t, w[:n].copy(), zd, gains, uh)
-    loop_rhs(t, w, uh, B, K[0])
+        sample(H, C, st, t, w[:n].copy(), zd, gains, uh)
+    loop_rhs(t, w, uh, D, K[0])
     nfev += 1
-    status = watch(B, t, w, band, r_final, bound, xabs, out)
+    status = watch(H, t, w, band, r_final, bound, xabs, out)
     if status != OK:
         out[O_TFAIL] = 0.0
-    nrec = record(rec, np.int64(0), t, w, uh, B, n)
+    nrec = record(rec, np.int64(0), t, w, uh, C, n)
     hold_steps = int(round(st.ctl_dt / st.dt)) if (sampled and not adapt) else 0
     K_steps = int(round(st.t_end / st.dt)) if not adapt else 0
     rec_every = int(round(st.rec_dt / st.dt)) if (not adapt and st.rec_dt > 0) else 0
@@ -526,7 +546,7 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
     if adapt:
         t_first = min(st.t_end, st.ctl_dt) if sampled else st.t_end
         u1[:] = uh
-        h_abs = first_step(B, t, w, K[0], t_first, st.max_step, order, st.rtol, st.atol, u1, tmp, f1)
+        h_abs = first_step(D, t, w, K[0], t_first, st.max_step, order, st.rtol, st.atol, u1, tmp, f1)
         nfev += 1
     k_s = 1
     kstep = 0
@@ -536,7 +556,7 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
             for r in range(16):  # the held input in every stage (a continuous controller overwrites it)
                 for j in range(nu):
                     Us[r, j] = uh[j]
-            code, h, t_new, h_abs, nf, nr = adaptive(B, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
+            code, h, t_new, h_abs, nf, nr = adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
                                                      st.max_step, st.rtol, st.atol, K, Us, tmp, wn)
             nfev += nf
             nrej += nr
@@ -545,10 +565,10 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
                 break
         else:
             h = st.dt
-            nfev += fixed_step(B, method, t, w, h, uh, K, tmp, wn)
+            nfev += fixed_step(D, method, t, w, h, uh, K, tmp, wn)
             kstep += 1
             t_new = kstep * st.dt
-            loop_rhs(t_new, wn, uh, B, K[ns])
+            loop_rhs(t_new, wn, uh, D, K[ns])
             nfev += 1
         nstep += 1
         if nstep > st.max_steps:
@@ -561,10 +581,10 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
                 for i in range(m):
                     tmp[i] = dense_eval(F, w, i, j / 8.0)
                 was = out[O_TOUT]
-                status = watch(B, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
+                status = watch(H, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
                 now_out = out[O_TOUT] != was
                 if prev_out and not now_out:
-                    out[O_TOUT] = _crossing(B, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
+                    out[O_TOUT] = _crossing(H, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
                 prev_out = now_out
                 if status != OK:
                     out[O_TFAIL] = t + j / 8.0 * h
@@ -572,21 +592,21 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
             if status != OK:
                 break
             was = out[O_TOUT]
-            status = watch(B, t_new, wn, band, r_final, bound, xabs, out)
+            status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
             if prev_out and out[O_TOUT] == was:
-                out[O_TOUT] = _crossing(B, t, h, w, F, band, 7.0 / 8.0, 1.0)
+                out[O_TOUT] = _crossing(H, t, h, w, F, band, 7.0 / 8.0, 1.0)
             while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
                 s = (g_next * st.rec_dt - t) / h
                 for i in range(m):
                     tmp[i] = dense_eval(F, w, i, s)
                 if not sampled:
-                    loop_rhs(g_next * st.rec_dt, tmp, u1, B, f1)
-                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, u1, B, n)
+                    loop_rhs(g_next * st.rec_dt, tmp, u1, D, f1)
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, u1, C, n)
                 else:
-                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, uh, B, n)
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, uh, C, n)
                 g_next += 1
         else:
-            status = watch(B, t_new, wn, band, r_final, bound, xabs, out)
+            status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
         t = t_new
         for i in range(m):
             w[i] = wn[i]
@@ -595,20 +615,20 @@ def simulate_ode(B, st, tab, w0, zd, gains, band, r_final, bound, out, xabs, wfi
             out[O_TFAIL] = t
             break
         if sampled and ((adapt and t == t_bound and t < st.t_end) or (hold_steps and kstep % hold_steps == 0)):
-            sample(B, st, t, w[:n].copy(), zd, gains, uh)
-            loop_rhs(t, w, uh, B, K[0])
+            sample(H, C, st, t, w[:n].copy(), zd, gains, uh)
+            loop_rhs(t, w, uh, D, K[0])
             nfev += 1
             k_s += 1
         if adapt:
             if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or t >= st.t_end):
                 if sampled:
-                    nrec = record(rec, nrec, t, w, uh, B, n)
+                    nrec = record(rec, nrec, t, w, uh, C, n)
                 else:
-                    loop_rhs(t, w, u1, B, f1)
-                    nrec = record(rec, nrec, t, w, u1, B, n)
+                    loop_rhs(t, w, u1, D, f1)
+                    nrec = record(rec, nrec, t, w, u1, C, n)
                 g_next += 1
         elif rec_every and (kstep % rec_every == 0 or kstep == K_steps):
-            nrec = record(rec, nrec, t, w, uh, B, n)
+            nrec = record(rec, nrec, t, w, uh, C, n)
         if not adapt and kstep >= K_steps:
             break
     out[O_STATUS] = status
