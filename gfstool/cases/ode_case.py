@@ -13,14 +13,15 @@ Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
       inputs:   {fis_input: expression}    of states, t, r, plant params, gains, scales, channel names
       outputs:  {plant_input: expression}  of the FIS outputs and the same names; then saturated by the plant
     reference:  {step: amplitude, at: 0} or {signal: expression of t and the params}
-    sim:        {method: rk4 | euler, dt, horizon, control_dt: null (continuous) | sample period}
+    sim:        the one sim: schema (gfstool.sim.closed_loop.SimSpec): method dop853 | rk45 | rk4 | euler | zoh,
+                t_end (or horizon), control_dt: null (continuous) | sample period, dt (rk4/euler), rtol, atol
     cost:       {output: expression of states, terms: {metric: weight}, band, aggregate, bounds: {state: limit}}
     scenarios:  {name: {params: {...}, initial: {...}, reference: {...}}}   (default: one, 'nominal')
     ga:         the GA (gfstool.spec.ga)
 
-The P x S closed loops advance together in ``gfstool.sim.lockstep`` (the FIS by ``evaluate_fast`` per stage);
-the metrics are ``gfstool.sim.lockstep.Tracker``'s. A failed simulation (non-finite state or a ``cost.bounds``
-limit exceeded) costs +inf.
+The P x S closed loops run on the compiled engine (``gfstool.sim.ode_engine``; metrics there); a ``type: python``
+plant on the numpy fixed-step loop ``gfstool.sim.lockstep``. A failed simulation (non-finite state or a
+``cost.bounds`` limit exceeded) costs +inf.
 """
 
 from __future__ import annotations
