@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from gfstool.fis import hedges as HG
 from gfstool.fis import registry as REG
 from gfstool.fis.membership import CODES, LINEAR, TRAP, TRI
 import gfstool.spec.fis as SF  # a module reference: gfstool.spec.fis imports the registry from this package
@@ -91,6 +92,9 @@ class CompiledFis:
     ante_out: np.ndarray = field(default=None)  # (R, n_out) term of an output read by the rule, -1: none
     neg_out: np.ndarray = field(default=None)  # (R, n_out) that clause negated
     rule_level: np.ndarray = field(default=None)  # (R,) evaluation level (0: inputs only; see rule_levels)
+    hedge: np.ndarray = field(default=None)  # (R, n_in, H) hedge codes of each clause, innermost first (fis.hedges)
+    hedge_out: np.ndarray = field(default=None)  # (R, n_out, H) the same for clauses on outputs (chained)
+    cons_hedge: np.ndarray = field(default=None)  # (R, n_out, Hc) hedges on each conclusion's strength
     in_funcs: tuple = ()  # ((input MF index, Expr), ...): function terms of the inputs (names: inputs, x)
     out_funcs: tuple = ()  # ((output MF index, Expr), ...): function consequents (names: inputs)
 
@@ -98,6 +102,11 @@ class CompiledFis:
     def n_levels(self) -> int:
         """1 + the highest rule level: > 1 when rules read outputs (chained outputs)."""
         return int(self.rule_level.max()) + 1 if self.rule_level.size else 1
+
+    @property
+    def hedged(self) -> bool:
+        """Some clause or conclusion carries a hedge other than a lone ``not`` (which ``neg`` holds)."""
+        return any(a is not None and a.shape[-1] > 0 for a in (self.hedge, self.hedge_out, self.cons_hedge))
 
     @property
     def uniform(self) -> bool:
@@ -151,6 +160,8 @@ class CompiledFis:
             return "per-output engines (tsukamoto / hybrid / per-output settings / grouped terms)"
         if self.n_levels > 1:
             return "chained outputs"
+        if self.hedged:
+            return "hedges"
         return None
 
     def params(self, size: int = 1) -> FisParams:
@@ -221,6 +232,7 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         cons = np.full((n_rules, n_out), -1, dtype=np.int64)
         ante_out = np.full((n_rules, n_out), -1, dtype=np.int64)
         neg_out = np.zeros((n_rules, n_out), dtype=bool)
+        chains: dict = {}
         for o, var in enumerate(spec.outputs):
             cons[:, o] = [-1 if (isinstance(c, str) and c.lower() == "none") or c == -1 else SF.term_index(var, c)
                           for c in grid[var.name]]
@@ -236,24 +248,41 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         out_pos = {v.name: i for i, v in enumerate(spec.outputs)}
         ante_out = np.full((n_rules, n_out), -1, dtype=np.int64)
         neg_out = np.zeros((n_rules, n_out), dtype=bool)
+        chains = {}  # (array name, r, column) -> hedge codes, innermost first
         for r, rule in enumerate(rules):
             for var, term in rule.if_.items():
-                t = term.strip()
-                if t.lower() == "any":
+                if term.strip().lower() == "any":
                     continue
-                negated = t.lower().startswith("not ")
-                if negated:
-                    t = t[4:].strip()
-                if var in out_pos:  # a chained output
-                    ante_out[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], t)
+                hedges, t = SF.clause(term)
+                negated = hedges == ("not",)  # a lone not stays in neg / neg_out (the unhedged kernels)
+                outer = var in out_pos
+                v = spec.outputs[out_pos[var]] if outer else spec.inputs[in_pos[var]]
+                k = 0 if t is None else SF.term_index(v, t)  # 'not any': a constant on the first term
+                if hedges and not negated:
+                    chains[("hedge_out" if outer else "hedge", r, out_pos[var] if outer else in_pos[var])] = \
+                        HG.chain_codes(hedges)
+                if outer:  # a chained output
+                    ante_out[r, out_pos[var]] = k
                     neg_out[r, out_pos[var]] = negated
                     continue
                 neg[r, in_pos[var]] = negated
-                ante[r, in_pos[var]] = SF.term_index(spec.inputs[in_pos[var]], t)
+                ante[r, in_pos[var]] = k
             for var, term in rule.then.items():
-                cons[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], term)
+                hedges, t = SF.clause(term)
+                cons[r, out_pos[var]] = SF.term_index(spec.outputs[out_pos[var]], t)
+                if hedges:
+                    chains[("cons_hedge", r, out_pos[var])] = HG.chain_codes(hedges)
             conn[r] = 1 if rule.connective == "or" else 0
             weight[r] = rule.weight
+
+    hedge_arrays = {}
+    for name, cols in (("hedge", n_in), ("hedge_out", n_out), ("cons_hedge", n_out)):
+        h = max([len(v) for (a, _, _), v in chains.items() if a == name], default=0)
+        arr = np.zeros((n_rules, cols, h), dtype=np.int64)
+        for (a, r, j), v in chains.items():
+            if a == name:
+                arr[r, j, :len(v)] = v
+        hedge_arrays[name] = _frozen(arr)
 
     return CompiledFis(
         spec=spec,
@@ -274,7 +303,7 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         out_defuzz=_frozen(np.array([_DEF[spec.output_defuzz(o)] for o in spec.outputs], dtype=np.int64)),
         out_agg=_frozen(np.array([_AGG[spec.output_aggregation(o)] for o in spec.outputs], dtype=np.int64)),
         group_terms=bool(spec.group_terms),
-        ante_out=_frozen(ante_out), neg_out=_frozen(neg_out),
+        ante_out=_frozen(ante_out), neg_out=_frozen(neg_out), **hedge_arrays,
         in_funcs=_formulas(spec.inputs, [v.name for v in spec.inputs] + ["x"]),
         out_funcs=_formulas(spec.outputs, [v.name for v in spec.inputs]),
         rule_level=_frozen(np.array(SF.rule_levels(spec), dtype=np.int64).reshape(n_rules)),

@@ -10,6 +10,7 @@ import numpy as np
 
 from gfstool.errors import SpecError
 from gfstool.fis import compiled as C
+from gfstool.fis import hedges as HG
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import CONSTANT, TRI, membership_mixed, mf_centre, trapezoid
 from gfstool.fis.norms import np_snorm, np_snorm_reduce, np_tnorm, np_tnorm_reduce
@@ -42,6 +43,9 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray, cons: np
     gidx = np.where(used, c.in_start[:-1][None, :] + np.maximum(c.ante, 0), 0)
     m = mu[..., gidx]  # (P, B, R, n_in)
     m = np.where(c.neg, 1.0 - m, m)
+    if c.hedge.shape[-1]:  # hedged clauses: their chains (innermost first) on their columns
+        for r, i in zip(*np.nonzero(c.hedge[..., 0])):
+            m[..., r, i] = HG.np_chain(c.hedge[r, i][None], m[..., r, i][..., None])[..., 0]
     w_and = w_or = None
     if np.any(c.conn == 0):
         ma = np.where(used, m, 1.0)
@@ -83,11 +87,21 @@ def _chain(c: CompiledFis, w: np.ndarray, cons: np.ndarray) -> np.ndarray:
             acc = w[..., r]
             for o in np.flatnonzero(c.ante_out[r] >= 0):
                 sel = done[None, :] & (cons[:, :, o] == c.ante_out[r, o])  # (P, R)
-                act = np_snorm_reduce(int(AGG_SNORM[c.out_agg[o]]), np.where(sel[:, None, :], w, 0.0), axis=-1)
+                act = np_snorm_reduce(int(AGG_SNORM[c.out_agg[o]]), np.where(sel[:, None, :], conclusion_strengths(c, w, o), 0.0), axis=-1)
                 m = 1.0 - act if c.neg_out[r, o] else act
+                if c.hedge_out.shape[-1] and c.hedge_out[r, o, 0]:
+                    m = HG.np_chain(c.hedge_out[r, o][None], m[..., None])[..., 0]
                 acc = np_snorm(c.or_op, acc, m) if c.conn[r] == 1 else np_tnorm(c.and_op, acc, m)
             w[..., r] = acc * c.weight[r]
     return w
+
+
+def conclusion_strengths(c: CompiledFis, w: np.ndarray, o: int) -> np.ndarray:
+    """The rule strengths ``w (P, B, R)`` as output ``o`` sees them: each rule's hedges on its conclusion about
+    ``o`` applied (``then o is very Low``: very(w)); ``w`` itself when no conclusion about ``o`` is hedged."""
+    if not c.cons_hedge.shape[-1] or not c.cons_hedge[:, o, 0].any():
+        return w
+    return HG.np_chain(c.cons_hedge[:, o, :], w)
 
 
 def _probor(m: np.ndarray, axis: int) -> np.ndarray:
@@ -269,7 +283,7 @@ def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarr
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
     for o in range(c.n_out):
-        val, empty = _mamdani_one(c, params, w, o, c.agg_op, c.defuzz_op)
+        val, empty = _mamdani_one(c, params, conclusion_strengths(c, w, o), o, c.agg_op, c.defuzz_op)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
     return y_out, empty_out
@@ -342,10 +356,11 @@ def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> t
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
     for o in range(c.n_out):
         kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
+        wo = conclusion_strengths(c, w, o)
         if kind == C.KIND_MAMDANI:
-            val, empty = _mamdani_one(c, params, w, o, agg, defz)
+            val, empty = _mamdani_one(c, params, wo, o, agg, defz)
         else:
-            val, empty = _weighted_one(c, params, w, x, o, kind, agg, defz)
+            val, empty = _weighted_one(c, params, wo, x, o, kind, agg, defz)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
     return y_out, empty_out
@@ -369,7 +384,7 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         cons = params.cons[:, :, o]
         has = cons >= 0
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
-        wr = np.where(has[:, None, :], w, 0.0)
+        wr = np.where(has[:, None, :], conclusion_strengths(c, w, o), 0.0)
         tot = wr.sum(axis=-1)
         num = (wr * zr).sum(axis=-1)
         empty = ~(tot > 0)

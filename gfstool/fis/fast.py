@@ -24,6 +24,7 @@ from gfstool.fis import mf_linear as L
 from gfstool.fis import mf_smooth as S
 from gfstool.fis._jit import jit as _jit
 from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.hedges import nb_chain
 from gfstool.fis.membership import CONSTANT, GAUSS, GBELL, SIGMOID, TRAP, TRI
 from gfstool.fis.mf_linear import trap_mu
 from gfstool.fis.norms import S_PROBOR, S_SUM, nb_snorm, nb_tnorm
@@ -31,8 +32,8 @@ from gfstool.fis.registry import AGG_SNORM, CODES
 
 # layout of FastFis.ints (UNIFORM: every output has the FIS's engine, defuzzifier and aggregation)
 N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES, UNIFORM, \
-    GROUP, LEVELS, EXTRA = range(18)
-_NINTS = 18
+    GROUP, LEVELS, EXTRA, HEDGED = range(19)
+_NINTS = 19
 (GAUSS2, DSIGMOID, PSIGMOID, PISHAPE, SSHAPE, ZSHAPE, RAMP, CONCAVE, COSINE, DISCRETE, RECTANGLE, SPIKE, BINARY,
  SIGDIFF) = (CODES[k] for k in ("gauss2", "dsigmoid", "psigmoid", "pishape", "sshape", "zshape", "ramp", "concave",
                                 "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff"))
@@ -62,6 +63,9 @@ class FastFis(NamedTuple):
     ante_out: np.ndarray  # (R, n_out) chained-output clauses (term index, -1 none)
     neg_out: np.ndarray  # (R, n_out) int64 0/1
     rule_level: np.ndarray  # (R,) evaluation level of each rule
+    hedge: np.ndarray  # (R, n_in, H) hedge codes per clause, innermost first (gfstool.fis.hedges); H may be 0
+    hedge_out: np.ndarray  # (R, n_out, H) the same for clauses on outputs
+    cons_hedge: np.ndarray  # (R, n_out, Hc) hedges on each conclusion's strength
 
 
 _CACHE: "weakref.WeakKeyDictionary[CompiledFis, FastFis]" = weakref.WeakKeyDictionary()
@@ -84,13 +88,14 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
     exact = bool(c.exact_centroid and c.exact_ok)
     # work: mu (Mi) | w (R) | act (kmax) | g (N) | muk (kmax) | lines m, k (2 * 2kmax) | cand (ncand)
     ncand = 2 + 4 * kmax + 2 * kmax * kmax + 2 * kmax * (2 * kmax - 1)
-    work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8
+    # | hedged strengths (R) when a conclusion carries a hedge
+    work = c.n_in_mfs + R + kmax + N + kmax + 4 * kmax + ncand + 8 + (R if c.hedged else 0)
     ints = np.zeros(_NINTS, dtype=np.int64)
     ints[[N_IN, N_OUT, SUGENO, AND_OP, OR_OP, IMP_OP, AGG_OP, DEFUZZ, RES, EXACT, CLIP, KMAX, WORK, N_RULES,
-          UNIFORM, GROUP, LEVELS, EXTRA]] = [
+          UNIFORM, GROUP, LEVELS, EXTRA, HEDGED]] = [
         n_in, n_out, int(c.is_sugeno), c.and_op, c.or_op, c.imp_op, c.agg_op, c.defuzz_op, N, int(exact),
         int(c.clip_inputs), kmax, work, R, int(c.uniform), int(c.group_terms), c.n_levels,
-        int(c.beyond_classic() is not None)]
+        int(c.beyond_classic() is not None), int(c.hedged)]
     grid = np.stack([np.linspace(lo, hi, N) for lo, hi in c.out_range]) if n_out else np.zeros((0, N))
     s = FastFis(
         ints, np.ascontiguousarray(c.in_type, dtype=np.int64), np.ascontiguousarray(c.in_var, dtype=np.int64),
@@ -104,6 +109,9 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
         np.ascontiguousarray(c.ante_out, dtype=np.int64).reshape(R, n_out),
         np.ascontiguousarray(c.neg_out, dtype=np.int64).reshape(R, n_out),
         np.ascontiguousarray(c.rule_level, dtype=np.int64),
+        np.ascontiguousarray(c.hedge, dtype=np.int64).reshape(R, n_in, c.hedge.shape[-1]),
+        np.ascontiguousarray(c.hedge_out, dtype=np.int64).reshape(R, n_out, c.hedge_out.shape[-1]),
+        np.ascontiguousarray(c.cons_hedge, dtype=np.int64).reshape(R, n_out, c.cons_hedge.shape[-1]),
     )
     _CACHE[compiled] = s
     return s
@@ -336,13 +344,71 @@ def _chain(s, cons, work, o_w):
                 act = 0.0
                 for q in range(R):
                     if s.rule_level[q] < lev and cons[q, o] == k:
-                        act = nb_snorm(sn, act, work[o_w + q])
+                        wq = work[o_w + q]
+                        if s.cons_hedge.shape[2]:
+                            wq = nb_chain(s.cons_hedge, q, o, wq)
+                        act = nb_snorm(sn, act, wq)
                 m = 1.0 - act if s.neg_out[r, o] else act
+                if s.hedge_out.shape[2]:
+                    m = nb_chain(s.hedge_out, r, o, m)
                 if s.conn[r] == 1:
                     acc = nb_snorm(or_op, acc, m)
                 else:
                     acc = nb_tnorm(and_op, acc, m)
             work[o_w + r] = acc * s.weight[r]
+
+
+@_jit
+def _firing_hedged(s, ip, x, work, o_mu, o_w):
+    """``_firing_any`` with each clause's hedge chain (``s.hedge``) applied to its degree; a FIS with hedges
+    takes this path only, so the unhedged kernels stay as they were."""
+    ints = s.ints
+    n_in = ints[N_IN]
+    for j in range(s.in_type.shape[0]):
+        v = s.in_var[j]
+        xv = x[v]
+        if ints[CLIP]:
+            xv = min(max(xv, s.in_range[v, 0]), s.in_range[v, 1])
+        work[o_mu + j] = mf_any(s.in_type[j], ip, j, xv)
+    and_op = ints[AND_OP]
+    or_op = ints[OR_OP]
+    chained = ints[LEVELS] > 1
+    for r in range(s.ante.shape[0]):
+        is_or = s.conn[r] == 1
+        acc = 0.0 if is_or else 1.0
+        for i in range(n_in):
+            a = s.ante[r, i]
+            if a < 0:
+                continue
+            m = work[o_mu + s.in_start[i] + a]
+            if s.neg[r, i]:
+                m = 1.0 - m
+            m = nb_chain(s.hedge, r, i, m)
+            if is_or:
+                acc = _probor_step(acc, m) if or_op == C.OR_PROBOR else nb_snorm(or_op, acc, m)
+            else:
+                acc = nb_tnorm(and_op, acc, m)
+        if is_or and or_op == C.OR_PROBOR:
+            acc = -math.expm1(acc)
+        work[o_w + r] = acc * s.weight[r] if not chained or s.rule_level[r] == 0 else acc
+
+
+@_jit
+def _conclusion_strengths(s, o, work, o_w, o_h):
+    """The rule strengths as output ``o`` sees them (``evaluate.conclusion_strengths``): work[o_h:o_h+R] with
+    each rule's hedges on its conclusion about o applied; returns o_h, or o_w when none is hedged."""
+    if s.cons_hedge.shape[2] == 0:
+        return o_w
+    R = s.ints[N_RULES]
+    any_h = False
+    for r in range(R):
+        if s.cons_hedge[r, o, 0] != 0:
+            any_h = True
+    if not any_h:
+        return o_w
+    for r in range(R):
+        work[o_h + r] = nb_chain(s.cons_hedge, r, o, work[o_w + r])
+    return o_h
 
 
 @_jit
@@ -724,7 +790,9 @@ def fis_eval(s, ip, op, cons, x, y, work):
     o_lm = o_muk + kmax
     o_lk = o_lm + 2 * kmax
     o_c = o_lk + 2 * kmax
-    if ints[EXTRA]:
+    if ints[HEDGED]:
+        _firing_hedged(s, ip, x, work, 0, o_w)
+    elif ints[EXTRA]:
         _firing_any(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x,
                     work, 0, o_w, s.rule_level, 0 if ints[LEVELS] > 1 else -1)
     else:
@@ -735,7 +803,9 @@ def fis_eval(s, ip, op, cons, x, y, work):
     n_empty = 0
     uniform = ints[UNIFORM] != 0
     for o in range(ints[N_OUT]):
-        if uniform and ints[SUGENO]:
+        if ints[HEDGED]:
+            v, empty = _hedged_out(s, ip, op, cons, x, work, o, o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c)
+        elif uniform and ints[SUGENO]:
             v, empty = _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, o_w, x)
         elif uniform:
             v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
@@ -755,6 +825,23 @@ def fis_eval(s, ip, op, cons, x, y, work):
 
 
 @_jit
+def _hedged_out(s, ip, op, cons, x, work, o, o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c):
+    """Output o of a FIS with hedges: the outputs' kernels on the strengths as o sees them."""
+    ints = s.ints
+    ow = _conclusion_strengths(s, o, work, o_w, ints[WORK] - ints[N_RULES])
+    if ints[UNIFORM] and ints[SUGENO]:
+        return _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, ow, x)
+    if ints[UNIFORM]:
+        return _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, ow,
+                            o_act, o_g, o_muk, o_lm, o_lk, o_c, ints[AGG_OP], ints[DEFUZZ])
+    if s.out_kind[o] == C.KIND_MAMDANI:
+        return _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, ow,
+                            o_act, o_g, o_muk, o_lm, o_lk, o_c, s.out_agg[o], s.out_defuzz[o])
+    return _weighted_out(ints, s.out_kind[o], s.out_type, s.out_start, s.in_range, s.out_range, op, cons,
+                         o, work, ow, o_act, x, s.out_agg[o], s.out_defuzz[o])
+
+
+@_jit
 def private_copy(s):
     """A copy of the structure arrays for one thread. Threads that share arrays also share their reference
     counts: every view or attribute access is an atomic increment on one cache line, and two threads
@@ -762,7 +849,8 @@ def private_copy(s):
     return FastFis(s.ints.copy(), s.in_type.copy(), s.in_var.copy(), s.in_start.copy(), s.out_type.copy(),
                    s.out_start.copy(), s.ante.copy(), s.neg.copy(), s.conn.copy(), s.weight.copy(),
                    s.in_range.copy(), s.out_range.copy(), s.default.copy(), s.grid.copy(), s.out_kind.copy(),
-                   s.out_defuzz.copy(), s.out_agg.copy(), s.ante_out.copy(), s.neg_out.copy(), s.rule_level.copy())
+                   s.out_defuzz.copy(), s.out_agg.copy(), s.ante_out.copy(), s.neg_out.copy(), s.rule_level.copy(),
+                   s.hedge.copy(), s.hedge_out.copy(), s.cons_hedge.copy())
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

@@ -40,8 +40,35 @@ def _fold(op, name: str, vals, start: float) -> float:
     return acc
 
 
+#: fuzzylite's hedges (fuzzylite/src/hedge/*.cpp), written out again here, apart from gfstool.fis.hedges
+_HEDGE = {
+    "not": lambda m: 1.0 - m,
+    "somewhat": math.sqrt,
+    "very": lambda m: m * m,
+    "extremely": lambda m: 2.0 * m * m if m <= 0.5 else 1.0 - 2.0 * (1.0 - m) * (1.0 - m),
+    "seldom": lambda m: math.sqrt(0.5 * m) if m <= 0.5 else 1.0 - math.sqrt(0.5 * (1.0 - m)),
+    "any": lambda m: 1.0,
+}
+
+
+def _hedged(words: tuple[str, ...], m: float) -> float:
+    """The written hedges (outer first) applied from the term outwards."""
+    for h in reversed(words):
+        m = _HEDGE[h](m)
+    return m
+
+
+def _value(text: str) -> tuple[tuple[str, ...], str | None]:
+    """'not very Good' -> (('not', 'very'), 'Good'); 'not any' -> (('not', 'any'), None)."""
+    words = text.split()
+    if words[-1].lower() == "any":
+        return tuple(w.lower() for w in words), None
+    return tuple(w.lower() for w in words[:-1]), words[-1]
+
+
 def _rules(spec: FisSpec):
-    """Yield (antecedent {input: (term, negated)}, connective, weight, consequents {output: term index})."""
+    """Yield (antecedent {input: (term, hedges)}, connective, weight, consequents {output: (term index,
+    hedges)}); hedges as written, outer first."""
     if isinstance(spec.rules, RuleGrid):
         grid = spec.rules.grid if isinstance(spec.rules.grid, dict) else {spec.outputs[0].name: spec.rules.grid}
         sizes = [len(v.terms) for v in spec.inputs]
@@ -52,13 +79,13 @@ def _rules(spec: FisSpec):
                 idx.append(rem % s)
                 rem //= s
             idx.reverse()
-            ante = {v.name: (v.terms[i], False) for v, i in zip(spec.inputs, idx)}
+            ante = {v.name: (v.terms[i], ()) for v, i in zip(spec.inputs, idx)}
             cons = {}
             for o in spec.outputs:
                 c = grid[o.name][cell]
                 k = o.labels.index(c) if isinstance(c, str) and c.lower() != "none" else (-1 if isinstance(c, str) else c)
                 if k >= 0:
-                    cons[o.name] = k
+                    cons[o.name] = (k, ())
             yield ante, "and", 1.0, cons
         return
     for rule in spec.rules:
@@ -67,19 +94,18 @@ def _rules(spec: FisSpec):
             t = term.strip()
             if t.lower() == "any":
                 continue
-            negated = t.lower().startswith("not ")
-            if negated:
-                t = t[4:].strip()
+            hedges, t = _value(t)
             v = next((v for v in spec.inputs if v.name == var), None)
             if v is None:  # a chained output: (output name, term index) instead of a term
                 o = next(o for o in spec.outputs if o.name == var)
-                ante[var] = ((var, o.labels.index(t)), negated)
+                ante[var] = ((var, o.labels.index(t) if t is not None else 0), hedges)
                 continue
-            ante[var] = (next(tt for tt in v.terms if tt.name == t), negated)
+            ante[var] = (v.terms[0] if t is None else next(tt for tt in v.terms if tt.name == t), hedges)
         cons = {}
         for var, term in rule.then.items():
             o = next(o for o in spec.outputs if o.name == var)
-            cons[var] = o.labels.index(term)
+            hedges, t = _value(term)
+            cons[var] = (o.labels.index(t), hedges)
         yield ante, rule.connective, rule.weight, cons
 
 
@@ -92,8 +118,9 @@ def _centre(t: TermSpec) -> float:
     return sum(p[i] for i in mid) / len(mid)
 
 
-def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[str, int]]]]:
-    """(inputs by name after clipping, [(rule strength incl. weight, consequents)])."""
+def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[dict[str, float], dict[str, int]]]]:
+    """(inputs by name after clipping, [({output: rule strength incl. weight and that conclusion's hedges},
+    {output: term index})])."""
     xs = {}
     for v, xv in zip(spec.inputs, x):
         xv = float(xv)
@@ -108,24 +135,24 @@ def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[float, dict[st
             if levels[r] != lev:
                 continue
             vals = []
-            for var, (term, negated) in ante.items():
+            for var, (term, hedges) in ante.items():
                 if isinstance(term, tuple):  # an output term's activation from the lower-level rules
                     o = next(o for o in spec.outputs if o.name == var)
                     m = 0.0
                     for q in range(len(rules)):
-                        if levels[q] < lev and rules[q][3].get(var) == term[1]:
-                            m = ref_snorm(spec.output_aggregation(o), m, fired[q][0])
-                    vals.append(1.0 - m if negated else m)
+                        if levels[q] < lev and fired[q][1].get(var) == term[1]:
+                            m = ref_snorm(spec.output_aggregation(o), m, fired[q][0][var])
+                    vals.append(_hedged(hedges, m))
                     continue
                 m = formula_value(term.formula, {**xs, "x": xs[var]}) if term.type == "function" else mu(term, xs[var])
-                vals.append(1.0 - m if negated else m)
+                vals.append(_hedged(hedges, m))
             inputs = [v for (var, _), v in zip(ante.items(), vals) if not isinstance(ante[var][0], tuple)]
             outs = [v for (var, _), v in zip(ante.items(), vals) if isinstance(ante[var][0], tuple)]
             if conn == "and":
                 w = _fold(ref_tnorm, spec.and_, inputs + outs, 1.0)
             else:
                 w = _fold(ref_snorm, spec.or_, inputs + outs, 0.0)
-            fired[r] = (w * weight, cons)
+            fired[r] = ({o: _hedged(h, w * weight) for o, (k, h) in cons.items()}, {o: k for o, (k, h) in cons.items()})
     return xs, fired
 
 
@@ -173,7 +200,7 @@ def aggregated_sets(spec: FisSpec, x) -> list[tuple[list[float], list[float]] | 
     xs, fired = _fire(spec, x)
     out = []
     for o in spec.outputs:
-        rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
+        rules = [(w[o.name], cons[o.name]) for w, cons in fired if o.name in cons]
         kind, d = spec.output_kind(o), spec.output_defuzz(o)
         out.append(None if kind != "mamdani" or d == "wtaver" else _aggregated(spec, o, rules, spec.output_aggregation(o)))
     return out
@@ -223,7 +250,7 @@ def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[f
     xs, fired = _fire(spec, x)
     out = []
     for o in spec.outputs:
-        rules = [(w, cons[o.name]) for w, cons in fired if o.name in cons]
+        rules = [(w[o.name], cons[o.name]) for w, cons in fired if o.name in cons]
         kind, d, agg = spec.output_kind(o), spec.output_defuzz(o), spec.output_aggregation(o)
         if kind != "mamdani":
             value = _weighted(spec, o, kind, d, rules, xs)

@@ -16,18 +16,41 @@ from pydantic import ValidationError
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.spec.base import format_loc
-from gfstool.spec.fis import FisSpec, RuleGrid, term_index
+from gfstool.spec.fis import FisSpec, RuleGrid, clause, term_index
 
 
 @dataclass(frozen=True)
 class FlatRule:
     """One rule with positional indices: ``ante`` (input index, term index, negated), ``cons`` (output
-    index, term index); connective ``and``/``or``; weight."""
+    index, term index); connective ``and``/``or``; weight. ``hedges`` / ``cons_hedges`` (parallel to ``ante``
+    / ``cons``, empty when the rule has none): each clause's written hedges, outer first (a lone ``not`` is
+    ``("not",)`` with ``negated`` set; a chain ending in ``any`` has no term, its term index is 0)."""
 
     ante: tuple[tuple[int, int, bool], ...]
     cons: tuple[tuple[int, int], ...]
     connective: str
     weight: float
+    hedges: tuple[tuple[str, ...], ...] = ()
+    cons_hedges: tuple[tuple[str, ...], ...] = ()
+
+    @property
+    def hedged(self) -> bool:
+        """A clause carries a hedge other than a lone ``not``, or a conclusion carries any hedge."""
+        return any(h not in ((), ("not",)) for h in self.hedges) or any(self.cons_hedges)
+
+    def ante_hedges(self, k: int) -> tuple[str, ...]:
+        return self.hedges[k] if self.hedges else (("not",) if self.ante[k][2] else ())
+
+    def cons_hedge(self, k: int) -> tuple[str, ...]:
+        return self.cons_hedges[k] if self.cons_hedges else ()
+
+
+def refuse_hedges(fmt: str, number: int, rule: FlatRule, what: str = "") -> None:
+    """ExportError naming the rule when it carries hedges the format cannot write (a lone ``not`` it can)."""
+    if rule.hedged:
+        words = sorted({w for h in rule.hedges + rule.cons_hedges for w in h if w != "not" or len(h) > 1})
+        raise ExportError(f"{fmt}: rule {number} uses hedges ({', '.join(words) or 'not on a conclusion'}), "
+                          f"which the format cannot express{what}; export it as FLL")
 
 
 def flat_rules(spec: FisSpec) -> list[FlatRule]:
@@ -59,18 +82,21 @@ def flat_rules(spec: FisSpec) -> list[FlatRule]:
             if var in out_pos and var not in in_pos:
                 raise ExportError(f"rule {k + 1} reads output {var!r} (a chained output): the format's rules "
                                   "index inputs only")
-            t = term.strip()
-            if t.lower() == "any":
+            if term.strip().lower() == "any":
                 continue
-            neg = t.lower().startswith("not ")
-            if neg:
-                t = t[4:].strip()
+            hedges, t = clause(term)
             i = in_pos[var]
-            ante.append((i, term_index(spec.inputs[i], t), neg))
+            ante.append((i, 0 if t is None else term_index(spec.inputs[i], t), hedges == ("not",), hedges))
         ante.sort()
-        cons = sorted((out_pos[var], term_index(spec.outputs[out_pos[var]], term)) for var, term in rule.then.items())
+        cons = []
+        for var, term in rule.then.items():
+            hedges, t = clause(term)
+            cons.append((out_pos[var], term_index(spec.outputs[out_pos[var]], t), hedges))
+        cons.sort()
         conn = rule.connective if len(ante) > 1 else "and"
-        out.append(FlatRule(tuple(ante), tuple(cons), conn, float(rule.weight)))
+        hedged = any(a[3] for a in ante) or any(c[2] for c in cons)
+        out.append(FlatRule(tuple(a[:3] for a in ante), tuple(c[:2] for c in cons), conn, float(rule.weight),
+                            tuple(a[3] for a in ante) if hedged else (), tuple(c[2] for c in cons) if hedged else ()))
     return out
 
 
@@ -84,9 +110,13 @@ def export_rules(spec: FisSpec, fmt: str) -> list[FlatRule]:
 
 def rule_dict(spec_inputs: list[dict], spec_outputs: list[dict], rule: FlatRule) -> dict[str, Any]:
     """A FlatRule as the mapping form of ``RuleSpec`` (variables given as plain dicts with names/terms)."""
-    ante = {spec_inputs[i]["name"]: ("not " if neg else "") + spec_inputs[i]["terms"][j]["name"]
-            for i, j, neg in rule.ante}
-    cons = {spec_outputs[o]["name"]: spec_outputs[o]["terms"][k]["name"] for o, k in rule.cons}
+    def value(hedges: tuple[str, ...], term: str) -> str:
+        return " ".join(hedges if hedges[-1:] == ("any",) else hedges + (term,))
+
+    ante = {spec_inputs[i]["name"]: value(rule.ante_hedges(k), spec_inputs[i]["terms"][j]["name"])
+            for k, (i, j, neg) in enumerate(rule.ante)}
+    cons = {spec_outputs[o]["name"]: value(rule.cons_hedge(q), spec_outputs[o]["terms"][k]["name"])
+            for q, (o, k) in enumerate(rule.cons)}
     return {"if": ante, "then": cons, "connective": rule.connective, "weight": rule.weight}
 
 

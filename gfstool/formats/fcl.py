@@ -25,7 +25,8 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, refuse_hedges
+from gfstool.formats.fll import _conclusion_groups
 from gfstool.formats.names import export_names, is_ident
 from gfstool.spec.fis import FisSpec
 
@@ -152,14 +153,22 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
     if iec:
         lines.append(f"    ACCU : {'MAX' if sugeno else _ACCU[dialect][spec.aggregation]};")
     kw = (lambda w: w.upper()) if iec else (lambda w: w)
-    for n, r in enumerate(rules, 1):
+    n = 0
+    for q, r in enumerate(rules, 1):
+        if iec:
+            refuse_hedges("fcl", q, r, " in the iec dialect (use --dialect fuzzylite)")
+
+        def value(h: tuple[str, ...], term: str) -> str:
+            return " ".join([kw(x) for x in h] + ([] if h[-1:] == ("any",) else [term]))
+
         ante = f" {kw(r.connective)} ".join(
-            f"{w[f'i{i}']} {kw('is')} {kw('not') + ' ' if neg else ''}{w[f'i{i}.{j}']}"
-            for i, j, neg in r.ante)
-        cons = (", " if iec else " and ").join(
-            f"{w[f'o{o}']} {kw('is')} {w[f'o{o}.{k}']}" for o, k in r.cons)
-        weight = f" {kw('with')} {num(r.weight)}" if r.weight != 1.0 else ""
-        lines.append(f"    RULE {n} : {kw('if')} {ante} {kw('then')} {cons}{weight};")
+            f"{w[f'i{i}']} {kw('is')} {value(r.ante_hedges(a), w[f'i{i}.{j}'])}" for a, (i, j, neg) in enumerate(r.ante))
+        for group in _conclusion_groups(r):  # fuzzylite carries a conclusion's hedges on (fll._conclusion_groups)
+            cons = (", " if iec else " and ").join(
+                f"{w[f'o{o}']} {kw('is')} {value(h, w[f'o{o}.{k}'])}" for o, k, h in group)
+            weight = f" {kw('with')} {num(r.weight)}" if r.weight != 1.0 else ""
+            n += 1
+            lines.append(f"    RULE {n} : {kw('if')} {ante} {kw('then')} {cons}{weight};")
     lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
     return "\n".join(lines) + "\n"
 
@@ -370,14 +379,20 @@ def _term(tk: _Tokens, var: str) -> dict[str, Any]:
 _STOP = {"RULE", "END_RULEBLOCK", "AND", "OR", "ACT", "ACCU"}
 
 
-_HEDGES = ("VERY", "SOMEWHAT", "EXTREMELY", "SELDOM")
+_HEDGES = ("NOT", "VERY", "SOMEWHAT", "EXTREMELY", "SELDOM", "ANY")
 
 
-def _no_hedge(tk: _Tokens, line: int) -> None:
-    """A hedge word before a term name (fuzzylite's 'extremely Old'): refused with the line and the hedge."""
-    if tk.peek()[0] == "id" and tk.peek()[1].upper() in _HEDGES and tk.peek(1)[0] == "id":
-        raise ParseError(f"{tk.source}:{line}: hedge {tk.peek()[1]!r} (in '{tk.peek()[1]} {tk.peek(1)[1]}') is "
-                         "not supported; gfstool's rules take a term or 'not <term>'")
+def _value(tk: _Tokens, what: str) -> tuple[list[str], str | None]:
+    """fuzzylite's ``[hedge]* term`` after IS (``NOT extremely Old``; gfstool.fis.hedges): (hedges lower case,
+    term), term None after ``ANY``. A hedge word is a hedge only when a name follows it (a term may be
+    called ``very``)."""
+    hedges: list[str] = []
+    while tk.peek()[0] == "id" and tk.peek()[1].upper() in _HEDGES and (
+            tk.peek(1)[0] == "id" and tk.peek(1)[1].upper() not in _STOP | {"THEN", "WITH"} or tk.peek()[1].upper() == "ANY"):
+        hedges.append(tk.next()[1].lower())
+        if hedges[-1] == "any":
+            return hedges, None
+    return hedges, tk.ident(what)
 
 
 def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int]:
@@ -396,30 +411,32 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
             raise ParseError(f"{tk.source}:{tk.line()}: unknown variable {var!r}; inputs are {list(inputs)}, "
                              f"outputs {list(outputs)}")
         tk.kw("IS")
-        neg = False
-        if tk.is_kw("NOT"):
-            tk.next()
-            neg = True
-        _no_hedge(tk, line)
-        term = tk.ident("a term name")
+        hedges, term = _value(tk, "a term name")
         if var in ante:
             raise ParseError(f"{tk.source}:{line}: input {var!r} appears twice in one rule")
-        ante[var] = ("not " if neg else "") + term
+        ante[var] = " ".join(hedges + ([term] if term is not None else []))
         if tk.is_kw("AND") or tk.is_kw("OR"):
             conns.add(tk.next()[1].lower())
             continue
         break
     if len(conns) > 1:
         raise ParseError(f"{tk.source}:{line}: a rule mixing AND and OR is not supported")
+    if conns == {"or"} and "any" in ante.values():
+        raise ParseError(f"{tk.source}:{line}: 'is any' in an OR rule is fuzzylite's degree 1 (the rule always "
+                         "fires fully); gfstool's 'any' means the variable is not used")
     tk.kw("THEN")
     cons: dict[str, str] = {}
+    carried: list[str] = []
     while True:
         var = tk.ident("an output variable")
         if var not in outputs:
             raise ParseError(f"{tk.source}:{tk.line()}: unknown output variable {var!r}; outputs are {list(outputs)}")
         tk.kw("IS")
-        _no_hedge(tk, line)
-        cons[var] = tk.ident("a term name")
+        hedges, term = _value(tk, "a term name")
+        if term is None:
+            raise ParseError(f"{tk.source}:{line}: a conclusion names a term, got '{var} is any'")
+        carried = hedges + carried  # fuzzylite carries a conclusion's hedged degree on to the next
+        cons[var] = " ".join(carried + [term])
         if tk.opt_sym(",") or (tk.is_kw("AND") and tk.peek(1)[0] == "id" and tk.peek(1)[1] in outputs):
             if tk.is_kw("AND"):
                 tk.next()

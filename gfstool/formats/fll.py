@@ -114,13 +114,39 @@ def to_string(spec: FisSpec) -> str:
               f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
     for r in export_rules(spec, NAME):
         ante = f" {r.connective} ".join(
-            f"{w[f'i{i}']} is {'not ' if neg else ''}{w[f'i{i}.{j}']}" for i, j, neg in r.ante)
-        cons = " and ".join(f"{w[f'o{o}']} is {w[f'o{o}.{k}']}" for o, k in r.cons)
-        text = f"  rule: if {ante} then {cons}"
-        if r.weight != 1.0:
-            text += f" with {num(r.weight)}"
-        lines.append(text)
+            f"{w[f'i{i}']} is {_value(r.ante_hedges(q), w[f'i{i}.{j}'])}" for q, (i, j, neg) in enumerate(r.ante))
+        for group in _conclusion_groups(r):
+            cons = " and ".join(f"{w[f'o{o}']} is {_value(h, w[f'o{o}.{k}'])}" for o, k, h in group)
+            text = f"  rule: if {ante} then {cons}"
+            if r.weight != 1.0:
+                text += f" with {num(r.weight)}"
+            lines.append(text)
     return "\n".join(lines) + "\n"
+
+
+def _value(hedges: tuple[str, ...], term: str) -> str:
+    return " ".join(hedges if hedges[-1:] == ("any",) else hedges + (term,))
+
+
+def _conclusion_groups(r) -> list[list[tuple[int, int, tuple[str, ...]]]]:
+    """The conclusions of a rule as fuzzylite must read them: fuzzylite's ``Consequent::modify`` carries the
+    degree a conclusion's hedges made on to the next conclusions (``u is very L and v is H``: v gets very(w)
+    too), so each conclusion is written with the hedges it adds to the previous one's, in an order where every
+    chain extends the one before; conclusions that cannot follow each other go to another rule with the same
+    antecedent and weight (the same contributions to every output). Returns [[(output, term, written hedges)]]."""
+    items = sorted(((o, k, r.cons_hedge(q)) for q, (o, k) in enumerate(r.cons)), key=lambda c: (len(c[2]), c[0]))
+    groups: list[list[tuple[int, int, tuple[str, ...]]]] = []
+    last: list[tuple[str, ...]] = []
+    for o, k, h in items:
+        for g, prev in enumerate(last):
+            if h[len(h) - len(prev):] == prev:  # h applies prev first, then its own outer hedges
+                groups[g].append((o, k, h[:len(h) - len(prev)]))
+                last[g] = h
+                break
+        else:
+            groups.append([(o, k, h)])
+            last.append(h)
+    return groups
 
 
 # ------------------------------------------------------------------------------------------- reading
@@ -200,7 +226,7 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
         parts.append(cur)
         for p in parts:
             if len(p) < 3 or p[1] != "is":
-                raise ParseError(f"{source}:{n}: expected '<variable> is [not] <term>' in the {what}, got "
+                raise ParseError(f"{source}:{n}: expected '<variable> is [hedges] <term>' in the {what}, got "
                                  f"{' '.join(p)!r}")
         return parts, seen
 
@@ -213,20 +239,33 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
         if var not in inputs and var not in outputs:  # an output here: fuzzylite's chained outputs
             raise ParseError(f"{source}:{n}: unknown variable {var!r}; inputs are {list(inputs)}, outputs "
                              f"{list(outputs)}")
-        if any(h != "not" for h in hedges) or len(hedges) > 1:
-            raise ParseError(f"{source}:{n}: hedge(s) {' '.join(hedges)!r} not supported; only 'not'")
+        _check_hedges(hedges, source, n)
+        if term == "any" and not hedges and conns == {"or"}:
+            raise ParseError(f"{source}:{n}: '{var} is any' in an 'or' rule is fuzzylite's degree 1 (the rule always "
+                             "fires fully); gfstool's 'any' means the variable is not used")
         if var in ante:
             raise ParseError(f"{source}:{n}: input {var!r} appears twice in one rule")
-        ante[var] = ("not " if hedges else "") + term
+        ante[var] = " ".join(p[2:])
     cons_parts, _ = clauses(cons_tok, ("and",), "consequent")
     cons: dict[str, str] = {}
+    carried: list[str] = []  # fuzzylite carries a conclusion's hedged degree on to the next (_conclusion_groups)
     for p in cons_parts:
-        if len(p) != 3:
-            raise ParseError(f"{source}:{n}: hedges in consequents are not supported: {' '.join(p)!r}")
         if p[0] not in outputs:
             raise ParseError(f"{source}:{n}: unknown output variable {p[0]!r}; outputs are {list(outputs)}")
-        cons[p[0]] = p[2]
+        _check_hedges(p[2:-1], source, n)
+        if "any" in p[2:]:
+            raise ParseError(f"{source}:{n}: a conclusion names a term, got {' '.join(p)!r}")
+        carried = p[2:-1] + carried
+        cons[p[0]] = " ".join(carried + [p[-1]])
     return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+
+
+def _check_hedges(words: list[str], source: str, n: int) -> None:
+    from gfstool.fis.hedges import HEDGES
+
+    for h in words:
+        if h not in HEDGES:
+            raise ParseError(f"{source}:{n}: unknown hedge {h!r}; fuzzylite's hedges are {', '.join(HEDGES)}")
 
 
 def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:

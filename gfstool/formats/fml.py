@@ -19,7 +19,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, refuse_hedges
 from gfstool.formats.names import export_names
 from gfstool.spec.fis import FisSpec
 
@@ -104,6 +104,7 @@ def to_string(spec: FisSpec) -> str:
     out.append(f'  <{base} name="rules" activationMethod="{_T[spec.implication]}" andMethod="{_T[spec.and_]}" '
                f'orMethod="{_S[spec.or_]}">')
     for n, r in enumerate(export_rules(spec, NAME), 1):
+        refuse_hedges(NAME, n, r, " (IEEE 1855 modifiers other than not are not fuzzylite's hedges)")
         out += [f'    <{rule} name="rule{n}" connector="{r.connective}" weight="{num(r.weight)}">', "      <antecedent>"]
         for i, j, neg in r.ante:
             mod = ' modifier="not"' if neg else ""

@@ -28,7 +28,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num, refuse_hedges
 from gfstool.formats.names import FormatWarning, assign, export_names
 from gfstool.spec.fis import N_PARAMS, FisSpec
 
@@ -143,7 +143,8 @@ def to_string(spec: FisSpec) -> str:
                 lines.append(f"MF{j}='{written[f'{vpath}.{j - 1}']}':'{mf[0]}',[{' '.join(num(x) for x in mf[1])}]")
     lines += ["", "[Rules]"]
     n_in, n_out = len(spec.inputs), len(spec.outputs)
-    for r in rules:
+    for q, r in enumerate(rules, 1):
+        refuse_hedges(NAME, q, r, " (MATLAB has no hedges; Octave's toolkit reads fractional indices as powers)")
         a = [0] * n_in
         for i, j, neg in r.ante:
             a[i] = -(j + 1) if neg else j + 1
@@ -190,25 +191,29 @@ def _int(vl: tuple[str, int], source: str, key: str) -> int:
     return int(v)
 
 
-#: Octave's toolkit and fuzzylite's FisExporter add a hedge to an MF index as a fraction
-#: (fuzzylite v6.0 src/imex/FisExporter.cpp)
-_HEDGE_CODES = {0.3: "extremely", 0.2: "very", 0.05: "somewhat", 0.01: "seldom"}
+#: fuzzylite's FisExporter adds a hedge to an MF index as a fraction, and its FisImporter reads it back as
+#: these hedges (fuzzylite v6.0 src/imex/FisImporter.cpp ``translateProposition``; gfstool.fis.hedges has
+#: fuzzylite's definitions). Octave's toolkit reads the same codes as powers mu^(10 f) (``.3``: mu^3, where
+#: fuzzylite's extremely is 2 mu^2 / 1 - 2 (1 - mu)^2), private/get_mf_index_and_hedge.m.
+_HEDGE_CODES = {0.3: ("extremely",), 0.2: ("very",), 0.05: ("somewhat",), 0.01: ("seldom",), 0.4: ("very", "very")}
 
 
-def _index(text: str, source: str, line: int, what: str) -> int:
+def _index(text: str, source: str, line: int, what: str) -> tuple[int, tuple[str, ...]]:
+    """(MF index, hedges written before the term, outer first; a negative index's NOT not included)."""
     v = parse_num(text, source, line, what)
     if not math.isfinite(v):
         raise ParseError(f"{source}:{line}: expected an integer for the {what}, got {text!r}")
     if v != int(v):
         frac = round(abs(v) - int(abs(v)), 6)
         if frac == 0.99 and int(v) == 0:
-            return 0  # fuzzylite's 'any' (0 + .99): the input is not used by the rule
-        hedge = _HEDGE_CODES.get(frac)
-        name = (f"the hedge code .{str(frac)[2:]} ({hedge}, as Octave's toolkit and fuzzylite write it)" if hedge
-                else "a hedge (fractional MF index)")
-        raise ParseError(f"{source}:{line}: {what} {text!r} has {name}, which gfstool does not support; "
-                         "expected an integer MF index")
-    return int(v)
+            return 0, ()  # fuzzylite's 'any' (0 + .99): the input is not used by the rule
+        hedges = _HEDGE_CODES.get(frac)
+        if hedges is None:
+            raise ParseError(f"{source}:{line}: {what} {text!r} has the fraction .{str(frac)[2:]}, which is no "
+                             "hedge code; expected an MF index with .01 (seldom), .05 (somewhat), .2 (very), "
+                             ".3 (extremely) or .4 (very very), fuzzylite's codes")
+        return int(v), hedges
+    return int(v), ()
 
 
 def _scan(text: str, source: str, data: dict[str, Any]):
@@ -378,23 +383,26 @@ def _rules(rules: list[tuple[str, int]], data: dict[str, Any], n_in: int, n_out:
                              f"{len(ante_t)} and {len(cons_t)}")
         ante = {}
         for i, tok in enumerate(ante_t):
-            k = _index(tok, source, n, "antecedent index")
+            k, hedges = _index(tok, source, n, "antecedent index")
             if k == 0:
                 continue
             terms = data["inputs"][i]["terms"]
             if abs(k) > len(terms):
                 raise ParseError(f"{source}:{n}: MF index {k} out of range for input {i + 1} (1..{len(terms)})")
-            ante[data["inputs"][i]["name"]] = ("not " if k < 0 else "") + terms[abs(k) - 1]["name"]
+            ante[data["inputs"][i]["name"]] = " ".join((("not",) if k < 0 else ()) + hedges
+                                                       + (terms[abs(k) - 1]["name"],))
         cons = {}
+        carried: tuple[str, ...] = ()
         for o, tok in enumerate(cons_t):
-            k = _index(tok, source, n, "consequent index")
+            k, hedges = _index(tok, source, n, "consequent index")
             if k == 0:
                 continue
             terms = data["outputs"][o]["terms"]
             if k < 0 or k > len(terms):
                 raise ParseError(f"{source}:{n}: consequent index {k} for output {o + 1}: expected 0..{len(terms)}"
                                  + (" (negated consequents are not supported)" if k < 0 else ""))
-            cons[data["outputs"][o]["name"]] = terms[k - 1]["name"]
+            carried = hedges + carried  # as fuzzylite reads the rule: a conclusion's hedged degree carries on
+            cons[data["outputs"][o]["name"]] = " ".join(carried + (terms[k - 1]["name"],))
         weight = parse_num(m.group(3), source, n, "the rule weight")
         conn = m.group(4).strip()
         if conn not in ("1", "2"):

@@ -136,6 +136,9 @@ def assign(data: dict[str, Any], source: str, overrides: dict[str, Any] | None =
                         new_side[v] = term
                     elif side == "if" and term.startswith("not ") and term[4:] in terms:
                         new_side[v] = "not " + terms[term[4:]]
+                    elif " " in term and term.rsplit(" ", 1)[1] in terms:  # hedges before a written name
+                        head, last = term.rsplit(" ", 1)
+                        new_side[v] = f"{head} {terms[last]}"
                     else:
                         new_side[v] = term  # unknown: validation names it
                 rule[side] = new_side

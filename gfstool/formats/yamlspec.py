@@ -45,7 +45,7 @@ def _grid_of(spec: FisSpec) -> dict[str, list[str]] | None:
         if r.connective != "and" or r.weight != 1.0 or set(r.if_) != set(names):
             return None
         key = tuple(r.if_[n].strip() for n in names)
-        if key in cells or any(k.lower().startswith("not ") or k.lower() == "any" for k in key):
+        if key in cells or any(" " in k or k.lower() == "any" for k in key) or any(" " in t.strip() for t in r.then.values()):
             return None
         cells[key] = dict(r.then)
     grid_keys = list(itertools.product(*[v.labels for v in spec.inputs]))

@@ -179,11 +179,13 @@ class VariableSpec(StrictModel):
 
 
 _RULE_RE = re.compile(r"^\s*if\s+(?P<ante>.+?)\s+then\s+(?P<cons>.+?)(?:\s+with\s+(?P<w>\S+))?\s*$", re.I)
-_CLAUSE_RE = re.compile(r"^\s*(?P<var>\w+)\s+is\s+(?P<not>not\s+)?(?P<term>\w+)\s*$", re.I)
+_CLAUSE_RE = re.compile(r"^\s*(?P<var>\w+)\s+is\s+(?P<val>\w+(?:\s+\w+)*)\s*$", re.I)
 
 
 class RuleSpec(StrictModel):
-    """An explicit rule. Antecedent values are a term name, ``not <term>``, or ``any`` (input unused)."""
+    """An explicit rule. Antecedent values are a term name with optional hedges before it (``Good``, ``not
+    Good``, ``not very Good``; gfstool.fis.hedges), or ``any`` (input unused); a consequent is a term with
+    optional hedges (``very Low``: the hedge applies to the rule's strength for that output, as fuzzylite)."""
 
     if_: dict[str, str] = Field(alias="if")
     then: dict[str, str]
@@ -209,18 +211,18 @@ class RuleSpec(StrictModel):
         for part in parts:
             c = _CLAUSE_RE.match(part)
             if not c:
-                raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [not] <term>'")
+                raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [hedges] <term>'")
             if c.group("var") in ante:
                 raise ValueError(f"input {c.group('var')!r} appears twice in {data!r}")
-            ante[c.group("var")] = ("not " if c.group("not") else "") + c.group("term")
+            ante[c.group("var")] = " ".join(c.group("val").split())
         cons: dict[str, str] = {}
         for part in re.split(r"\s*,\s*|\s+and\s+", m.group("cons"), flags=re.I):
             c = _CLAUSE_RE.match(part)
-            if not c or c.group("not"):
-                raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is <term>'")
+            if not c:
+                raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is [hedges] <term>'")
             if c.group("var") in cons:
                 raise ValueError(f"output {c.group('var')!r} appears twice in {data!r}")
-            cons[c.group("var")] = c.group("term")
+            cons[c.group("var")] = " ".join(c.group("val").split())
         out: dict[str, Any] = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and"}
         if m.group("w") is not None:
             try:
@@ -428,13 +430,17 @@ class FisSpec(StrictModel):
                 if var not in inputs and var not in outputs:
                     raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
                                                               f"inputs are {list(inputs)}")
-                t = term.strip()
-                if t.lower() == "any":
+                if term.strip().lower() == "any":
                     continue
-                if t.lower().startswith("not "):
-                    t = t[4:].strip()
+                v = inputs[var] if var in inputs else outputs[var]
+                hedges, t = _split(term, ("rules", r, "if", var))
+                if t is None:  # a chain ending in 'any' ('not any'): a constant degree, on the variable's first term
+                    if not v.terms:
+                        raise field_error(("rules", r, "if", var), f"{var} has no terms for {term.strip()!r}")
+                    used += 1
+                    continue
                 # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
-                _term_index(inputs[var] if var in inputs else outputs[var], t, ("rules", r, "if", var))
+                _term_index(v, t, ("rules", r, "if", var))
                 used += 1
             if used == 0:
                 raise field_error(("rules", r, "if"), "a rule needs at least one input clause")
@@ -444,7 +450,10 @@ class FisSpec(StrictModel):
                 if var not in outputs:
                     raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
                                                                 f"outputs are {list(outputs)}")
-                _term_index(outputs[var], term, ("rules", r, "then", var))
+                hedges, t = _split(term, ("rules", r, "then", var))
+                if t is None:
+                    raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
+                _term_index(outputs[var], t, ("rules", r, "then", var))
         rule_levels(self)  # refuses a cycle of outputs
 
 
@@ -476,6 +485,21 @@ def rule_levels(spec: "FisSpec") -> list[int]:
     for o in outputs:
         visit(o, [])
     return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
+
+
+def _split(value: str, path: tuple[Any, ...]) -> tuple[tuple[str, ...], str | None]:
+    """(hedges, term) of a clause value (gfstool.fis.hedges.split_value), errors at ``path``."""
+    from gfstool.fis.hedges import split_value
+
+    try:
+        return split_value(value)
+    except ValueError as exc:
+        raise field_error(path, str(exc)) from None
+
+
+def clause(value: str) -> tuple[tuple[str, ...], str | None]:
+    """Public form of the clause split (spec already validated): ``'not very Good'`` -> (('not', 'very'), 'Good')."""
+    return _split(value, ())
 
 
 def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:

@@ -173,6 +173,7 @@ def _errors(spec, x, y, no_fire, ref, matched=None) -> tuple[float, float | None
 
 def check_file(path: Path) -> Result:
     """Import and evaluate one corpus file and compare it with every reference it has."""
+    import re
     import sys
 
     from gfstool.errors import GfsError
@@ -231,7 +232,9 @@ def check_file(path: Path) -> Result:
             x, ref = data[:, :len(spec.inputs)], data[:, len(spec.inputs):]
             y, no_fire = evaluate_with_info(c, None, x)
             sugeno_max = spec.type == "sugeno" and spec.aggregation == "max" and spec.defuzzification == "wtaver"
-            matched = (tool_centroid(c, x, "trapz", 201) if centroid else
+            hedged = bool(re.search(r"\.[1-9]", path.read_text().split("[Rules]", 1)[1]))
+            matched = (octave_hedged(path, spec, c, x) if hedged else
+                       tool_centroid(c, x, "trapz", 201) if centroid else
                        octave_sugeno(spec, c, x) if sugeno_max else None)
             raw, tight, msg = _errors(spec, x, y, no_fire, ref, matched)
             res.errors["octave"] = raw
@@ -369,12 +372,94 @@ def octave_sugeno(spec, c, x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _fis_rule_codes(path: Path) -> list[tuple[list[float], list[float], float]]:
+    """The [Rules] lines of a .fis file as (antecedent codes, consequent codes, weight), as Octave reads them."""
+    import re
+
+    text = path.read_text().split("[Rules]", 1)[1]
+    out = []
+    for ln in text.splitlines():
+        m = re.match(r"^\s*([-\d.\s]+),([-\d.\s]+)\(([\d.]+)\)\s*:\s*\d", ln)
+        if m:
+            out.append(([float(t) for t in m.group(1).split()], [float(t) for t in m.group(2).split()],
+                        float(m.group(3))))
+    return out
+
+
+def _octave_code(code: float) -> tuple[int, float, bool]:
+    """Octave's get_mf_index_and_hedge: (MF index, power 10 * fraction (0: none), not)."""
+    k = int(abs(code))
+    return k, round(100 * (abs(code) - k)) / 10, code < 0
+
+
+def octave_hedged(path: Path, spec, c, x: np.ndarray) -> np.ndarray:
+    """Octave's evaluation of a .fis file with hedge codes, on gfstool's memberships (fuzzy-logic-toolkit 0.4.6
+    private/get_mf_index_and_hedge.m, fuzzify_input.m, eval_rules_sugeno.m, aggregate_output_sugeno.m): an
+    antecedent code k.f is mu_k^(10 f) (then NOT for a negative code), where fuzzylite (and gfstool) read .3
+    as its 'extremely'; a Sugeno conclusion's code makes the singleton's height w^(1 / (10 f)) of that
+    conclusion alone, where fuzzylite hedges the degree and carries it on to the next conclusions; singletons
+    at one place are aggregated with AggMethod. Mamdani: antecedent hedges only. (B, n_out), NaN: no rule."""
+    from gfstool.fis.membership import membership_mixed
+    from gfstool.fis.norms import np_snorm_reduce, np_tnorm_reduce
+    from gfstool.fis.registry import AGG_SNORM
+
+    codes = _fis_rule_codes(path)
+    if len(codes) != c.n_rules:
+        raise AssertionError(f"{path.name}: {len(codes)} rule lines, {c.n_rules} rules")
+    p = c.params(1)
+    xs = np.clip(x, c.in_range[:, 0], c.in_range[:, 1]) if c.clip_inputs else x
+    mu = membership_mixed(c.in_type, p.in_params[0][None], xs[:, c.in_var])  # (B, Mi)
+    w = np.empty((len(x), c.n_rules))
+    for r, (ante, _, weight) in enumerate(codes):
+        cols = []
+        for i, code in enumerate(ante):
+            k, h, neg = _octave_code(code)
+            if k == 0:
+                continue
+            m = mu[:, c.in_start[i] + k - 1]
+            m = m ** h if h else m
+            cols.append(1.0 - m if neg else m)
+        m = np.stack(cols, -1)
+        w[:, r] = weight * (np_tnorm_reduce(c.and_op, m) if c.conn[r] == 0 else np_snorm_reduce(c.or_op, m))
+    out = np.full((len(x), c.n_out), np.nan)
+    if not c.is_sugeno:
+        if any(_octave_code(t)[1] for _, cons, _ in codes for t in cons):
+            raise AssertionError(f"{path.name}: Octave's hedges on Mamdani conclusions are not reproduced here")
+        from test_formats_helpers import _trapezoid
+        from gfstool.fis.evaluate import _aggregate_grid, _onehot
+        from gfstool.fis.membership import membership
+
+        for o in range(c.n_out):
+            lo, hi = c.out_range[o]
+            y = np.linspace(lo, hi, 201)
+            s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+            mo = np.stack([membership(int(c.out_type[m]), p.out_params[0, m], y) for m in range(s0, s1)])[None]
+            g = _aggregate_grid(c, w[None], mo, _onehot(p.cons[:, :, o], s1 - s0))[0]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[:, o] = _trapezoid(g * y, y, axis=-1) / _trapezoid(g, y, axis=-1)
+        return out
+    for o, v in enumerate(spec.outputs):
+        heights = np.zeros((len(x), len(v.terms)))
+        for r, (_, cons, _) in enumerate(codes):
+            k, h, neg = _octave_code(cons[o])
+            if k == 0:
+                continue
+            hr = w[:, r] ** (1.0 / h) if h else w[:, r]
+            hr = 1.0 - hr if neg else hr
+            heights[:, k - 1] = np_snorm_reduce(int(AGG_SNORM[c.agg_op]), np.stack([heights[:, k - 1], hr], -1))
+        z = np.array([t.params[0] for t in v.terms])  # the corpus's hedged Sugeno files have constant terms
+        den = heights.sum(-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[:, o] = np.where(den > 0, (heights * z).sum(-1) / np.where(den > 0, den, 1.0), np.nan)
+    return out
+
+
 def write_docs_table(doc: Path) -> None:
     """Replace the section between the conformance markers of docs/formats.md with the per-file numbers."""
     import sys
 
     sys.path.insert(0, str(HERE.parent / "formats"))
-    from test_conformance import DEFINITION, EXPECTED_REFUSALS, WIDER
+    from test_conformance import DEFINITION, EXPECTED_REFUSALS, OCTAVE_DEFINITION, WIDER
 
     results = [check_file(p) for p in corpus_files()]
     ok = [r for r in results if r.status == "ok"]
@@ -386,7 +471,7 @@ def write_docs_table(doc: Path) -> None:
     raw = [[v for k, v in r.errors.items() if v == v and "same" not in k] for r in ok]
     within = sum(all(v <= TOL for v in e) for e in raw)
     tight = sum(all(v <= TIGHT for v in e) for e in raw)
-    defined = sum(r.key in DEFINITION for r in ok)
+    defined = sum(r.key in DEFINITION or r.key in OCTAVE_DEFINITION for r in ok)
     wider = len(ok) - within - defined
     same = [v for r in ok for k, v in r.errors.items() if "same" in k]
     n_fis = sum(r.key.endswith(".fis") for r in results)
@@ -399,8 +484,8 @@ def write_docs_table(doc: Path) -> None:
              f"tool's definition applied to gfstool's firing strengths reproduces its table to {TIGHT:g}). "
              f"{len(PARTIAL)} `.fis` files are compared on the outputs they can express (note). "
              f"The 'same rule' columns apply the reference tool's own quadrature "
-             f"(fuzzylite: midpoint on its resolution; Octave: trapz on 201 points) or Octave's Sugeno "
-             f"aggregation to gfstool's aggregated sets: max {max(same):.1e} over {len(same)} comparisons, so "
+             f"(fuzzylite: midpoint on its resolution; Octave: trapz on 201 points), Octave's Sugeno "
+             f"aggregation or Octave's hedge codes to gfstool's aggregated sets / memberships: max {max(same):.1e} over {len(same)} comparisons, so "
              f"what remains in the raw columns is the discretisation (or the definition, where the note says so). "
              f"Errors are max |gfstool - reference| / "
              f"(hi - lo) over the reference's rows (.fld: 1024; Octave: every {OCTAVE_STRIDE}th of them).", "",
@@ -412,7 +497,8 @@ def write_docs_table(doc: Path) -> None:
             lines.append(f"| `{r.key}` | - | - | - | - | - | refused: {why} |")
             continue
         e = r.errors
-        note = (WIDER[r.key][1] if r.key in WIDER else DEFINITION[r.key] if r.key in DEFINITION else r.reason)
+        note = (WIDER[r.key][1] if r.key in WIDER else DEFINITION[r.key] if r.key in DEFINITION
+                else OCTAVE_DEFINITION[r.key] if r.key in OCTAVE_DEFINITION else r.reason)
         if r.key in PARTIAL:
             note = "; ".join(n for n in (PARTIAL[r.key][1], note) if n)
         lines.append(f"| `{r.key}` | {r.rows} | {fmt(e.get('fuzzylite'))} | {fmt(e.get('fuzzylite (same rule)'))} "

@@ -20,8 +20,6 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "corpus"))
 import conformance as C  # noqa: E402
 
-_HEDGE = ("needs hedges ({h}): fuzzylite's and Octave's rules apply 'extremely' (x^3), 'very' (x^2), "
-          "'somewhat' (sqrt), 'seldom' to a term; gfstool's rule form takes a term or 'not <term>'")
 _TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
           "gfstool's rules hold one clause per variable")
 _RESOLUTION = ("outputs with different centroid resolutions (200 and 500 cells): gfstool's resolution is "
@@ -37,21 +35,6 @@ EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
     "fuzzylite/mamdani/SimpleDimmerChained.fll": (_RESOLUTION, "resolution 500"),
     "fuzzylite/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
     "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fcl": (_HEDGE.format(h="extremely"), "hedge 'extremely'"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
-    "octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"),
-                                                                          "hedge code .3"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"),
-                                                                          "'extremely'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fcl": (_HEDGE.format(h="extremely, very"),
-                                                                 "hedge 'extremely'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"), "'extremely'"),
-    "octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
     "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
                                                 "(fuzzylite's original file)", "beyond NumMFs=16"),
     "fuzzylite/original/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
@@ -114,6 +97,22 @@ DEFINITION: dict[str, str] = {
     "fuzzylite/mamdani/Laundry.fis": _FL_MOM,
 }
 
+_OCT_HEDGES = ("Octave's toolkit reads a .fis hedge code k.f as mu_k^(10 f) (.3: mu^3; fuzzylite, whose codes "
+               "these are and whose definitions gfstool reads them with, has 'extremely' = 2 mu^2 / 1 - 2 (1 - mu)^2) "
+               "and a Sugeno conclusion's code as the height w^(1 / (10 f)) of that conclusion alone (fuzzylite "
+               "hedges the degree and carries it on to the next conclusions); Octave's rule on gfstool's memberships "
+               "gives the golden ('octave (same rule)' column)")
+#: key -> why: as DEFINITION, for the Octave golden: its raw column is reported, 'octave (same rule)' is held
+#: to TIGHT, and the raw error must still exceed TOL
+OCTAVE_DEFINITION: dict[str, str] = {
+    "fuzzylite/mamdani/octave/investment_portfolio.fis": _OCT_HEDGES,
+    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": _OCT_HEDGES,
+    "octave/investment_portfolio.fis": _OCT_HEDGES,
+    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
+    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
+    "octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
+}
+
 FILES = C.corpus_files()
 
 
@@ -123,6 +122,7 @@ def test_corpus_is_complete():
     assert len(keys) == 84, len(keys)
     assert sum(k.startswith("octave/") for k in keys) == 6
     assert set(EXPECTED_REFUSALS) <= keys and set(WIDER) <= keys and set(DEFINITION) <= keys
+    assert set(OCTAVE_DEFINITION) <= keys
     assert set(C.PARTIAL) <= keys
 
 
@@ -145,7 +145,12 @@ def test_corpus_file(path):
         assert "fuzzylite (same rule)" in r.errors, f"{k}: no same-rule column for a definitional difference"
         assert r.errors["fuzzylite"] > C.TOL, f"{k} agrees within {C.TOL:g} now: remove it from DEFINITION"
         bound = float("inf")  # raw difference reported in docs/formats.md; the same-rule column is held below
+    if k in OCTAVE_DEFINITION:
+        assert "octave (same rule)" in r.errors, f"{k}: no Octave same-rule column for a definitional difference"
+        assert r.errors["octave"] > C.TOL, f"{k} agrees with Octave within {C.TOL:g} now: remove it from OCTAVE_DEFINITION"
     for ref, err in r.errors.items():
+        if ref == "octave" and k in OCTAVE_DEFINITION:
+            continue  # raw difference reported in docs/formats.md; the same-rule column is held below
         if err != err:  # Octave refuses the file: the .fld comparison carries it
             assert "fuzzylite" in r.errors, f"{k}: Octave refuses it and there is no fuzzylite table"
             continue
