@@ -352,3 +352,22 @@ def midpoint_error_bound(g_lo: np.ndarray, g_hi: np.ndarray, lo: float, hi: floa
     num = (h * (np.abs(m - theirs[:, None]) + h / 2) * (g_hi - g_lo)).sum(-1)
     gap = num / np.where(area > 0, area, 1.0)
     return np.where(area > 0, gap, hi - lo) + ROUNDING * max(abs(lo), abs(hi), hi - lo)
+
+
+def to_fuzzylite_hedged(spec: FisSpec, resolution: int = 2000):
+    """``to_fuzzylite`` for explicit rules with hedges: each rule's antecedent text as the spec writes it (the
+    spec's clause values are fuzzylite's ``[hedge]* term``), one pyfuzzylite rule per conclusion, so that
+    fuzzylite's carry-over of a conclusion's hedged degree to the next conclusion never applies. Returns
+    (engine, index of the gfstool rule behind each pyfuzzylite rule)."""
+    import fuzzylite as fl
+
+    eng = to_fuzzylite(spec, resolution)
+    rb = eng.rule_blocks[0]
+    rb.rules = []
+    source = []
+    for r, rule in enumerate(spec.rules):
+        lhs = f" {rule.connective} ".join(f"{v} is {t}" for v, t in rule.if_.items() if t.strip().lower() != "any")
+        for v, t in rule.then.items():
+            rb.rules.append(fl.Rule.create(f"if {lhs} then {v} is {t} with {rule.weight!r}", eng))
+            source.append(r)
+    return eng, source

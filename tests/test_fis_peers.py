@@ -254,3 +254,71 @@ def test_thesis_fiss_match_scikit_fuzzy():
     for spec, x, y, h in _thesis_fiss():
         sk = skfuzzy_eval(to_skfuzzy(spec, 2001, 1011), spec, x[:40])
         np.testing.assert_allclose(y[:40], sk, rtol=0, atol=0.01 * h.max())
+
+
+# ---------------------------------------------------------------- hedges
+def _hedged(draw, d: dict) -> dict:
+    """Random fuzzylite hedge chains (0-2 words) on the clauses and conclusions of explicit mapping rules."""
+    words = ["not", "somewhat", "very", "extremely", "seldom"]
+    rules = []
+    for r in d["rules"]:
+        if isinstance(r, str):
+            continue
+        ante = {v: t if t == "any" else " ".join(draw(st.lists(st.sampled_from(words), max_size=2)) + [t])
+                for v, t in r["if"].items()}
+        then = {v: " ".join(draw(st.lists(st.sampled_from(words), max_size=2)) + [t]) for v, t in r["then"].items()}
+        rules.append({**r, "if": ante, "then": then})
+    return {**d, "rules": rules or [{"if": {d["inputs"][0]["name"]: "very " + d["inputs"][0]["terms"][0]["name"]},
+                                     "then": {d["outputs"][0]["name"]: "seldom " + d["outputs"][0]["terms"][0]["name"]},
+                                     "connective": "and", "weight": 1.0}]}
+
+
+@pytest.mark.peers
+@SETTINGS
+@given(data=st.data())
+def test_hedged_rules_match_pyfuzzylite(data):
+    """Sugeno outputs (exact in both) and every rule's activation degree (weight x antecedent with its hedges)
+    equal pyfuzzylite's on random hedged rules."""
+    from fis_peers import to_fuzzylite_hedged
+    from strategies import fis_dicts
+
+    d = data.draw(fis_dicts(kind="sugeno", rules=("explicit",), and_=("min", "prod"), or_=("max", "probor"),
+                            n_inputs=(1, 3), n_terms=(1, 3), allow_any=False))
+    spec = FisSpec.model_validate(_hedged(data.draw, d))
+    x = data.draw(fis_inputs(spec, n=(1, 5)))
+    c, y, nf = _ours(spec, x)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        eng, source = to_fuzzylite_hedged(spec)
+        theirs = fuzzylite_eval(eng, spec, x)
+    scale = np.maximum(1.0, np.abs(theirs))
+    ok = np.where(nf, y == np.array([o.default_value for o in spec.outputs]), np.abs(y - theirs) <= 1e-9 * scale)
+    assert np.all(ok), (x, y, theirs, nf)
+    w = firing(c, c.in_params[None], x[None])[0]  # (B, R)
+    for k, rule in enumerate(eng.rule_blocks[0].rules):
+        act = np.broadcast_to(np.asarray(rule.activation_degree, dtype=float), (len(x),))
+        np.testing.assert_allclose(w[:, source[k]], act, rtol=0, atol=1e-12, err_msg=rule.text)
+
+
+@pytest.mark.peers
+def test_fll_with_carried_conclusion_hedges_reads_the_same_in_pyfuzzylite():
+    """gfstool's FLL writer orders (or splits) conclusions so that fuzzylite's carry-over of a conclusion's
+    hedged degree gives each output its own chain: pyfuzzylite reading the written file agrees."""
+    import fuzzylite as fl
+
+    from gfstool.formats import export
+
+    spec = FisSpec.model_validate({
+        "type": "sugeno", "defuzzification": "wtaver",
+        "inputs": [{"name": "a", "range": [0, 1], "terms": [{"name": "S", "tri": [0, 0, 1]}, {"name": "B", "tri": [0, 1, 1]}]}],
+        "outputs": [{"name": n, "range": [0, 1], "terms": [{"name": "L", "constant": [0.2]}, {"name": "H", "constant": [0.9]}]}
+                    for n in ("u", "v", "z")],
+        "rules": ["if a is S then u is very L and v is H and z is somewhat very L",
+                  "if a is not extremely B then u is H and v is seldom L and z is extremely H with 0.5"]})
+    x = np.linspace(0, 1, 23)[:, None]
+    c, y, nf = _ours(spec, x)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        eng = fl.FllImporter().from_string(export(spec, "fll"))
+        theirs = fuzzylite_eval(eng, spec, x)
+    np.testing.assert_allclose(y, theirs, rtol=0, atol=1e-12)

@@ -10,6 +10,7 @@ from gfstool.cli.common import handle_errors, out_console
 
 def render(spec) -> list[Table]:
     from gfstool.fis.compiled import compile_fis
+    from gfstool.fis.hedges import clause_text
     from gfstool.notation import format_number
 
     tables = []
@@ -32,7 +33,7 @@ def render(spec) -> list[Table]:
     tables.append(t)
     c = compile_fis(spec)
     if c.n_in == 2 and all((c.ante >= 0).all(axis=1)) and c.n_rules == len(spec.inputs[0].terms) * len(spec.inputs[1].terms) \
-            and not c.neg.any() and (c.weight == 1).all():
+            and not c.neg.any() and not c.hedged and (c.weight == 1).all():
         a, b = spec.inputs
         for o, out in enumerate(spec.outputs):
             g = Table(title=f"rules -> {out.name} (rows {a.name}, columns {b.name})")
@@ -55,13 +56,13 @@ def render(spec) -> list[Table]:
             for j, v in enumerate(spec.inputs):
                 k = int(c.ante[i, j])
                 if k >= 0:
-                    clauses.append(f"{v.name} is {'not ' if c.neg[i, j] else ''}{v.terms[k].name}")
+                    clauses.append(clause_text(v.name, c.hedge[i, j], bool(c.neg[i, j]), v.terms[k].name))
             for j, v in enumerate(spec.outputs):  # chained outputs
                 k = int(c.ante_out[i, j])
                 if k >= 0:
-                    clauses.append(f"{v.name} is {'not ' if c.neg_out[i, j] else ''}{v.terms[k].name}")
-            cons = [f"{o.name} is {o.terms[int(c.cons[i, q])].name}" for q, o in enumerate(spec.outputs)
-                    if c.cons[i, q] >= 0]
+                    clauses.append(clause_text(v.name, c.hedge_out[i, j], bool(c.neg_out[i, j]), v.terms[k].name))
+            cons = [clause_text(o.name, c.cons_hedge[i, q], False, o.terms[int(c.cons[i, q])].name)
+                    for q, o in enumerate(spec.outputs) if c.cons[i, q] >= 0]
             if not cons:
                 continue
             text = f"if {(' and ' if c.conn[i] == 0 else ' or ').join(clauses)} then {', '.join(cons)}"

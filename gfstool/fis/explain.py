@@ -30,7 +30,8 @@ import numpy as np
 
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, compile_fis
-from gfstool.fis.evaluate import evaluate_with_info, exact_centroid, firing
+from gfstool.fis import hedges as HG
+from gfstool.fis.evaluate import conclusion_strengths, evaluate_with_info, exact_centroid, firing
 from gfstool.fis.membership import CONSTANT, membership_mixed, mf_centre
 from gfstool.spec.fis import FisSpec
 
@@ -45,9 +46,9 @@ def rule_text(c: CompiledFis, r: int) -> str:
     for j, v in enumerate(spec.inputs):
         k = int(c.ante[r, j])
         if k >= 0:
-            clauses.append(f"{v.name} is {'not ' if c.neg[r, j] else ''}{v.terms[k].name}")
-    cons = [f"{o.name} is {o.terms[int(c.cons[r, q])].name}" for q, o in enumerate(spec.outputs)
-            if c.cons[r, q] >= 0]
+            clauses.append(HG.clause_text(v.name, c.hedge[r, j], bool(c.neg[r, j]), v.terms[k].name))
+    cons = [HG.clause_text(o.name, c.cons_hedge[r, q], False, o.terms[int(c.cons[r, q])].name)
+            for q, o in enumerate(spec.outputs) if c.cons[r, q] >= 0]
     text = f"if {(' and ' if c.conn[r] == 0 else ' or ').join(clauses) or 'always'} then {', '.join(cons) or 'nothing'}"
     if c.weight[r] != 1:
         text += f" with {c.weight[r]:g}"
@@ -211,10 +212,11 @@ def attribute(c: CompiledFis, x: np.ndarray, keep_sets: bool = False) -> tuple[n
         ws.append(w)
         row = []
         for o in range(c.n_out):
+            wo = conclusion_strengths(c, w, o)  # hedged conclusions ('then u is very Low'): very(w) for u
             if c.is_sugeno or c.defuzz_op == C.WTAVER:
-                row.append(_average(c, o, w, xs))
+                row.append(_average(c, o, wo, xs))
             else:
-                row.append(_centroid_like(c, o, w, keep_sets))
+                row.append(_centroid_like(c, o, wo, keep_sets))
         outs.append(row)
     w = np.concatenate(ws)
     if len(outs) == 1:
@@ -340,8 +342,11 @@ def explain(spec: FisSpec, x) -> Explanation:
                 continue
             m = float(mu[int(c.in_start[j]) + k])
             neg = bool(c.neg[r, j])
-            ante.append({"input": v.name, "term": ("not " if neg else "") + v.terms[k].name,
-                         "x": float(x_used[j]), "mu": 1.0 - m if neg else m})
+            m = 1.0 - m if neg else m
+            if c.hedge.shape[-1]:  # the hedged degree (the term's membership is the chain's innermost input)
+                m = float(HG.np_chain(c.hedge[r, j][None], np.array([m]))[0])
+            ante.append({"input": v.name, "term": HG.clause_text(v.name, c.hedge[r, j], neg, v.terms[k].name)[len(v.name) + 4:],
+                         "x": float(x_used[j]), "mu": m})
         decided = None
         if len(ante) > 1 and ((c.conn[r] == 0 and c.and_op == C.AND_MIN) or (c.conn[r] == 1 and c.or_op == C.OR_MAX)):
             vals = [a["mu"] for a in ante]

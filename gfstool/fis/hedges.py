@@ -61,6 +61,19 @@ def chain_codes(hedges: tuple[str, ...]) -> list[int]:
     return [CODE[h] for h in reversed(hedges)]
 
 
+def words(codes: np.ndarray, negated: bool = False) -> str:
+    """A compiled chain (innermost first, 0-padded) as the words written before the term (``'not very '``);
+    ``negated``: a lone ``not`` held in ``neg``."""
+    ws = [HEDGES[int(k) - 1] for k in np.asarray(codes)[::-1] if k]
+    return " ".join((["not"] if negated else []) + ws) + (" " if negated or ws else "")
+
+
+def clause_text(var: str, codes: np.ndarray, negated: bool, term: str) -> str:
+    """``'x is not very Good'``; a chain ending in ``any`` takes no term (``'x is not any'``)."""
+    w = words(codes, negated)
+    return f"{var} is {w.rstrip()}" if w.rstrip().endswith("any") else f"{var} is {w}{term}"
+
+
 def np_hedge(code: int, m: np.ndarray) -> np.ndarray:
     """Hedge ``code`` applied to degrees ``m`` (any shape)."""
     if code == NOT:

@@ -129,19 +129,24 @@ def test_fll_tsukamoto_and_chained_outputs():
     assert abs(y[0] - 0.25) < 1e-12
 
 
-@pytest.mark.parametrize("fmt,text,what", [
+@pytest.mark.parametrize("fmt,text", [
     ("fcl", "FUNCTION_BLOCK e\nVAR_INPUT\n x : REAL;\nEND_VAR\nVAR_OUTPUT\n y : REAL;\nEND_VAR\n"
-            "FUZZIFY x\n RANGE := (0 .. 1);\n TERM a := Triangle 0 0.5 1;\nEND_FUZZIFY\n"
-            "DEFUZZIFY y\n RANGE := (0 .. 1);\n TERM b := Triangle 0 0.5 1;\n METHOD : COG;\nEND_DEFUZZIFY\n"
-            "RULEBLOCK r\n RULE 1 : if x is very a then y is b;\nEND_RULEBLOCK\nEND_FUNCTION_BLOCK\n",
-     r"t\.fcl:18: hedge 'very' \(in 'very a'\) is not supported"),
+            "FUZZIFY x\n RANGE := (0 .. 10);\n TERM a := Triangle 0 5 10;\nEND_FUZZIFY\n"
+            "DEFUZZIFY y\n RANGE := (0 .. 10);\n TERM b := Triangle 0 5 10;\n METHOD : COG;\nEND_DEFUZZIFY\n"
+            "RULEBLOCK r\n RULE 1 : if x is very a then y is b;\nEND_RULEBLOCK\nEND_FUNCTION_BLOCK\n"),
     ("matlab",
-     _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10").replace("1, 1 (1)", "1.2, 1 (1)"),
-     r"t\.matlab:\d+: antecedent index '1.2' has the hedge code .2 \(very"),
+     _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10").replace("1, 1 (1)", "1.2, 1 (1)")),
 ])
-def test_hedges_are_refused_naming_the_line_and_the_hedge(fmt, text, what):
-    with pytest.raises(ParseError, match=what):
-        import_text(text, fmt, f"t.{fmt}")
+def test_hedges_are_read_as_fuzzylite_reads_them(fmt, text):
+    """fuzzylite's rule text (FCL) and fuzzylite's .fis hedge code .2 are both 'very' (tests/fis/test_hedges.py)."""
+    spec = import_text(text, fmt, f"t.{fmt}")
+    assert spec.rules[0].if_ == {"x": "very a"}
+
+
+def test_an_unknown_fis_hedge_code_is_refused_naming_the_line():
+    text = _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10").replace("1, 1 (1)", "1.7, 1 (1)")
+    with pytest.raises(ParseError, match=r"t\.fis:\d+: antecedent index '1.7' has the fraction \.7, which is no hedge"):
+        import_text(text, "matlab", "t.fis")
 
 
 def test_fuzzylite_any_code_in_a_fis_rule_means_the_input_is_unused():
