@@ -95,6 +95,7 @@ class CompiledFis:
     hedge: np.ndarray = field(default=None)  # (R, n_in, H) hedge codes of each clause, innermost first (fis.hedges)
     hedge_out: np.ndarray = field(default=None)  # (R, n_out, H) the same for clauses on outputs (chained)
     cons_hedge: np.ndarray = field(default=None)  # (R, n_out, Hc) hedges on each conclusion's strength
+    out_res: np.ndarray = field(default=None)  # (n_out,) each output's grid size (VariableSpec.resolution)
     in_funcs: tuple = ()  # ((input MF index, Expr), ...): function terms of the inputs (names: inputs, x)
     out_funcs: tuple = ()  # ((output MF index, Expr), ...): function consequents (names: inputs)
 
@@ -102,6 +103,11 @@ class CompiledFis:
     def n_levels(self) -> int:
         """1 + the highest rule level: > 1 when rules read outputs (chained outputs)."""
         return int(self.rule_level.max()) + 1 if self.rule_level.size else 1
+
+    @property
+    def max_resolution(self) -> int:
+        """The largest output grid (``resolution`` unless an output sets its own)."""
+        return max([self.resolution] + [int(r) for r in self.out_res])
 
     @property
     def hedged(self) -> bool:
@@ -162,6 +168,8 @@ class CompiledFis:
             return "chained outputs"
         if self.hedged:
             return "hedges"
+        if np.any(self.out_res != self.resolution):
+            return "per-output resolutions"
         return None
 
     def params(self, size: int = 1) -> FisParams:
@@ -304,6 +312,7 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         out_agg=_frozen(np.array([_AGG[spec.output_aggregation(o)] for o in spec.outputs], dtype=np.int64)),
         group_terms=bool(spec.group_terms),
         ante_out=_frozen(ante_out), neg_out=_frozen(neg_out), **hedge_arrays,
+        out_res=_frozen(np.array([spec.output_resolution(o) for o in spec.outputs], dtype=np.int64)),
         in_funcs=_formulas(spec.inputs, [v.name for v in spec.inputs] + ["x"]),
         out_funcs=_formulas(spec.outputs, [v.name for v in spec.inputs]),
         rule_level=_frozen(np.array(SF.rule_levels(spec), dtype=np.int64).reshape(n_rules)),

@@ -270,7 +270,7 @@ def _mamdani_one(c: CompiledFis, params: FisParams, w: np.ndarray, o: int, agg: 
         act = wk.max(axis=2)
         val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
     else:
-        y = np.linspace(lo, hi, c.resolution)
+        y = np.linspace(lo, hi, int(c.out_res[o]))
         # membership_mixed wants the MF axis last: (P, N, K), then K before N
         mu_out = membership_mixed(types, p[:, None, :, :], y[None, :, None]).transpose(0, 2, 1)  # (P, K, N)
         g = _aggregate_grid(c, w, mu_out, onehot, agg)
@@ -424,7 +424,7 @@ def point_width(n_in: int, n_rules: int, out_sizes: list[int], resolution: int, 
 
 def _point_width(c: CompiledFis) -> tuple[int, str]:
     general = not (c.agg_op == C.AGG_MAX or (c.agg_op == C.AGG_SUM and c.imp_op == C.IMP_PROD))
-    return point_width(c.n_in, c.n_rules, [int(k) for k in c.out_sizes], c.resolution, c.is_sugeno, general,
+    return point_width(c.n_in, c.n_rules, [int(k) for k in c.out_sizes], c.max_resolution, c.is_sugeno, general,
                        bool(c.exact_centroid and c.exact_ok), c.defuzz_op == C.WTAVER)
 
 
@@ -439,9 +439,9 @@ def check_size(c: CompiledFis) -> int:
 
 
 def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
-    width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.resolution), 1)
+    width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.max_resolution), 1)
     if not c.is_sugeno and (c.agg_op != C.AGG_MAX or not c.uniform):
-        width = max(width, c.n_rules * c.resolution)
+        width = max(width, c.n_rules * c.max_resolution)
     if c.exact_centroid:
         width = max(width, 64 * c.n_out_mfs ** 2)
     width = max(width, _point_width(c)[0])

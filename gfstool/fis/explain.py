@@ -147,7 +147,7 @@ def _centroid_like(c: CompiledFis, o: int, w: np.ndarray, keep_sets: bool) -> At
     lo, hi = c.out_range[o]
     exact_value = c.defuzz_op == C.CENTROID and c.exact_centroid and c.exact_ok
     # the engine's grid where it defuzzifies on one; a finer one where only the shares are taken from it
-    y = np.linspace(lo, hi, max(c.resolution, SHARE_POINTS) if exact_value else c.resolution)
+    y = np.linspace(lo, hi, max(c.resolution, SHARE_POINTS) if exact_value else int(c.out_res[o]))
     mu = membership_mixed(types, p[None, :, :], y[:, None]).T  # (K, N)
     cons = c.cons[:, o]
     has = cons >= 0

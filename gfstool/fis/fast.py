@@ -82,6 +82,11 @@ def fast_structure(compiled: CompiledFis) -> FastFis:
 
         raise SpecError("function terms (formulas) are evaluated by the numpy evaluator only "
                         "(gfstool.fis.evaluate); the compiled kernel and the closed-loop simulations cannot")
+    if np.any(c.out_res != c.resolution):
+        from gfstool.errors import SpecError
+
+        raise SpecError("outputs with their own resolution are evaluated by the numpy evaluator only "
+                        "(gfstool.fis.evaluate): the compiled kernel has one output grid size")
     n_in, n_out, R = c.n_in, c.n_out, c.n_rules
     kmax = int(np.max(c.out_sizes)) if n_out else 1
     N = int(c.resolution)

@@ -159,7 +159,7 @@ def _fire(spec: FisSpec, x) -> tuple[dict[str, float], list[tuple[dict[str, floa
 def _aggregated(spec: FisSpec, o, rules, aggregation: str | None = None) -> tuple[list[float], list[float]]:
     """Output grid and aggregated Mamdani set of output ``o`` for ``rules`` [(strength, term index)]."""
     lo, hi = o.range
-    n = spec.resolution
+    n = spec.output_resolution(o)
     # the grid exactly as numpy.linspace builds it (start + i * step, last point = stop), so that a membership
     # corner falling between two grid points is seen on the same side by both evaluators
     step = (hi - lo) / (n - 1)

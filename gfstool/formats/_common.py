@@ -171,6 +171,8 @@ def meta_items(spec: FisSpec, carried: set[str], defaults_carried: bool) -> list
         for var in spec.outputs:
             if var.default is not None:
                 items.append(f"default.{var.name}={num(var.default)}")
+    if "resolution" not in carried:
+        items += [f"resolution.{var.name}={var.resolution}" for var in spec.outputs if var.resolution is not None]
     return items
 
 
@@ -194,6 +196,11 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         elif key.startswith("default."):
             name = key[len("default."):]
             data.setdefault("_defaults", {})[name] = parse_num(value, source, line, key)
+        elif key.startswith("resolution."):  # an output's own resolution
+            v = parse_num(value, source, line, key)
+            if not math.isfinite(v) or v != int(v):
+                raise ParseError(f"{source}:{line}: expected an integer for {key}, got {value!r}")
+            data.setdefault("_resolutions", {})[key[len("resolution."):]] = int(v)
         elif key in ("resolution",):
             v = parse_num(value, source, line, key)
             if not math.isfinite(v) or v != int(v):
@@ -206,7 +213,8 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         elif key in META_FIELDS:
             data[key] = value
         else:
-            raise ParseError(f"{source}:{line}: unknown gfstool setting {key!r}; known: {', '.join(META_FIELDS)}, default.<output>")
+            raise ParseError(f"{source}:{line}: unknown gfstool setting {key!r}; known: {', '.join(META_FIELDS)}, "
+                             "default.<output>, resolution.<output>")
     return True
 
 
@@ -222,10 +230,15 @@ def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | No
     if not data.pop("_assigned", False):
         assign(data, source, overrides)
     defaults = data.pop("_defaults", {})
+    resolutions = data.pop("_resolutions", {})
     data.pop("_shoulders", None)
     for var in data.get("outputs", []):
         if var["name"] in defaults:
             var["default"] = defaults.pop(var["name"])
+        if var["name"] in resolutions:
+            var["resolution"] = resolutions.pop(var["name"])
+    if resolutions:
+        raise ParseError(f"{source}: gfstool comment sets a resolution for unknown output(s) {sorted(resolutions)}")
     if defaults:
         raise ParseError(f"{source}: gfstool comment sets a default for unknown output(s) {sorted(defaults)}")
     try:

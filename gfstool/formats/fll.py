@@ -103,7 +103,7 @@ def to_string(spec: FisSpec) -> str:
     for k, v in enumerate(spec.outputs):
         d, weighted = spec.output_defuzz(v), kinds[k] != "mamdani"  # each output's own kind (hybrid)
         defuzz = (f"{_DEFUZZ[d]} {'TakagiSugeno' if kinds[k] == 'sugeno' else 'Tsukamoto'}" if weighted
-                  else f"{_DEFUZZ[d]} {spec.resolution}")
+                  else f"{_DEFUZZ[d]} {spec.output_resolution(v)}")
         agg = "none" if weighted else _SNORM[v.aggregation or spec.aggregation]
         lines += [f"OutputVariable: {w[f'o{k}']}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
                   "  lock-range: false", f"  aggregation: {agg}",
@@ -299,10 +299,10 @@ def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:
             if not math.isfinite(rv) or rv != int(rv):  # 'Centroid inf' (fuzzing): no OverflowError
                 raise ParseError(f"{source}:{n}: expected an integer resolution, got {parts[1]!r}")
             r = int(rv)
-            if data.setdefault("resolution", r) != r:
-                raise ParseError(f"{source}:{n}: resolution {r} differs from another output's "
-                                 f"{data['resolution']} (gfstool's resolution is FIS-wide)")
-            line_of[("resolution",)] = n
+            if data.setdefault("resolution", r) != r:  # the first output's is the FIS's, others keep their own
+                v["resolution"] = r
+            else:
+                line_of[("resolution",)] = n
         elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic", "Tsukamoto"):
             raise ParseError(f"{source}:{n}: {parts[0]} type {parts[1]!r} is not supported; expected TakagiSugeno, "
                              "Tsukamoto or Automatic")

@@ -90,7 +90,7 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
         out.update({"range": _Flow(_plain(list(v.range))), "terms": [term(t) for t in v.terms]})
         if v.default is not None:
             out["default"] = _plain(v.default)
-        for k in ("defuzzification", "aggregation"):  # an output's own setting (hybrid, fuzzylite files)
+        for k in ("defuzzification", "aggregation", "resolution"):  # an output's own setting (hybrid, fuzzylite files)
             if getattr(v, k, None) is not None:
                 out[k] = getattr(v, k)
         return out

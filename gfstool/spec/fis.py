@@ -143,10 +143,12 @@ class VariableSpec(StrictModel):
     label: str | None = None  # display name as written in a file (see TermSpec.label)
     defuzzification: DefuzzName | None = None
     aggregation: AggName | None = None
+    #: an output's own grid size for its grid defuzzifier (fuzzylite's per-output ``Centroid 500``); unset: the FIS's
+    resolution: Annotated[int, Field(ge=11, le=100_001)] | None = None
 
     @model_serializer(mode="wrap")
     def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
-        return _drop_unset(handler(self), ("defuzzification", "aggregation"))
+        return _drop_unset(handler(self), ("defuzzification", "aggregation", "resolution"))
 
     @field_validator("name")
     @classmethod
@@ -326,8 +328,9 @@ class FisSpec(StrictModel):
             raise field_error(("rules",), "a rule grid needs terms on every input; use explicit rules")
         for kind, variables in (("inputs", self.inputs), ("outputs", self.outputs)):
             for i, v in enumerate(variables):
-                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None):
-                    raise field_error((kind, i), "defuzzification and aggregation belong to outputs")
+                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None
+                                         or v.resolution is not None):
+                    raise field_error((kind, i), "defuzzification, aggregation and resolution belong to outputs")
                 for j, t in enumerate(v.terms):
                     if t.type in REG.FORMULA_SHAPES:
                         self._check_formula(kind, i, j, t)
@@ -381,6 +384,9 @@ class FisSpec(StrictModel):
 
     def output_aggregation(self, o: "VariableSpec") -> str:
         return o.aggregation or self.aggregation
+
+    def output_resolution(self, o: "VariableSpec") -> int:
+        return o.resolution or self.resolution
 
     def _check_output(self, i: int, o: "VariableSpec") -> None:
         kind, d = self.output_kind(o), self.output_defuzz(o)

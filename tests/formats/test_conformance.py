@@ -22,8 +22,6 @@ import conformance as C  # noqa: E402
 
 _TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
           "gfstool's rules hold one clause per variable")
-_RESOLUTION = ("outputs with different centroid resolutions (200 and 500 cells): gfstool's resolution is "
-               "FIS-wide")
 _OUT_FORMULA = ("a Function term reading other outputs (diffFx = fabs(outputFx - trueFx)): gfstool's formulas "
                 "read the inputs only")
 
@@ -32,9 +30,6 @@ EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
     "fuzzylite/mamdani/Laundry.fcl": (_TWICE, "appears twice"),
     "fuzzylite/mamdani/Laundry.fll": (_TWICE, "appears twice"),
     "fuzzylite/original/mamdani/Laundry.fll": (_TWICE, "appears twice"),
-    "fuzzylite/mamdani/SimpleDimmerChained.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
     "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
                                                 "(fuzzylite's original file)", "beyond NumMFs=16"),
     "fuzzylite/original/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
@@ -58,6 +53,10 @@ _QUADRATURE2 = ("gfstool samples the aggregated set at {g} nodes including both 
                 "midpoint rule on {n} cells; the two rules' centroids differ by at most one node spacing of the "
                 "coarser grid, 1/({n}-1) of the range; on gfstool's own set fuzzylite's rule gives the table to 1e-9 "
                 "(for a chained file, whose 'same rule' column is not computed, the bound is the same argument)")
+_PER_OUTPUT = ("each output samples its aggregated set at its own N nodes including both ends (N = 200 for Power, "
+               "500 for InversePower, the file's per-output resolutions), fuzzylite takes the midpoint rule on N "
+               "cells; the two rules' centroids differ by at most one node spacing, 1/(N-1) of the range, the "
+               "coarser output's 1/199 here (a chained file: the 'same rule' column is not computed)")
 #: key -> (bound relative to the output range, why); every other file is held to conformance.TOL
 WIDER: dict[str, tuple[float, str]] = {
     "fuzzylite/mamdani/SimpleDimmer.fll": (1 / 199, _QUADRATURE.format(n=200)),
@@ -73,6 +72,9 @@ WIDER: dict[str, tuple[float, str]] = {
     "fuzzylite/mamdani/AllTerms.fis": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/mamdani/AllTerms.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/mamdani/SimpleDimmerChained.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
+    "fuzzylite/mamdani/SimpleDimmerChained.fll": (1 / 199, _PER_OUTPUT),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (1 / 199, _PER_OUTPUT),
+    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (1 / 199, _PER_OUTPUT),
     "fuzzylite/mamdani/SimpleDimmerInverse.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/takagi-sugeno/octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
     "octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
