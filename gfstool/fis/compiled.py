@@ -96,6 +96,7 @@ class CompiledFis:
     hedge_out: np.ndarray = field(default=None)  # (R, n_out, H) the same for clauses on outputs (chained)
     cons_hedge: np.ndarray = field(default=None)  # (R, n_out, Hc) hedges on each conclusion's strength
     out_res: np.ndarray = field(default=None)  # (n_out,) each output's grid size (VariableSpec.resolution)
+    out_order: tuple = ()  # output indices in evaluation order (formulas that read outputs after those)
     in_funcs: tuple = ()  # ((input MF index, Expr), ...): function terms of the inputs (names: inputs, x)
     out_funcs: tuple = ()  # ((output MF index, Expr), ...): function consequents (names: inputs)
 
@@ -314,7 +315,8 @@ def compile_fis(spec: FisSpec) -> CompiledFis:
         ante_out=_frozen(ante_out), neg_out=_frozen(neg_out), **hedge_arrays,
         out_res=_frozen(np.array([spec.output_resolution(o) for o in spec.outputs], dtype=np.int64)),
         in_funcs=_formulas(spec.inputs, [v.name for v in spec.inputs] + ["x"]),
-        out_funcs=_formulas(spec.outputs, [v.name for v in spec.inputs]),
+        out_funcs=_formulas(spec.outputs, [v.name for v in spec.inputs] + [v.name for v in spec.outputs]),
+        out_order=tuple(SF.output_order(spec)),
         rule_level=_frozen(np.array(SF.rule_levels(spec), dtype=np.int64).reshape(n_rules)),
     )
 

@@ -289,24 +289,25 @@ def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarr
     return y_out, empty_out
 
 
-def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray) -> np.ndarray:
+def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray, done: dict | None = None) -> np.ndarray:
     """Crisp consequents (P, B, K) of output o's Sugeno terms at the (clipped) inputs x (P, B, n_in)."""
     s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
     coef = params.out_params[:, s0:s1, :]
     const = c.out_type[s0:s1] == CONSTANT
     n_in = c.n_in
     z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :n_in]) + coef[:, None, :, -1]
-    return _function_z(c, o, x, np.where(const, coef[:, None, :, -1], z_lin))
+    return _function_z(c, o, x, np.where(const, coef[:, None, :, -1], z_lin), done)
 
 
-def _function_z(c: CompiledFis, o: int, x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """z (P, B, K) of output o with its function consequents' formulas of the (clipped) inputs filled in."""
+def _function_z(c: CompiledFis, o: int, x: np.ndarray, z: np.ndarray, done: dict | None = None) -> np.ndarray:
+    """z (P, B, K) of output o with its function consequents' formulas of the (clipped) inputs filled in;
+    ``done`` holds the values (P, B) of the outputs evaluated before o (formulas that read outputs)."""
     s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
     mine = [(m - s0, e) for m, e in c.out_funcs if s0 <= m < s1]
     if not mine:
         return z
     z = np.array(z, dtype=float)
-    env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)}
+    env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)} | (done or {})
     for k, expr in mine:
         z[..., k] = np.broadcast_to(expr(env), z.shape[:-1])
     return z
@@ -323,14 +324,14 @@ def _tsukamoto_z(c: CompiledFis, params: FisParams, o: int, act: np.ndarray) -> 
 
 
 def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray, o: int, kind: int,
-                  agg: int, defz: int) -> tuple[np.ndarray, np.ndarray]:
+                  agg: int, defz: int, done: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A Tsukamoto output, or a Sugeno output under per-output settings / grouped terms (see
     ``fast._weighted_out``): (value (P, B), empty (P, B))."""
     K = int(c.out_start[o + 1] - c.out_start[o])
     cons = params.cons[:, :, o]
     if kind == C.KIND_SUGENO and not c.group_terms:
         P, B = w.shape[:2]
-        z = _sugeno_z(c, params, o, x)
+        z = _sugeno_z(c, params, o, x, done)
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
         wr = np.where((cons >= 0)[:, None, :], w, 0.0)
         tot, num = wr.sum(axis=-1), (wr * zr).sum(axis=-1)
@@ -338,7 +339,7 @@ def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarra
         onehot = _onehot(cons, K)
         wk = np.where(onehot[:, None], w[..., None], 0.0)  # (P, B, R, K)
         act = np_snorm_reduce(int(AGG_SNORM[agg]), wk, axis=2)  # (P, B, K)
-        z = _sugeno_z(c, params, o, x) if kind == C.KIND_SUGENO else _tsukamoto_z(c, params, o, act)
+        z = _sugeno_z(c, params, o, x, done) if kind == C.KIND_SUGENO else _tsukamoto_z(c, params, o, act)
         on = act > 0
         a = np.where(on, act, 0.0)
         tot, num = a.sum(axis=-1), np.where(on, a * z, 0.0).sum(axis=-1)
@@ -354,15 +355,17 @@ def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> t
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    for o in range(c.n_out):
+    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
+    for o in c.out_order or range(c.n_out):
         kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
         wo = conclusion_strengths(c, w, o)
         if kind == C.KIND_MAMDANI:
             val, empty = _mamdani_one(c, params, wo, o, agg, defz)
         else:
-            val, empty = _weighted_one(c, params, wo, x, o, kind, agg, defz)
+            val, empty = _weighted_one(c, params, wo, x, o, kind, agg, defz, done)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
+        done[c.spec.outputs[o].name] = y_out[..., o]
     return y_out, empty_out
 
 
@@ -372,7 +375,8 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    for o in range(c.n_out):
+    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
+    for o in c.out_order or range(c.n_out):
         s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
         K = s1 - s0
         coef = params.out_params[:, s0:s1, :]  # (P, K, n_in + 1)
@@ -380,7 +384,7 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :-1]) + coef[:, None, :, -1]
         z = np.where(const, coef[:, None, :, -1], z_lin)  # (P, B, K)
         if c.out_funcs:
-            z = _function_z(c, o, x, z)
+            z = _function_z(c, o, x, z, done)
         cons = params.cons[:, :, o]
         has = cons >= 0
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
@@ -391,6 +395,7 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         val = num if c.defuzz_op == C.WTSUM else num / np.where(empty, 1.0, tot)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
+        done[c.spec.outputs[o].name] = y_out[..., o]
     return y_out, empty_out
 
 

@@ -9,7 +9,7 @@ import math
 
 from gfstool.fis.norms import ref_snorm, ref_tnorm
 from gfstool.fis.registry import BY_NAME
-from gfstool.spec.fis import FisSpec, RuleGrid, TermSpec, rule_levels
+from gfstool.spec.fis import FisSpec, RuleGrid, TermSpec, output_order, rule_levels
 
 
 def mu(term: TermSpec, x: float) -> float:
@@ -248,20 +248,19 @@ def _weighted(spec: FisSpec, o, kind: str, d: str, rules, xs) -> float | None:
 def evaluate_scalar(spec: FisSpec, x: list[float] | tuple[float, ...]) -> list[float]:
     """One input vector -> one output vector, by loops over rules and a grid of ``resolution`` points."""
     xs, fired = _fire(spec, x)
-    out = []
-    for o in spec.outputs:
+    done: dict[str, float] = {}  # outputs computed so far: formulas may read them (output_order)
+    for k in output_order(spec):
+        o = spec.outputs[k]
         rules = [(w[o.name], cons[o.name]) for w, cons in fired if o.name in cons]
         kind, d, agg = spec.output_kind(o), spec.output_defuzz(o), spec.output_aggregation(o)
         if kind != "mamdani":
-            value = _weighted(spec, o, kind, d, rules, xs)
-            out.append(o.default_value if value is None else value)
-            continue
-        if d == "wtaver":
+            value = _weighted(spec, o, kind, d, rules, {**xs, **done})
+        elif d == "wtaver":
             acts = _grouped(o, rules, "sum" if agg in ("sum", "probor") else agg)
             den = sum(acts)
-            out.append(o.default_value if den <= 0 else sum(a * _centre(t) for a, t in zip(acts, o.terms)) / den)
-            continue
-        ys, g = _aggregated(spec, o, rules, agg)
-        value = defuzz_grid(d, ys, g)
-        out.append(o.default_value if value is None else value)
-    return out
+            value = None if den <= 0 else sum(a * _centre(t) for a, t in zip(acts, o.terms)) / den
+        else:
+            ys, g = _aggregated(spec, o, rules, agg)
+            value = defuzz_grid(d, ys, g)
+        done[o.name] = o.default_value if value is None else value
+    return [done[o.name] for o in spec.outputs]

@@ -163,6 +163,11 @@ def to_string(spec: FisSpec, dialect: str = "iec") -> str:
 
         ante = f" {kw(r.connective)} ".join(
             f"{w[f'i{i}']} {kw('is')} {value(r.ante_hedges(a), w[f'i{i}.{j}'])}" for a, (i, j, neg) in enumerate(r.ante))
+        if not r.ante:  # a rule without clauses always fires: fuzzylite's 'x is any'
+            if iec:
+                raise ExportError(f"fcl: rule {q} has no clause (it always fires), which IEC FCL cannot write; "
+                                  "use --dialect fuzzylite")
+            ante = f"{w['i0']} is any"
         for group in _conclusion_groups(r):  # fuzzylite carries a conclusion's hedges on (fll._conclusion_groups)
             cons = (", " if iec else " and ").join(
                 f"{w[f'o{o}']} {kw('is')} {value(h, w[f'o{o}.{k}'])}" for o, k, h in group)

@@ -114,7 +114,8 @@ def to_string(spec: FisSpec) -> str:
               f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
     for r in export_rules(spec, NAME):
         ante = f" {r.connective} ".join(
-            f"{w[f'i{i}']} is {_value(r.ante_hedges(q), w[f'i{i}.{j}'])}" for q, (i, j, neg) in enumerate(r.ante))
+            f"{w[f'i{i}']} is {_value(r.ante_hedges(q), w[f'i{i}.{j}'])}" for q, (i, j, neg) in enumerate(r.ante)) \
+            or f"{w['i0']} is any"  # a rule without clauses always fires: fuzzylite's degree 1 of 'any'
         for group in _conclusion_groups(r):
             cons = " and ".join(f"{w[f'o{o}']} is {_value(h, w[f'o{o}.{k}'])}" for o, k, h in group)
             text = f"  rule: if {ante} then {cons}"

@@ -105,6 +105,8 @@ def to_string(spec: FisSpec) -> str:
                f'orMethod="{_S[spec.or_]}">')
     for n, r in enumerate(export_rules(spec, NAME), 1):
         refuse_hedges(NAME, n, r, " (IEEE 1855 modifiers other than not are not fuzzylite's hedges)")
+        if not r.ante:
+            raise ExportError(f"{NAME}: rule {n} has no clause (it always fires); an FML antecedent needs one")
         out += [f'    <{rule} name="rule{n}" connector="{r.connective}" weight="{num(r.weight)}">', "      <antecedent>"]
         for i, j, neg in r.ante:
             mod = ' modifier="not"' if neg else ""

@@ -145,6 +145,8 @@ def to_string(spec: FisSpec) -> str:
     n_in, n_out = len(spec.inputs), len(spec.outputs)
     for q, r in enumerate(rules, 1):
         refuse_hedges(NAME, q, r, " (MATLAB has no hedges; Octave's toolkit reads fractional indices as powers)")
+        if not r.ante:
+            raise ExportError(f"{NAME}: rule {q} has no clause (it always fires); MATLAB skips a rule of zeros")
         a = [0] * n_in
         for i, j, neg in r.ante:
             a[i] = -(j + 1) if neg else j + 1
@@ -206,7 +208,7 @@ def _index(text: str, source: str, line: int, what: str) -> tuple[int, tuple[str
     if v != int(v):
         frac = round(abs(v) - int(abs(v)), 6)
         if frac == 0.99 and int(v) == 0:
-            return 0, ()  # fuzzylite's 'any' (0 + .99): the input is not used by the rule
+            return 0, ("any",)  # fuzzylite's 'x is any' (0 + .99): degree 1, the input's value unused
         hedges = _HEDGE_CODES.get(frac)
         if hedges is None:
             raise ParseError(f"{source}:{line}: {what} {text!r} has the fraction .{str(frac)[2:]}, which is no "
@@ -382,9 +384,11 @@ def _rules(rules: list[tuple[str, int]], data: dict[str, Any], n_in: int, n_out:
             raise ParseError(f"{source}:{n}: expected {n_in} antecedent and {n_out} consequent indices, got "
                              f"{len(ante_t)} and {len(cons_t)}")
         ante = {}
+        any_seen = False
         for i, tok in enumerate(ante_t):
             k, hedges = _index(tok, source, n, "antecedent index")
             if k == 0:
+                any_seen |= hedges == ("any",)
                 continue
             terms = data["inputs"][i]["terms"]
             if abs(k) > len(terms):
@@ -407,6 +411,8 @@ def _rules(rules: list[tuple[str, int]], data: dict[str, Any], n_in: int, n_out:
         conn = m.group(4).strip()
         if conn not in ("1", "2"):
             raise ParseError(f"{source}:{n}: expected connective 1 (and) or 2 (or), got {conn!r}")
+        if not ante and any_seen and conn == "1":
+            ante = {data["inputs"][0]["name"]: "any"}  # fuzzylite's 'if x is any then ...': always fires
         if not cons or not ante:
             continue  # a rule that sets no output, or has no antecedent, has no effect (MATLAB skips both)
         line_of[("rules", len(flat))] = n

@@ -111,7 +111,8 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
     else:
         text_rules = []
         for r in spec.rules:  # type: ignore[union-attr]
-            ante = f" {r.connective} ".join(f"{k} is {v}" for k, v in r.if_.items() if v.strip().lower() != "any")
+            ante = f" {r.connective} ".join(f"{k} is {v}" for k, v in r.if_.items() if v.strip().lower() != "any") \
+                or f"{spec.inputs[0].name} is any"  # no clause: the rule always fires
             cons = ", ".join(f"{k} is {v}" for k, v in r.then.items())
             text_rules.append(f"if {ante} then {cons}" + (f" with {r.weight!r}" if r.weight != 1.0 else ""))
         fis["rules"] = text_rules

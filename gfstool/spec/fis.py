@@ -351,6 +351,7 @@ class FisSpec(StrictModel):
         for i, o in enumerate(self.outputs):
             self._check_output(i, o)
         self._check_rules()
+        output_order(self)  # refuses formulas that read each other in a cycle
         return self
 
     def _check_formula(self, kind: str, i: int, j: int, t: TermSpec) -> None:
@@ -361,7 +362,9 @@ class FisSpec(StrictModel):
         path = (kind, i, "terms", j, "formula")
         if kind == "outputs" and self.output_kind(self.outputs[i]) != "sugeno":
             raise field_error(path, "function terms are input MFs or Sugeno consequents (type: sugeno or hybrid)")
-        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else [])
+        # a consequent may read other outputs' values (fuzzylite: diffFx = fabs(outputFx - trueFx)), computed first
+        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else
+                                                 [o.name for k, o in enumerate(self.outputs) if k != i])
         if "x" in [v.name for v in self.inputs] and kind == "inputs":
             raise field_error(path, "x is the term's own variable in a formula: rename the input called x")
         try:
@@ -448,8 +451,9 @@ class FisSpec(StrictModel):
                 # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
                 _term_index(v, t, ("rules", r, "if", var))
                 used += 1
-            if used == 0:
-                raise field_error(("rules", r, "if"), "a rule needs at least one input clause")
+            if used == 0 and rule.connective == "or":
+                raise field_error(("rules", r, "if"), "an 'or' rule needs at least one input clause")
+            # no clause ('if x is any then ...'): the rule always fires (fuzzylite's degree 1 of 'any')
             if not rule.then:
                 raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
             for var, term in rule.then.items():
@@ -461,6 +465,41 @@ class FisSpec(StrictModel):
                     raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
                 _term_index(outputs[var], t, ("rules", r, "then", var))
         rule_levels(self)  # refuses a cycle of outputs
+
+
+def formula_reads(spec: "FisSpec") -> list[set[str]]:
+    """Per output, the other outputs its function consequents' formulas read."""
+    from gfstool.expr import compile_expr
+
+    outs = [o.name for o in spec.outputs]
+    names = [v.name for v in spec.inputs] + outs
+    return [{n for t in o.terms if t.formula is not None for n in compile_expr(t.formula, names).names_used
+             if n in outs and n != o.name} for o in spec.outputs]
+
+
+def output_order(spec: "FisSpec") -> list[int]:
+    """Output indices in evaluation order: an output whose formulas read other outputs after them (fuzzylite
+    defuzzifies in declaration order, which its example files respect); a cycle is refused, naming it."""
+    reads = formula_reads(spec)
+    pos = {o.name: k for k, o in enumerate(spec.outputs)}
+    order: list[int] = []
+    state: dict[int, int] = {}
+
+    def visit(k: int, path: list[int]) -> None:
+        if state.get(k) == 1:
+            cycle = [spec.outputs[j].name for j in path[path.index(k):]] + [spec.outputs[k].name]
+            raise field_error(("outputs", path[-1], "terms"), f"formulas read each other in a cycle: {' -> '.join(cycle)}")
+        if state.get(k) == 2:
+            return
+        state[k] = 1
+        for name in sorted(reads[k], key=pos.get):
+            visit(pos[name], path + [k])
+        state[k] = 2
+        order.append(k)
+
+    for k in range(len(spec.outputs)):
+        visit(k, [])
+    return order
 
 
 def rule_levels(spec: "FisSpec") -> list[int]:

@@ -109,14 +109,19 @@ def evaluate_file(path: Path):
 
 def max_error(spec, y, no_fire, ref) -> tuple[float, str]:
     """Largest |y - ref| relative to the output range over rows where ref is a number, and a message when
-    a NaN row of ``ref`` is a row where gfstool fired a rule."""
+    a NaN row of ``ref`` is a row where gfstool fired a rule and gave a number (a NaN on both sides, e.g. a
+    formula's 0/0, agrees), or gfstool gives no number where ref has one."""
     worst, msg = 0.0, ""
     for o, v in enumerate(spec.outputs):
         width = (v.range[1] - v.range[0]) or 1.0
         nan = np.isnan(ref[:, o])
-        fired_nan = nan & ~no_fire[:, o] if no_fire.ndim == 2 else nan & ~no_fire
+        fired = ~no_fire[:, o] if no_fire.ndim == 2 else ~no_fire
+        fired_nan = nan & fired & np.isfinite(y[:, o])
         if fired_nan.any():
             msg = f"{int(fired_nan.sum())} rows where fuzzylite gives nan but gfstool fired a rule ({v.name})"
+        lost = ~nan & ~np.isfinite(y[:, o])
+        if lost.any():
+            msg = f"{int(lost.sum())} rows where gfstool gives no number but the reference does ({v.name})"
         ok = ~nan & np.isfinite(y[:, o])
         if ok.any():
             worst = max(worst, float(np.max(np.abs(y[ok, o] - ref[ok, o]))) / width)
@@ -206,7 +211,8 @@ def check_file(path: Path) -> Result:
             no_fire = np.array(np.broadcast_to(no_fire, y.shape) if no_fire.ndim == 2 else
                                np.repeat(no_fire[:, None], y.shape[1], 1))
             no_fire[:, drop] = True
-        matched = (tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid
+        matched = (fuzzylite_lock_previous(path, spec, c, x, y, no_fire) if locked_outputs(path)
+                   else tool_centroid(c, x, "midpoint", _resolution_of_table(path, spec), empty_nan=True) if centroid
                    else fuzzylite6_tsukamoto(c, x) if spec.type == "tsukamoto"
                    else hybrid_centroid(c, spec, x, y, _resolution_of_table(path, spec)) if spec.type == "hybrid"
                    else fuzzylite_mom(c, spec, x, y, _resolution_of_table(path, spec))
@@ -369,6 +375,44 @@ def octave_sugeno(spec, c, x: np.ndarray) -> np.ndarray:
             num, den = num + wm * z, den + wm
         with np.errstate(invalid="ignore", divide="ignore"):
             out[:, o] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+    return out
+
+
+def locked_outputs(path: Path) -> set[str]:
+    """Outputs with fuzzylite's ``lock-previous: true`` in the FLL the table was made from (the file itself or
+    its sibling .fll)."""
+    import re
+
+    fll = path if path.suffix == ".fll" else path.with_suffix(".fll")
+    if not fll.exists():
+        return set()
+    blocks = re.split(r"^(?=OutputVariable:|RuleBlock:|InputVariable:)", fll.read_text(), flags=re.M)
+    return {b.split()[1] for b in blocks if b.startswith("OutputVariable:") and re.search(r"lock-previous:\s*true", b)}
+
+
+def fuzzylite_lock_previous(path: Path, spec, c, x: np.ndarray, y: np.ndarray, no_fire: np.ndarray) -> np.ndarray:
+    """fuzzylite's ``lock-previous`` (v6.0 OutputVariable::defuzzify) on gfstool's outputs, row by row in the
+    table's order: a locked output that no rule fires keeps the previous row's value (NaN on the first row),
+    and outputs whose formulas read outputs are recomputed from the held values (gfstool's own
+    ``_weighted_one`` with those values). (B, n_out)."""
+    from gfstool.fis.evaluate import _weighted_one, firing
+
+    locked = locked_outputs(path)
+    names = [v.label or v.name for v in spec.outputs]
+    reads = [bool(r) for r in __import__("gfstool.spec.fis", fromlist=["formula_reads"]).formula_reads(spec)]
+    p = c.params(1)
+    w = firing(c, p.in_params, np.asarray(x, float)[None])  # (1, B, R)
+    nf = np.broadcast_to(no_fire, y.shape) if no_fire.ndim == 2 else np.repeat(no_fire[:, None], y.shape[1], 1)
+    out = np.array(y, dtype=float, copy=True)
+    for b in range(len(x)):
+        for o in c.out_order:
+            if names[o] in locked and nf[b, o]:
+                out[b, o] = out[b - 1, o] if b else np.nan
+            elif reads[o]:
+                done = {v.name: out[None, b:b + 1, q] for q, v in enumerate(spec.outputs)}
+                val, empty = _weighted_one(c, p, w[:, b:b + 1], x[None, b:b + 1], o, int(c.out_kind[o]),
+                                           int(c.out_agg[o]), int(c.out_defuzz[o]), done)
+                out[b, o] = np.nan if empty[0, 0] else val[0, 0]
     return out
 
 

@@ -22,8 +22,6 @@ import conformance as C  # noqa: E402
 
 _TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
           "gfstool's rules hold one clause per variable")
-_OUT_FORMULA = ("a Function term reading other outputs (diffFx = fabs(outputFx - trueFx)): gfstool's formulas "
-                "read the inputs only")
 
 #: key -> (reason, a fragment the one-line refusal must contain)
 EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
@@ -32,11 +30,6 @@ EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
     "fuzzylite/original/mamdani/Laundry.fll": (_TWICE, "appears twice"),
     "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
                                                 "(fuzzylite's original file)", "beyond NumMFs=16"),
-    "fuzzylite/original/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/original/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fcl": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
     "fuzzylite/original/tsukamoto/tsukamoto.fis": ("fuzzylite's original .fis writes this Tsukamoto system as "
                                                    "Type='sugeno' with ramp terms (no Sugeno consequent)",
                                                    "Sugeno outputs take constant or linear terms"),
@@ -88,6 +81,11 @@ _FL6_TSUKAMOTO = ("the table was written by fuzzylite 6.0, whose Tsukamoto inver
 _FL_MOM = ("fuzzylite's MeanOfMaximum is the middle of the first plateau at the maximum; MATLAB's and gfstool's "
            "mom average every grid point at the maximum. fuzzylite's rule on gfstool's aggregated set gives "
            "the table ('same rule' column)")
+_FL_LOCK = ("fuzzylite's 'lock-previous: true' (outputFx, trueFx) keeps an output's value from the previous row of "
+            "the table when no rule fires, a state across rows (at x = 10 NEAR_9 = tri(8, 9, 10) is 0: outputFx "
+            "holds 0.04, and diffFx = |outputFx - trueFx| reads it); gfstool's outputs are stateless and take "
+            "their default. fuzzylite's rule on gfstool's outputs, with diffFx recomputed from the held value, gives "
+            "the table ('same rule' column); every other row agrees to 1e-9")
 #: key -> why: the two tools define the result differently; the raw column is reported (docs/formats.md),
 #: the 'same rule' column (the reference tool's definition on gfstool's own firing strengths) is held to
 #: TIGHT, and the raw error must still exceed TOL (else the entry is stale)
@@ -97,6 +95,11 @@ DEFINITION: dict[str, str] = {
     "fuzzylite/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/original/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/mamdani/Laundry.fis": _FL_MOM,
+    "fuzzylite/original/takagi-sugeno/approximation.fis": _FL_LOCK,
+    "fuzzylite/original/takagi-sugeno/approximation.fll": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fcl": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fis": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fll": _FL_LOCK,
 }
 
 _OCT_HEDGES = ("Octave's toolkit reads a .fis hedge code k.f as mu_k^(10 f) (.3: mu^3; fuzzylite, whose codes "

@@ -9,6 +9,7 @@ import pytest
 
 from gfstool.errors import ParseError
 from gfstool.fis import compile_fis, evaluate
+from gfstool.fis.evaluate import firing
 from gfstool.fis import registry as REG
 from gfstool.formats import import_text
 
@@ -153,8 +154,13 @@ def test_fuzzylite_any_code_in_a_fis_rule_means_the_input_is_unused():
     text = _FIS.format(and_="min", or_="max", agg="max", mf="trimf", params="0 5 10")
     text = text.replace("NumRules=1", "NumRules=2").replace("1, 1 (1) : 1", "0.99, 1 (1) : 1\n1, 1 (1) : 1")
     spec = import_text(text, "matlab", "t.fis")
-    # 'x is any' leaves no antecedent: the rule has no effect (skipped, as MATLAB skips a 0 rule)
-    assert len(spec.rules) == 1 and spec.rules[0].if_ == {"x": "a"}
+    # fuzzylite's 'if x is any then ...' (its FisImporter): degree 1, the rule always fires (a rule of zeros
+    # is still skipped, as MATLAB does)
+    assert len(spec.rules) == 2 and spec.rules[0].if_ == {"x": "any"} and spec.rules[1].if_ == {"x": "a"}
+    w = firing(compile_fis(spec), compile_fis(spec).in_params[None], np.array([[[0.0], [5.0]]]))[0]
+    np.testing.assert_array_equal(w[:, 0], [1.0, 1.0])
+    zeros = text.replace("0.99, 1 (1) : 1", "0, 1 (1) : 1")
+    assert len(import_text(zeros, "matlab", "t.fis").rules) == 1
 
 
 def test_a_hybrid_fll_round_trips_through_fll_and_yaml_and_a_chained_rule_is_refused_by_index_formats():
