@@ -218,6 +218,45 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
     return True
 
 
+def split_repeated(rules: list[tuple[dict[str, Any], int]], data: dict[str, Any], source: str,
+                   line_of: dict[tuple, int]) -> list[dict[str, Any]]:
+    """Rules as (rule, line) -> the rule list, with ``line_of[("rules", k)]`` set. A rule whose clauses name one
+    variable twice (``if x is A or x is B then ...``; the readers keep its clauses in ``_clauses``) becomes one
+    rule per clause with its conclusions and weight: the same system when it is an ``or`` rule, the
+    disjunction is max and every output it concludes is Mamdani with max aggregation (S = max:
+    max_k imp(w_k, mu) = imp(max_k w_k, mu) for every t-norm imp, and a chained output's term activation
+    max_k w_k is the rule's w). Otherwise a ParseError naming the line."""
+    out: list[dict[str, Any]] = []
+    outputs = {v["name"]: v for v in data.get("outputs", [])}
+    for rule, n in rules:
+        clauses = rule.pop("_clauses", None)
+        if clauses is not None:
+            twice = next(v for k, (v, _) in enumerate(clauses) if v in [c[0] for c in clauses[:k]])
+            why = None
+            if rule["connective"] != "or":
+                why = "an 'and' rule"
+            elif data.get("or", "max") != "max":
+                why = f"disjunction {data.get('or')} (splitting the rule is exact for max only)"
+            for name in rule["then"]:
+                v = outputs[name]
+                agg = v.get("aggregation") or data.get("aggregation", "max")
+                d = v.get("defuzzification") or data.get("defuzzification", "centroid")
+                fuzzy = all(t["type"] not in ("constant", "linear", "function") for t in v["terms"])
+                if why is None and not (fuzzy and d not in ("wtaver", "wtsum") and agg == "max"):
+                    why = f"output {name!r} is not Mamdani with max aggregation (splitting the rule is exact then only)"
+            if why is not None:
+                raise ParseError(f"{source}:{n}: input {twice!r} appears twice in one rule, which gfstool reads as one "
+                                 f"rule per clause only in an 'or' rule with max disjunction and aggregation: {why}")
+            for var, value in clauses:
+                line_of[("rules", len(out))] = n
+                out.append({"if": {var: value}, "then": dict(rule["then"]), "connective": "and",
+                            "weight": rule["weight"]})
+            continue
+        line_of[("rules", len(out))] = n
+        out.append(rule)
+    return out
+
+
 def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | None = None) -> FisSpec:
     """Validate parsed data into a FisSpec: names as written become identifiers and labels
     (``names.assign``, unless the reader did it: ``_assigned``); metadata defaults (``_defaults``, keyed by

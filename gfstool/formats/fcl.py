@@ -25,7 +25,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, refuse_hedges
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, refuse_hedges, split_repeated
 from gfstool.formats.fll import _conclusion_groups
 from gfstool.formats.names import export_names, is_ident
 from gfstool.spec.fis import FisSpec
@@ -407,6 +407,7 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
     tk.sym(":")
     tk.kw("IF")
     ante: dict[str, str] = {}
+    clause_list: list[tuple[str, str]] = []  # a variable twice: split_repeated decides
     conns = set()
     while True:
         if tk.peek()[1] == "(":
@@ -417,9 +418,8 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
                              f"outputs {list(outputs)}")
         tk.kw("IS")
         hedges, term = _value(tk, "a term name")
-        if var in ante:
-            raise ParseError(f"{tk.source}:{line}: input {var!r} appears twice in one rule")
-        ante[var] = " ".join(hedges + ([term] if term is not None else []))
+        clause_list.append((var, " ".join(hedges + ([term] if term is not None else []))))
+        ante[var] = clause_list[-1][1]
         if tk.is_kw("AND") or tk.is_kw("OR"):
             conns.add(tk.next()[1].lower())
             continue
@@ -453,7 +453,10 @@ def _rule(tk: _Tokens, inputs: dict, outputs: dict) -> tuple[dict[str, Any], int
         weight = tk.number("the rule weight")
     if not tk.opt_sym(";") and not any(tk.is_kw(w) for w in _STOP):
         raise tk.fail("';' or the next rule")
-    return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}, line
+    rule = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+    if len(clause_list) > len(ante):
+        rule["_clauses"] = clause_list
+    return rule, line
 
 
 _T_IN = {n: o.name for o in REG.TNORMS for n in o.formats.get("fcl", ())}
@@ -573,9 +576,7 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                     tk.next()
                     _choice(tk, _ACCU_IN, "ACCU", data, "aggregation", line_of)
                 elif tk.is_kw("RULE"):
-                    rule, line = _rule(tk, decl["inputs"], decl["outputs"])
-                    line_of[("rules", len(rules))] = line
-                    rules.append(rule)
+                    rules.append(_rule(tk, decl["inputs"], decl["outputs"]))
                 else:
                     raise tk.fail("AND, OR, ACT, ACCU, RULE or END_RULEBLOCK")
             tk.next()
@@ -596,8 +597,8 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                 v["range"] = [min(xs), max(xs)]
             out.append(v)
         data[field] = out
-    data["rules"] = rules
     data.update(meta)
+    data["rules"] = split_repeated(rules, data, source, line_of)
     return build_spec(data, source, line_of)
 
 

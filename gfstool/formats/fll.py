@@ -20,7 +20,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num, split_repeated
 from gfstool.formats.names import export_names
 from gfstool.spec.fis import FisSpec
 
@@ -235,6 +235,7 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
     if len(conns) > 1:
         raise ParseError(f"{source}:{n}: a rule mixing 'and' and 'or' is not supported: {text!r}")
     ante: dict[str, str] = {}
+    clause_list: list[tuple[str, str]] = []  # a variable twice: split_repeated decides
     for p in ante_parts:
         var, hedges, term = p[0], p[2:-1], p[-1]
         if var not in inputs and var not in outputs:  # an output here: fuzzylite's chained outputs
@@ -244,8 +245,7 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
         if term == "any" and not hedges and conns == {"or"}:
             raise ParseError(f"{source}:{n}: '{var} is any' in an 'or' rule is fuzzylite's degree 1 (the rule always "
                              "fires fully); gfstool's 'any' means the variable is not used")
-        if var in ante:
-            raise ParseError(f"{source}:{n}: input {var!r} appears twice in one rule")
+        clause_list.append((var, " ".join(p[2:])))
         ante[var] = " ".join(p[2:])
     cons_parts, _ = clauses(cons_tok, ("and",), "consequent")
     cons: dict[str, str] = {}
@@ -258,7 +258,10 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
             raise ParseError(f"{source}:{n}: a conclusion names a term, got {' '.join(p)!r}")
         carried = p[2:-1] + carried
         cons[p[0]] = " ".join(carried + [p[-1]])
-    return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+    rule = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+    if len(clause_list) > len(ante):
+        rule["_clauses"] = clause_list
+    return rule
 
 
 def _check_hedges(words: list[str], source: str, n: int) -> None:
@@ -427,10 +430,8 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                 v[k] = own
     inputs = {v["name"]: v for v in data["inputs"]}
     outputs = {v["name"]: v for v in data["outputs"]}
-    data["rules"] = []
-    for value, n in rule_lines:
-        line_of[("rules", len(data["rules"]))] = n
-        data["rules"].append(_parse_rule(value, source, n, inputs, outputs))
+    parsed = [(_parse_rule(value, source, n, inputs, outputs), n) for value, n in rule_lines]
+    data["rules"] = split_repeated(parsed, data, source, line_of)
     return build_spec(data, source, line_of)
 
 

@@ -271,11 +271,23 @@ def hybrid_centroid(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray
     return out
 
 
+def aggregated(c, x: np.ndarray, o: int, y: np.ndarray) -> np.ndarray:
+    """gfstool's aggregated set of output ``o`` at nodes ``y (N,)`` for inputs ``x (B, n_in)`` (B, N); as
+    test_formats_helpers.aggregated, with the consequents that rules reading outputs (chained) need."""
+    from gfstool.fis.evaluate import _aggregate_grid, _onehot, conclusion_strengths, firing
+    from gfstool.fis.membership import membership
+
+    p = c.params(1)
+    w = conclusion_strengths(c, firing(c, p.in_params, np.asarray(x, float)[None], p.cons), o)
+    s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
+    mu = np.stack([membership(int(c.out_type[m]), p.out_params[0, m], y) for m in range(s0, s1)])[None]
+    return _aggregate_grid(c, w, mu, _onehot(p.cons[:, :, o], s1 - s0), int(c.out_agg[o]))[0]
+
+
 def fuzzylite_mom(c, spec, x: np.ndarray, y: np.ndarray, n: int) -> np.ndarray:
     """fuzzylite's MeanOfMaximum (v6.0 src/defuzzifier/MeanOfMaximum.cpp) on gfstool's aggregated set: the
     middle of the *first* plateau at the maximum over ``n`` midpoint cells (equality to 1e-6), where MATLAB
     and gfstool average every grid point at the maximum. Other outputs keep gfstool's ``y``. (B, n_out)."""
-    from test_formats_helpers import aggregated
 
     out = np.array(y, dtype=float, copy=True)
     for o, v in enumerate(spec.outputs):

@@ -20,14 +20,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "corpus"))
 import conformance as C  # noqa: E402
 
-_TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
-          "gfstool's rules hold one clause per variable")
 
 #: key -> (reason, a fragment the one-line refusal must contain)
 EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
-    "fuzzylite/mamdani/Laundry.fcl": (_TWICE, "appears twice"),
-    "fuzzylite/mamdani/Laundry.fll": (_TWICE, "appears twice"),
-    "fuzzylite/original/mamdani/Laundry.fll": (_TWICE, "appears twice"),
     "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
                                                 "(fuzzylite's original file)", "beyond NumMFs=16"),
     "fuzzylite/original/tsukamoto/tsukamoto.fis": ("fuzzylite's original .fis writes this Tsukamoto system as "
@@ -86,6 +81,8 @@ _FL_LOCK = ("fuzzylite's 'lock-previous: true' (outputFx, trueFx) keeps an outpu
             "holds 0.04, and diffFx = |outputFx - trueFx| reads it); gfstool's outputs are stateless and take "
             "their default. fuzzylite's rule on gfstool's outputs, with diffFx recomputed from the held value, gives "
             "the table ('same rule' column); every other row agrees to 1e-9")
+_SPLIT = ("; 'if Detergent is usual or Detergent is less_than_usual then Cycle is short' (one variable twice) is "
+          "read as one rule per clause, exact for an 'or' rule with max disjunction and max aggregation")
 #: key -> why: the two tools define the result differently; the raw column is reported (docs/formats.md),
 #: the 'same rule' column (the reference tool's definition on gfstool's own firing strengths) is held to
 #: TIGHT, and the raw error must still exceed TOL (else the entry is stale)
@@ -95,6 +92,9 @@ DEFINITION: dict[str, str] = {
     "fuzzylite/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/original/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/mamdani/Laundry.fis": _FL_MOM,
+    "fuzzylite/mamdani/Laundry.fcl": _FL_MOM + _SPLIT,
+    "fuzzylite/mamdani/Laundry.fll": _FL_MOM + _SPLIT,
+    "fuzzylite/original/mamdani/Laundry.fll": _FL_MOM + _SPLIT,
     "fuzzylite/original/takagi-sugeno/approximation.fis": _FL_LOCK,
     "fuzzylite/original/takagi-sugeno/approximation.fll": _FL_LOCK,
     "fuzzylite/takagi-sugeno/approximation.fcl": _FL_LOCK,
