@@ -267,7 +267,8 @@ def _check_fis(spec: Any, round_trip: bool = True) -> None:
     hi = np.array([v.range[1] for v in spec.inputs])
     x = np.stack([lo, hi, 0.5 * (lo + hi)])
     y = evaluate(c, None, x)
-    if not np.all(np.isfinite(y)) and _largest(spec) <= 1e100:
+    # a function term's formula may be undefined at a corner (fuzzylite's approximation: sin(x)/x at x = 0): NaN
+    if not np.all(np.isfinite(y)) and _largest(spec) <= 1e100 and not (c.in_funcs or c.out_funcs):
         raise AssertionError(f"non-finite output {y.tolist()} at {x.tolist()}")
     if not round_trip:
         return
