@@ -10,6 +10,7 @@ import numpy as np
 
 from gfstool.errors import SpecError
 from gfstool.fis import compiled as C
+from gfstool.fis import hedges as HG
 from gfstool.fis.compiled import CompiledFis, FisParams
 from gfstool.fis.membership import CONSTANT, TRI, membership_mixed, mf_centre, trapezoid
 from gfstool.fis.norms import np_snorm, np_snorm_reduce, np_tnorm, np_tnorm_reduce
@@ -42,6 +43,9 @@ def firing(compiled: CompiledFis, in_params: np.ndarray, x: np.ndarray, cons: np
     gidx = np.where(used, c.in_start[:-1][None, :] + np.maximum(c.ante, 0), 0)
     m = mu[..., gidx]  # (P, B, R, n_in)
     m = np.where(c.neg, 1.0 - m, m)
+    if c.hedge.shape[-1]:  # hedged clauses: their chains (innermost first) on their columns
+        for r, i in zip(*np.nonzero(c.hedge[..., 0])):
+            m[..., r, i] = HG.np_chain(c.hedge[r, i][None], m[..., r, i][..., None])[..., 0]
     w_and = w_or = None
     if np.any(c.conn == 0):
         ma = np.where(used, m, 1.0)
@@ -83,11 +87,21 @@ def _chain(c: CompiledFis, w: np.ndarray, cons: np.ndarray) -> np.ndarray:
             acc = w[..., r]
             for o in np.flatnonzero(c.ante_out[r] >= 0):
                 sel = done[None, :] & (cons[:, :, o] == c.ante_out[r, o])  # (P, R)
-                act = np_snorm_reduce(int(AGG_SNORM[c.out_agg[o]]), np.where(sel[:, None, :], w, 0.0), axis=-1)
+                act = np_snorm_reduce(int(AGG_SNORM[c.out_agg[o]]), np.where(sel[:, None, :], conclusion_strengths(c, w, o), 0.0), axis=-1)
                 m = 1.0 - act if c.neg_out[r, o] else act
+                if c.hedge_out.shape[-1] and c.hedge_out[r, o, 0]:
+                    m = HG.np_chain(c.hedge_out[r, o][None], m[..., None])[..., 0]
                 acc = np_snorm(c.or_op, acc, m) if c.conn[r] == 1 else np_tnorm(c.and_op, acc, m)
             w[..., r] = acc * c.weight[r]
     return w
+
+
+def conclusion_strengths(c: CompiledFis, w: np.ndarray, o: int) -> np.ndarray:
+    """The rule strengths ``w (P, B, R)`` as output ``o`` sees them: each rule's hedges on its conclusion about
+    ``o`` applied (``then o is very Low``: very(w)); ``w`` itself when no conclusion about ``o`` is hedged."""
+    if not c.cons_hedge.shape[-1] or not c.cons_hedge[:, o, 0].any():
+        return w
+    return HG.np_chain(c.cons_hedge[:, o, :], w)
 
 
 def _probor(m: np.ndarray, axis: int) -> np.ndarray:
@@ -256,7 +270,7 @@ def _mamdani_one(c: CompiledFis, params: FisParams, w: np.ndarray, o: int, agg: 
         act = wk.max(axis=2)
         val, empty = exact_centroid(types, p, act, lo, hi, c.imp_op)
     else:
-        y = np.linspace(lo, hi, c.resolution)
+        y = np.linspace(lo, hi, int(c.out_res[o]))
         # membership_mixed wants the MF axis last: (P, N, K), then K before N
         mu_out = membership_mixed(types, p[:, None, :, :], y[None, :, None]).transpose(0, 2, 1)  # (P, K, N)
         g = _aggregate_grid(c, w, mu_out, onehot, agg)
@@ -269,30 +283,31 @@ def _mamdani(c: CompiledFis, params: FisParams, w: np.ndarray) -> tuple[np.ndarr
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
     for o in range(c.n_out):
-        val, empty = _mamdani_one(c, params, w, o, c.agg_op, c.defuzz_op)
+        val, empty = _mamdani_one(c, params, conclusion_strengths(c, w, o), o, c.agg_op, c.defuzz_op)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
     return y_out, empty_out
 
 
-def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray) -> np.ndarray:
+def _sugeno_z(c: CompiledFis, params: FisParams, o: int, x: np.ndarray, done: dict | None = None) -> np.ndarray:
     """Crisp consequents (P, B, K) of output o's Sugeno terms at the (clipped) inputs x (P, B, n_in)."""
     s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
     coef = params.out_params[:, s0:s1, :]
     const = c.out_type[s0:s1] == CONSTANT
     n_in = c.n_in
     z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :n_in]) + coef[:, None, :, -1]
-    return _function_z(c, o, x, np.where(const, coef[:, None, :, -1], z_lin))
+    return _function_z(c, o, x, np.where(const, coef[:, None, :, -1], z_lin), done)
 
 
-def _function_z(c: CompiledFis, o: int, x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """z (P, B, K) of output o with its function consequents' formulas of the (clipped) inputs filled in."""
+def _function_z(c: CompiledFis, o: int, x: np.ndarray, z: np.ndarray, done: dict | None = None) -> np.ndarray:
+    """z (P, B, K) of output o with its function consequents' formulas of the (clipped) inputs filled in;
+    ``done`` holds the values (P, B) of the outputs evaluated before o (formulas that read outputs)."""
     s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
     mine = [(m - s0, e) for m, e in c.out_funcs if s0 <= m < s1]
     if not mine:
         return z
     z = np.array(z, dtype=float)
-    env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)}
+    env = {v.name: x[..., i] for i, v in enumerate(c.spec.inputs)} | (done or {})
     for k, expr in mine:
         z[..., k] = np.broadcast_to(expr(env), z.shape[:-1])
     return z
@@ -309,14 +324,14 @@ def _tsukamoto_z(c: CompiledFis, params: FisParams, o: int, act: np.ndarray) -> 
 
 
 def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray, o: int, kind: int,
-                  agg: int, defz: int) -> tuple[np.ndarray, np.ndarray]:
+                  agg: int, defz: int, done: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A Tsukamoto output, or a Sugeno output under per-output settings / grouped terms (see
     ``fast._weighted_out``): (value (P, B), empty (P, B))."""
     K = int(c.out_start[o + 1] - c.out_start[o])
     cons = params.cons[:, :, o]
     if kind == C.KIND_SUGENO and not c.group_terms:
         P, B = w.shape[:2]
-        z = _sugeno_z(c, params, o, x)
+        z = _sugeno_z(c, params, o, x, done)
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
         wr = np.where((cons >= 0)[:, None, :], w, 0.0)
         tot, num = wr.sum(axis=-1), (wr * zr).sum(axis=-1)
@@ -324,7 +339,7 @@ def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarra
         onehot = _onehot(cons, K)
         wk = np.where(onehot[:, None], w[..., None], 0.0)  # (P, B, R, K)
         act = np_snorm_reduce(int(AGG_SNORM[agg]), wk, axis=2)  # (P, B, K)
-        z = _sugeno_z(c, params, o, x) if kind == C.KIND_SUGENO else _tsukamoto_z(c, params, o, act)
+        z = _sugeno_z(c, params, o, x, done) if kind == C.KIND_SUGENO else _tsukamoto_z(c, params, o, act)
         on = act > 0
         a = np.where(on, act, 0.0)
         tot, num = a.sum(axis=-1), np.where(on, a * z, 0.0).sum(axis=-1)
@@ -340,14 +355,17 @@ def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> t
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    for o in range(c.n_out):
+    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
+    for o in c.out_order or range(c.n_out):
         kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
+        wo = conclusion_strengths(c, w, o)
         if kind == C.KIND_MAMDANI:
-            val, empty = _mamdani_one(c, params, w, o, agg, defz)
+            val, empty = _mamdani_one(c, params, wo, o, agg, defz)
         else:
-            val, empty = _weighted_one(c, params, w, x, o, kind, agg, defz)
+            val, empty = _weighted_one(c, params, wo, x, o, kind, agg, defz, done)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
+        done[c.spec.outputs[o].name] = y_out[..., o]
     return y_out, empty_out
 
 
@@ -357,7 +375,8 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    for o in range(c.n_out):
+    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
+    for o in c.out_order or range(c.n_out):
         s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
         K = s1 - s0
         coef = params.out_params[:, s0:s1, :]  # (P, K, n_in + 1)
@@ -365,17 +384,18 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :-1]) + coef[:, None, :, -1]
         z = np.where(const, coef[:, None, :, -1], z_lin)  # (P, B, K)
         if c.out_funcs:
-            z = _function_z(c, o, x, z)
+            z = _function_z(c, o, x, z, done)
         cons = params.cons[:, :, o]
         has = cons >= 0
         zr = np.take_along_axis(z, np.broadcast_to(np.maximum(cons, 0)[:, None, :], (P, B, cons.shape[1])), axis=2)
-        wr = np.where(has[:, None, :], w, 0.0)
+        wr = np.where(has[:, None, :], conclusion_strengths(c, w, o), 0.0)
         tot = wr.sum(axis=-1)
         num = (wr * zr).sum(axis=-1)
         empty = ~(tot > 0)
         val = num if c.defuzz_op == C.WTSUM else num / np.where(empty, 1.0, tot)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
+        done[c.spec.outputs[o].name] = y_out[..., o]
     return y_out, empty_out
 
 
@@ -409,7 +429,7 @@ def point_width(n_in: int, n_rules: int, out_sizes: list[int], resolution: int, 
 
 def _point_width(c: CompiledFis) -> tuple[int, str]:
     general = not (c.agg_op == C.AGG_MAX or (c.agg_op == C.AGG_SUM and c.imp_op == C.IMP_PROD))
-    return point_width(c.n_in, c.n_rules, [int(k) for k in c.out_sizes], c.resolution, c.is_sugeno, general,
+    return point_width(c.n_in, c.n_rules, [int(k) for k in c.out_sizes], c.max_resolution, c.is_sugeno, general,
                        bool(c.exact_centroid and c.exact_ok), c.defuzz_op == C.WTAVER)
 
 
@@ -424,9 +444,9 @@ def check_size(c: CompiledFis) -> int:
 
 
 def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
-    width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.resolution), 1)
+    width = max(c.n_rules * max(c.n_in, 1), c.n_rules * (1 if c.exact_centroid else c.max_resolution), 1)
     if not c.is_sugeno and (c.agg_op != C.AGG_MAX or not c.uniform):
-        width = max(width, c.n_rules * c.resolution)
+        width = max(width, c.n_rules * c.max_resolution)
     if c.exact_centroid:
         width = max(width, 64 * c.n_out_mfs ** 2)
     width = max(width, _point_width(c)[0])

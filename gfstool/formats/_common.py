@@ -16,18 +16,41 @@ from pydantic import ValidationError
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.spec.base import format_loc
-from gfstool.spec.fis import FisSpec, RuleGrid, term_index
+from gfstool.spec.fis import FisSpec, RuleGrid, clause, term_index
 
 
 @dataclass(frozen=True)
 class FlatRule:
     """One rule with positional indices: ``ante`` (input index, term index, negated), ``cons`` (output
-    index, term index); connective ``and``/``or``; weight."""
+    index, term index); connective ``and``/``or``; weight. ``hedges`` / ``cons_hedges`` (parallel to ``ante``
+    / ``cons``, empty when the rule has none): each clause's written hedges, outer first (a lone ``not`` is
+    ``("not",)`` with ``negated`` set; a chain ending in ``any`` has no term, its term index is 0)."""
 
     ante: tuple[tuple[int, int, bool], ...]
     cons: tuple[tuple[int, int], ...]
     connective: str
     weight: float
+    hedges: tuple[tuple[str, ...], ...] = ()
+    cons_hedges: tuple[tuple[str, ...], ...] = ()
+
+    @property
+    def hedged(self) -> bool:
+        """A clause carries a hedge other than a lone ``not``, or a conclusion carries any hedge."""
+        return any(h not in ((), ("not",)) for h in self.hedges) or any(self.cons_hedges)
+
+    def ante_hedges(self, k: int) -> tuple[str, ...]:
+        return self.hedges[k] if self.hedges else (("not",) if self.ante[k][2] else ())
+
+    def cons_hedge(self, k: int) -> tuple[str, ...]:
+        return self.cons_hedges[k] if self.cons_hedges else ()
+
+
+def refuse_hedges(fmt: str, number: int, rule: FlatRule, what: str = "") -> None:
+    """ExportError naming the rule when it carries hedges the format cannot write (a lone ``not`` it can)."""
+    if rule.hedged:
+        words = sorted({w for h in rule.hedges + rule.cons_hedges for w in h if w != "not" or len(h) > 1})
+        raise ExportError(f"{fmt}: rule {number} uses hedges ({', '.join(words) or 'not on a conclusion'}), "
+                          f"which the format cannot express{what}; export it as FLL")
 
 
 def flat_rules(spec: FisSpec) -> list[FlatRule]:
@@ -59,18 +82,21 @@ def flat_rules(spec: FisSpec) -> list[FlatRule]:
             if var in out_pos and var not in in_pos:
                 raise ExportError(f"rule {k + 1} reads output {var!r} (a chained output): the format's rules "
                                   "index inputs only")
-            t = term.strip()
-            if t.lower() == "any":
+            if term.strip().lower() == "any":
                 continue
-            neg = t.lower().startswith("not ")
-            if neg:
-                t = t[4:].strip()
+            hedges, t = clause(term)
             i = in_pos[var]
-            ante.append((i, term_index(spec.inputs[i], t), neg))
+            ante.append((i, 0 if t is None else term_index(spec.inputs[i], t), hedges == ("not",), hedges))
         ante.sort()
-        cons = sorted((out_pos[var], term_index(spec.outputs[out_pos[var]], term)) for var, term in rule.then.items())
+        cons = []
+        for var, term in rule.then.items():
+            hedges, t = clause(term)
+            cons.append((out_pos[var], term_index(spec.outputs[out_pos[var]], t), hedges))
+        cons.sort()
         conn = rule.connective if len(ante) > 1 else "and"
-        out.append(FlatRule(tuple(ante), tuple(cons), conn, float(rule.weight)))
+        hedged = any(a[3] for a in ante) or any(c[2] for c in cons)
+        out.append(FlatRule(tuple(a[:3] for a in ante), tuple(c[:2] for c in cons), conn, float(rule.weight),
+                            tuple(a[3] for a in ante) if hedged else (), tuple(c[2] for c in cons) if hedged else ()))
     return out
 
 
@@ -84,9 +110,13 @@ def export_rules(spec: FisSpec, fmt: str) -> list[FlatRule]:
 
 def rule_dict(spec_inputs: list[dict], spec_outputs: list[dict], rule: FlatRule) -> dict[str, Any]:
     """A FlatRule as the mapping form of ``RuleSpec`` (variables given as plain dicts with names/terms)."""
-    ante = {spec_inputs[i]["name"]: ("not " if neg else "") + spec_inputs[i]["terms"][j]["name"]
-            for i, j, neg in rule.ante}
-    cons = {spec_outputs[o]["name"]: spec_outputs[o]["terms"][k]["name"] for o, k in rule.cons}
+    def value(hedges: tuple[str, ...], term: str) -> str:
+        return " ".join(hedges if hedges[-1:] == ("any",) else hedges + (term,))
+
+    ante = {spec_inputs[i]["name"]: value(rule.ante_hedges(k), spec_inputs[i]["terms"][j]["name"])
+            for k, (i, j, neg) in enumerate(rule.ante)}
+    cons = {spec_outputs[o]["name"]: value(rule.cons_hedge(q), spec_outputs[o]["terms"][k]["name"])
+            for q, (o, k) in enumerate(rule.cons)}
     return {"if": ante, "then": cons, "connective": rule.connective, "weight": rule.weight}
 
 
@@ -141,6 +171,8 @@ def meta_items(spec: FisSpec, carried: set[str], defaults_carried: bool) -> list
         for var in spec.outputs:
             if var.default is not None:
                 items.append(f"default.{var.name}={num(var.default)}")
+    if "resolution" not in carried:
+        items += [f"resolution.{var.name}={var.resolution}" for var in spec.outputs if var.resolution is not None]
     return items
 
 
@@ -164,6 +196,11 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         elif key.startswith("default."):
             name = key[len("default."):]
             data.setdefault("_defaults", {})[name] = parse_num(value, source, line, key)
+        elif key.startswith("resolution."):  # an output's own resolution
+            v = parse_num(value, source, line, key)
+            if not math.isfinite(v) or v != int(v):
+                raise ParseError(f"{source}:{line}: expected an integer for {key}, got {value!r}")
+            data.setdefault("_resolutions", {})[key[len("resolution."):]] = int(v)
         elif key in ("resolution",):
             v = parse_num(value, source, line, key)
             if not math.isfinite(v) or v != int(v):
@@ -176,8 +213,48 @@ def meta_parse(text: str, source: str, line: int, data: dict[str, Any]) -> bool:
         elif key in META_FIELDS:
             data[key] = value
         else:
-            raise ParseError(f"{source}:{line}: unknown gfstool setting {key!r}; known: {', '.join(META_FIELDS)}, default.<output>")
+            raise ParseError(f"{source}:{line}: unknown gfstool setting {key!r}; known: {', '.join(META_FIELDS)}, "
+                             "default.<output>, resolution.<output>")
     return True
+
+
+def split_repeated(rules: list[tuple[dict[str, Any], int]], data: dict[str, Any], source: str,
+                   line_of: dict[tuple, int]) -> list[dict[str, Any]]:
+    """Rules as (rule, line) -> the rule list, with ``line_of[("rules", k)]`` set. A rule whose clauses name one
+    variable twice (``if x is A or x is B then ...``; the readers keep its clauses in ``_clauses``) becomes one
+    rule per clause with its conclusions and weight: the same system when it is an ``or`` rule, the
+    disjunction is max and every output it concludes is Mamdani with max aggregation (S = max:
+    max_k imp(w_k, mu) = imp(max_k w_k, mu) for every t-norm imp, and a chained output's term activation
+    max_k w_k is the rule's w). Otherwise a ParseError naming the line."""
+    out: list[dict[str, Any]] = []
+    outputs = {v["name"]: v for v in data.get("outputs", [])}
+    for rule, n in rules:
+        clauses = rule.pop("_clauses", None)
+        if clauses is not None:
+            twice = next(v for k, (v, _) in enumerate(clauses) if v in [c[0] for c in clauses[:k]])
+            why = None
+            if rule["connective"] != "or":
+                why = "an 'and' rule"
+            elif data.get("or", "max") != "max":
+                why = f"disjunction {data.get('or')} (splitting the rule is exact for max only)"
+            for name in rule["then"]:
+                v = outputs[name]
+                agg = v.get("aggregation") or data.get("aggregation", "max")
+                d = v.get("defuzzification") or data.get("defuzzification", "centroid")
+                fuzzy = all(t["type"] not in ("constant", "linear", "function") for t in v["terms"])
+                if why is None and not (fuzzy and d not in ("wtaver", "wtsum") and agg == "max"):
+                    why = f"output {name!r} is not Mamdani with max aggregation (splitting the rule is exact then only)"
+            if why is not None:
+                raise ParseError(f"{source}:{n}: input {twice!r} appears twice in one rule, which gfstool reads as one "
+                                 f"rule per clause only in an 'or' rule with max disjunction and aggregation: {why}")
+            for var, value in clauses:
+                line_of[("rules", len(out))] = n
+                out.append({"if": {var: value}, "then": dict(rule["then"]), "connective": "and",
+                            "weight": rule["weight"]})
+            continue
+        line_of[("rules", len(out))] = n
+        out.append(rule)
+    return out
 
 
 def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | None = None) -> FisSpec:
@@ -192,10 +269,15 @@ def build_spec(data: dict[str, Any], source: str, line_of: dict[tuple, int] | No
     if not data.pop("_assigned", False):
         assign(data, source, overrides)
     defaults = data.pop("_defaults", {})
+    resolutions = data.pop("_resolutions", {})
     data.pop("_shoulders", None)
     for var in data.get("outputs", []):
         if var["name"] in defaults:
             var["default"] = defaults.pop(var["name"])
+        if var["name"] in resolutions:
+            var["resolution"] = resolutions.pop(var["name"])
+    if resolutions:
+        raise ParseError(f"{source}: gfstool comment sets a resolution for unknown output(s) {sorted(resolutions)}")
     if defaults:
         raise ParseError(f"{source}: gfstool comment sets a default for unknown output(s) {sorted(defaults)}")
     try:

@@ -20,7 +20,7 @@ from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
-from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num
+from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num, split_repeated
 from gfstool.formats.names import export_names
 from gfstool.spec.fis import FisSpec
 
@@ -103,7 +103,7 @@ def to_string(spec: FisSpec) -> str:
     for k, v in enumerate(spec.outputs):
         d, weighted = spec.output_defuzz(v), kinds[k] != "mamdani"  # each output's own kind (hybrid)
         defuzz = (f"{_DEFUZZ[d]} {'TakagiSugeno' if kinds[k] == 'sugeno' else 'Tsukamoto'}" if weighted
-                  else f"{_DEFUZZ[d]} {spec.resolution}")
+                  else f"{_DEFUZZ[d]} {spec.output_resolution(v)}")
         agg = "none" if weighted else _SNORM[v.aggregation or spec.aggregation]
         lines += [f"OutputVariable: {w[f'o{k}']}", "  enabled: true", f"  range: {num(v.range[0])} {num(v.range[1])}",
                   "  lock-range: false", f"  aggregation: {agg}",
@@ -114,13 +114,40 @@ def to_string(spec: FisSpec) -> str:
               f"  implication: {'none' if sugeno else _TNORM[spec.implication]}", "  activation: General"]
     for r in export_rules(spec, NAME):
         ante = f" {r.connective} ".join(
-            f"{w[f'i{i}']} is {'not ' if neg else ''}{w[f'i{i}.{j}']}" for i, j, neg in r.ante)
-        cons = " and ".join(f"{w[f'o{o}']} is {w[f'o{o}.{k}']}" for o, k in r.cons)
-        text = f"  rule: if {ante} then {cons}"
-        if r.weight != 1.0:
-            text += f" with {num(r.weight)}"
-        lines.append(text)
+            f"{w[f'i{i}']} is {_value(r.ante_hedges(q), w[f'i{i}.{j}'])}" for q, (i, j, neg) in enumerate(r.ante)) \
+            or f"{w['i0']} is any"  # a rule without clauses always fires: fuzzylite's degree 1 of 'any'
+        for group in _conclusion_groups(r):
+            cons = " and ".join(f"{w[f'o{o}']} is {_value(h, w[f'o{o}.{k}'])}" for o, k, h in group)
+            text = f"  rule: if {ante} then {cons}"
+            if r.weight != 1.0:
+                text += f" with {num(r.weight)}"
+            lines.append(text)
     return "\n".join(lines) + "\n"
+
+
+def _value(hedges: tuple[str, ...], term: str) -> str:
+    return " ".join(hedges if hedges[-1:] == ("any",) else hedges + (term,))
+
+
+def _conclusion_groups(r) -> list[list[tuple[int, int, tuple[str, ...]]]]:
+    """The conclusions of a rule as fuzzylite must read them: fuzzylite's ``Consequent::modify`` carries the
+    degree a conclusion's hedges made on to the next conclusions (``u is very L and v is H``: v gets very(w)
+    too), so each conclusion is written with the hedges it adds to the previous one's, in an order where every
+    chain extends the one before; conclusions that cannot follow each other go to another rule with the same
+    antecedent and weight (the same contributions to every output). Returns [[(output, term, written hedges)]]."""
+    items = sorted(((o, k, r.cons_hedge(q)) for q, (o, k) in enumerate(r.cons)), key=lambda c: (len(c[2]), c[0]))
+    groups: list[list[tuple[int, int, tuple[str, ...]]]] = []
+    last: list[tuple[str, ...]] = []
+    for o, k, h in items:
+        for g, prev in enumerate(last):
+            if h[len(h) - len(prev):] == prev:  # h applies prev first, then its own outer hedges
+                groups[g].append((o, k, h[:len(h) - len(prev)]))
+                last[g] = h
+                break
+        else:
+            groups.append([(o, k, h)])
+            last.append(h)
+    return groups
 
 
 # ------------------------------------------------------------------------------------------- reading
@@ -200,7 +227,7 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
         parts.append(cur)
         for p in parts:
             if len(p) < 3 or p[1] != "is":
-                raise ParseError(f"{source}:{n}: expected '<variable> is [not] <term>' in the {what}, got "
+                raise ParseError(f"{source}:{n}: expected '<variable> is [hedges] <term>' in the {what}, got "
                                  f"{' '.join(p)!r}")
         return parts, seen
 
@@ -208,25 +235,41 @@ def _parse_rule(text: str, source: str, n: int, inputs: dict, outputs: dict) -> 
     if len(conns) > 1:
         raise ParseError(f"{source}:{n}: a rule mixing 'and' and 'or' is not supported: {text!r}")
     ante: dict[str, str] = {}
+    clause_list: list[tuple[str, str]] = []  # a variable twice: split_repeated decides
     for p in ante_parts:
         var, hedges, term = p[0], p[2:-1], p[-1]
         if var not in inputs and var not in outputs:  # an output here: fuzzylite's chained outputs
             raise ParseError(f"{source}:{n}: unknown variable {var!r}; inputs are {list(inputs)}, outputs "
                              f"{list(outputs)}")
-        if any(h != "not" for h in hedges) or len(hedges) > 1:
-            raise ParseError(f"{source}:{n}: hedge(s) {' '.join(hedges)!r} not supported; only 'not'")
-        if var in ante:
-            raise ParseError(f"{source}:{n}: input {var!r} appears twice in one rule")
-        ante[var] = ("not " if hedges else "") + term
+        _check_hedges(hedges, source, n)
+        if term == "any" and not hedges and conns == {"or"}:
+            raise ParseError(f"{source}:{n}: '{var} is any' in an 'or' rule is fuzzylite's degree 1 (the rule always "
+                             "fires fully); gfstool's 'any' means the variable is not used")
+        clause_list.append((var, " ".join(p[2:])))
+        ante[var] = " ".join(p[2:])
     cons_parts, _ = clauses(cons_tok, ("and",), "consequent")
     cons: dict[str, str] = {}
+    carried: list[str] = []  # fuzzylite carries a conclusion's hedged degree on to the next (_conclusion_groups)
     for p in cons_parts:
-        if len(p) != 3:
-            raise ParseError(f"{source}:{n}: hedges in consequents are not supported: {' '.join(p)!r}")
         if p[0] not in outputs:
             raise ParseError(f"{source}:{n}: unknown output variable {p[0]!r}; outputs are {list(outputs)}")
-        cons[p[0]] = p[2]
-    return {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+        _check_hedges(p[2:-1], source, n)
+        if "any" in p[2:]:
+            raise ParseError(f"{source}:{n}: a conclusion names a term, got {' '.join(p)!r}")
+        carried = p[2:-1] + carried
+        cons[p[0]] = " ".join(carried + [p[-1]])
+    rule = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and", "weight": weight}
+    if len(clause_list) > len(ante):
+        rule["_clauses"] = clause_list
+    return rule
+
+
+def _check_hedges(words: list[str], source: str, n: int) -> None:
+    from gfstool.fis.hedges import HEDGES
+
+    for h in words:
+        if h not in HEDGES:
+            raise ParseError(f"{source}:{n}: unknown hedge {h!r}; fuzzylite's hedges are {', '.join(HEDGES)}")
 
 
 def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:
@@ -260,10 +303,10 @@ def _output_settings(v: dict, source: str, data: dict, line_of: dict) -> str:
             if not math.isfinite(rv) or rv != int(rv):  # 'Centroid inf' (fuzzing): no OverflowError
                 raise ParseError(f"{source}:{n}: expected an integer resolution, got {parts[1]!r}")
             r = int(rv)
-            if data.setdefault("resolution", r) != r:
-                raise ParseError(f"{source}:{n}: resolution {r} differs from another output's "
-                                 f"{data['resolution']} (gfstool's resolution is FIS-wide)")
-            line_of[("resolution",)] = n
+            if data.setdefault("resolution", r) != r:  # the first output's is the FIS's, others keep their own
+                v["resolution"] = r
+            else:
+                line_of[("resolution",)] = n
         elif len(parts) > 1 and parts[1] not in ("TakagiSugeno", "Automatic", "Tsukamoto"):
             raise ParseError(f"{source}:{n}: {parts[0]} type {parts[1]!r} is not supported; expected TakagiSugeno, "
                              "Tsukamoto or Automatic")
@@ -387,10 +430,8 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                 v[k] = own
     inputs = {v["name"]: v for v in data["inputs"]}
     outputs = {v["name"]: v for v in data["outputs"]}
-    data["rules"] = []
-    for value, n in rule_lines:
-        line_of[("rules", len(data["rules"]))] = n
-        data["rules"].append(_parse_rule(value, source, n, inputs, outputs))
+    parsed = [(_parse_rule(value, source, n, inputs, outputs), n) for value, n in rule_lines]
+    data["rules"] = split_repeated(parsed, data, source, line_of)
     return build_spec(data, source, line_of)
 
 

@@ -45,7 +45,7 @@ def _grid_of(spec: FisSpec) -> dict[str, list[str]] | None:
         if r.connective != "and" or r.weight != 1.0 or set(r.if_) != set(names):
             return None
         key = tuple(r.if_[n].strip() for n in names)
-        if key in cells or any(k.lower().startswith("not ") or k.lower() == "any" for k in key):
+        if key in cells or any(" " in k or k.lower() == "any" for k in key) or any(" " in t.strip() for t in r.then.values()):
             return None
         cells[key] = dict(r.then)
     grid_keys = list(itertools.product(*[v.labels for v in spec.inputs]))
@@ -90,7 +90,7 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
         out.update({"range": _Flow(_plain(list(v.range))), "terms": [term(t) for t in v.terms]})
         if v.default is not None:
             out["default"] = _plain(v.default)
-        for k in ("defuzzification", "aggregation"):  # an output's own setting (hybrid, fuzzylite files)
+        for k in ("defuzzification", "aggregation", "resolution"):  # an output's own setting (hybrid, fuzzylite files)
             if getattr(v, k, None) is not None:
                 out[k] = getattr(v, k)
         return out
@@ -111,7 +111,8 @@ def fis_to_yaml(spec: FisSpec, comment: str | None = None) -> str:
     else:
         text_rules = []
         for r in spec.rules:  # type: ignore[union-attr]
-            ante = f" {r.connective} ".join(f"{k} is {v}" for k, v in r.if_.items() if v.strip().lower() != "any")
+            ante = f" {r.connective} ".join(f"{k} is {v}" for k, v in r.if_.items() if v.strip().lower() != "any") \
+                or f"{spec.inputs[0].name} is any"  # no clause: the rule always fires
             cons = ", ".join(f"{k} is {v}" for k, v in r.then.items())
             text_rules.append(f"if {ante} then {cons}" + (f" with {r.weight!r}" if r.weight != 1.0 else ""))
         fis["rules"] = text_rules

@@ -143,10 +143,12 @@ class VariableSpec(StrictModel):
     label: str | None = None  # display name as written in a file (see TermSpec.label)
     defuzzification: DefuzzName | None = None
     aggregation: AggName | None = None
+    #: an output's own grid size for its grid defuzzifier (fuzzylite's per-output ``Centroid 500``); unset: the FIS's
+    resolution: Annotated[int, Field(ge=11, le=100_001)] | None = None
 
     @model_serializer(mode="wrap")
     def _dump(self, handler: SerializerFunctionWrapHandler) -> dict:
-        return _drop_unset(handler(self), ("defuzzification", "aggregation"))
+        return _drop_unset(handler(self), ("defuzzification", "aggregation", "resolution"))
 
     @field_validator("name")
     @classmethod
@@ -179,11 +181,13 @@ class VariableSpec(StrictModel):
 
 
 _RULE_RE = re.compile(r"^\s*if\s+(?P<ante>.+?)\s+then\s+(?P<cons>.+?)(?:\s+with\s+(?P<w>\S+))?\s*$", re.I)
-_CLAUSE_RE = re.compile(r"^\s*(?P<var>\w+)\s+is\s+(?P<not>not\s+)?(?P<term>\w+)\s*$", re.I)
+_CLAUSE_RE = re.compile(r"^\s*(?P<var>\w+)\s+is\s+(?P<val>\w+(?:\s+\w+)*)\s*$", re.I)
 
 
 class RuleSpec(StrictModel):
-    """An explicit rule. Antecedent values are a term name, ``not <term>``, or ``any`` (input unused)."""
+    """An explicit rule. Antecedent values are a term name with optional hedges before it (``Good``, ``not
+    Good``, ``not very Good``; gfstool.fis.hedges), or ``any`` (input unused); a consequent is a term with
+    optional hedges (``very Low``: the hedge applies to the rule's strength for that output, as fuzzylite)."""
 
     if_: dict[str, str] = Field(alias="if")
     then: dict[str, str]
@@ -209,18 +213,18 @@ class RuleSpec(StrictModel):
         for part in parts:
             c = _CLAUSE_RE.match(part)
             if not c:
-                raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [not] <term>'")
+                raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [hedges] <term>'")
             if c.group("var") in ante:
                 raise ValueError(f"input {c.group('var')!r} appears twice in {data!r}")
-            ante[c.group("var")] = ("not " if c.group("not") else "") + c.group("term")
+            ante[c.group("var")] = " ".join(c.group("val").split())
         cons: dict[str, str] = {}
         for part in re.split(r"\s*,\s*|\s+and\s+", m.group("cons"), flags=re.I):
             c = _CLAUSE_RE.match(part)
-            if not c or c.group("not"):
-                raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is <term>'")
+            if not c:
+                raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is [hedges] <term>'")
             if c.group("var") in cons:
                 raise ValueError(f"output {c.group('var')!r} appears twice in {data!r}")
-            cons[c.group("var")] = c.group("term")
+            cons[c.group("var")] = " ".join(c.group("val").split())
         out: dict[str, Any] = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and"}
         if m.group("w") is not None:
             try:
@@ -324,8 +328,9 @@ class FisSpec(StrictModel):
             raise field_error(("rules",), "a rule grid needs terms on every input; use explicit rules")
         for kind, variables in (("inputs", self.inputs), ("outputs", self.outputs)):
             for i, v in enumerate(variables):
-                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None):
-                    raise field_error((kind, i), "defuzzification and aggregation belong to outputs")
+                if kind == "inputs" and (v.defuzzification is not None or v.aggregation is not None
+                                         or v.resolution is not None):
+                    raise field_error((kind, i), "defuzzification, aggregation and resolution belong to outputs")
                 for j, t in enumerate(v.terms):
                     if t.type in REG.FORMULA_SHAPES:
                         self._check_formula(kind, i, j, t)
@@ -346,6 +351,7 @@ class FisSpec(StrictModel):
         for i, o in enumerate(self.outputs):
             self._check_output(i, o)
         self._check_rules()
+        output_order(self)  # refuses formulas that read each other in a cycle
         return self
 
     def _check_formula(self, kind: str, i: int, j: int, t: TermSpec) -> None:
@@ -356,7 +362,9 @@ class FisSpec(StrictModel):
         path = (kind, i, "terms", j, "formula")
         if kind == "outputs" and self.output_kind(self.outputs[i]) != "sugeno":
             raise field_error(path, "function terms are input MFs or Sugeno consequents (type: sugeno or hybrid)")
-        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else [])
+        # a consequent may read other outputs' values (fuzzylite: diffFx = fabs(outputFx - trueFx)), computed first
+        names = [v.name for v in self.inputs] + (["x"] if kind == "inputs" else
+                                                 [o.name for k, o in enumerate(self.outputs) if k != i])
         if "x" in [v.name for v in self.inputs] and kind == "inputs":
             raise field_error(path, "x is the term's own variable in a formula: rename the input called x")
         try:
@@ -379,6 +387,9 @@ class FisSpec(StrictModel):
 
     def output_aggregation(self, o: "VariableSpec") -> str:
         return o.aggregation or self.aggregation
+
+    def output_resolution(self, o: "VariableSpec") -> int:
+        return o.resolution or self.resolution
 
     def _check_output(self, i: int, o: "VariableSpec") -> None:
         kind, d = self.output_kind(o), self.output_defuzz(o)
@@ -428,24 +439,67 @@ class FisSpec(StrictModel):
                 if var not in inputs and var not in outputs:
                     raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
                                                               f"inputs are {list(inputs)}")
-                t = term.strip()
-                if t.lower() == "any":
+                if term.strip().lower() == "any":
                     continue
-                if t.lower().startswith("not "):
-                    t = t[4:].strip()
+                v = inputs[var] if var in inputs else outputs[var]
+                hedges, t = _split(term, ("rules", r, "if", var))
+                if t is None:  # a chain ending in 'any' ('not any'): a constant degree, on the variable's first term
+                    if not v.terms:
+                        raise field_error(("rules", r, "if", var), f"{var} has no terms for {term.strip()!r}")
+                    used += 1
+                    continue
                 # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
-                _term_index(inputs[var] if var in inputs else outputs[var], t, ("rules", r, "if", var))
+                _term_index(v, t, ("rules", r, "if", var))
                 used += 1
-            if used == 0:
-                raise field_error(("rules", r, "if"), "a rule needs at least one input clause")
+            if used == 0 and rule.connective == "or":
+                raise field_error(("rules", r, "if"), "an 'or' rule needs at least one input clause")
+            # no clause ('if x is any then ...'): the rule always fires (fuzzylite's degree 1 of 'any')
             if not rule.then:
                 raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
             for var, term in rule.then.items():
                 if var not in outputs:
                     raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
                                                                 f"outputs are {list(outputs)}")
-                _term_index(outputs[var], term, ("rules", r, "then", var))
+                hedges, t = _split(term, ("rules", r, "then", var))
+                if t is None:
+                    raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
+                _term_index(outputs[var], t, ("rules", r, "then", var))
         rule_levels(self)  # refuses a cycle of outputs
+
+
+def formula_reads(spec: "FisSpec") -> list[set[str]]:
+    """Per output, the other outputs its function consequents' formulas read."""
+    from gfstool.expr import compile_expr
+
+    outs = [o.name for o in spec.outputs]
+    names = [v.name for v in spec.inputs] + outs
+    return [{n for t in o.terms if t.formula is not None for n in compile_expr(t.formula, names).names_used
+             if n in outs and n != o.name} for o in spec.outputs]
+
+
+def output_order(spec: "FisSpec") -> list[int]:
+    """Output indices in evaluation order: an output whose formulas read other outputs after them (fuzzylite
+    defuzzifies in declaration order, which its example files respect); a cycle is refused, naming it."""
+    reads = formula_reads(spec)
+    pos = {o.name: k for k, o in enumerate(spec.outputs)}
+    order: list[int] = []
+    state: dict[int, int] = {}
+
+    def visit(k: int, path: list[int]) -> None:
+        if state.get(k) == 1:
+            cycle = [spec.outputs[j].name for j in path[path.index(k):]] + [spec.outputs[k].name]
+            raise field_error(("outputs", path[-1], "terms"), f"formulas read each other in a cycle: {' -> '.join(cycle)}")
+        if state.get(k) == 2:
+            return
+        state[k] = 1
+        for name in sorted(reads[k], key=pos.get):
+            visit(pos[name], path + [k])
+        state[k] = 2
+        order.append(k)
+
+    for k in range(len(spec.outputs)):
+        visit(k, [])
+    return order
 
 
 def rule_levels(spec: "FisSpec") -> list[int]:
@@ -476,6 +530,21 @@ def rule_levels(spec: "FisSpec") -> list[int]:
     for o in outputs:
         visit(o, [])
     return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
+
+
+def _split(value: str, path: tuple[Any, ...]) -> tuple[tuple[str, ...], str | None]:
+    """(hedges, term) of a clause value (gfstool.fis.hedges.split_value), errors at ``path``."""
+    from gfstool.fis.hedges import split_value
+
+    try:
+        return split_value(value)
+    except ValueError as exc:
+        raise field_error(path, str(exc)) from None
+
+
+def clause(value: str) -> tuple[tuple[str, ...], str | None]:
+    """Public form of the clause split (spec already validated): ``'not very Good'`` -> (('not', 'very'), 'Good')."""
+    return _split(value, ())
 
 
 def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:

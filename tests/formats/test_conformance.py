@@ -20,45 +20,11 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "corpus"))
 import conformance as C  # noqa: E402
 
-_HEDGE = ("needs hedges ({h}): fuzzylite's and Octave's rules apply 'extremely' (x^3), 'very' (x^2), "
-          "'somewhat' (sqrt), 'seldom' to a term; gfstool's rule form takes a term or 'not <term>'")
-_TWICE = ("a rule with two clauses on one variable ('if Detergent is usual or Detergent is less_than_usual'): "
-          "gfstool's rules hold one clause per variable")
-_RESOLUTION = ("outputs with different centroid resolutions (200 and 500 cells): gfstool's resolution is "
-               "FIS-wide")
-_OUT_FORMULA = ("a Function term reading other outputs (diffFx = fabs(outputFx - trueFx)): gfstool's formulas "
-                "read the inputs only")
 
 #: key -> (reason, a fragment the one-line refusal must contain)
 EXPECTED_REFUSALS: dict[str, tuple[str, str]] = {
-    "fuzzylite/mamdani/Laundry.fcl": (_TWICE, "appears twice"),
-    "fuzzylite/mamdani/Laundry.fll": (_TWICE, "appears twice"),
-    "fuzzylite/original/mamdani/Laundry.fll": (_TWICE, "appears twice"),
-    "fuzzylite/mamdani/SimpleDimmerChained.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (_RESOLUTION, "resolution 500"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fcl": (_HEDGE.format(h="extremely"), "hedge 'extremely'"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/original/mamdani/octave/investment_portfolio.fll": (_HEDGE.format(h="extremely"), "'not extremely'"),
-    "octave/investment_portfolio.fis": (_HEDGE.format(h="extremely"), "hedge code .3"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"),
-                                                                          "hedge code .3"),
-    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"),
-                                                                          "'extremely'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fcl": (_HEDGE.format(h="extremely, very"),
-                                                                 "hedge 'extremely'"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
-    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fll": (_HEDGE.format(h="extremely, very"), "'extremely'"),
-    "octave/sugeno_tip_calculator.fis": (_HEDGE.format(h="extremely, very"), "hedge code .3"),
     "fuzzylite/original/mamdani/AllTerms.fis": ("the file has 17 MF lines under NumMFs=16 in [Output1] "
                                                 "(fuzzylite's original file)", "beyond NumMFs=16"),
-    "fuzzylite/original/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/original/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fcl": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fis": (_OUT_FORMULA, "unknown name 'outputFx'"),
-    "fuzzylite/takagi-sugeno/approximation.fll": (_OUT_FORMULA, "unknown name 'outputFx'"),
     "fuzzylite/original/tsukamoto/tsukamoto.fis": ("fuzzylite's original .fis writes this Tsukamoto system as "
                                                    "Type='sugeno' with ramp terms (no Sugeno consequent)",
                                                    "Sugeno outputs take constant or linear terms"),
@@ -75,6 +41,10 @@ _QUADRATURE2 = ("gfstool samples the aggregated set at {g} nodes including both 
                 "midpoint rule on {n} cells; the two rules' centroids differ by at most one node spacing of the "
                 "coarser grid, 1/({n}-1) of the range; on gfstool's own set fuzzylite's rule gives the table to 1e-9 "
                 "(for a chained file, whose 'same rule' column is not computed, the bound is the same argument)")
+_PER_OUTPUT = ("each output samples its aggregated set at its own N nodes including both ends (N = 200 for Power, "
+               "500 for InversePower, the file's per-output resolutions), fuzzylite takes the midpoint rule on N "
+               "cells; the two rules' centroids differ by at most one node spacing, 1/(N-1) of the range, the "
+               "coarser output's 1/199 here (a chained file: the 'same rule' column is not computed)")
 #: key -> (bound relative to the output range, why); every other file is held to conformance.TOL
 WIDER: dict[str, tuple[float, str]] = {
     "fuzzylite/mamdani/SimpleDimmer.fll": (1 / 199, _QUADRATURE.format(n=200)),
@@ -90,6 +60,9 @@ WIDER: dict[str, tuple[float, str]] = {
     "fuzzylite/mamdani/AllTerms.fis": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/mamdani/AllTerms.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/mamdani/SimpleDimmerChained.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
+    "fuzzylite/mamdani/SimpleDimmerChained.fll": (1 / 199, _PER_OUTPUT),
+    "fuzzylite/mamdani/SimpleDimmerInverse.fll": (1 / 199, _PER_OUTPUT),
+    "fuzzylite/original/mamdani/SimpleDimmerInverse.fll": (1 / 199, _PER_OUTPUT),
     "fuzzylite/mamdani/SimpleDimmerInverse.fcl": (1 / 199, _QUADRATURE2.format(g=201, n=200)),
     "fuzzylite/takagi-sugeno/octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
     "octave/linear_tip_calculator.fis": (0.05, _OCTAVE_SUGENO),
@@ -103,6 +76,13 @@ _FL6_TSUKAMOTO = ("the table was written by fuzzylite 6.0, whose Tsukamoto inver
 _FL_MOM = ("fuzzylite's MeanOfMaximum is the middle of the first plateau at the maximum; MATLAB's and gfstool's "
            "mom average every grid point at the maximum. fuzzylite's rule on gfstool's aggregated set gives "
            "the table ('same rule' column)")
+_FL_LOCK = ("fuzzylite's 'lock-previous: true' (outputFx, trueFx) keeps an output's value from the previous row of "
+            "the table when no rule fires, a state across rows (at x = 10 NEAR_9 = tri(8, 9, 10) is 0: outputFx "
+            "holds 0.04, and diffFx = |outputFx - trueFx| reads it); gfstool's outputs are stateless and take "
+            "their default. fuzzylite's rule on gfstool's outputs, with diffFx recomputed from the held value, gives "
+            "the table ('same rule' column); every other row agrees to 1e-9")
+_SPLIT = ("; 'if Detergent is usual or Detergent is less_than_usual then Cycle is short' (one variable twice) is "
+          "read as one rule per clause, exact for an 'or' rule with max disjunction and max aggregation")
 #: key -> why: the two tools define the result differently; the raw column is reported (docs/formats.md),
 #: the 'same rule' column (the reference tool's definition on gfstool's own firing strengths) is held to
 #: TIGHT, and the raw error must still exceed TOL (else the entry is stale)
@@ -112,6 +92,30 @@ DEFINITION: dict[str, str] = {
     "fuzzylite/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/original/tsukamoto/tsukamoto.fll": _FL6_TSUKAMOTO,
     "fuzzylite/mamdani/Laundry.fis": _FL_MOM,
+    "fuzzylite/mamdani/Laundry.fcl": _FL_MOM + _SPLIT,
+    "fuzzylite/mamdani/Laundry.fll": _FL_MOM + _SPLIT,
+    "fuzzylite/original/mamdani/Laundry.fll": _FL_MOM + _SPLIT,
+    "fuzzylite/original/takagi-sugeno/approximation.fis": _FL_LOCK,
+    "fuzzylite/original/takagi-sugeno/approximation.fll": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fcl": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fis": _FL_LOCK,
+    "fuzzylite/takagi-sugeno/approximation.fll": _FL_LOCK,
+}
+
+_OCT_HEDGES = ("Octave's toolkit reads a .fis hedge code k.f as mu_k^(10 f) (.3: mu^3; fuzzylite, whose codes "
+               "these are and whose definitions gfstool reads them with, has 'extremely' = 2 mu^2 / 1 - 2 (1 - mu)^2) "
+               "and a Sugeno conclusion's code as the height w^(1 / (10 f)) of that conclusion alone (fuzzylite "
+               "hedges the degree and carries it on to the next conclusions); Octave's rule on gfstool's memberships "
+               "gives the golden ('octave (same rule)' column)")
+#: key -> why: as DEFINITION, for the Octave golden: its raw column is reported, 'octave (same rule)' is held
+#: to TIGHT, and the raw error must still exceed TOL
+OCTAVE_DEFINITION: dict[str, str] = {
+    "fuzzylite/mamdani/octave/investment_portfolio.fis": _OCT_HEDGES,
+    "fuzzylite/original/mamdani/octave/investment_portfolio.fis": _OCT_HEDGES,
+    "octave/investment_portfolio.fis": _OCT_HEDGES,
+    "fuzzylite/original/takagi-sugeno/octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
+    "fuzzylite/takagi-sugeno/octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
+    "octave/sugeno_tip_calculator.fis": _OCT_HEDGES,
 }
 
 FILES = C.corpus_files()
@@ -123,6 +127,7 @@ def test_corpus_is_complete():
     assert len(keys) == 84, len(keys)
     assert sum(k.startswith("octave/") for k in keys) == 6
     assert set(EXPECTED_REFUSALS) <= keys and set(WIDER) <= keys and set(DEFINITION) <= keys
+    assert set(OCTAVE_DEFINITION) <= keys
     assert set(C.PARTIAL) <= keys
 
 
@@ -145,7 +150,12 @@ def test_corpus_file(path):
         assert "fuzzylite (same rule)" in r.errors, f"{k}: no same-rule column for a definitional difference"
         assert r.errors["fuzzylite"] > C.TOL, f"{k} agrees within {C.TOL:g} now: remove it from DEFINITION"
         bound = float("inf")  # raw difference reported in docs/formats.md; the same-rule column is held below
+    if k in OCTAVE_DEFINITION:
+        assert "octave (same rule)" in r.errors, f"{k}: no Octave same-rule column for a definitional difference"
+        assert r.errors["octave"] > C.TOL, f"{k} agrees with Octave within {C.TOL:g} now: remove it from OCTAVE_DEFINITION"
     for ref, err in r.errors.items():
+        if ref == "octave" and k in OCTAVE_DEFINITION:
+            continue  # raw difference reported in docs/formats.md; the same-rule column is held below
         if err != err:  # Octave refuses the file: the .fld comparison carries it
             assert "fuzzylite" in r.errors, f"{k}: Octave refuses it and there is no fuzzylite table"
             continue
