@@ -1,9 +1,9 @@
 """The whole F-4-style closed loop as one numba kernel: linear ZOH plant + PID + (optional) FIS gains.
 
-This is the fast path of ``gfstool.cases.f4.simulate``; the numpy lockstep loop there stays the reference
-(``tests/test_f4_fast.py`` compares the two). One compiled function runs every trace ``(p, s)`` of the
-population x scenario grid in parallel (``prange`` over ``P * S``), each trace a plain scalar loop over time,
-so there is no per-step Python or numpy overhead.
+This is the fast path of ``gfstool.cases.f4.simulate``; the numpy lockstep loop there is the independent
+reference (``tests/test_f4_fast.py`` compares the two) and runs what this kernel does not cover. One compiled
+function runs every trace ``(p, s)`` of the population x scenario grid in parallel (``prange`` over
+``P * S``), each trace a plain scalar loop over time, so there is no per-step Python or numpy overhead.
 
 Semantics, step ``k`` (identical to the numpy loop with ``ScheduledPidController``/``PidController``):
 ``y = C x``; a non-finite ``y`` or ``|y| > bound`` marks the trace diverged (state frozen at 0 from then on);
@@ -11,16 +11,22 @@ Semantics, step ``k`` (identical to the numpy loop with ``ScheduledPidController
 FIS on ``(signal + in_offset) / in_scale`` scaled by ``out_scale``; ``u = Kp e + Ki e_i + Kd e_d`` with
 conditional-integration clamp; then the actuator (rate limit, saturation) and ``x = A x + B u``.
 
-FIS class the kernel covers (``fis_unsupported`` names what it does not): one FIS whose inputs are tri/trap
-MFs, rules with AND (min/prod) or OR (max/probor), NOT and weights, and either a Mamdani FIS defuzzified by
-``wtaver`` (weighted average of MF centres, aggregation max or sum) or a Sugeno FIS with constant consequents
+The FIS is evaluated by ``gfstool.fis.fast.fis_eval`` (the one FIS kernel). The class of FIS this loop takes
+(``fis_unsupported`` names what it does not) is the one it was validated on against the numpy loop: one FIS
+whose inputs are tri/trap MFs, rules with AND (min/prod) or OR (max/probor), NOT and weights, and either a
+Mamdani FIS defuzzified by ``wtaver`` (aggregation max or sum) or a Sugeno FIS with constant consequents
 (``wtaver``/``wtsum``). Anything else (centroid, linear consequents, several FISs, back-calculation
 anti-windup) runs on the numpy path.
+
+What travels into the kernel: ``LoopSettings`` (scalars), ``LoopPlant`` (the S discrete plants),
+``FastFis`` (the FIS structure), ``GainFis`` (the P individuals' parameters, the wiring), ``LoopOutputs`` (the
+preallocated results), all named tuples (numba passes them as records, fields by name).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -28,8 +34,59 @@ import numpy as np
 from gfstool.controllers.pid import PidConfig
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, FisParams
-from gfstool.fis.fast import trap_mu
-from gfstool.fis.membership import CONSTANT, TRAP, TRI, mf_centre
+from gfstool.fis.fast import WORK, FastFis, fast_params, fast_structure, fis_eval, private_copy
+from gfstool.fis.membership import CONSTANT, TRAP, TRI
+
+
+class LoopSettings(NamedTuple):
+    """Scalars of one run: ``T`` samples of ``dt`` s, step reference ``ref``, divergence ``bound`` (|y|)."""
+
+    T: int
+    dt: float
+    ref: float
+    bound: float
+    filt: bool  # filtered derivative ``(e_d + N de) / (1 + N dt)``
+    n_filter: float  # N (rad/s), read when ``filt``
+    clamp: bool  # conditional-integration anti-windup
+    use_fis: bool  # gains from ``GainFis``, else the fixed ``gains``
+    record: bool  # fill ``LoopOutputs.gains``
+
+
+class LoopPlant(NamedTuple):
+    """The S discrete plants ``x+ = Ad x + Bd u``, ``y = Cd x`` and their actuators."""
+
+    Ad: np.ndarray  # (S, n, n)
+    Bd: np.ndarray  # (S, n)
+    Cd: np.ndarray  # (S, n)
+    u_lo: np.ndarray  # (S,) saturation (plant and PID limits combined)
+    u_hi: np.ndarray  # (S,)
+    rate: np.ndarray  # (S,) rate limit (units per s; inf: none)
+
+
+class GainFis(NamedTuple):
+    """The gain-scheduling FIS (its ``FastFis`` structure travels beside it: numba's parallel loop takes no
+    tuple inside a tuple): P individuals' parameter rows and the wiring signal -> FIS input (``in_sig``
+    indices into (e, e_int, e_der)) and FIS output -> gain (``out_gain`` into (Kp, Ki, Kd))."""
+
+    ip: np.ndarray  # (P, Mi, 4)
+    op: np.ndarray  # (P, Mo, K)
+    cons: np.ndarray  # (P, R, n_out) int64
+    in_sig: np.ndarray  # (n_in,) int64
+    out_gain: np.ndarray  # (n_out,) int64
+    in_offset: float
+    in_scale: float
+    out_scale: np.ndarray  # (3,) gain = out_scale[g] * FIS output
+
+
+class LoopOutputs(NamedTuple):
+    """What the kernel fills: ``y``, applied ``u`` (P, S, T); ``diverged``, ``sat_frac`` (P, S); the gains
+    (P, S, T, 3) when recording (else a (1, 1, 1, 3) placeholder)."""
+
+    y: np.ndarray
+    u: np.ndarray
+    diverged: np.ndarray
+    sat_frac: np.ndarray
+    gains: np.ndarray
 
 
 def fis_unsupported(c: CompiledFis) -> str | None:
@@ -49,138 +106,68 @@ def fis_unsupported(c: CompiledFis) -> str | None:
     return None
 
 
-def centres(c: CompiledFis, params: FisParams) -> np.ndarray:
-    """Per-individual output-MF centres ``(P, Mo)``: the wtaver centre (Mamdani) or the constant (Sugeno)."""
-    op = params.out_params
-    if c.is_sugeno:
-        return np.ascontiguousarray(op[..., -1], dtype=np.float64)
-    out = np.empty(op.shape[:2])
-    for j, t in enumerate(c.out_type):
-        out[:, j] = mf_centre(int(t), op[:, j])
-    return out
+@nb.njit(cache=True, inline="always")
+def _pid_signals(e, e_int, e_prev, e_der, st):
+    """This step's integral and (filtered) derivative of the error."""
+    ei = e_int + st.dt * e
+    de = e - e_prev
+    if st.filt:
+        ed = (e_der + st.n_filter * de) / (1.0 + st.n_filter * st.dt)
+    else:
+        ed = de / st.dt
+    return ei, ed
 
 
-@nb.njit(cache=True)
-def _fis_point(p, xin, in_type, in_var, in_start, ante, neg, conn, weight, in_range, clip, and_prod, or_probor,
-               ip, cons, cen, out_start, agg_sum, sugeno, wtsum, default, mu, w, act, y):
-    n_in = in_range.shape[0]
-    if clip:
-        for i in range(n_in):
-            v = xin[i]
-            if v < in_range[i, 0]:
-                v = in_range[i, 0]
-            if v > in_range[i, 1]:
-                v = in_range[i, 1]
-            xin[i] = v
-    for m in range(in_type.shape[0]):
-        xv = xin[in_var[m]]
-        if in_type[m] == 0:  # TRI
-            mu[m] = trap_mu(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 1], ip[p, m, 2])
-        else:
-            mu[m] = trap_mu(xv, ip[p, m, 0], ip[p, m, 1], ip[p, m, 2], ip[p, m, 3])
-    R = ante.shape[0]
-    for r in range(R):
-        if conn[r] == 0:
-            acc = 1.0
-            for i in range(n_in):
-                a = ante[r, i]
-                if a >= 0:
-                    v = mu[in_start[i] + a]
-                    if neg[r, i]:
-                        v = 1.0 - v
-                    if and_prod:
-                        acc = acc * v
-                    elif v < acc:
-                        acc = v
-        else:
-            acc = 0.0
-            lsum = 0.0
-            for i in range(n_in):
-                a = ante[r, i]
-                if a >= 0:
-                    v = mu[in_start[i] + a]
-                    if neg[r, i]:
-                        v = 1.0 - v
-                    if or_probor:
-                        lsum += math.log1p(-min(v, 1.0))
-                    elif v > acc:
-                        acc = v
-            if or_probor:
-                acc = -math.expm1(lsum)
-        w[r] = acc * weight[r]
-    n_out = out_start.shape[0] - 1
-    for o in range(n_out):
-        s0 = out_start[o]
-        K = out_start[o + 1] - s0
-        if sugeno:
-            tot = 0.0
-            num = 0.0
-            for r in range(R):
-                c = cons[p, r, o]
-                if c >= 0:
-                    tot += w[r]
-                    num += w[r] * cen[p, s0 + c]
-            if not tot > 0.0:
-                y[o] = default[o]
-            elif wtsum:
-                y[o] = num
-            else:
-                y[o] = num / tot
-        else:
-            for k in range(K):
-                act[k] = 0.0
-            for r in range(R):
-                c = cons[p, r, o]
-                if c >= 0:
-                    if agg_sum:
-                        act[c] += w[r]
-                    elif w[r] > act[c]:
-                        act[c] = w[r]
-            tot = 0.0
-            num = 0.0
-            for k in range(K):
-                tot += act[k]
-                num += act[k] * cen[p, s0 + k]
-            y[o] = num / tot if tot > 0.0 else default[o]
+@nb.njit(cache=True, inline="always")
+def _fis_gains(g, s, ip, op, cons, e, ei, ed, sig, xin, yf, work, gain):
+    """gain[out_gain[o]] = out_scale * FIS output o on the scaled signals (e, e_int, e_der)."""
+    sig[0] = (e + g.in_offset) / g.in_scale
+    sig[1] = (ei + g.in_offset) / g.in_scale
+    sig[2] = (ed + g.in_offset) / g.in_scale
+    for i in range(xin.shape[0]):
+        xin[i] = sig[g.in_sig[i]]
+    fis_eval(s, ip, op, cons, xin, yf, work)
+    for o in range(yf.shape[0]):
+        gain[g.out_gain[o]] = g.out_scale[g.out_gain[o]] * yf[o]
 
 
 @nb.njit(cache=True, parallel=True)
-def _loop(Ad, Bd, Cd, ulo, uhi, rate, T, dt, ref, bound, filt, nf, clamp, use_fis, G,
-          in_type, in_var, in_start, ante, neg, conn, weight, in_range, clip, and_prod, or_probor,
-          ip, cons, cen, out_start, agg_sum, sugeno, wtsum, default, in_sig, out_gain, off, scale, osc,
-          record, ys, us, div, lim, grec):
+def _loop(st, pl, G, fis, g, out):
+    """Every trace (p, s) of ``out.y``'s (P, S) grid; ``G (P, S, 3)`` fixed gains when not ``st.use_fis``, else
+    the FIS ``fis`` (``FastFis``) with ``g``."""
+    # arrays out of the tuples before the parallel loop: numba's parfor writes through a tuple field did not
+    # reach the caller's arrays
+    ys, us, div, lim, grec = out.y, out.u, out.diverged, out.sat_frac, out.gains
+    Ad, Bd, Cd = pl.Ad, pl.Bd, pl.Cd
     P = ys.shape[0]
     S = ys.shape[1]
     n = Ad.shape[1]
-    n_in = in_range.shape[0]
-    n_out = out_start.shape[0] - 1
-    kmax = 1
-    for o in range(n_out):
-        kk = out_start[o + 1] - out_start[o]
-        if kk > kmax:
-            kmax = kk
+    T = st.T
     for idx in nb.prange(P * S):
         p = idx // S
         s = idx % S
         x = np.zeros(n)
         xn = np.zeros(n)
-        mu = np.zeros(max(in_type.shape[0], 1))
-        w = np.zeros(max(ante.shape[0], 1))
-        act = np.zeros(kmax)
-        yf = np.zeros(max(n_out, 1))
-        xin = np.zeros(max(n_in, 1))
+        # this thread's own copies: shared arrays would share their reference counts (see fis.fast.private_copy)
+        fs = private_copy(fis)
+        ip = g.ip[p].copy()
+        op = g.op[p].copy()
+        cons = g.cons[p].copy()
+        work = np.empty(fs.ints[WORK])
+        xin = np.zeros(g.in_sig.shape[0])
+        yf = np.zeros(g.out_gain.shape[0])
         sig = np.zeros(3)
         gain = np.zeros(3)
         e_int = 0.0
-        e_prev = ref  # pid_init(r - y0), y0 = C 0 = 0
+        e_prev = st.ref  # pid_init(r - y0), y0 = C 0 = 0
         e_der = 0.0
         u_prev = 0.0
         dv = False
         nlim = 0.0
-        lo = ulo[s]
-        hi = uhi[s]
-        du = rate[s] * dt
-        if not use_fis:
+        lo = pl.u_lo[s]
+        hi = pl.u_hi[s]
+        du = pl.rate[s] * st.dt
+        if not st.use_fis:
             gain[0] = G[p, s, 0]
             gain[1] = G[p, s, 1]
             gain[2] = G[p, s, 2]
@@ -188,34 +175,21 @@ def _loop(Ad, Bd, Cd, ulo, uhi, rate, T, dt, ref, bound, filt, nf, clamp, use_fi
             y = 0.0
             for j in range(n):
                 y += Cd[s, j] * x[j]
-            if not (math.isfinite(y) and abs(y) <= bound):
+            if not (math.isfinite(y) and abs(y) <= st.bound):
                 dv = True
             if dv:
                 for j in range(n):
                     x[j] = 0.0
             ys[p, s, k] = y
-            e = ref - (0.0 if dv else y)
-            ei = e_int + dt * e
-            de = e - e_prev
-            if filt:
-                ed = (e_der + nf * de) / (1.0 + nf * dt)
-            else:
-                ed = de / dt
-            if use_fis:
-                sig[0] = (e + off) / scale
-                sig[1] = (ei + off) / scale
-                sig[2] = (ed + off) / scale
-                for i in range(n_in):
-                    xin[i] = sig[in_sig[i]]
-                _fis_point(p, xin, in_type, in_var, in_start, ante, neg, conn, weight, in_range, clip, and_prod,
-                           or_probor, ip, cons, cen, out_start, agg_sum, sugeno, wtsum, default, mu, w, act, yf)
-                for o in range(n_out):
-                    gain[out_gain[o]] = osc[out_gain[o]] * yf[o]
+            e = st.ref - (0.0 if dv else y)
+            ei, ed = _pid_signals(e, e_int, e_prev, e_der, st)
+            if st.use_fis:
+                _fis_gains(g, fs, ip, op, cons, e, ei, ed, sig, xin, yf, work, gain)
             kp = gain[0]
             ki = gain[1]
             kd = gain[2]
             u = kp * e + ki * ei + kd * ed
-            if clamp:
+            if st.clamp:
                 push = ki * e
                 if (u > hi and push > 0) or (u < lo and push < 0):
                     ei = e_int
@@ -233,7 +207,7 @@ def _loop(Ad, Bd, Cd, ulo, uhi, rate, T, dt, ref, bound, filt, nf, clamp, use_fi
             if ua != ucmd or ua <= lo or ua >= hi:
                 nlim += 1.0
             us[p, s, k] = ua
-            if record:
+            if st.record:
                 grec[p, s, k, 0] = kp
                 grec[p, s, k, 1] = ki
                 grec[p, s, k, 2] = kd
@@ -253,15 +227,32 @@ def _f(a, dtype=np.float64):
     return np.ascontiguousarray(a, dtype=dtype)
 
 
-_DUMMY_FIS = None
+def _no_fis(P: int) -> tuple[FastFis, GainFis]:
+    """A placeholder ``GainFis`` for fixed gains (same numba types as a real one; never evaluated)."""
+    i0, i1 = np.zeros(0, np.int64), np.zeros(1, np.int64)
+    ints = np.zeros(18, np.int64)
+    s = FastFis(ints, i0, i0, i1, i0, i1, np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64), i0, np.zeros(0),
+                np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 1)), i0, i0, i0,
+                np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64), i0)
+    return s, GainFis(np.zeros((P, 0, 4)), np.zeros((P, 0, 4)), np.zeros((P, 0, 0), np.int64), i0, i0, 0.0, 1.0,
+                   np.ones(3))
 
 
-def _dummy_fis_args():
-    i0 = np.zeros(0, dtype=np.int64)
-    return (i0, i0, np.zeros(1, np.int64), np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64), i0,
-            np.zeros(0), np.zeros((0, 2)), False, False, False, np.zeros((1, 0, 4)), np.zeros((1, 0, 0), np.int64),
-            np.zeros((1, 0)), np.zeros(1, np.int64), False, False, False, np.zeros(0), i0, i0, 0.0, 1.0,
-            np.ones(3))
+def _gain_fis(fis: CompiledFis, params: FisParams | None, P: int | None, in_sig, out_gain, in_offset, in_scale,
+              out_scale) -> tuple[FastFis, GainFis, int]:
+    why = fis_unsupported(fis)
+    if why:
+        raise ValueError(f"the fused loop does not support {why}")
+    params = fis.params(1) if params is None else params
+    Pp = params.size
+    P = Pp if P is None else P
+    if Pp not in (1, P):
+        raise ValueError(f"FIS params hold {Pp} individuals but the loop runs {P}")
+    ip, op, cons = fast_params(params)
+    if Pp == 1 and P > 1:
+        ip, op, cons = (np.ascontiguousarray(np.broadcast_to(a, (P,) + a.shape[1:])) for a in (ip, op, cons))
+    return fast_structure(fis), GainFis(ip, op, cons, _f(in_sig, np.int64), _f(out_gain, np.int64),
+                   float(in_offset), float(in_scale), _f(out_scale)), P
 
 
 def run_loop(plant, T: int, ref: float, bound: float, cfg: PidConfig, *, gains: np.ndarray | None = None,
@@ -277,45 +268,24 @@ def run_loop(plant, T: int, ref: float, bound: float, cfg: PidConfig, *, gains: 
     if cfg.anti_windup == "backcalc":
         raise ValueError("the fused loop has no back-calculation anti-windup")
     S = plant.n_conditions
-    lo = _f(np.broadcast_to(np.maximum(plant.u_lo, cfg.u_lo), (S,)))
-    hi = _f(np.broadcast_to(np.minimum(plant.u_hi, cfg.u_hi), (S,)))
-    common = (_f(plant.Ad), _f(plant.Bd), _f(plant.Cd), lo, hi, _f(plant.rate), int(T), float(cfg.dt), float(ref),
-              float(bound), cfg.n_filter is not None, float(cfg.n_filter or 0.0), cfg.anti_windup == "clamp")
+    pl = LoopPlant(_f(plant.Ad), _f(plant.Bd), _f(plant.Cd),
+                   _f(np.broadcast_to(np.maximum(plant.u_lo, cfg.u_lo), (S,))),
+                   _f(np.broadcast_to(np.minimum(plant.u_hi, cfg.u_hi), (S,))), _f(plant.rate))
     if fis is None:
         if gains is None:
             raise ValueError("give gains or a fis")
         G = _f(gains)
         P = G.shape[0]
-        fis_args = _dummy_fis_args()
-        use_fis = False
+        fs, g = _no_fis(P)
     else:
-        why = fis_unsupported(fis)
-        if why:
-            raise ValueError(f"the fused loop does not support {why}")
-        params = fis.params(1) if params is None else params
-        Pp = params.size
-        P = Pp if P is None else P
-        if Pp not in (1, P):
-            raise ValueError(f"FIS params hold {Pp} individuals but the loop runs {P}")
-        ip, cons, cen = _f(params.in_params), _f(params.cons, np.int64), _f(centres(fis, params))
-        if Pp == 1 and P > 1:
-            ip, cons, cen = (np.ascontiguousarray(np.broadcast_to(a, (P,) + a.shape[1:])) for a in (ip, cons, cen))
+        fs, g, P = _gain_fis(fis, params, P, in_sig, out_gain, in_offset, in_scale, out_scale)
         G = np.zeros((1, 1, 3))
-        c = fis
-        fis_args = (_f(c.in_type, np.int64), _f(c.in_var, np.int64), _f(c.in_start, np.int64),
-                    _f(c.ante, np.int64), _f(c.neg, np.int64), _f(c.conn, np.int64), _f(c.weight),
-                    _f(c.in_range), bool(c.clip_inputs), c.and_op == C.AND_PROD, c.or_op == C.OR_PROBOR,
-                    ip, cons, cen, _f(c.out_start, np.int64), c.agg_op != C.AGG_MAX, bool(c.is_sugeno),
-                    c.defuzz_op == C.WTSUM, _f(c.default), _f(in_sig, np.int64), _f(out_gain, np.int64),
-                    float(in_offset), float(in_scale), _f(out_scale))
-        use_fis = True
-    ys = np.empty((P, S, T))
-    us = np.empty((P, S, T))
-    div = np.zeros((P, S), dtype=np.bool_)
-    lim = np.zeros((P, S))
-    grec = np.zeros((P, S, T, 3)) if record_gains else np.zeros((1, 1, 1, 3))
-    _loop(*common, use_fis, G, *fis_args, record_gains, ys, us, div, lim, grec)
-    return ys, us, div, lim, (grec if record_gains else None)
+    st = LoopSettings(int(T), float(cfg.dt), float(ref), float(bound), cfg.n_filter is not None,
+                      float(cfg.n_filter or 0.0), cfg.anti_windup == "clamp", fis is not None, bool(record_gains))
+    out = LoopOutputs(np.empty((P, S, T)), np.empty((P, S, T)), np.zeros((P, S), dtype=np.bool_), np.zeros((P, S)),
+                      np.zeros((P, S, T, 3)) if record_gains else np.zeros((1, 1, 1, 3)))
+    _loop(st, pl, G, fs, g, out)
+    return out.y, out.u, out.diverged, out.sat_frac, (out.gains if record_gains else None)
 
 
-__all__ = ["centres", "fis_unsupported", "run_loop"]
+__all__ = ["GainFis", "LoopOutputs", "LoopPlant", "LoopSettings", "fis_unsupported", "run_loop"]
