@@ -11,7 +11,7 @@ can amplify a 1e-17 difference into another pixel count; the kernel is batch-ind
 import numpy as np
 import pytest
 
-from gfstool.fis.membership import trapezoid
+from gfstool.fis.fast import WORK, fast_structure
 from gfstool.landing import camera as cam
 from gfstool.landing import controllers as ctl
 from gfstool.landing import kalman as kf
@@ -20,7 +20,7 @@ from gfstool.landing.frames import cam_to_world
 from gfstool.landing.sim import TRAJ_KEYS, LandingConfig, simulate
 
 CFG = LandingConfig()
-CV = kernel.pack_config(CFG, "fuzzy", 5.0)
+CV = kernel.kernel_settings(CFG, seg_dt=5.0, T=10)
 
 
 def test_moments_equal_numpy_disc_moments():
@@ -45,6 +45,7 @@ def test_moments_equal_numpy_disc_moments():
 
 
 def test_flc_equals_gfstool_fis():
+    """The kernel's FLC (gfstool.fis.fast on the axis FIS's rows) against controllers.flc (gfstool.fis.evaluate)."""
     rng = np.random.default_rng(3)
     lo, hi = ctl.theta_bounds()
     theta = np.vstack([ctl.default_theta(), rng.uniform(lo, hi, (4, ctl.N_THETA))])
@@ -52,14 +53,13 @@ def test_flc_equals_gfstool_fis():
     e = rng.normal(0, 1.5, (5, 7, 4))
     de = rng.normal(0, 1.5, (5, 7, 4))
     ref = ctl.flc(p, e, de)
-    y = np.linspace(-1, 1, 201)
-    um = p.u_mf[..., None, :]
-    uo = np.ascontiguousarray(trapezoid(y, um[..., 0], um[..., 1], um[..., 1], um[..., 2]))
-    u = np.zeros(4)
+    ip, op = ctl.fis_rows(p.e_mf, p.de_mf, p.u_mf)
+    s = fast_structure(ctl.axis_fis())
+    cons = np.ascontiguousarray(ctl.axis_fis().cons, dtype=np.int64)
+    u, x, y, work = np.zeros(4), np.zeros(2), np.zeros(1), np.empty(s.ints[WORK])
     for q in range(5):
         for b in range(7):
-            kernel._flc(p.scales[q], p.e_mf[q], p.de_mf[q], uo[q], y, ctl.RULE_TABLE.astype(np.int64), e[q, b],
-                        de[q, b], u)
+            kernel._flc(s, ip[q], op[q], cons, p.scales[q], e[q, b], de[q, b], u, x, y, work)
             np.testing.assert_allclose(u, ref[q, b], atol=1e-12)
 
 

@@ -115,16 +115,29 @@ def _compiled():
     return compile_fis(axis_fis_spec())
 
 
+def fis_rows(e_mf: np.ndarray, de_mf: np.ndarray, u_mf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The axis FIS's parameter rows of triangles ``*_mf (..., 5, 3)``: ``in_params (..., 10, 4)`` (error
+    terms, then rate terms) and ``out_params (..., 5, 4)``, laid out as ``compile_fis(axis_fis_spec())``."""
+    lead = np.shape(e_mf)[:-2]
+    in_p = np.zeros(lead + (10, 4))
+    in_p[..., :5, :3] = e_mf
+    in_p[..., 5:, :3] = de_mf
+    out_p = np.zeros(lead + (5, 4))
+    out_p[..., :3] = u_mf
+    return in_p, out_p
+
+
+def axis_fis():
+    """The compiled axis FIS (``axis_fis_spec``), compiled once."""
+    return _compiled()
+
+
 def fis_eval(e_mf: np.ndarray, de_mf: np.ndarray, u_mf: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The one call into the FIS engine. ``*_mf (Q, 5, 3)`` triangles of Q controllers, ``x (Q, B, 2)``
     normalised (error, rate) -> ``y (Q, B)`` in [-1, 1]."""
     c = _compiled()
     Q = x.shape[0]
-    in_p = np.zeros((Q, 10, 4))
-    in_p[:, :5, :3] = e_mf
-    in_p[:, 5:, :3] = de_mf
-    out_p = np.zeros((Q, 5, 4))
-    out_p[:, :, :3] = u_mf
+    in_p, out_p = fis_rows(e_mf, de_mf, u_mf)
     cons = np.broadcast_to(c.cons, (Q,) + c.cons.shape)
     return evaluate(c, FisParams(in_p, out_p, cons), x)[..., 0]
 

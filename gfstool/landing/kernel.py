@@ -5,12 +5,18 @@ cost is the per-call overhead (about 60 numpy calls per 1/60 s step). Here every
 loop (vehicle, pad, IMU, camera moments, AprilTag, filter, mission, PID/FLC) compiled by numba and spread over
 the cores with ``prange``; runs never interact, so the result does not depend on the batch or the thread count.
 
+What travels into the kernel (named tuples; numba passes them as records, fields by name): ``KernelSettings``
+(every model constant and the run's rates and flags, built by ``kernel_settings``), ``KernelDraws`` (the
+scenarios' random draws), ``KernelControl`` (PID gains, FLC parameter rows, output limits), the FLC's
+``FastFis`` structure, and ``KernelOutputs`` (the preallocated results).
+
 Equivalences with the numpy path (checked by tests/test_landing_fast.py):
 - the filter's 6x6 covariance is block-diagonal per axis (diagonal initial covariance, per-axis process noise,
   ``H = [I 0]``, diagonal measurement noise), so it is kept as three 2x2 blocks; the innovation gate still
   accepts or rejects the whole 3-vector;
-- the FLC is table 4.1 evaluated as ``gfstool.fis`` does (inputs clipped to [-1, 1], min AND, min implication,
-  max aggregation, centroid on the 201-point grid, 0 when no rule fires);
+- the FLC is table 4.1's FIS (``controllers.axis_fis_spec``) evaluated by ``gfstool.fis.fast.fis_eval``, the
+  one FIS kernel (inputs clipped to [-1, 1], min AND, min implication, max aggregation, centroid on the
+  201-point grid, 0 when no rule fires);
 - the blob moments are ``camera.disc_moments`` row by row, restricted to the rows the conic can reach (plus a
   two-row margin; every row outside has no real root).
 Floating-point summation order differs (e.g. 2x2 blocks instead of 6x6 products), so trajectories agree to
@@ -20,30 +26,136 @@ rounding, and metrics agree exactly unless a rounding difference flips a thresho
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-# ---- indices into the float parameter vector ``cv`` (see ``pack_config``)
-(V_TAU_XY, V_TAU_Z, V_KI_XY, V_KI_Z, V_TAU_ATT, V_AMAX_XY, V_AMAX_UP, V_AMAX_DOWN, V_TILT, V_VMAX_XY, V_VMAX_UP,
- V_VMAX_DOWN, V_YAWR, V_DRAG, V_IMAX,
- PAD_R, PAD_H, TAG_SIZE,
- C_W, C_H, C_F, C_CX, C_CY, C_PN, C_MINA, C_TAGR, C_TAGN, C_TAGNR, C_TAGYN,
- I_ATT, I_YAW, I_ACC,
- F_Q, F_V0, F_GATE,
- M_ARM, M_SALT, M_WPG, M_WPS, M_COVE, M_COVH, M_SEEKT, M_APPALT, M_PROXXY, M_PROXV, M_LANDT, M_CUT, M_LOSTT,
- M_COVA, M_COMMIT, M_RETRIES, M_TMAX,
- S_DT, S_GEAR, S_LOSSGAP, S_PID_IMAX, S_SEGDT,
- U0, U1, U2, U3, N_CV) = range(62)
+from gfstool.fis.fast import WORK, fis_eval, private_copy
 
 GRAVITY = 9.81
 ARM, TRACK, APPROACH, LAND, ABORT, LANDED, FAILED = range(7)
 
 
-def pack_config(cfg, controller: str, seg_dt: float) -> np.ndarray:
-    """LandingConfig -> the float vector the kernel reads."""
+class KernelSettings(NamedTuple):
+    """Every constant of one batch (units as in the ``LandingConfig`` parameter classes they come from)."""
+
+    # vehicle (vehicle.VehicleParams)
+    tau_xy: float
+    tau_z: float
+    ki_xy: float
+    ki_z: float
+    tau_att: float
+    a_max_xy: float
+    a_max_up: float
+    a_max_down: float
+    tilt_max: float
+    v_max_xy: float
+    v_max_up: float
+    v_max_down: float
+    yaw_rate_max: float
+    k_drag: float
+    i_max: float
+    # pad (platform.PadParams)
+    pad_radius: float
+    pad_height: float
+    tag_size: float
+    # camera (camera.CameraParams)
+    cam_width: float
+    cam_height: float
+    f: float
+    cx: float
+    cy: float
+    pixel_noise: float
+    min_area: float
+    tag_range: float
+    tag_noise: float
+    tag_noise_rel: float
+    tag_yaw_noise: float
+    # IMU (camera.ImuParams)
+    att_noise: float
+    yaw_noise: float
+    accel_noise: float
+    # filter (kalman.FilterParams)
+    accel_psd: float
+    v0: float
+    gate: float
+    # mission (mission.MissionParams)
+    arm_time: float
+    search_alt: float
+    wp_gain: float
+    wp_speed: float
+    cov_enter: float
+    cov_hold: float
+    seek_timeout: float
+    approach_alt: float
+    prox_xy: float
+    prox_v: float
+    land_target: float
+    cutoff: float
+    lost_timeout: float
+    cov_abort: float
+    commit_alt: float
+    max_retries: float
+    t_max: float
+    # the run (LandingConfig)
+    dt: float  # s, physics step
+    gear: float
+    loss_gap: float
+    pid_i_max: float
+    seg_dt: float  # s, the pad's yaw-rate segments
+    T: int  # physics steps
+    camera_every: int  # physics steps per camera frame
+    control_every: int  # physics steps per control step
+    est_filter: bool  # the controller flies on the filter's estimate (else the raw measurement)
+    fuzzy: bool  # FLC (else PID)
+    record: bool  # fill the trajectory rows of ``KernelOutputs``
+
+
+class KernelDraws(NamedTuple):
+    """The S scenarios' random draws (``sim.Draws``, contiguous float64 / bool)."""
+
+    p0: np.ndarray  # (S, 3)
+    psi0: np.ndarray  # (S,)
+    gps: np.ndarray  # (S, 2)
+    speed: np.ndarray  # (S,) pad speed
+    head0: np.ndarray  # (S,) pad heading at t = 0
+    yaw_rates: np.ndarray  # (S, n_seg)
+    wind: np.ndarray  # (S, T, 3)
+    imu_noise: np.ndarray  # (S, T, 9)
+    imu_bias: np.ndarray  # (S, 3)
+    cam_noise: np.ndarray  # (S, F, 3)
+    cam_drop: np.ndarray  # (S, F) bool
+    tag_noise: np.ndarray  # (S, F, 4)
+
+
+class KernelControl(NamedTuple):
+    """The controllers: PID gains per scenario, the P individuals' FLC rows (placeholders for the PID)."""
+
+    u_max: np.ndarray  # (4,) output limits (vx, vy, vz, yaw rate)
+    gains: np.ndarray  # (S, 4, 3) PID (kp, ki, kd) per axis
+    scales: np.ndarray  # (P, 4, 3) FLC k_e, k_de, k_u per axis
+    ip: np.ndarray  # (P, 4, 10, 4) FLC input MF rows per axis (error terms, then rate terms)
+    op: np.ndarray  # (P, 4, 5, 4) FLC output MF rows per axis
+    cons: np.ndarray  # (25, 1) int64 rule consequents (table 4.1)
+
+
+class KernelOutputs(NamedTuple):
+    """Filled per run n: out_f (N, 3) offset, t_land, effort; out_i (N, 6) success, landed, losses, retries,
+    final mode, control steps; mode_log (n_ctrl, N); rec (9, n_ctrl, N, 3) and rec_b (2, n_ctrl, N) trajectory
+    rows when recording (else (9, 1, 1, 3) / (2, 1, 1) placeholders)."""
+
+    out_f: np.ndarray
+    out_i: np.ndarray
+    mode_log: np.ndarray
+    rec: np.ndarray
+    rec_b: np.ndarray
+
+
+def kernel_settings(cfg, *, seg_dt: float, T: int, estimate: str = "filter", controller: str = "fuzzy",
+                    record: bool = False) -> KernelSettings:
+    """A ``LandingConfig`` and the run's choices -> ``KernelSettings``."""
     vp, pp, cp, ip, fp, mp = cfg.vehicle, cfg.pad, cfg.camera, cfg.imu, cfg.filter, cfg.mission
-    u_max = cfg.pid.u_max if controller == "pid" else cfg.fuzzy.u_max
     vals = [vp.tau_xy, vp.tau_z, vp.ki_xy, vp.ki_z, vp.tau_att, vp.a_max_xy, vp.a_max_up, vp.a_max_down, vp.tilt_max,
             vp.v_max_xy, vp.v_max_up, vp.v_max_down, vp.yaw_rate_max, vp.k_drag, vp.i_max,
             pp.radius, pp.height, pp.tag_size,
@@ -54,10 +166,9 @@ def pack_config(cfg, controller: str, seg_dt: float) -> np.ndarray:
             mp.arm_time, mp.search_alt, mp.wp_gain, mp.wp_speed, mp.cov_enter, mp.cov_hold, mp.seek_timeout,
             mp.approach_alt, mp.prox_xy, mp.prox_v, mp.land_target, mp.cutoff, mp.lost_timeout, mp.cov_abort,
             mp.commit_alt, mp.max_retries, mp.t_max,
-            cfg.dt, cfg.gear, cfg.loss_gap, cfg.pid.i_max, seg_dt, *u_max]
-    out = np.array(vals, dtype=np.float64)
-    assert out.shape == (N_CV,)  # internal layout check, not user input
-    return out
+            cfg.dt, cfg.gear, cfg.loss_gap, cfg.pid.i_max, seg_dt]
+    return KernelSettings(*(float(v) for v in vals), int(T), int(cfg.camera_every), int(cfg.control_every),
+                          estimate == "filter", controller == "fuzzy", bool(record))
 
 
 @nb.njit(cache=True, inline="always")
@@ -92,21 +203,14 @@ def _cam(phi, th, psi, M):
 
 
 @nb.njit(cache=True, inline="always")
-def _tri(x, a, b, c):
-    rise = (x - a) / (b - a) if b > a else (1.0 if x >= a else 0.0)
-    fall = (c - x) / (c - b) if c > b else (1.0 if x <= c else 0.0)
-    return _clip(min(rise, fall), 0.0, 1.0)
-
-
-@nb.njit(cache=True, inline="always")
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @nb.njit(cache=True)
-def _moments(cv, c, M, pc, out):
+def _moments(st, c, M, pc, out):
     """``camera.disc_moments`` for one run: out = (m00, m10, m01, border, front)."""
-    f, W, H, cx, cy, r = cv[C_F], cv[C_W], cv[C_H], cv[C_CX], cv[C_CY], cv[PAD_R]
+    f, W, H, cx, cy, r = st.f, st.cam_width, st.cam_height, st.cx, st.cy, st.pad_radius
     h = pc[2] - c[2]
     e0, e1 = c[0] - pc[0], c[1] - pc[1]
     al, be, ga = M[2, 0], M[2, 1], M[2, 2]
@@ -172,7 +276,7 @@ def _moments(cv, c, M, pc, out):
 
 
 @nb.njit(cache=True)
-def _kf_update(fx, fP, init, z, sig, cv):
+def _kf_update(fx, fP, init, z, sig, st):
     """Measurement update of the per-axis filter. fx (6,) = r, w; fP (3, 3) = rows (prr, prw, pww) per axis."""
     if not init[0]:
         for i in range(3):
@@ -180,10 +284,10 @@ def _kf_update(fx, fP, init, z, sig, cv):
             fx[3 + i] = 0.0
             fP[i, 0] = sig[i] * sig[i]
             fP[i, 1] = 0.0
-            fP[i, 2] = cv[F_V0] * cv[F_V0]
+            fP[i, 2] = st.v0 * st.v0
         init[0] = True
         return
-    gate = cv[F_GATE]
+    gate = st.gate
     ok = True
     if gate > 0:
         for i in range(3):
@@ -210,58 +314,50 @@ def _kf_update(fx, fP, init, z, sig, cv):
 
 
 @nb.njit(cache=True)
-def _wp(cv, p, tx, ty, tz, out):
-    g = cv[M_WPG]
+def _wp(st, p, tx, ty, tz, out):
+    g = st.wp_gain
     v0, v1, v2 = g * (tx - p[0]), g * (ty - p[1]), g * (tz - p[2])
-    s = min(1.0, cv[M_WPS] / max(math.hypot(v0, v1), 1e-12))
+    s = min(1.0, st.wp_speed / max(math.hypot(v0, v1), 1e-12))
     out[0], out[1], out[2] = v0 * s, v1 * s, _clip(v2, -1.0, 1.0)
 
 
 @nb.njit(cache=True)
-def _flc(sc, emf, dmf, uo, ygrid, table, e, de, u):
-    """Four table-4.1 FLCs of one individual: sc (4, 3) scales, emf/dmf (4, 5, 3) triangles, uo (4, 5, NG) output
-    memberships on the grid; e, de (4,) -> u (4,)."""
-    act = np.empty(5)
-    me = np.empty(5)
-    md = np.empty(5)
-    NG = ygrid.shape[0]
+def _flc(fs, ip, op, cons, sc, e, de, u, x, y, work):
+    """The four table-4.1 FLCs (x, y, z, yaw) of one individual through ``gfstool.fis.fast.fis_eval``: ``fs`` the
+    axis FIS's structure, ``ip (4, 10, 4)``, ``op (4, 5, 4)`` its parameter rows per axis, ``cons (25, 1)``,
+    ``sc (4, 3)`` scales (k_e, k_de, k_u); ``e, de (4,) -> u (4,)``; x (2,), y (1,), work: scratch."""
     for a in range(4):
-        xe = _clip(e[a] * sc[a, 0], -1.0, 1.0)
-        xd = _clip(de[a] * sc[a, 1], -1.0, 1.0)
-        for i in range(5):
-            me[i] = _tri(xe, emf[a, i, 0], emf[a, i, 1], emf[a, i, 2])
-            md[i] = _tri(xd, dmf[a, i, 0], dmf[a, i, 1], dmf[a, i, 2])
-            act[i] = 0.0
-        for i in range(5):
-            for j in range(5):
-                w = min(me[i], md[j])
-                k = table[j, i]
-                if w > act[k]:
-                    act[k] = w
-        num = 0.0
-        den = 0.0
-        for m in range(NG):
-            g = 0.0
-            for k in range(5):
-                v = min(act[k], uo[a, k, m])
-                if v > g:
-                    g = v
-            num += g * ygrid[m]
-            den += g
-        y = num / den if den > 0 else 0.0
-        u[a] = y * sc[a, 2]
+        x[0] = e[a] * sc[a, 0]
+        x[1] = de[a] * sc[a, 1]
+        fis_eval(fs, ip[a], op[a], cons, x, y, work)
+        u[a] = y[0] * sc[a, 2]
 
 
 @nb.njit(cache=True)
-def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise, imu_bias, cam_noise, cam_drop,
-         tag_noise, gains, sc, emf, dmf, uo, ygrid, table, out_f, out_i, mode_log, rec, rec_b):
+def _run(n, S, st, dr, ctl, fis, out):
+    """Run n = q S + s: individual q (its FLC parameters, or the PID) on scenario s."""
     s = n % S
     q = n // S
-    T, ce, ke, est_filter, is_fuzzy, record = ints[0], ints[1], ints[2], ints[3] == 1, ints[4] == 1, ints[5] == 1
-    dt = cv[S_DT]
+    T, ce, ke, est_filter, is_fuzzy, record = st.T, st.camera_every, st.control_every, st.est_filter, st.fuzzy, \
+        st.record
+    p0, psi0, gps, speed, head0, yaw_rates = dr.p0, dr.psi0, dr.gps, dr.speed, dr.head0, dr.yaw_rates
+    wind, imu_noise, imu_bias, cam_noise, cam_drop, tag_noise = (dr.wind, dr.imu_noise, dr.imu_bias, dr.cam_noise,
+                                                                 dr.cam_drop, dr.tag_noise)
+    gains = ctl.gains
+    out_f, out_i, mode_log, rec, rec_b = out.out_f, out.out_i, out.mode_log, out.rec, out.rec_b
+    # the FLC: this thread's own copies (shared arrays would share reference counts, see fis.fast.private_copy)
+    fs = private_copy(fis)
+    f_ip = ctl.ip[q].copy()
+    f_op = ctl.op[q].copy()
+    f_cons = ctl.cons.copy()
+    f_sc = ctl.scales[q].copy()
+    f_x = np.zeros(2)
+    f_y = np.zeros(1)
+    f_work = np.empty(fs.ints[WORK])
+    dt = st.dt
     dtc = dt * ke
-    W, H, f, cx, cy = cv[C_W], cv[C_H], cv[C_F], cv[C_CX], cv[C_CY]
-    radius = cv[PAD_R]
+    W, H, f, cx, cy = st.cam_width, st.cam_height, st.f, st.cx, st.cy
+    radius = st.pad_radius
     # vehicle
     p = p0[s].copy()
     v = np.zeros(3)
@@ -269,7 +365,7 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
     vi = np.zeros(3)
     psi, roll, pitch = psi0[s], 0.0, 0.0
     # pad
-    pc = np.array([0.0, 0.0, cv[PAD_H]])
+    pc = np.array([0.0, 0.0, st.pad_height])
     hd = head0[s]
     spd = speed[s]
     pv = np.array([spd * math.cos(hd), spd * math.sin(hd), 0.0])
@@ -278,7 +374,7 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
     fx = np.zeros(6)
     fP = np.zeros((3, 3))
     init = np.zeros(1, dtype=np.bool_)
-    qpsd = cv[F_Q]
+    qpsd = st.accel_psd
     # mission
     mode, t_enter, cov_since, retries = ARM, 0.0, -1.0, 0
     acc_true = np.zeros(3)
@@ -314,19 +410,19 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
     wpv = np.zeros(3)
     tmp = np.zeros(3)
     corners = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))
-    hs = 0.5 * cv[TAG_SIZE]
+    hs = 0.5 * st.tag_size
     kc = 0
-    a_h_max = min(cv[V_AMAX_XY], GRAVITY * math.tan(cv[V_TILT]))
-    k_lag = 1.0 - math.exp(-dt / cv[V_TAU_ATT])
+    a_h_max = min(st.a_max_xy, GRAVITY * math.tan(st.tilt_max))
+    k_lag = 1.0 - math.exp(-dt / st.tau_att)
     n_ctrl = mode_log.shape[0]
     for k in range(T):
         t = k * dt
         att[0], att[1], att[2] = roll, pitch, psi
-        att_m[0] = att[0] + cv[I_ATT] * imu_noise[s, k, 0]
-        att_m[1] = att[1] + cv[I_ATT] * imu_noise[s, k, 1]
-        att_m[2] = att[2] + cv[I_YAW] * imu_noise[s, k, 2]
+        att_m[0] = att[0] + st.att_noise * imu_noise[s, k, 0]
+        att_m[1] = att[1] + st.att_noise * imu_noise[s, k, 1]
+        att_m[2] = att[2] + st.yaw_noise * imu_noise[s, k, 2]
         for i in range(3):
-            acc_m[i] = acc_true[i] + imu_bias[s, i] + cv[I_ACC] * imu_noise[s, k, 3 + i]
+            acc_m[i] = acc_true[i] + imu_bias[s, i] + st.accel_noise * imu_noise[s, k, 3 + i]
         if k > 0 and init[0]:
             for i in range(3):
                 fx[i] = fx[i] + dt * fx[3 + i] + (-0.5 * dt * dt) * acc_m[i]
@@ -340,9 +436,9 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             _cam(roll, pitch, psi, M)
             _cam(att_m[0], att_m[1], att_m[2], Mm)
             # ---- blob vision (eqs 4.1-4.9)
-            _moments(cv, p, M, pc, mom)
-            vis_valid = mom[4] > 0 and mom[3] == 0 and mom[0] >= cv[C_MINA] and not cam_drop[s, j]
-            pn = cv[C_PN]
+            _moments(st, p, M, pc, mom)
+            vis_valid = mom[4] > 0 and mom[3] == 0 and mom[0] >= st.min_area and not cam_drop[s, j]
+            pn = st.pixel_noise
             m00 = mom[0] if vis_valid else 1.0
             xp = mom[1] / m00 - cx + pn * cam_noise[s, j, 0]
             yp = mom[2] / m00 - cy + pn * cam_noise[s, j, 1]
@@ -353,14 +449,14 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             for i in range(3):
                 vis_r[i] = Mm[i, 0] * Pi[0] + Mm[i, 1] * Pi[1] + Mm[i, 2] * Pi[2] if vis_valid else 0.0
             zc = Pi[2]
-            s_xy = math.sqrt((zc * pn / f) ** 2 + (zc * cv[I_ATT]) ** 2 + (0.02 * zc) ** 2)
+            s_xy = math.sqrt((zc * pn / f) ** 2 + (zc * st.att_noise) ** 2 + (0.02 * zc) ** 2)
             s_z = zc * zc * pn / (f * diam) + 0.03 * zc
             # ---- AprilTag
             tag_valid = False
             tag_sig = 0.0
             yaw_rel = 0.0
             dx, dy, dzz = pc[0] - p[0], pc[1] - p[1], pc[2] - p[2]
-            if math.sqrt(dx * dx + dy * dy + dzz * dzz) <= cv[C_TAGR]:
+            if math.sqrt(dx * dx + dy * dy + dzz * dzz) <= st.tag_range:
                 ch, sh = math.cos(hd), math.sin(hd)
                 inside = True
                 for (ci, cj) in corners:
@@ -381,22 +477,22 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
                 for i in range(3):
                     tmp[i] = M[0, i] * dx + M[1, i] * dy + M[2, i] * dzz
                 rng_ = tmp[2]
-                tag_valid = inside and rng_ > 0 and rng_ <= cv[C_TAGR]
+                tag_valid = inside and rng_ > 0 and rng_ <= st.tag_range
                 if tag_valid:
-                    tag_sig = cv[C_TAGN] * (1.0 + cv[C_TAGNR] * abs(rng_))
+                    tag_sig = st.tag_noise * (1.0 + st.tag_noise_rel * abs(rng_))
                     for i in range(3):
                         tmp[i] += tag_sig * tag_noise[s, j, i]
                     for i in range(3):
                         tag_r[i] = Mm[i, 0] * tmp[0] + Mm[i, 1] * tmp[1] + Mm[i, 2] * tmp[2]
-                    yaw_rel = _wrap(att[2] - hd + cv[C_TAGYN] * tag_noise[s, j, 3])
+                    yaw_rel = _wrap(att[2] - hd + st.tag_yaw_noise * tag_noise[s, j, 3])
             vis_ok = vis_valid and not done
             tag_ok = tag_valid and not done
             if tag_ok:
                 sig[0] = sig[1] = sig[2] = tag_sig
-                _kf_update(fx, fP, init, tag_r, sig, cv)
+                _kf_update(fx, fP, init, tag_r, sig, st)
             if vis_ok:
                 sig[0], sig[1], sig[2] = s_xy, s_xy, s_z
-                _kf_update(fx, fP, init, vis_r, sig, cv)
+                _kf_update(fx, fP, init, vis_r, sig, st)
             if vis_ok or tag_ok:
                 for i in range(3):
                     zz[i] = tag_r[i] if tag_ok else vis_r[i]
@@ -420,7 +516,7 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
 
         if k % ke == 0:
             cov = math.sqrt(fP[0, 0] ** 2 + fP[1, 0] ** 2 + fP[2, 0] ** 2) if init[0] else np.inf
-            tracked = init[0] and (t - last_meas <= cv[M_LOSTT])
+            tracked = init[0] and (t - last_meas <= st.lost_timeout)
             height = -fx[2]
             off_xy = math.hypot(fx[0], fx[1])
             spd_rel = math.sqrt(fx[3] ** 2 + fx[4] ** 2 + fx[5] ** 2)
@@ -428,18 +524,18 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             prev = mode
             since = t - t_enter
             new = mode
-            if mode == ARM and since >= cv[M_ARM]:
+            if mode == ARM and since >= st.arm_time:
                 new = TRACK
-            cov_ok = tracked and cov < cv[M_COVE]
+            cov_ok = tracked and cov < st.cov_enter
             cs = (t if cov_since < 0 else cov_since) if cov_ok else -1.0
-            if mode == TRACK and cov_ok and t - cs >= cv[M_COVH]:
+            if mode == TRACK and cov_ok and t - cs >= st.cov_hold:
                 new = APPROACH
-            if mode == TRACK and since > cv[M_SEEKT]:
+            if mode == TRACK and since > st.seek_timeout:
                 new = FAILED
-            lost = (not tracked) or cov > cv[M_COVA]
+            lost = (not tracked) or cov > st.cov_abort
             fly = mode == APPROACH or mode == LAND
-            abort = fly and lost and height > cv[M_COMMIT]
-            near = off_xy < cv[M_PROXXY] and spd_rel < cv[M_PROXV]
+            abort = fly and lost and height > st.commit_alt
+            near = off_xy < st.prox_xy and spd_rel < st.prox_v
             if mode == APPROACH and (not abort) and near:
                 new = LAND
             if abort:
@@ -447,9 +543,9 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             old_retries = retries
             if abort:
                 retries += 1
-            if mode == ABORT and p[2] >= cv[M_SALT] - 0.2:
-                new = FAILED if old_retries > cv[M_RETRIES] else TRACK
-            if new != LANDED and new != FAILED and t > cv[M_TMAX]:
+            if mode == ABORT and p[2] >= st.search_alt - 0.2:
+                new = FAILED if old_retries > st.max_retries else TRACK
+            if new != LANDED and new != FAILED and t > st.t_max:
                 new = FAILED
             if new != mode:
                 t_enter = t
@@ -468,11 +564,11 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
                     gx, gy = p[0] + fx[0], p[1] + fx[1]
                 else:
                     gx, gy = pc[0] + gps[s, 0], pc[1] + gps[s, 1]
-                _wp(cv, p, gx, gy, cv[M_SALT], v_sp)
+                _wp(st, p, gx, gy, st.search_alt, v_sp)
             if mode == ABORT:
-                _wp(cv, p, p[0], p[1], cv[M_SALT], v_sp)
+                _wp(st, p, p[0], p[1], st.search_alt, v_sp)
             if flying:
-                z_ref = cv[M_APPALT] if mode == APPROACH else cv[M_LANDT]
+                z_ref = st.approach_alt if mode == APPROACH else st.land_target
                 if est_filter:
                     e[0], e[1], e[2], e[3] = -fx[0], -fx[1], height - z_ref, yaw_e
                     de[0], de[1], de[2], de[3] = -fx[3], -fx[4], -fx[5], yaw_de
@@ -482,19 +578,19 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
                     e[0], e[1], e[2], e[3] = raw_e[0], raw_e[1], raw_e[2] - z_ref, yaw_e
                     de[0], de[1], de[2], de[3] = raw_de[0], raw_de[1], raw_de[2], yaw_de
                 if is_fuzzy:
-                    _flc(sc[q], emf[q], dmf[q], uo[q], ygrid, table, e, de, u)
+                    _flc(fs, f_ip, f_op, f_cons, f_sc, e, de, u, f_x, f_y, f_work)
                 else:
                     for i in range(4):
-                        iec = _clip(ie[i], -cv[S_PID_IMAX], cv[S_PID_IMAX])
+                        iec = _clip(ie[i], -st.pid_i_max, st.pid_i_max)
                         u[i] = -(gains[s, i, 0] * e[i] + gains[s, i, 1] * iec + gains[s, i, 2] * de[i])
                 for i in range(4):
-                    u[i] = _clip(u[i], -cv[U0 + i], cv[U0 + i])
+                    u[i] = _clip(u[i], -ctl.u_max[i], ctl.u_max[i])
                 v_sp[0], v_sp[1], v_sp[2] = u[0], u[1], u[2]
                 r_sp = u[3]
                 effort += (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * dtc
                 h_est = height if est_filter else raw_e[2]
-                if mode == LAND and h_est <= cv[M_CUT] and not done:
-                    h_gear = max(p[2] - cv[S_GEAR] - pc[2], 0.0)
+                if mode == LAND and h_est <= st.cutoff and not done:
+                    h_gear = max(p[2] - st.gear - pc[2], 0.0)
                     vz = v[2] - pv[2]
                     drop = (vz + math.sqrt(vz * vz + 2 * GRAVITY * h_gear)) / GRAVITY
                     r0 = p[0] - pc[0] + (v[0] - pv[0]) * drop
@@ -506,7 +602,7 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
                     done = True
                     mode = LANDED
                     t_enter = t
-            lost_now = flying and (t - last_meas > cv[S_LOSSGAP])
+            lost_now = flying and (t - last_meas > st.loss_gap)
             if lost_now and not was_lost:
                 losses += 1
             was_lost = lost_now
@@ -535,16 +631,16 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
         if not done:
             sx, sy = v_sp[0], v_sp[1]
             hh = math.hypot(sx, sy)
-            scl = min(1.0, cv[V_VMAX_XY] / max(hh, 1e-12))
+            scl = min(1.0, st.v_max_xy / max(hh, 1e-12))
             tmp[0], tmp[1] = sx * scl, sy * scl
-            tmp[2] = _clip(v_sp[2], -cv[V_VMAX_DOWN], cv[V_VMAX_UP])
-            rr = _clip(r_sp, -cv[V_YAWR], cv[V_YAWR])
+            tmp[2] = _clip(v_sp[2], -st.v_max_down, st.v_max_up)
+            rr = _clip(r_sp, -st.yaw_rate_max, st.yaw_rate_max)
             a_cmd0 = a_cmd1 = a_cmd2 = 0.0
             for i in range(3):
-                ki = cv[V_KI_Z] if i == 2 else cv[V_KI_XY]
-                tau = cv[V_TAU_Z] if i == 2 else cv[V_TAU_XY]
+                ki = st.ki_z if i == 2 else st.ki_xy
+                tau = st.tau_z if i == 2 else st.tau_xy
                 err = tmp[i] - v[i]
-                vi[i] = _clip(vi[i] + ki * err * dt, -cv[V_IMAX], cv[V_IMAX])
+                vi[i] = _clip(vi[i] + ki * err * dt, -st.i_max, st.i_max)
                 ac = err / tau + vi[i]
                 if i == 0:
                     a_cmd0 = ac
@@ -556,13 +652,13 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             scl = min(1.0, a_h_max / max(hh, 1e-12))
             a_cmd0 *= scl
             a_cmd1 *= scl
-            a_cmd2 = _clip(a_cmd2, -cv[V_AMAX_DOWN], cv[V_AMAX_UP])
+            a_cmd2 = _clip(a_cmd2, -st.a_max_down, st.a_max_up)
             acc_a[0] += (a_cmd0 - acc_a[0]) * k_lag
             acc_a[1] += (a_cmd1 - acc_a[1]) * k_lag
             acc_a[2] += (a_cmd2 - acc_a[2]) * k_lag
             for i in range(3):
                 tmp[i] = v[i]
-                v[i] = v[i] + (acc_a[i] + cv[V_DRAG] * (wind[s, k, i] - v[i])) * dt
+                v[i] = v[i] + (acc_a[i] + st.k_drag * (wind[s, k, i] - v[i])) * dt
                 p[i] = p[i] + v[i] * dt
             if p[2] < 0.0:
                 p[2] = 0.0
@@ -579,14 +675,14 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
             pitch = math.atan2(af, az)
         else:
             acc_true[0] = acc_true[1] = acc_true[2] = 0.0
-        seg = min(int(t / cv[S_SEGDT]), n_seg - 1)
+        seg = min(int(t / st.seg_dt), n_seg - 1)
         yr = yaw_rates[s, seg]
         h_mid = hd + 0.5 * yr * dt
         hd = hd + yr * dt
         pc[0] += spd * math.cos(h_mid) * dt
         pc[1] += spd * math.sin(h_mid) * dt
         pv[0], pv[1] = spd * math.cos(hd), spd * math.sin(hd)
-        if mode == LAND and not done and p[2] - cv[S_GEAR] - pc[2] <= 0.0:
+        if mode == LAND and not done and p[2] - st.gear - pc[2] <= 0.0:
             r0, r1 = p[0] - pc[0], p[1] - pc[1]
             offset = math.hypot(r0, r1)
             t_land = t + dt
@@ -612,9 +708,8 @@ def _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise
 
 
 @nb.njit(cache=True, parallel=True)
-def run_batch(N, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise, imu_bias, cam_noise,
-              cam_drop, tag_noise, gains, sc, emf, dmf, uo, ygrid, table, out_f, out_i, mode_log, rec, rec_b):
-    """All N runs, one per prange iteration (see module docstring for the argument layout)."""
+def run_batch(N, S, st, dr, ctl, fis, out):
+    """All N = P S runs, one per prange iteration: ``st`` ``KernelSettings``, ``dr`` ``KernelDraws``, ``ctl``
+    ``KernelControl``, ``fis`` the FLC axis FIS's ``FastFis``, ``out`` ``KernelOutputs`` (filled)."""
     for n in nb.prange(N):
-        _run(n, S, cv, ints, p0, psi0, gps, speed, head0, yaw_rates, wind, imu_noise, imu_bias, cam_noise,
-             cam_drop, tag_noise, gains, sc, emf, dmf, uo, ygrid, table, out_f, out_i, mode_log, rec, rec_b)
+        _run(n, S, st, dr, ctl, fis, out)

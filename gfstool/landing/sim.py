@@ -405,43 +405,39 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
 def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Draws, P: int, flc_p, gains,
                    est: str, record: bool) -> LandingResult:
     """The fused numba kernel (``gfstool.landing.kernel``) on the same draws as the numpy path."""
-    from gfstool.fis.membership import trapezoid
+    from gfstool.fis.fast import fast_structure
     from gfstool.landing import kernel
-    from gfstool.landing.controllers import RULE_TABLE
+    from gfstool.landing.controllers import axis_fis, fis_rows
 
     S = len(scenarios)
     N = P * S
     T = n_ticks(cfg)
     n_ctrl = (T - 1) // cfg.control_every + 1
-    cv = kernel.pack_config(cfg, controller, float(dr.motion.seg_dt))
-    ints = np.array([T, cfg.camera_every, cfg.control_every, 1 if est == "filter" else 0,
-                     1 if controller == "fuzzy" else 0, 1 if record else 0], dtype=np.int64)
-    ygrid = np.linspace(-1.0, 1.0, 201)
+    st = kernel.kernel_settings(cfg, seg_dt=float(dr.motion.seg_dt), T=T, estimate=est, controller=controller,
+                                record=record)
+    fis = axis_fis()
+    c = np.ascontiguousarray
     if controller == "fuzzy":
-        sc, emf, dmf, umf = (np.ascontiguousarray(a, dtype=float) for a in flc_p)
-        um = umf[..., None, :]  # (P, 4, 5, 1, 3)
-        uo = np.ascontiguousarray(trapezoid(ygrid, um[..., 0], um[..., 1], um[..., 1], um[..., 2]))
-        gains = np.zeros((S, 4, 3))
+        ip, op = fis_rows(flc_p.e_mf, flc_p.de_mf, flc_p.u_mf)
+        ctl = kernel.KernelControl(c(cfg.fuzzy.u_max, dtype=float), np.zeros((S, 4, 3)),
+                                   c(flc_p.scales, dtype=float), c(ip), c(op), c(fis.cons, dtype=np.int64))
     else:
-        sc = np.zeros((1, 4, 3))
-        emf = dmf = np.zeros((1, 4, 5, 3))
-        uo = np.zeros((1, 4, 5, ygrid.size))
-        gains = np.ascontiguousarray(gains, dtype=float)
-    out_f = np.zeros((N, 3))
-    out_i = np.zeros((N, 6), dtype=np.int64)
-    mode_log = np.zeros((n_ctrl, N), dtype=np.int8)
+        ctl = kernel.KernelControl(c(cfg.pid.u_max, dtype=float), c(gains, dtype=float), np.zeros((1, 4, 3)),
+                                   np.zeros((1, 4, 10, 4)), np.zeros((1, 4, 5, 4)), c(fis.cons, dtype=np.int64))
+    draws = kernel.KernelDraws(c(dr.p0, dtype=float), c(dr.psi0, dtype=float), c(dr.gps, dtype=float),
+                               c(dr.motion.speed, dtype=float), c(dr.motion.heading0, dtype=float),
+                               c(dr.motion.yaw_rates, dtype=float), c(dr.wind), c(dr.imu_noise), c(dr.imu_bias),
+                               c(dr.cam_noise), c(dr.cam_drop), c(dr.tag_noise))
     if record:
         rec = np.full((9, n_ctrl, N, 3), np.nan)
         rec_b = np.zeros((2, n_ctrl, N), dtype=np.bool_)
     else:
         rec = np.zeros((9, 1, 1, 3))
         rec_b = np.zeros((2, 1, 1), dtype=np.bool_)
-    c = np.ascontiguousarray
-    kernel.run_batch(N, S, cv, ints, c(dr.p0, dtype=float), c(dr.psi0, dtype=float), c(dr.gps, dtype=float),
-                     c(dr.motion.speed, dtype=float), c(dr.motion.heading0, dtype=float),
-                     c(dr.motion.yaw_rates, dtype=float), c(dr.wind), c(dr.imu_noise), c(dr.imu_bias),
-                     c(dr.cam_noise), c(dr.cam_drop), c(dr.tag_noise), gains, sc, emf, dmf, uo, ygrid,
-                     c(RULE_TABLE, dtype=np.int64), out_f, out_i, mode_log, rec, rec_b)
+    out = kernel.KernelOutputs(np.zeros((N, 3)), np.zeros((N, 6), dtype=np.int64),
+                               np.zeros((n_ctrl, N), dtype=np.int8), rec, rec_b)
+    kernel.run_batch(N, S, st, draws, ctl, fast_structure(fis), out)
+    out_f, out_i, mode_log = out.out_f, out.out_i, out.mode_log
     kc = int(out_i[:, 5].max())
     shape = (P, S)
     metrics = {
