@@ -1,14 +1,19 @@
 """Landings per second: the numpy lockstep reference vs the fused numba kernel, side by side.
 
-    /work/venv/bin/python bench/bench_landing.py [--sizes 1,9,90] [--controllers pid,fuzzy]
+    python bench/bench_landing.py [--sizes 1,9,90] [--controllers pid,fuzzy]
+    python bench/bench_landing.py --ref 3065a9a [--repeat 3] [--sizes 9,90]
 
 N runs = (kind, seed) scenarios over static / moving / uncertain; the kernel's compile time (first call, or
-numba's on-disk cache) is excluded by a warm-up call and reported separately.
+numba's on-disk cache) is excluded by a warm-up call and reported separately. With ``--ref COMMIT`` the fused
+kernel's times (best of ``--best`` calls per size and controller, in a fresh process per tree and repetition)
+are measured on this tree and on that commit side by side (``bench/reftree.py``), with the ratio this / ref.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 
 import numpy as np
@@ -29,13 +34,38 @@ def timed(cfg, ctl, sc, backend, theta=None) -> tuple[float, float]:
     return dt, flight
 
 
+def _child(cfg, args) -> None:
+    """One process of a --ref comparison: warm up, then the best of --best fused-kernel calls per size (JSON)."""
+    simulate(cfg, "fuzzy", scen(1), backend="fast")
+    simulate(cfg, "pid", scen(1), backend="fast")
+    out = {}
+    for ctl in args.controllers.split(","):
+        for n in (int(s) for s in args.sizes.split(",")):
+            out[f"{ctl} N={n} fast s"] = min(timed(cfg, ctl, scen(n), "fast")[0] for _ in range(args.best))
+    print(json.dumps(out))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1,9,90")
     ap.add_argument("--controllers", default="pid,fuzzy")
     ap.add_argument("--numpy-max", type=int, default=30, help="largest N run on the (slow) numpy path")
+    ap.add_argument("--ref", help="also measure the fused kernel on this commit, side by side")
+    ap.add_argument("--repeat", type=int, default=3, help="with --ref: processes per tree")
+    ap.add_argument("--best", type=int, default=3, help="with --ref: calls per size, the fastest counts")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.ref:
+        sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+        from reftree import side_by_side
+
+        side_by_side(__file__, args.ref, ["--sizes", args.sizes, "--controllers", args.controllers, "--best",
+                                          str(args.best)], args.repeat)
+        return
     cfg = LandingConfig()
+    if args.child:
+        _child(cfg, args)
+        return
     t0 = time.perf_counter()
     simulate(cfg, "fuzzy", scen(1), backend="fast")
     simulate(cfg, "pid", scen(1), backend="fast")

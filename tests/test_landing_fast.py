@@ -11,7 +11,7 @@ can amplify a 1e-17 difference into another pixel count; the kernel is batch-ind
 import numpy as np
 import pytest
 
-from gfstool.fis.fast import WORK, fast_structure
+from gfstool.fis.fast import RES, WORK, fast_structure, output_table
 from gfstool.landing import camera as cam
 from gfstool.landing import controllers as ctl
 from gfstool.landing import kalman as kf
@@ -45,7 +45,8 @@ def test_moments_equal_numpy_disc_moments():
 
 
 def test_flc_equals_gfstool_fis():
-    """The kernel's FLC (gfstool.fis.fast on the axis FIS's rows) against controllers.flc (gfstool.fis.evaluate)."""
+    """The kernel's FLC (gfstool.fis.fast.fis_eval_table on the axis FIS's rows) against controllers.flc
+    (gfstool.fis.evaluate)."""
     rng = np.random.default_rng(3)
     lo, hi = ctl.theta_bounds()
     theta = np.vstack([ctl.default_theta(), rng.uniform(lo, hi, (4, ctl.N_THETA))])
@@ -57,9 +58,12 @@ def test_flc_equals_gfstool_fis():
     s = fast_structure(ctl.axis_fis())
     cons = np.ascontiguousarray(ctl.axis_fis().cons, dtype=np.int64)
     u, x, y, work = np.zeros(4), np.zeros(2), np.zeros(1), np.empty(s.ints[WORK])
+    tab = np.empty((5, 4, 5, s.ints[RES]))
     for q in range(5):
+        for a in range(4):
+            output_table(s, op[q, a], tab[q, a])
         for b in range(7):
-            kernel._flc(s, ip[q], op[q], cons, p.scales[q], e[q, b], de[q, b], u, x, y, work)
+            kernel._flc(s, ip[q], cons, tab[q], p.scales[q], e[q, b], de[q, b], u, x, y, work)
             np.testing.assert_allclose(u, ref[q, b], atol=1e-12)
 
 

@@ -26,6 +26,7 @@ preallocated results), all named tuples (numba passes them as records, fields by
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numba as nb
@@ -227,15 +228,26 @@ def _f(a, dtype=np.float64):
     return np.ascontiguousarray(a, dtype=dtype)
 
 
+@lru_cache(maxsize=1)
+def _placeholder_fis() -> CompiledFis:
+    """A one-rule Sugeno FIS whose ``FastFis`` stands in for the gains FIS of a fixed-gain loop (never evaluated;
+    a real structure, so it has every field ``fast_structure`` gives)."""
+    from gfstool.fis import compile_fis
+    from gfstool.spec.fis import FisSpec
+
+    return compile_fis(FisSpec.model_validate({
+        "name": "fixed_gains", "type": "sugeno", "defuzzification": "wtaver",
+        "inputs": [{"name": "e", "range": [0.0, 1.0], "terms": [{"name": "all", "tri": [0.0, 0.5, 1.0]}]}],
+        "outputs": [{"name": "k", "range": [0.0, 1.0], "terms": [{"name": "c", "constant": [0.0]}]}],
+        "rules": [{"if": {"e": "all"}, "then": {"k": "c"}}]}))
+
+
 def _no_fis(P: int) -> tuple[FastFis, GainFis]:
-    """A placeholder ``GainFis`` for fixed gains (same numba types as a real one; never evaluated)."""
-    i0, i1 = np.zeros(0, np.int64), np.zeros(1, np.int64)
-    ints = np.zeros(18, np.int64)
-    s = FastFis(ints, i0, i0, i1, i0, i1, np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64), i0, np.zeros(0),
-                np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 1)), i0, i0, i0,
-                np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64), i0)
-    return s, GainFis(np.zeros((P, 0, 4)), np.zeros((P, 0, 4)), np.zeros((P, 0, 0), np.int64), i0, i0, 0.0, 1.0,
-                   np.ones(3))
+    """A placeholder FIS and ``GainFis`` for fixed gains (the numba types of a real one; never evaluated)."""
+    c = _placeholder_fis()
+    ip, op, cons = fast_params(c.params(P))
+    i0 = np.zeros(0, np.int64)
+    return fast_structure(c), GainFis(ip, op, cons, i0, i0, 0.0, 1.0, np.ones(3))
 
 
 def _gain_fis(fis: CompiledFis, params: FisParams | None, P: int | None, in_sig, out_gain, in_offset, in_scale,

@@ -559,32 +559,45 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
             yn = grid[o, n]
             for k in range(K):
                 work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
-            v = 0.0
-            if not general:
-                for k in range(K):
-                    a = work[o_act + k]
-                    mk = work[o_muk + k]
-                    cl = a * mk if imp_prod else min(a, mk)
-                    if agg == C.AGG_MAX:
-                        if cl > v:
-                            v = cl
-                    else:
-                        v += cl
+            work[o_g + n] = _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general)
+    return _grid_defuzz(grid, o, N, work, o_g, defz)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")  # inlined into the grid loops (a call per point was 8x)
+def _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
+    """The aggregated set of output o at one grid point, the K terms' memberships there in work[o_muk:]
+    (classic implication min/prod and aggregation max/sum/probor)."""
+    v = 0.0
+    if not general:
+        for k in range(K):
+            a = work[o_act + k]
+            mk = work[o_muk + k]
+            cl = a * mk if imp_prod else min(a, mk)
+            if agg == C.AGG_MAX:
+                if cl > v:
+                    v = cl
             else:
-                for r in range(R):
-                    k = cons[r, o]
-                    if k < 0:
-                        continue
-                    wr = work[o_w + r]
-                    mk = work[o_muk + k]
-                    im = wr * mk if imp_prod else min(wr, mk)
-                    if agg == C.AGG_SUM:
-                        v += im
-                    else:
-                        v = _probor_step(v, im)
-                if agg != C.AGG_SUM:
-                    v = -math.expm1(v)
-            work[o_g + n] = v
+                v += cl
+    else:
+        for r in range(R):
+            k = cons[r, o]
+            if k < 0:
+                continue
+            wr = work[o_w + r]
+            mk = work[o_muk + k]
+            im = wr * mk if imp_prod else min(wr, mk)
+            if agg == C.AGG_SUM:
+                v += im
+            else:
+                v = _probor_step(v, im)
+        if agg != C.AGG_SUM:
+            v = -math.expm1(v)
+    return v
+
+
+@_jit
+def _grid_defuzz(grid, o, N, work, o_g, defz):
+    """Defuzzify the aggregated set work[o_g:o_g+N] of output o on its grid: (value, no rule fired)."""
     area = 0.0
     for n in range(N):
         area += work[o_g + n]
@@ -754,6 +767,89 @@ def fis_eval(s, ip, op, cons, x, y, work):
     return n_empty
 
 
+def table_ok(compiled: CompiledFis) -> bool:
+    """``fis_eval_table`` applies: a classic Mamdani FIS (``beyond_classic`` None) defuzzified on its grid
+    (centroid without the exact form, bisector, mom, som, lom)."""
+    c = compiled
+    return (c.beyond_classic() is None and not c.is_sugeno and c.defuzz_op != C.WTAVER
+            and not (c.exact_centroid and c.exact_ok))
+
+
+@_jit
+def output_table(s, op, tab):
+    """``tab (Mo, N)``: every output MF of one individual (rows ``op``) on its output's grid, for
+    ``fis_eval_table``. The same ``mf_mu`` values ``fis_eval`` computes on the grid at every call."""
+    for o in range(s.ints[N_OUT]):
+        for j in range(s.out_start[o], s.out_start[o + 1]):
+            for n in range(s.ints[RES]):
+                tab[j, n] = mf_mu(s.out_type[j], op, j, s.grid[o, n])
+
+
+@_jit
+def _table_set(tab, s0, K, N, work, o_act, o_g, agg_max, imp_prod):
+    """``_grid_point``'s max (or sum) of imp(a_k, mu_k) over the terms at every grid point, term by term over
+    contiguous table rows, skipping terms that no rule activates. The same numbers: max does not depend on the
+    order, the sum keeps the k order, and a term with a_k = 0 contributes exactly 0."""
+    for n in range(N):
+        work[o_g + n] = 0.0
+    for k in range(K):
+        a = work[o_act + k]
+        if not (a > 0.0):
+            continue
+        j = s0 + k
+        if agg_max and not imp_prod:
+            for n in range(N):
+                cl = min(a, tab[j, n])
+                if cl > work[o_g + n]:
+                    work[o_g + n] = cl
+        else:
+            for n in range(N):
+                cl = a * tab[j, n] if imp_prod else min(a, tab[j, n])
+                if agg_max:
+                    if cl > work[o_g + n]:
+                        work[o_g + n] = cl
+                else:
+                    work[o_g + n] += cl
+
+
+@_jit
+def fis_eval_table(s, ip, cons, tab, x, y, work):
+    """``fis_eval`` for a FIS of ``table_ok``, its output MFs read from ``tab`` (``output_table``) instead of
+    evaluated on the grid at every call: the same numbers, for a controller that evaluates one individual
+    many times (the grid is most of a Mamdani evaluation's cost). Returns the number of outputs no rule fired."""
+    ints = s.ints
+    kmax = ints[KMAX]
+    o_w = s.in_type.shape[0]
+    o_act = o_w + ints[N_RULES]
+    o_g = o_act + kmax
+    o_muk = o_g + ints[RES]
+    _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work, 0, o_w)
+    R = ints[N_RULES]
+    N = ints[RES]
+    agg = ints[AGG_OP]
+    imp_prod = ints[IMP_OP] == C.IMP_PROD
+    general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
+    n_empty = 0
+    for o in range(ints[N_OUT]):
+        s0 = s.out_start[o]
+        K = s.out_start[o + 1] - s0
+        _activations(R, K, cons, o, work, o_w, o_act, agg)
+        if general:
+            for n in range(N):
+                for k in range(K):
+                    work[o_muk + k] = tab[s0 + k, n]
+                work[o_g + n] = _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general)
+        else:
+            _table_set(tab, s0, K, N, work, o_act, o_g, agg == C.AGG_MAX, imp_prod)
+        v, empty = _grid_defuzz(s.grid, o, N, work, o_g, ints[DEFUZZ])
+        if empty:
+            y[o] = s.default[o]
+            n_empty += 1
+        else:
+            y[o] = v
+    return n_empty
+
+
 @_jit
 def private_copy(s):
     """A copy of the structure arrays for one thread. Threads that share arrays also share their reference
@@ -839,4 +935,5 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     return y
 
 
-__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "mf_any", "mf_mu", "trap_mu"]
+__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "fis_eval_table", "mf_any", "mf_mu",
+           "output_table", "table_ok", "trap_mu"]

@@ -14,9 +14,9 @@ Equivalences with the numpy path (checked by tests/test_landing_fast.py):
 - the filter's 6x6 covariance is block-diagonal per axis (diagonal initial covariance, per-axis process noise,
   ``H = [I 0]``, diagonal measurement noise), so it is kept as three 2x2 blocks; the innovation gate still
   accepts or rejects the whole 3-vector;
-- the FLC is table 4.1's FIS (``controllers.axis_fis_spec``) evaluated by ``gfstool.fis.fast.fis_eval``, the
-  one FIS kernel (inputs clipped to [-1, 1], min AND, min implication, max aggregation, centroid on the
-  201-point grid, 0 when no rule fires);
+- the FLC is table 4.1's FIS (``controllers.axis_fis_spec``) evaluated by the one FIS kernel,
+  ``gfstool.fis.fast.fis_eval_table`` (inputs clipped to [-1, 1], min AND, min implication, max aggregation,
+  centroid on the 201-point grid, 0 when no rule fires), its output MFs tabulated on the grid once per run;
 - the blob moments are ``camera.disc_moments`` row by row, restricted to the rows the conic can reach (plus a
   two-row margin; every row outside has no real root).
 Floating-point summation order differs (e.g. 2x2 blocks instead of 6x6 products), so trajectories agree to
@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from gfstool.fis.fast import WORK, fis_eval, private_copy
+from gfstool.fis.fast import RES, WORK, fis_eval_table, output_table, private_copy
 
 GRAVITY = 9.81
 ARM, TRACK, APPROACH, LAND, ABORT, LANDED, FAILED = range(7)
@@ -322,14 +322,15 @@ def _wp(st, p, tx, ty, tz, out):
 
 
 @nb.njit(cache=True)
-def _flc(fs, ip, op, cons, sc, e, de, u, x, y, work):
-    """The four table-4.1 FLCs (x, y, z, yaw) of one individual through ``gfstool.fis.fast.fis_eval``: ``fs`` the
-    axis FIS's structure, ``ip (4, 10, 4)``, ``op (4, 5, 4)`` its parameter rows per axis, ``cons (25, 1)``,
-    ``sc (4, 3)`` scales (k_e, k_de, k_u); ``e, de (4,) -> u (4,)``; x (2,), y (1,), work: scratch."""
+def _flc(fs, ip, cons, tab, sc, e, de, u, x, y, work):
+    """The four table-4.1 FLCs (x, y, z, yaw) of one individual through ``gfstool.fis.fast.fis_eval_table``:
+    ``fs`` the axis FIS's structure, ``ip (4, 10, 4)`` its input parameter rows per axis, ``cons (25, 1)``,
+    ``tab (4, 5, N)`` the output MFs on the grid per axis (``output_table``), ``sc (4, 3)`` scales (k_e, k_de,
+    k_u); ``e, de (4,) -> u (4,)``; x (2,), y (1,), work: scratch."""
     for a in range(4):
         x[0] = e[a] * sc[a, 0]
         x[1] = de[a] * sc[a, 1]
-        fis_eval(fs, ip[a], op[a], cons, x, y, work)
+        fis_eval_table(fs, ip[a], cons, tab[a], x, y, work)
         u[a] = y[0] * sc[a, 2]
 
 
@@ -348,12 +349,16 @@ def _run(n, S, st, dr, ctl, fis, out):
     # the FLC: this thread's own copies (shared arrays would share reference counts, see fis.fast.private_copy)
     fs = private_copy(fis)
     f_ip = ctl.ip[q].copy()
-    f_op = ctl.op[q].copy()
     f_cons = ctl.cons.copy()
     f_sc = ctl.scales[q].copy()
     f_x = np.zeros(2)
     f_y = np.zeros(1)
     f_work = np.empty(fs.ints[WORK])
+    f_tab = np.empty((4, fs.out_type.shape[0], fs.ints[RES]))
+    if is_fuzzy:
+        f_op = ctl.op[q].copy()
+        for a in range(4):
+            output_table(fs, f_op[a], f_tab[a])
     dt = st.dt
     dtc = dt * ke
     W, H, f, cx, cy = st.cam_width, st.cam_height, st.f, st.cx, st.cy
@@ -578,7 +583,7 @@ def _run(n, S, st, dr, ctl, fis, out):
                     e[0], e[1], e[2], e[3] = raw_e[0], raw_e[1], raw_e[2] - z_ref, yaw_e
                     de[0], de[1], de[2], de[3] = raw_de[0], raw_de[1], raw_de[2], yaw_de
                 if is_fuzzy:
-                    _flc(fs, f_ip, f_op, f_cons, f_sc, e, de, u, f_x, f_y, f_work)
+                    _flc(fs, f_ip, f_cons, f_tab, f_sc, e, de, u, f_x, f_y, f_work)
                 else:
                     for i in range(4):
                         iec = _clip(ie[i], -st.pid_i_max, st.pid_i_max)

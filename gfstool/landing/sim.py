@@ -405,7 +405,7 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
 def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Draws, P: int, flc_p, gains,
                    est: str, record: bool) -> LandingResult:
     """The fused numba kernel (``gfstool.landing.kernel``) on the same draws as the numpy path."""
-    from gfstool.fis.fast import fast_structure
+    from gfstool.fis.fast import fast_structure, table_ok
     from gfstool.landing import kernel
     from gfstool.landing.controllers import axis_fis, fis_rows
 
@@ -416,6 +416,8 @@ def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Dra
     st = kernel.kernel_settings(cfg, seg_dt=float(dr.motion.seg_dt), T=T, estimate=est, controller=controller,
                                 record=record)
     fis = axis_fis()
+    if not table_ok(fis):  # the axis FIS is fixed (controllers.axis_fis_spec): a classic grid-centroid Mamdani
+        raise SimulationError("the landing FLC's FIS is not one fis_eval_table evaluates")
     c = np.ascontiguousarray
     if controller == "fuzzy":
         ip, op = fis_rows(flc_p.e_mf, flc_p.de_mf, flc_p.u_mf)
