@@ -1,24 +1,47 @@
 """F-4 fuzzy-PID tune speed: the numpy-FIS lockstep loop against the fused numba kernel.
 
-    /work/venv/bin/python bench/bench_f4.py [--population 20] [--generations 50] [--numpy-generations 2]
+    python bench/bench_f4.py [--population 20] [--generations 50] [--numpy-generations 2]
+    python bench/bench_f4.py --ref 3065a9a [--repeat 3] [--generations 50]
 
 Prints, side by side, one generation's evaluation time on the approach condition (15 s horizon, dt 0.003 s)
 for both engines, then a whole tune of population x generations through ``gfstool.tune.run_tune`` on the
 fast path (the numpy tune is extrapolated from --numpy-generations whole generations, or run in full with
---full-numpy). Numba compilation is warmed up first and reported separately.
+--full-numpy). Numba compilation is warmed up first and reported separately. With ``--ref COMMIT`` the fused
+kernel's generation (best of ``--best``) and the fast tune are measured on this tree and on that commit side
+by side, a fresh process per tree and repetition (``bench/reftree.py``), with the ratio this / ref.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from gfstool.cases.f4 import default_spec_path
 from gfstool.experiment import load_experiment
 from gfstool.tune import run_tune
+
+
+def _child(a) -> None:
+    """One process of a --ref comparison: the fast generation (best of --best) and the fast tune (JSON)."""
+    exp = load_experiment(str(default_spec_path()), ["settings.engine=fast"])
+    prob = exp.load_case().problem()
+    X = prob.repair(prob.space.sample(np.random.default_rng(0), a.population))
+    prob.evaluate(X[:1])
+    gen = []
+    for _ in range(a.best):
+        t = time.perf_counter()
+        prob.evaluate(X)
+        gen.append(time.perf_counter() - t)
+    with tempfile.TemporaryDirectory() as d:
+        r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast"]), f"{d}/fast", seed=a.seed,
+                     generations=a.generations, population=a.population)
+    print(json.dumps({"fast generation s": min(gen), "fast tune s": r.wall_s, "best cost": r.best_cost}))
 
 
 def main() -> None:
@@ -28,8 +51,22 @@ def main() -> None:
     ap.add_argument("--numpy-generations", type=int, default=2)
     ap.add_argument("--full-numpy", action="store_true")
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--ref", help="also measure the fast path on this commit, side by side")
+    ap.add_argument("--repeat", type=int, default=3, help="with --ref: processes per tree")
+    ap.add_argument("--best", type=int, default=3, help="with --ref: generations timed, the fastest counts")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     P, G = a.population, a.generations
+    if a.ref:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from reftree import side_by_side
+
+        side_by_side(__file__, a.ref, ["--population", str(P), "--generations", str(G), "--seed", str(a.seed),
+                                       "--best", str(a.best)], a.repeat)
+        return
+    if a.child:
+        _child(a)
+        return
 
     def exp_for(engine: str):
         return load_experiment(str(default_spec_path()), [f"settings.engine={engine}"])

@@ -120,16 +120,16 @@ def _pid_signals(e, e_int, e_prev, e_der, st):
 
 
 @nb.njit(cache=True, inline="always")
-def _fis_gains(g, s, ip, op, cons, e, ei, ed, sig, xin, yf, work, gain):
-    """gain[out_gain[o]] = out_scale * FIS output o on the scaled signals (e, e_int, e_der)."""
-    sig[0] = (e + g.in_offset) / g.in_scale
-    sig[1] = (ei + g.in_offset) / g.in_scale
-    sig[2] = (ed + g.in_offset) / g.in_scale
+def _fis_gains(s, ip, op, cons, in_sig, out_gain, off, scale, osc, e, ei, ed, sig, xin, yf, work, gain):
+    """gain[out_gain[o]] = osc * FIS output o on the scaled signals ((e, e_int, e_der) + off) / scale."""
+    sig[0] = (e + off) / scale
+    sig[1] = (ei + off) / scale
+    sig[2] = (ed + off) / scale
     for i in range(xin.shape[0]):
-        xin[i] = sig[g.in_sig[i]]
+        xin[i] = sig[in_sig[i]]
     fis_eval(s, ip, op, cons, xin, yf, work)
     for o in range(yf.shape[0]):
-        gain[g.out_gain[o]] = g.out_scale[g.out_gain[o]] * yf[o]
+        gain[out_gain[o]] = osc[out_gain[o]] * yf[o]
 
 
 @nb.njit(cache=True, parallel=True)
@@ -149,11 +149,18 @@ def _loop(st, pl, G, fis, g, out):
         s = idx % S
         x = np.zeros(n)
         xn = np.zeros(n)
-        # this thread's own copies: shared arrays would share their reference counts (see fis.fast.private_copy)
+        # this thread's own copies of every array read in the time loop: shared arrays would share their
+        # reference counts between threads (see fis.fast.private_copy; the wiring arrays read through ``g``
+        # every step made two threads slower than one)
         fs = private_copy(fis)
         ip = g.ip[p].copy()
         op = g.op[p].copy()
         cons = g.cons[p].copy()
+        in_sig = g.in_sig.copy()
+        out_gain = g.out_gain.copy()
+        osc = g.out_scale.copy()
+        off = g.in_offset
+        scale = g.in_scale
         work = np.empty(fs.ints[WORK])
         xin = np.zeros(g.in_sig.shape[0])
         yf = np.zeros(g.out_gain.shape[0])
@@ -185,7 +192,7 @@ def _loop(st, pl, G, fis, g, out):
             e = st.ref - (0.0 if dv else y)
             ei, ed = _pid_signals(e, e_int, e_prev, e_der, st)
             if st.use_fis:
-                _fis_gains(g, fs, ip, op, cons, e, ei, ed, sig, xin, yf, work, gain)
+                _fis_gains(fs, ip, op, cons, in_sig, out_gain, off, scale, osc, e, ei, ed, sig, xin, yf, work, gain)
             kp = gain[0]
             ki = gain[1]
             kd = gain[2]
