@@ -371,6 +371,10 @@ class _GainRecorder:
 
 def _simulate_numpy(case: F4Case, controller: Controller, P: int, record_gains: bool = False
                     ) -> tuple[SimResult, np.ndarray | None]:
+    """The lockstep numpy loop: the independent reference of the fused kernel (``gfstool.controllers.fused``;
+    ``tests/test_f4_fast.py`` compares them to 1e-9), ``engine: numpy``, and the path of the controllers the
+    fused kernel does not cover (``fast_unsupported``: several FISs, back-calculation, FIS classes beyond its
+    own). It shares no loop code with the kernel; its FIS goes through ``gfstool.fis.evaluate``."""
     plant = case.plant
     S, T = plant.n_conditions, case.t.shape[0]
     rec = None
