@@ -43,7 +43,7 @@ def points(n: int, seed: int = 0) -> np.ndarray:
 
 
 def write_csv(path: Path, x: np.ndarray) -> None:
-    path.write_text("x2,v2\n" + "\n".join(f"{a!r},{b!r}" for a, b in x) + "\n")
+    path.write_text("x2,v2\n" + "\n".join(f"{a!r},{b!r}" for a, b in x.tolist()) + "\n")
 
 
 def run_eval(csv: Path, fmt: str, out: Path, root: Path = ROOT) -> float:
@@ -80,14 +80,17 @@ def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
     return rows
 
 
-def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float, float]]:
+def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float, float, float]]:
     """The command's own pipeline timed inside one process (no interpreter start-up by construction):
-    (stage, read s, kernel s, write s, rows/s) for the csv and npy outputs, best of ``repeat``."""
+    (format, read s, kernel s, format s, write s, rows/s) for each output, best of ``repeat``. read = the
+    file's bytes to ``x`` (``read_points``), format = the output's bytes in memory, write = those bytes to a
+    file."""
     import io
 
-    from gfstool.cli.eval_cmd import _csv, read_points
+    from gfstool.cli.eval_cmd import read_points
     from gfstool.fis import compile_fis
     from gfstool.fis.rows import evaluate_rows
+    from gfstool.formats.points import csv_bytes, json_bytes
     from gfstool.io import load_fis
 
     path = tmp / "points.csv"
@@ -95,21 +98,29 @@ def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, f
     spec = load_fis(SPEC).spec
     c = compile_fis(spec)
     evaluate_rows(c, points(4))  # JIT / cache load
+    read_points(str(path), 2, ["x2", "v2"])
     out = []
-    for fmt in ("csv", "npy"):
+    for fmt in ("csv", "npy", "json"):
         runs = []
         for _ in range(repeat):
             t0 = time.perf_counter()
-            x, lines = read_points(str(path), 2, ["x2", "v2"])
+            x, pts = read_points(str(path), 2, ["x2", "v2"])
             t1 = time.perf_counter()
-            y, _ = evaluate_rows(c, x)
+            y, n_empty = evaluate_rows(c, x)
             t2 = time.perf_counter()
             if fmt == "csv":
-                _csv(["x2", "v2"], ["F"], lines, y)
+                data = csv_bytes(["x2", "v2"], ["F"], pts, y)
+            elif fmt == "json":
+                data = json_bytes(["x2", "v2"], ["F"], x, y, n_empty)
             else:
-                np.save(io.BytesIO(), np.hstack([x, y]))
+                buf = io.BytesIO()
+                np.save(buf, np.hstack([x, y]))
+                data = buf.getbuffer()
             t3 = time.perf_counter()
-            runs.append((t1 - t0, t2 - t1, t3 - t2))
+            with open(tmp / f"out.{fmt}", "wb") as fh:
+                fh.write(data)
+            t4 = time.perf_counter()
+            runs.append((t1 - t0, t2 - t1, t3 - t2, t4 - t3))
         r = min(runs, key=sum)
         out.append((fmt, *r, n / sum(r)))
     return out
@@ -168,11 +179,11 @@ def main() -> None:
             for fmt, total, start, rate in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",)):
                 print(f"| {args.against}: csv | {total:.2f} | {start:.2f} | {rate:,.0f} |")
     print()
-    print("| in-process, same pipeline | read s | kernel s | write s | rows/s |")
-    print("|---|---|---|---|---|")
+    print("| in-process, same pipeline | read s | kernel s | format s | write s | rows/s |")
+    print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for fmt, r, k, w, rate in bench_in_process(args.rows, args.repeat, Path(tmp)):
-            print(f"| `--format {fmt}` | {r:.3f} | {k:.3f} | {w:.3f} | {rate:,.0f} |")
+        for fmt, r, k, f, w, rate in bench_in_process(args.rows, args.repeat, Path(tmp)):
+            print(f"| `--format {fmt}` | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
     print()
     print("| peer (in-process, no start-up or I/O) | rows/s |")
     print("|---|---|")

@@ -2,7 +2,7 @@
 
 ``evaluate_rows(compiled, x (B, n_in)) -> (y (B, n_out), n_empty)``: ``fis_eval`` at every row, ``prange``
 over chunks of rows; equal to ``gfstool.fis.evaluate_with_info`` (to rounding) with the no-fire flags
-summed.
+summed (and computed by it for a FIS with function terms).
 """
 
 from __future__ import annotations
@@ -38,8 +38,14 @@ def _eval_rows(s, ip, op, cons, x, y, nchunk):
 
 
 def evaluate_rows(c: CompiledFis, x: np.ndarray) -> tuple[np.ndarray, int]:
-    """The FIS (its own parameters) at every row: ``(y (B, n_out), number of output values no rule fired)``."""
+    """The FIS (its own parameters) at every row: ``(y (B, n_out), number of output values no rule fired)``.
+    A FIS with function terms (formulas), which the kernel cannot call, is evaluated by the numpy evaluator."""
     x = np.ascontiguousarray(x, dtype=float)
+    if c.in_funcs or c.out_funcs:
+        from gfstool.fis import evaluate_with_info
+
+        y, no_fire = evaluate_with_info(c, None, x)
+        return y, int(no_fire.sum())
     y = np.empty((len(x), c.n_out))
     nchunk = max(1, min(len(x), 16 * nb.get_num_threads()))
     n_empty = _eval_rows(fast_structure(c), *fast_params(c.params(1)), x, y, nchunk) if len(x) else 0

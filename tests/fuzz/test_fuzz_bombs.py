@@ -98,6 +98,9 @@ def test_csv_points_are_read_in_bounded_memory(tmp_path):
         fh.write("x2,v2\n")
         np.savetxt(fh, x, delimiter=",", fmt="%.6g")
     size = p.stat().st_size / 2**20
+    warm = tmp_path / "warm.csv"
+    warm.write_text("x2,v2\n1,2\n")
+    read_points(str(warm), 2, ["x2", "v2"])  # the numba reader's code is loaded once per process (~20 MiB)
     got = []
     peak = _peak_mib(lambda: got.append(read_points(str(p), 2, ["x2", "v2"])))
     assert got[0][0].shape == (50_000, 2)  # (x, the data lines as written)
