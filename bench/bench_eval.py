@@ -8,9 +8,11 @@ Run by hand (not part of the test suite)::
 What is timed: ``python -m gfstool eval specs/cart_fis.yaml --csv points.csv --format F > out`` as a fresh
 process (CSV parsing, the numba kernel with its on-disk cache warm, writing csv / json / npy). Start-up is
 the same command on a 1-row CSV (Python, imports, numba's cache load, reading the FIS); *net* = total -
-start-up, and rows/s = rows / net. On a loaded machine the start-up of two processes differs by seconds,
-so the command's own pipeline (``read_points``, ``evaluate_rows``, the writer) is also timed inside one
-process, stage by stage: that is the end-to-end time net of start-up by construction. The peers evaluate the same FIS in-process (no start-up, no I/O, which
+start-up, and rows/s = rows / net, by wall clock and by the process's CPU time (user + system, which a
+loaded machine inflates far less). On a loaded machine the start-up of two processes differs by seconds,
+so the command's own pipeline (``read_points``, ``evaluate_rows``, the writer building the output's bytes,
+the write to a file) is also timed inside one process, stage by stage: that is the end-to-end time net of
+start-up by construction. The peers evaluate the same FIS in-process (no start-up, no I/O, which
 favours them): scikit-fuzzy's ``ControlSystemSimulation`` row by row (its API is scalar) and pyfuzzylite's
 vectorized ``Engine.process`` on numpy arrays, both with a 201-point centroid as gfstool's. pyfuzzylite
 pins numpy<2; where it is not importable, the output says so.
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -46,27 +49,32 @@ def write_csv(path: Path, x: np.ndarray) -> None:
     path.write_text("x2,v2\n" + "\n".join(f"{a!r},{b!r}" for a, b in x.tolist()) + "\n")
 
 
-def run_eval(csv: Path, fmt: str, out: Path, root: Path = ROOT) -> float:
-    """Wall-clock seconds of one ``gfstool eval`` process of the checkout at ``root``."""
+def run_eval(csv: Path, fmt: str, out: Path, root: Path = ROOT) -> tuple[float, float]:
+    """(wall-clock s, CPU s: user + system) of one ``gfstool eval`` process of the checkout at ``root``."""
     env = dict(os.environ, PYTHONPATH=str(root))
     args = [sys.executable, "-m", "gfstool", "eval", str(SPEC), "--csv", str(csv)]
     if fmt != "csv":
         args += ["--format", fmt]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     with out.open("wb") as fh:
         p = subprocess.run(args, stdout=fh, stderr=subprocess.PIPE, env=env, cwd=root)
     dt = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
         raise SystemExit(f"gfstool eval failed: {p.stderr.decode()}")
-    return dt
+    return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def best(fn, repeat: int) -> float:
-    return min(fn() for _ in range(repeat))
+def best(fn, repeat: int) -> tuple[float, float]:
+    """The fastest of ``repeat`` runs by wall clock and, separately, by CPU time."""
+    runs = [fn() for _ in range(repeat)]
+    return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
 def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
-                  formats=("csv", "npy", "json")) -> list[tuple[str, float, float, float]]:
+                  formats=("csv", "npy", "json")) -> list[tuple[str, float, float, float, float, float, float]]:
+    """(format, total s, start-up s, rows/s net of start-up) by wall clock, then the same by CPU time."""
     big, one = tmp / "points.csv", tmp / "one.csv"
     write_csv(big, points(n))
     write_csv(one, points(1))
@@ -75,16 +83,17 @@ def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
     rows = []
     for fmt in formats:
         total = best(lambda: run_eval(big, fmt, tmp / f"out.{fmt}", root), repeat)
-        net = max(total - start, 1e-9)
-        rows.append((fmt, total, start, n / net))
+        rows.append((fmt, total[0], start[0], n / max(total[0] - start[0], 1e-9),
+                     total[1], start[1], n / max(total[1] - start[1], 1e-9)))
     return rows
 
 
-def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, float, float, float, float]]:
+def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple]:
     """The command's own pipeline timed inside one process (no interpreter start-up by construction):
-    (format, read s, kernel s, format s, write s, rows/s) for each output, best of ``repeat``. read = the
-    file's bytes to ``x`` (``read_points``), format = the output's bytes in memory, write = those bytes to a
-    file."""
+    (format, read s, kernel s, format s, write s, rows/s, the same four in CPU s, rows/s of CPU) for each
+    output, the run of least wall time of ``repeat``. read = the file's bytes to ``x`` (``read_points``),
+    format = the output's bytes in memory, write = those bytes to a file. CPU = the process's CPU time (all
+    threads: the kernel's two threads count twice)."""
     import io
 
     from gfstool.cli.eval_cmd import read_points
@@ -103,11 +112,11 @@ def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, f
     for fmt in ("csv", "npy", "json"):
         runs = []
         for _ in range(repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             x, pts = read_points(str(path), 2, ["x2", "v2"])
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             y, n_empty = evaluate_rows(c, x)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             if fmt == "csv":
                 data = csv_bytes(["x2", "v2"], ["F"], pts, y)
             elif fmt == "json":
@@ -116,13 +125,14 @@ def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple[str, float, f
                 buf = io.BytesIO()
                 np.save(buf, np.hstack([x, y]))
                 data = buf.getbuffer()
-            t3 = time.perf_counter()
+            t3, c3 = time.perf_counter(), time.process_time()
             with open(tmp / f"out.{fmt}", "wb") as fh:
                 fh.write(data)
-            t4 = time.perf_counter()
-            runs.append((t1 - t0, t2 - t1, t3 - t2, t4 - t3))
-        r = min(runs, key=sum)
-        out.append((fmt, *r, n / sum(r)))
+            t4, c4 = time.perf_counter(), time.process_time()
+            runs.append(((t1 - t0, t2 - t1, t3 - t2, t4 - t3), (c1 - c0, c2 - c1, c3 - c2, c4 - c3)))
+        wall = min((r[0] for r in runs), key=sum)
+        cpu = min((r[1] for r in runs), key=sum)
+        out.append((fmt, *wall, n / sum(wall), *cpu, n / sum(cpu)))
     return out
 
 
@@ -170,20 +180,28 @@ def main() -> None:
           f"{os.cpu_count()} cores, load average {load:.1f}, numpy {np.__version__}")
     with tempfile.TemporaryDirectory() as tmp:
         rows = bench_gfstool(args.rows, args.repeat, Path(tmp))
-    print("| output | total s | start-up s | rows/s net of start-up |")
-    print("|---|---|---|---|")
-    for fmt, total, start, rate in rows:
-        print(f"| `--format {fmt}` | {total:.2f} | {start:.2f} | {rate:,.0f} |")
+    print("| output | total s | start-up s | rows/s net of start-up | total CPU s | start-up CPU s | rows/s of CPU |")
+    print("|---|---|---|---|---|---|---|")
     if args.against:
         with tempfile.TemporaryDirectory() as tmp:
-            for fmt, total, start, rate in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",)):
-                print(f"| {args.against}: csv | {total:.2f} | {start:.2f} | {rate:,.0f} |")
+            rows += [(f"{args.against}: csv", *r[1:])
+                     for r in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",))]
+    for fmt, total, start, rate, ctot, cstart, crate in rows:
+        label = f"`--format {fmt}`" if fmt in ("csv", "npy", "json") else fmt
+        print(f"| {label} | {total:.2f} | {start:.2f} | {rate:,.0f} | {ctot:.2f} | {cstart:.2f} | {crate:,.0f} |")
     print()
     print("| in-process, same pipeline | read s | kernel s | format s | write s | rows/s |")
     print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for fmt, r, k, f, w, rate in bench_in_process(args.rows, args.repeat, Path(tmp)):
-            print(f"| `--format {fmt}` | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
+        stages = bench_in_process(args.rows, args.repeat, Path(tmp))
+    for fmt, r, k, f, w, rate, *_ in stages:
+        print(f"| `--format {fmt}`, wall | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
+    for fmt, *_, r, k, f, w, rate in stages:
+        print(f"| `--format {fmt}`, CPU | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
+    try:
+        print(f"\nload average after the run: {os.getloadavg()[0]:.1f}")
+    except OSError:
+        pass
     print()
     print("| peer (in-process, no start-up or I/O) | rows/s |")
     print("|---|---|")
