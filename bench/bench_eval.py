@@ -136,6 +136,45 @@ def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple]:
     return out
 
 
+_OLD_STAGES = """
+import json, sys, time
+import numpy as np
+from gfstool.cli.eval_cmd import _csv, read_points
+from gfstool.fis import compile_fis
+from gfstool.fis.rows import evaluate_rows
+from gfstool.io import load_fis
+c = compile_fis(load_fis(sys.argv[2]).spec)
+read_points(sys.argv[1], 2, ["x2", "v2"])
+runs = []
+for _ in range(int(sys.argv[3])):
+    t0, c0 = time.perf_counter(), time.process_time()
+    x, lines = read_points(sys.argv[1], 2, ["x2", "v2"])
+    t1, c1 = time.perf_counter(), time.process_time()
+    y, _ = evaluate_rows(c, x)
+    t2, c2 = time.perf_counter(), time.process_time()
+    _csv(["x2", "v2"], ["F"], lines, y)
+    t3, c3 = time.perf_counter(), time.process_time()
+    runs.append(((t1 - t0, t2 - t1, t3 - t2), (c1 - c0, c2 - c1, c3 - c2)))
+print(json.dumps([min((r[0] for r in runs), key=sum), min((r[1] for r in runs), key=sum)]))
+"""
+
+
+def bench_old_stages(n: int, repeat: int, tmp: Path, root: Path) -> tuple[list[float], list[float]]:
+    """The csv pipeline of a checkout before gfstool.formats.points (``read_points`` returning the lines,
+    ``_csv``), timed inside its own process: ((read, kernel, format+write to memory) wall s, the same CPU s)."""
+    path = tmp / "points.csv"
+    write_csv(path, points(n))
+    env = dict(os.environ, PYTHONPATH=str(root))
+    p = subprocess.run([sys.executable, "-c", _OLD_STAGES, str(path), str(SPEC), str(repeat)], env=env, cwd=root,
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SystemExit(f"the pipeline of {root} failed: {p.stderr[-2000:]}")
+    import json
+
+    wall, cpu = json.loads(p.stdout.splitlines()[-1])
+    return wall, cpu
+
+
 def bench_peers(n_sk: int, n_fl: int) -> list[tuple[str, str]]:
     from gfstool.io import load_fis
 
@@ -198,6 +237,12 @@ def main() -> None:
         print(f"| `--format {fmt}`, wall | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
     for fmt, *_, r, k, f, w, rate in stages:
         print(f"| `--format {fmt}`, CPU | {r:.3f} | {k:.3f} | {f:.3f} | {w:.3f} | {rate:,.0f} |")
+    if args.against:
+        with tempfile.TemporaryDirectory() as tmp:
+            wall, cpu = bench_old_stages(args.rows, args.repeat, Path(tmp), args.against)
+        for label, (r, k, f) in (("wall", wall), ("CPU", cpu)):
+            print(f"| {args.against}: csv, {label} | {r:.3f} | {k:.3f} | {f:.3f} (format + join) | - | "
+                  f"{args.rows / (r + k + f):,.0f} |")
     try:
         print(f"\nload average after the run: {os.getloadavg()[0]:.1f}")
     except OSError:

@@ -3,7 +3,7 @@
 The rows go through the numba kernel (``gfstool.fis.rows``: ``fis_eval`` with ``prange`` over chunks); the CSV
 is read and the csv / json text written by numba passes over bytes (``gfstool.formats.points``: exact float
 parsing, outputs as Python's ``repr`` text, the input fields as the file wrote them), so no Python code runs per
-row on any output path.
+row (except for json with a non-finite output, which takes ``json_text``'s rule).
 """
 
 from __future__ import annotations

@@ -327,7 +327,8 @@ def _json_rows(keys, key_ends, vbits, out, pos):
     return pos
 
 
-def json_bytes(names: list[str], outs: list[str], x: np.ndarray, y: np.ndarray, n_empty: int) -> bytes | memoryview:
+def json_bytes(names: list[str], outs: list[str], x: np.ndarray, y: np.ndarray,
+               n_empty: int) -> bytes | memoryview:
     """``json_text({"inputs", "outputs", "rows": [{name: value}], "no_rule_fired"})`` as ``gfstool eval`` printed
     it, assembled in numba; a non-finite value or a name shared by an input and an output (one key in the
     row object) takes the ``json_text`` path itself."""
