@@ -83,9 +83,14 @@ def bench_gfstool(n: int, repeat: int, tmp: Path, root: Path = ROOT,
     rows = []
     for fmt in formats:
         total = best(lambda: run_eval(big, fmt, tmp / f"out.{fmt}", root), repeat)
-        rows.append((fmt, total[0], start[0], n / max(total[0] - start[0], 1e-9),
-                     total[1], start[1], n / max(total[1] - start[1], 1e-9)))
+        rows.append((fmt, total[0], start[0], _rate(n, total[0] - start[0]),
+                     total[1], start[1], _rate(n, total[1] - start[1])))
     return rows
+
+
+def _rate(n: int, net: float) -> float:
+    """rows / net s; NaN when the run took no longer than the start-up (it varies by more at high load)."""
+    return n / net if net > 0 else float("nan")
 
 
 def bench_in_process(n: int, repeat: int, tmp: Path) -> list[tuple]:
@@ -227,7 +232,9 @@ def main() -> None:
                      for r in bench_gfstool(args.rows, args.repeat, Path(tmp), args.against, ("csv",))]
     for fmt, total, start, rate, ctot, cstart, crate in rows:
         label = f"`--format {fmt}`" if fmt in ("csv", "npy", "json") else fmt
-        print(f"| {label} | {total:.2f} | {start:.2f} | {rate:,.0f} | {ctot:.2f} | {cstart:.2f} | {crate:,.0f} |")
+        rate_s = f"{rate:,.0f}" if rate == rate else "- (below the start-up's spread)"
+        crate_s = f"{crate:,.0f}" if crate == crate else "- (below the start-up's spread)"
+        print(f"| {label} | {total:.2f} | {start:.2f} | {rate_s} | {ctot:.2f} | {cstart:.2f} | {crate_s} |")
     print()
     print("| in-process, same pipeline | read s | kernel s | format s | write s | rows/s |")
     print("|---|---|---|---|---|---|")
