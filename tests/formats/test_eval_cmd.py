@@ -82,3 +82,29 @@ def test_bad_csv_names_the_line(repo, tmp_path, text, message):
 def test_unknown_output_format(repo):
     r = runner.invoke(app, ["eval", str(repo / "specs/fan.yaml"), "50", "--format", "xml"])
     assert r.exit_code != 0 and "expected one of csv, json, npy" in r.output
+
+
+def test_function_terms_are_evaluated_by_the_numpy_evaluator(tmp_path):
+    """The kernel cannot call a formula: ``evaluate_rows`` (and so ``gfstool eval``) uses the numpy evaluator."""
+    import yaml
+
+    from gfstool.spec.fis import FisSpec
+
+    FIS = {"type": "sugeno", "defuzzification": "wtaver",
+           "inputs": [{"name": "e", "range": [-1, 1], "terms": [
+                          {"name": "N", "ramp": [0, -1]},
+                          {"name": "F", "type": "function", "formula": "max(0, 1 - abs(x - 0.5 * d))"}]},
+                      {"name": "d", "range": [-1, 1], "terms": [{"name": "A", "tri": [-1, 0, 1]}]}],
+           "outputs": [{"name": "u", "range": [-2, 2], "terms": [
+                           {"name": "K", "constant": [0.5]},
+                           {"name": "G", "type": "function", "formula": "0.5 * e - 0.25 * d * d + sin(e)"}]}],
+           "rules": ["if e is N then u is K", "if e is F and d is A then u is G"]}
+    x = np.array([[0.2, 0.1], [-0.7, 0.9], [1.0, -1.0]])
+    want, no_fire = evaluate_with_info(compile_fis(FisSpec.model_validate(FIS)), None, x)
+    y, n_empty = evaluate_rows(compile_fis(FisSpec.model_validate(FIS)), x)
+    assert np.array_equal(y, want) and n_empty == int(no_fire.sum())
+    f = tmp_path / "fn.yaml"
+    f.write_text(yaml.safe_dump({"fis": FIS}))
+    r = runner.invoke(app, ["eval", str(f), "0.2", "0.1"])
+    assert r.exit_code == 0, r.output
+    assert r.stdout == f"e,d,u\n0.2,0.1,{float(want[0, 0])!r}\n"

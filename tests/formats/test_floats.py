@@ -116,7 +116,8 @@ _DIGITS = st.text("0123456789", min_size=1, max_size=25)
        frac=st.one_of(st.none(), st.text("0123456789", max_size=25)),
        exp=st.one_of(st.none(), st.integers(-400, 400)))
 @example(sign="", whole="4", frac="9406564584124654", exp=-324)  # the smallest subnormal
-@example(sign="", whole="2", frac="4703282292062327208828439643411068618252990130716238221279284125033775364", exp=-324)  # halfway to 0
+@example(sign="", whole="2", frac="4703282292062327208828439643411068618252990130716238221279284125033775364",
+         exp=-324)  # halfway between 0 and the smallest subnormal
 def test_parse_equals_float_on_random_decimals(sign, whole, frac, exp):
     text = sign + whole + ("" if frac is None else "." + frac) + ("" if exp is None else f"e{exp}")
     _check_parse([text])

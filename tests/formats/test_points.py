@@ -96,7 +96,8 @@ def test_reader_equals_float_per_cell_and_keeps_the_text(tmp_path_factory, rows,
 
 def test_comments_quotes_bom_crlf_and_labels(tmp_path):
     p = tmp_path / "p.csv"
-    p.write_bytes(b'\xef\xbb\xbf# exported by a spreadsheet\r\n"x2", "v2"\r\n\r\n"1.5", 2\r\n  # a note\r\n 3 ,"-4e-1"\r')
+    p.write_bytes(b'\xef\xbb\xbf# exported by a spreadsheet\r\n"x2", "v2"\r\n\r\n"1.5", 2\r\n'
+                  b'  # a note\r\n 3 ,"-4e-1"\r')
     pts = read_points(str(p), 2, NAMES)
     assert pts.x.tolist() == [[1.5, 2.0], [3.0, -0.4]] and pts.lines.tolist() == [4, 6]
     assert pts.texts() == ['"1.5", 2', '3 ,"-4e-1"']
