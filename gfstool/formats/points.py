@@ -139,7 +139,8 @@ def _all_numbers(buf, a, b):
 def _scan(buf, i, line, x, spans, lines, slow, err):
     """Rows from byte ``i`` (line number ``line``) into ``x (cap, n_in)``, ``spans (cap, 4)`` (raw and trimmed
     byte ranges), ``lines``, ``slow`` (1: a cell for ``float``). Stops at the first bad line: ``err`` =
-    (line, kind 1 count / 2 not a number, cells or cell index). Returns ``(rows, a line was skipped)``."""
+    (line, kind 1 count / 2 not a number, cells or cell index, the line's first byte). Returns ``(rows, a line
+    was skipped)``."""
     n = buf.shape[0]
     n_in = x.shape[1]
     r = 0
@@ -170,7 +171,7 @@ def _scan(buf, i, line, x, spans, lines, slow, err):
                 break
             a = j + 1
         if k != n_in or bad >= 0:  # a wrong count is named before a bad cell, as before
-            err[0], err[1], err[2] = line, 1 if k != n_in else 2, k if k != n_in else bad
+            err[0], err[1], err[2], err[3] = line, 1 if k != n_in else 2, k if k != n_in else bad, i
             return r, skipped
         ta, tb = _trim(buf, i, e)
         spans[r, 0], spans[r, 1], spans[r, 2], spans[r, 3] = i, e, ta, tb
@@ -231,10 +232,10 @@ def read_points(path: str, n_in: int, names: list[str], labels: list[str] | None
     spans = np.empty((cap, 4), dtype=np.int64)
     lines = np.empty(cap, dtype=np.int64)
     slow = np.zeros(cap, dtype=np.uint8)
-    err = np.zeros(3, dtype=np.int64)
+    err = np.zeros(4, dtype=np.int64)
     r, skipped_rows = _scan(buf, start, line, x, spans, lines, slow, err)
     if err[0]:
-        _raise_bad_line(path, data, int(err[0]), int(err[1]), int(err[2]), n_in, names)
+        _raise_bad_line(path, data, *map(int, err), n_in, names)
     if r == 0:
         raise SpecError(f"{path}: no rows" + (" after the header" if header else ""))
     x, spans, lines = x[:r], spans[:r], lines[:r]
@@ -252,21 +253,14 @@ def read_points(path: str, n_in: int, names: list[str], labels: list[str] | None
     return Points(x, buf, np.ascontiguousarray(spans[:, 2:] if strip else spans[:, :2]), lines)
 
 
-def _raise_bad_line(path: str, data: bytes, line: int, kind: int, k: int, n_in: int, names: list[str]) -> None:
+def _raise_bad_line(path: str, data: bytes, line: int, kind: int, k: int, start: int, n_in: int,
+                    names: list[str]) -> None:
+    """The error for the bad line ``line`` that starts at byte ``start`` (``_scan``'s ``err``)."""
     if kind == 1:
         raise SpecError(f"{path}:{line}: expected {n_in} values (inputs {', '.join(names)}), got {k}")
-    text = _nth_line(data, line)
+    text = data[start:_line_end(np.frombuffer(data, dtype=np.uint8), start)[0]].decode()
     col, cell = _cells(text)[k]
     raise SpecError(f"{path}:{line}: not a number at column {col} (input {names[k]}): {_show(cell)}")
-
-
-def _nth_line(data: bytes, line: int) -> str:
-    """Line ``line`` (1-based, terminators as ``_scan`` reads them) of ``data`` (only on the error path)."""
-    buf = np.frombuffer(data, dtype=np.uint8)
-    i = len(BOM) if data.startswith(BOM) else 0
-    for _ in range(line - 1):
-        i = _line_end(buf, i)[1]
-    return data[i:_line_end(buf, i)[0]].decode()
 
 
 # ------------------------------------------------------------------------------------------------ write
