@@ -39,9 +39,10 @@ def _eval_rows(s, ip, op, cons, x, y, nchunk):
 
 def evaluate_rows(c: CompiledFis, x: np.ndarray) -> tuple[np.ndarray, int]:
     """The FIS (its own parameters) at every row: ``(y (B, n_out), number of output values no rule fired)``.
-    A FIS with function terms (formulas), which the kernel cannot call, is evaluated by the numpy evaluator."""
+    A FIS the kernel does not compute (function terms, which it cannot call; outputs with their own resolution)
+    is evaluated by the numpy evaluator."""
     x = np.ascontiguousarray(x, dtype=float)
-    if c.in_funcs or c.out_funcs:
+    if c.in_funcs or c.out_funcs or np.any(c.out_res != c.resolution):
         from gfstool.fis import evaluate_with_info
 
         y, no_fire = evaluate_with_info(c, None, x)
