@@ -231,6 +231,7 @@ def test_audit_hook_sees_execution():
 @settings(max_examples=150, deadline=None)
 @given(exprs, values, values, values)
 @example(("((-1.0) ** pi)", None), 0.0, 0.0, 0.0)  # found: Python's float power of literals is complex here
+@example(("(x != atan2(x, ((-1.0) ** 1.5)))", None), 0.0, 0.0, 0.0)  # found: ... and math.atan2 refuses it
 def test_generated_source_equals_expr(tree, xv, yv, zv):
     text, _ = tree
     e = compile_expr(text, NAMES)
@@ -245,6 +246,9 @@ def test_generated_source_equals_expr(tree, xv, yv, zv):
                    {"x": np.float64(xv), "y": np.float64(yv), "z": np.float64(zv)})  # float64: (-1)**pi is nan, not complex
     except (ValueError, ZeroDivisionError, OverflowError):
         return  # math functions raise where numpy gives nan/inf
+    except TypeError as exc:  # a complex from a negative literal to a fractional literal power (Python's own
+        assert "complex" in str(exc), exc  # arithmetic) reached a math function; numba gives nan there
+        return
     if isinstance(got, complex):  # a negative literal to a fractional literal power, evaluated by Python itself:
         return  # numba (the scalar source's consumer) and C's pow give nan there, as numpy does
     if math.isfinite(float(got)):
