@@ -250,6 +250,15 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
 def _build_spec(head: dict[str, Any], ins, outs, rules, source: str) -> FisSpec:
     def variables(parsed, meta, prefix):
         meta = meta or []
+        key = f"{prefix}puts"
+        if not isinstance(meta, list) or not all(isinstance(m, dict) for m in meta):
+            raise SpecError(f"{source}: header {key}: expected a list of {{name, range, terms}} mappings, "
+                            f"got {str(meta)[:80]}")
+        for i, m in enumerate(meta):
+            terms = m.get("terms")
+            if terms is not None and not (isinstance(terms, list) and all(isinstance(t, str) for t in terms)):
+                raise SpecError(f"{source}: header {key}[{i}].terms: expected a list of term names, "
+                                f"got {str(terms)[:80]}")
         if meta and len(meta) != len(parsed):
             raise SpecError(f"{source}: header lists {len(meta)} {prefix}puts, the string has {len(parsed)}")
         out = []

@@ -113,6 +113,10 @@ REGRESSIONS = [
              b"  rules: {grid: [A]}\n", ":3: fis.outputs[0].default: default must be a finite number"),
     ("yaml", (fuzzlib.REPO / "specs" / "landing.yaml").read_bytes().replace(
         b"    static:\n    - [2.1, 0.015, 0.2]\n", b"    static:\n    - [2.1, 0.015]\n", 1), "pid.static: expected 4 rows"),
+    # CI fuzz runs: a thesis header whose inputs are not mappings (or whose terms are not names) crashed
+    ("thesis", b"# gfstool-fis: 1\n# inputs: [1]\n(0, 1, 2) | (0, 1, 2) [0]\n", ": header inputs: expected a list"),
+    ("thesis", b"# gfstool-fis: 1\n# outputs: [{terms: 5}]\n(0, 1, 2) | (0, 1, 2) [0]\n",
+     ": header outputs[0].terms: expected a list of term names"),
     # campaign seed 2027: a cart cost naming no plant param was a SpecError without a place
     ("yaml", (fuzzlib.REPO / "specs" / "cart.yaml").read_bytes().replace(b"masses: [m1, m2]", b"masses: ['', m2]", 1),
      "cart.masses[0]: '' is not a plant param"),
