@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-distributed = pytest.importorskip("distributed")
+import distributed  # noqa: E402  (the test extra installs it: missing, the suite fails instead of skipping)
 
 from gfstool.cli.main import app  # noqa: E402
 from gfstool.errors import SimulationError, SpecError  # noqa: E402

@@ -269,7 +269,7 @@ def test_source_renames_and_is_regenerated():
 
 
 def test_generated_source_compiles_with_numba():
-    numba = pytest.importorskip("numba")
+    import numba
     rhs = {"x1": "v1", "v1": "(-k * (x1 - x2)) / m1", "x2": "v2", "v2": "(k * (x1 - x2) + clip(u, -1, 1)) / m2"}
     names = ["x1", "v1", "x2", "v2", "u", "k", "m1", "m2"]
     rename = {"x1": "s[0]", "v1": "s[1]", "x2": "s[2]", "v2": "s[3]", "u": "u", "k": "p[0]", "m1": "p[1]", "m2": "p[2]"}

@@ -29,7 +29,7 @@ def test_nondominated_is_the_brute_force_front(rows):
 
 
 def test_nondominated_agrees_with_pymoo_and_drops_failures():
-    nds = pytest.importorskip("pymoo.util.nds.non_dominated_sorting").NonDominatedSorting
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting as nds  # the test extra has pymoo
     rng = np.random.default_rng(0)
     F = rng.random((60, 3))
     assert sorted(nondominated(F)) == sorted(nds().do(F, only_non_dominated_front=True))

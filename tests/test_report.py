@@ -19,8 +19,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from browser import Browser, chromium_path, file_url  # noqa: E402
 
 runner = CliRunner()
-if not os.environ.get("CI"):  # CI installs the test extra, which has plotly: there a missing plotly fails
-    pytest.importorskip("plotly")
+import plotly  # noqa: E402,F401  (the report extra is in the test extra: a missing plotly fails, never skips)
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +100,7 @@ def test_report_in_chromium(report, tmp_path):
         if os.environ.get("CI"):
             pytest.fail("chromium is not installed (.ci/run installs it)")
         pytest.skip("no chromium")
-    pytest.importorskip("websocket")
+    import websocket  # noqa: F401  (websocket-client, in the test extra)
     _, out = report
     data = _payload(out.read_text())
     t = np.array(data["trace"]["t"])

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-pytest.importorskip("pymoo")
+import pymoo  # noqa: E402,F401  (the test extra installs it: missing, the suite fails instead of skipping)
 
 from gfstool.cli.main import app  # noqa: E402
 from gfstool.experiment import CASES  # noqa: E402

@@ -60,7 +60,7 @@ def test_membership_equals_pyfuzzylite(kind, data):
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_matlab_mfs_equal_scikit_fuzzy(kind, data):
-    fuzz = pytest.importorskip("skfuzzy")
+    import skfuzzy as fuzz  # the test extra has it: missing, this fails instead of skipping
     params = data.draw(term_params(kind, (0.0, 1.0), inside=True))
     x = np.linspace(-0.2, 1.2, 281)
     p = params

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("pymoo")
+import pymoo  # noqa: E402,F401  (the test extra installs it: missing, the suite fails instead of skipping)
 
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting  # noqa: E402
 
