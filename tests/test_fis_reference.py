@@ -62,7 +62,7 @@ def _tsukamoto_slack(spec, x) -> np.ndarray:
     for j, o in enumerate(spec.outputs):
         if spec.output_kind(o) != "tsukamoto":
             continue
-        acts = _grouped(o, [(w, c[o.name]) for w, c in fired if o.name in c], spec.output_aggregation(o))
+        acts = _grouped(o, [(w[o.name], c[o.name]) for w, c in fired if o.name in c], spec.output_aggregation(o))
         den = sum(acts)
         for a, t in zip(acts, o.terms):
             if a > 0 and den > 0:
