@@ -7,8 +7,10 @@ the searches on it), ``monitors`` (maxima, band settling, recorded rows), ``expm
 batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it
 is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
-(``kernel_is_cached``). ``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases
-the GIL), one task per individual, so that short runs (breaches) and long ones balance over the cores.
+(``kernel_is_cached``). There is one entry per set of integrator phases (``gfstool.sim.phases``): a run
+compiles only the phases its settings can take (a dop853 spec with exact hold and tail never compiles the RK4
+step). ``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases the GIL), one
+task per individual, so that short runs (breaches) and long ones balance over the cores.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numba
 import numpy as np
 
 from gfstool.fis.fast import FastFis
+from gfstool.sim.phases import PH_ALL, phase_names, phases_of
 from gfstool.sim.settings import (HOLD_DT_NORM, HOLD_MAX_DT, M_DOP853, M_RK4, M_RK45, M_ZOH, METHODS, R_EVENTS,  # noqa: F401
                                   R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T, R_TOUT, R_TSTOP, ST_BREACH,
                                   ST_MAX_STEPS, ST_NONFINITE, ST_OK, ST_REST, ST_SMALL_STEP, ST_TAIL, STATUS_NAMES,
@@ -34,9 +37,11 @@ TEMPLATE = Path(__file__).with_name("templates") / "batch_kernel.py.tmpl"
 KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.compiled", "gfstool.fis.membership", "gfstool.sim.settings",
                   "gfstool.sim.rk", "gfstool.sim.control", "gfstool.sim.stepping", "gfstool.sim.dense", "gfstool.sim.monitors",
                   "gfstool.sim.expm", "gfstool.sim.hold", "gfstool.sim.tail", "gfstool.sim.driver",
-                  "gfstool.sim.batch", "gfstool.plants.ode")
+                  "gfstool.sim.batch", "gfstool.sim.phases", "gfstool.plants.ode")
 
-_MODULE: list = []
+_MODULE: dict = {}
+#: the phases of the last batch run (what ``batch_kernel()`` without an argument returns)
+_LAST: list = [PH_ALL]
 
 
 def _kernel_sources() -> str:
@@ -45,28 +50,33 @@ def _kernel_sources() -> str:
     return "\0".join(Path(importlib.import_module(m).__file__).read_text() for m in KERNEL_MODULES)
 
 
-def kernel_source() -> str:
-    """The batch kernel module's source, rendered from the template."""
-    return string.Template(TEMPLATE.read_text()).substitute(sources=", ".join(KERNEL_MODULES))
+def kernel_source(phases: int = PH_ALL) -> str:
+    """The batch kernel module's source for a set of integrator phases, rendered from the template."""
+    return string.Template(TEMPLATE.read_text()).substitute(
+        sources=", ".join(KERNEL_MODULES), phases=int(phases), phase_names=", ".join(phase_names(phases)) or "none")
 
 
-def _module():
-    if not _MODULE:
+def _module(phases: int | None = None):
+    ph = _LAST[0] if phases is None else int(phases)
+    mod = _MODULE.get(ph)
+    if mod is None:
         from gfstool.plants.ode import generated_module
 
-        _MODULE.append(generated_module("batch", kernel_source(), _kernel_sources()))
-    return _MODULE[0]
+        mod = _MODULE[ph] = generated_module("batch", kernel_source(ph), _kernel_sources())
+    return mod
 
 
-def batch_kernel():
-    """The dispatcher ``simulate_individual(rhs, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)``."""
-    return _module().simulate_individual
+def batch_kernel(phases: int | None = None):
+    """The dispatcher ``simulate_individual(rhs, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)`` with
+    the integrator ``phases`` compiled in (``gfstool.sim.phases.phases_of``); None: those of the last batch run
+    (every phase before the first)."""
+    return _module(phases).simulate_individual
 
 
-def kernel_is_cached() -> bool:
-    """True when calling the batch kernel will not compile it: compiled in this process already, or numba's
-    on-disk cache of it exists (its index file)."""
-    batch = batch_kernel()
+def kernel_is_cached(phases: int | None = None) -> bool:
+    """True when calling the batch kernel (of ``phases``, as ``batch_kernel``) will not compile it: compiled in
+    this process already, or numba's on-disk cache of it exists (its index file)."""
+    batch = batch_kernel(phases)
     if batch.signatures:
         return True
     cache = getattr(batch, "_cache", None)  # numba internals, read defensively
@@ -76,10 +86,10 @@ def kernel_is_cached() -> bool:
     return Path(index).exists()
 
 
-def cache_location() -> str:
+def cache_location(phases: int | None = None) -> str:
     """Where the compiled kernel is cached (the generated module's directory; "memory" when the cache directory
     is not writable and the module lives in memory only)."""
-    path = getattr(_module(), "__file__", None)
+    path = getattr(_module(phases), "__file__", None)
     return str(Path(path).parent) if path else "memory"
 
 
@@ -107,17 +117,20 @@ def _pool(k: int) -> ThreadPoolExecutor:
 
 
 def run_batch(rhs, job: Batch, tab, st: Settings, out: Outputs) -> None:
-    """All P = job.ip.shape[0] simulations of a batch into ``out``, in parallel over ``threads()``; the first one
-    compiles the kernel when it is not cached yet (with the compile notice of ``gfstool.sim.notice``)."""
+    """All P = job.ip.shape[0] simulations of a batch into ``out``, in parallel over ``threads()``, on the kernel
+    of the phases ``st`` can take; the first one compiles that kernel when it is not cached yet (with the compile
+    notice of ``gfstool.sim.notice``)."""
     from gfstool.sim.notice import compiling
 
-    kernel = batch_kernel()
+    phases = phases_of(st)
+    _LAST[0] = phases
+    kernel = batch_kernel(phases)
     P = job.ip.shape[0]
     if P == 0:
         return
     first = 0
-    if not kernel_is_cached():
-        with compiling(cache_location()):
+    if not kernel_is_cached(phases):
+        with compiling(cache_location(phases), "closed loop with " + ", ".join(phase_names(phases))):
             kernel(rhs, 0, job, tab, st, out)
         first = 1
     k = min(threads(), P - first)

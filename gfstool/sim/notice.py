@@ -1,8 +1,10 @@
 """Saying that the kernels are being compiled, and how long it took (kept out of evaluation rates).
 
-The first call of the batch kernel on a machine compiles it (tens of seconds); later processes load it from the
-cache. ``compiling(where)`` wraps that first call: it tells the reporter installed by the CLI
-(``show_compile_notice(console)``: a spinner with the elapsed time on stderr) and adds the interval to
+The first call of a batch kernel on a machine compiles it (tens of seconds); later processes load it from the
+cache. There is one kernel per set of integrator phases (``gfstool.sim.phases``), so a spec whose settings take
+other phases (rk4 instead of dop853, or the exact hold switched on) compiles its own kernel once too, and the
+notice names the phases. ``compiling(where, what)`` wraps that first call: it tells the reporter installed by
+the CLI (``show_compile_notice(console)``: a spinner with the elapsed time on stderr) and adds the interval to
 ``compile_seconds()``, which rates such as tune's evaluations per second leave out.
 """
 
@@ -27,12 +29,14 @@ def set_reporter(reporter: Callable[[str], ContextManager] | None) -> None:
 
 
 @contextmanager
-def compiling(where: str) -> Iterator[None]:
-    """Around a call that compiles: report it and count its wall time in ``compile_seconds``."""
+def compiling(where: str, what: str = "") -> Iterator[None]:
+    """Around a call that compiles: report it (``what``: which kernel, appended to the message) and count its
+    wall time in ``compile_seconds``."""
     reporter = _state["reporter"]
+    message = MESSAGE.format(where=where) + (f": {what}" if what else "")
     t0 = time.perf_counter()
     try:
-        with (reporter(MESSAGE.format(where=where)) if reporter is not None else nullcontext()):
+        with (reporter(message) if reporter is not None else nullcontext()):
             yield
     finally:
         _state["seconds"] += time.perf_counter() - t0
