@@ -12,8 +12,10 @@ import numba as nb
 from gfstool.fis.fast import fis_eval
 
 #: every kernel of the closed loop: numpy's float error model (see gfstool.fis.fast); not cached on their own:
-#: the generated batch kernel that calls them is (``gfstool.sim.kernel``), with their code linked in
-jit = nb.njit(error_model="numpy")
+#: the generated batch kernel that calls them is (``gfstool.sim.kernel``), with their code linked in. Called
+#: from compiled code only, so numba builds neither the Python nor the C wrapper of each (unboxing a Controller
+#: and a Tableau: about a tenth of the cold compile, docs/benchmarks.md "Cold compile")
+jit = nb.njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 #: inlined where called: the controller and the closed-loop derivative run in every stage (inlined, numba can
 #: drop the reference counting of the controller's arrays and pass nothing by value); and the levels between
 #: the kernel entry and the integrator (see gfstool.sim.batch)

@@ -6,9 +6,11 @@ Both solve an affine system x' = M x + f0 from a point, written as the augmented
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
-from gfstool.sim.control import jit
+#: the closed loop's decorator, but callable from Python too (the tests check these against scipy)
+jit = nb.njit(error_model="numpy")
 
 
 @jit
