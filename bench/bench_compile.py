@@ -1,7 +1,8 @@
-"""Cold kernel compilation: main's kernels (one per plant, all methods, a parallel ``prange`` batch) beside this
-tree's (one per machine, the plant a first-class function, threads), measured side by side in one run.
+"""Cold kernel compilation of a reference tree beside this tree's, measured side by side in one run, and where
+this tree's compile goes (``--breakdown``).
 
-    python bench/bench_compile.py [--ref 5a02cb4] [--repeat 3] [--command simulate|tune] [--no-ref]
+    python bench/bench_compile.py [--ref 3065a9a] [--repeat 3] [--command simulate|tune] [--no-ref]
+    python bench/bench_compile.py --breakdown [--command tune] [--top 40]
 
 For each repetition and each tree it runs ``python -m gfstool <command> specs/cart.yaml`` twice in a fresh
 process: cold (empty ``GFSTOOL_CACHE_DIR`` and ``NUMBA_CACHE_DIR``, so nothing of numba's cache survives, the
@@ -9,6 +10,10 @@ FIS kernels' included) and warm (the same caches, now filled). Compile = cold - 
 CPU seconds (user + sys of the process: compilation is single-threaded, and CPU time is the figure that a
 shared, loaded machine disturbs least; wall time includes waiting for a core). The reference tree is
 ``git archive``d from ``--ref`` into a temporary directory.
+
+``--breakdown`` runs one cold process of this tree with a listener on numba's compile events and prints, per
+compiled function (its specialisation), the CPU seconds of its compile without the functions it compiled on
+the way (exclusive) and with them (inclusive), nested calls indented: which dispatchers compile, how long each.
 """
 
 from __future__ import annotations
@@ -24,16 +29,38 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
+#: run in the child process of ``--breakdown``: the CLI under a numba compile-event listener
+_LISTENER = r"""
+import json, sys, time
+from numba.core import event
+stack, rows = [], []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        stack.append([time.process_time(), 0.0])
+    def on_end(self, ev):
+        t0, inner = stack.pop()
+        total = time.process_time() - t0
+        if stack:
+            stack[-1][1] += total
+        d = ev.data["dispatcher"]
+        rows.append((len(stack), f"{d.py_func.__module__}.{d.py_func.__qualname__}", total - inner, total))
+event.register("numba:compile", Listener())
+sys.argv = ["gfstool"] + sys.argv[1:]
+from gfstool.cli.main import run
+try:
+    run()
+except SystemExit:
+    pass
+finally:
+    print("BREAKDOWN " + json.dumps(rows), file=sys.stderr)
+"""
+
 
 def _run(tree: Path, command: str, cache: Path) -> tuple[float, float, str]:
     """(wall s, cpu s, last stdout line) of one ``gfstool <command> specs/cart.yaml`` in ``tree``."""
     env = dict(os.environ, PYTHONPATH=str(tree), GFSTOOL_CACHE_DIR=str(cache / "gfstool"),
                NUMBA_CACHE_DIR=str(cache / "numba"))
-    args = [sys.executable, "-m", "gfstool", command, "specs/cart.yaml"]
-    if command == "tune":
-        args += ["-o", str(cache / "run"), "--force", "--json"]
-    else:
-        args += ["--json"]
+    args = [sys.executable, "-m", "gfstool", *_args(command, cache)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(args, cwd=tree, env=env, capture_output=True, text=True)
@@ -47,13 +74,49 @@ def _run(tree: Path, command: str, cache: Path) -> tuple[float, float, str]:
     return wall, cpu, line
 
 
+def _args(command: str, cache: Path) -> list[str]:
+    if command == "tune":
+        return ["tune", "specs/cart.yaml", "-o", str(cache / "run"), "--force", "--json"]
+    return [command, "specs/cart.yaml", "--json"]
+
+
+def breakdown(command: str, top: int) -> None:
+    """One cold process of this tree under the compile-event listener: the dispatchers by exclusive CPU."""
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="gfs-bench-compile-") as tmp:
+        cache = Path(tmp)
+        env = dict(os.environ, PYTHONPATH=str(REPO), GFSTOOL_CACHE_DIR=str(cache / "gfstool"),
+                   NUMBA_CACHE_DIR=str(cache / "numba"))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        proc = subprocess.run([sys.executable, "-c", _LISTENER, *_args(command, cache)], cwd=REPO, env=env,
+                              capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    line = next((ln for ln in proc.stderr.splitlines() if ln.startswith("BREAKDOWN ")), None)
+    if proc.returncode != 0 or line is None:
+        raise SystemExit(f"gfstool {command} failed:\n{proc.stderr[-2000:]}")
+    rows = json.loads(line[len("BREAKDOWN "):])
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    top_level = sum(r[3] for r in rows if r[0] == 0)
+    print(f"cold gfstool {command} specs/cart.yaml: process cpu {cpu:.1f} s, {len(rows)} compiled "
+          f"specialisations, {top_level:.1f} s cpu in top-level compiles; load average {os.getloadavg()[0]:.1f}")
+    print(f"{'excl s':>7} {'incl s':>7}  function (indent: compiled while compiling the one above)")
+    for depth, name, excl, incl in sorted(rows, key=lambda r: -r[2])[:top]:
+        print(f"{excl:7.2f} {incl:7.2f}  {'  ' * depth}{name}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--ref", default="5a02cb4", help="commit of the reference tree (main before the split)")
+    ap.add_argument("--ref", default="3065a9a", help="commit of the reference tree")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--command", choices=("simulate", "tune"), default="simulate")
     ap.add_argument("--no-ref", action="store_true", help="measure this tree only")
+    ap.add_argument("--breakdown", action="store_true", help="per-function compile times of this tree, cold")
+    ap.add_argument("--top", type=int, default=40, help="rows of --breakdown")
     args = ap.parse_args()
+    if args.breakdown:
+        breakdown(args.command, args.top)
+        return
     with tempfile.TemporaryDirectory(prefix="gfs-bench-compile-") as tmp:
         trees = {"this tree": REPO}
         if not args.no_ref:
