@@ -17,17 +17,15 @@ import numpy as np
 from gfstool.fis.fast import WORK
 from gfstool.sim.control import jit_inline
 from gfstool.sim.driver import simulate_one
-from gfstool.sim.phases import PH_ALL
 from gfstool.sim.settings import Controller
 
 
 @jit_inline
-def run_individual(rhs, p, job, tab, st, out, phases=PH_ALL):
-    """Simulation p of the ``Batch`` job into row p of the ``Outputs`` out, with the integrator ``phases``
-    compiled in (``gfstool.sim.phases``)."""
+def run_individual(rhs, p, job, tab, st, out):
+    """Simulation p of the ``Batch`` job into row p of the ``Outputs`` out."""
     s = job.fis
     ctl = Controller(s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
                      job.u_def, np.empty(job.in_idx.shape[0]), np.empty(job.out_idx.shape[0]),
                      np.empty(s.ints[WORK]))
     out.nrec[p] = simulate_one(rhs, ctl, job.pp[p], job.x0[p], tab, st, job.stop_idx, out.res[p], out.ymax[p],
-                               out.yfin[p], out.effort[p], out.rec[p], job.amat[p], phases)
+                               out.yfin[p], out.effort[p], out.rec[p], job.amat[p])

@@ -17,13 +17,13 @@ from __future__ import annotations
 import numpy as np
 
 from gfstool.sim.control import closed_loop, control, derivative, jit, jit_inline
+from gfstool.sim.hold import exact_hold
 from gfstool.sim.monitors import at_rest, record_row, step_monitors
-from gfstool.sim.phases import (PH_ALL, maybe_adaptive_step, maybe_exact_hold, maybe_initial_step, maybe_rk4_step,
-                                maybe_tail)
 from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
 from gfstool.sim.settings import (M_RK4, M_RK45, M_ZOH, R_EVENTS, R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T,
                                   R_TOUT, R_TSTOP, ST_BREACH, ST_MAX_STEPS, ST_OK, ST_REST, ST_TAIL, TAIL_EVERY)
-from gfstool.sim.stepping import add_effort
+from gfstool.sim.stepping import adaptive_step, add_effort, initial_step, rk4_step
+from gfstool.sim.tail import tail
 
 
 @jit
@@ -74,11 +74,10 @@ def _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effor
 
 
 @jit_inline  # into the kernel entry, see gfstool.sim.batch
-def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, rec, amat, phases=PH_ALL):
+def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, rec, amat):
     """One closed-loop simulation from x0 (n,) over [0, st.t_end] (``Settings`` st, ``Tableau`` tab, plant
     params pp, state matrix amat (n, n) for the exact hold). Fills res (R_N,), ymax, yfin (n,), effort (n_u,)
-    and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded. ``phases``: the optional
-    phases compiled in (``gfstool.sim.phases``; a compile-time constant, every phase by default)."""
+    and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
     n = x0.shape[0]
     nu = effort.shape[0]
     method = st.method
@@ -114,8 +113,8 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
     h_abs = 0.0
     if adaptive:
         t_first = min(st.t_end, st.dt) if hold else st.t_end
-        h_abs = maybe_initial_step(phases, rhs, ctl, pp, t, y, K[0], t_first, st.max_step, order, st.rtol,
-                                   st.atol, hold, uh, ytmp, f1, u1)
+        h_abs = initial_step(rhs, ctl, pp, t, y, K[0], t_first, st.max_step, order, st.rtol, st.atol, hold, uh,
+                             ytmp, f1, u1)
         nfev += 1
     n_sample = 1
     t_sample = st.dt if hold else st.t_end  # end of the current zoh hold interval
@@ -125,8 +124,8 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
             status = ST_REST
             break
         if st.exact_hold and quiet_ok:
-            kk, t, nrec = maybe_exact_hold(phases, ctl, amat, t, y, K[0], U[0], st.t_end, st.track, st.target,
-                                           st.band, stop_idx, st.stop_limit, ymax, effort, rec, nrec)
+            kk, t, nrec = exact_hold(ctl, amat, t, y, K[0], U[0], st.t_end, st.track, st.target, st.band,
+                                     stop_idx, st.stop_limit, ymax, effort, rec, nrec)
             if kk > 0:
                 nstep += kk
                 nev += 1
@@ -138,9 +137,9 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
         if adaptive:
             if hold:
                 t_bound = min(t_sample, st.t_end)
-            status, h, t_new, h_abs, nf, nr = maybe_adaptive_step(
-                phases, rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, st.max_step,
-                st.rtol, st.atol, K, U, ytmp, ynew, hold, uh)
+            status, h, t_new, h_abs, nf, nr = adaptive_step(
+                rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, st.max_step, st.rtol,
+                st.atol, K, U, ytmp, ynew, hold, uh)
             nfev += nf
             nrej += nr
             if status != ST_OK:
@@ -150,7 +149,7 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
             h = min(st.dt, st.t_end - t)
             if t + h >= st.t_end - 1e-12 * st.t_end:
                 h = st.t_end - t
-            maybe_rk4_step(phases, rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort)
+            rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort)
             nfev += 4
             t_new = t + h
         nstep += 1
@@ -174,8 +173,8 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
             break
         if st.tail and quiet_ok and t < st.t_end and nstep - last_try >= TAIL_EVERY and _quiet(K[0], st.tail_quiet):
             last_try = nstep
-            code, t_stop, t_o, nf = maybe_tail(phases, rhs, ctl, pp, t, y, K[0], U[0], st.t_end, st.track,
-                                               st.target, st.band, stop_idx, st.stop_limit, ymax, effort)
+            code, t_stop, t_o, nf = tail(rhs, ctl, pp, t, y, K[0], U[0], st.t_end, st.track, st.target, st.band,
+                                         stop_idx, st.stop_limit, ymax, effort)
             nfev += nf
             if code > 0:
                 nev += 1

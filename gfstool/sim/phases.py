@@ -2,28 +2,25 @@
 
 A phase is a call of ``gfstool.sim.driver.simulate_one`` that whole specs never take: the adaptive step (with
 its initial step), the classic RK4 step, the exact hold and the linear tail. ``phases_of(st)`` is the bit set a
-run's ``Settings`` can reach. The generated kernel entry (``templates/batch_kernel.py.tmpl``) passes that set
-to the driver as a module-level constant, which numba types as a literal; the driver calls each phase through
-``maybe(phases, bit, phase)(args...)``-style overloads below (``maybe_rk4_step`` etc.) that resolve, at typing
-time, to the phase itself when its bit is set and to a stub of the same return type otherwise. A stubbed phase
-and everything below it is never typed, lowered or optimised. A driver call without ``phases`` (or with a
-non-literal one) compiles every phase (``PH_ALL``).
+run's ``Settings`` can reach. ``run_individual_for(phases)`` is ``gfstool.sim.batch.run_individual`` calling a
+copy of ``simulate_one`` whose module globals name, for every phase outside the set, a stub of the same
+signature and return type (the driver's source is not touched: numba reads a function's globals when it
+inlines it). The generated kernel entry (``templates/batch_kernel.py.tmpl``) calls the one of its ``PHASES``, so a
+stubbed phase and everything below it is never typed, lowered or optimised.
 
-The stubs are unreachable: the driver takes a phase only under the same conditions ``phases_of`` tests (kept
-side by side here). Measured effect: bench/bench_compile.py, docs/benchmarks.md ("Cold compile").
+The stubs are unreachable: the driver takes a phase only under the conditions ``phases_of`` tests (kept side by
+side here). Measured effect: bench/bench_compile.py, docs/benchmarks.md ("Cold compile").
 """
 
 from __future__ import annotations
 
-import inspect
+import types
 
-from numba import types
-from numba.extending import overload
+import numba as nb
 
-from gfstool.sim.hold import exact_hold
+from gfstool.sim import batch, driver
+from gfstool.sim.control import jit
 from gfstool.sim.settings import M_RK4, M_ZOH, ST_SMALL_STEP
-from gfstool.sim.stepping import adaptive_step, initial_step, rk4_step
-from gfstool.sim.tail import tail
 
 PH_ADAPTIVE, PH_RK4, PH_HOLD, PH_TAIL = 1, 2, 4, 8
 PH_ALL = PH_ADAPTIVE | PH_RK4 | PH_HOLD | PH_TAIL
@@ -47,42 +44,59 @@ def phase_names(phases: int) -> tuple[str, ...]:
     return tuple(name for bit, name in PHASE_NAMES.items() if phases & bit)
 
 
-def _bits(phases) -> int | None:
-    """The bit set a ``phases`` argument type stands for: a literal's value, an omitted argument's default;
-    None for a plain integer (numba then retries with the literal)."""
-    if isinstance(phases, types.Omitted):
-        return int(phases.value)
-    if isinstance(phases, types.IntegerLiteral):
-        return int(phases.literal_value)
+@jit
+def _no_initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
+    return 0.0
+
+
+@jit
+def _no_adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, max_step, rtol, atol,
+                      K, U, ytmp, ynew, hold, uh):
+    return ST_SMALL_STEP, 0.0, t, 0.0, 0, 0
+
+
+@jit
+def _no_rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort):
     return None
 
 
-def _phase(bit: int, real, stub: str):
-    """``maybe_<real>(phases, <real's parameters>)``: ``real(...)`` when ``bit`` is in ``phases``, else the
-    expression ``stub`` of those parameters (same return type). The three functions are written out with the
-    real parameter names because numba inlines an overload only without star arguments."""
-    args = ", ".join(inspect.signature(real.py_func).parameters)
-    ns = {"real": real, "ST_SMALL_STEP": ST_SMALL_STEP}
-    exec(f"def maybe(phases, {args}):\n    raise NotImplementedError('a selector for compiled code')\n"
-         f"def on(phases, {args}):\n    return real({args})\n"
-         f"def off(phases, {args}):\n    return {stub}\n"
-         f"def select(phases, {args}):\n    return choose(phases)\n", ns)
-
-    def choose(phases):
-        bits = _bits(phases)
-        if bits is None:
-            return None
-        return ns["on"] if bits & bit else ns["off"]
-
-    ns["choose"] = choose
-    maybe = ns["maybe"]
-    maybe.__name__ = maybe.__qualname__ = f"maybe_{real.__name__}"
-    overload(maybe, prefer_literal=True, inline="always")(ns["select"])
-    return maybe
+@jit
+def _no_exact_hold(ctl, A, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_limit, ymax, effort, rec, nrec):
+    return 0, t, nrec
 
 
-maybe_initial_step = _phase(PH_ADAPTIVE, initial_step, "0.0")
-maybe_adaptive_step = _phase(PH_ADAPTIVE, adaptive_step, "ST_SMALL_STEP, 0.0, t, 0.0, 0, 0")
-maybe_rk4_step = _phase(PH_RK4, rk4_step, "None")
-maybe_exact_hold = _phase(PH_HOLD, exact_hold, "0, t, nrec")
-maybe_tail = _phase(PH_TAIL, tail, "0, t, -1.0, 0")
+@jit
+def _no_tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_limit, ymax, effort):
+    return 0, t, -1.0, 0
+
+
+#: the driver's global name of each phase function, and its stub
+STUBS = {PH_ADAPTIVE: {"initial_step": _no_initial_step, "adaptive_step": _no_adaptive_step},
+         PH_RK4: {"rk4_step": _no_rk4_step}, PH_HOLD: {"exact_hold": _no_exact_hold}, PH_TAIL: {"tail": _no_tail}}
+
+
+def clone_inline(fn, replace: dict):
+    """An ``inline="always"`` copy of the numba function ``fn`` whose globals ``replace`` overrides."""
+    py = fn.py_func
+    g = dict(py.__globals__)
+    g.update(replace)
+    f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+    f.__qualname__, f.__doc__, f.__module__ = py.__qualname__, py.__doc__, py.__module__
+    return nb.njit(error_model="numpy", inline="always")(f)
+
+
+_RUN: dict = {}
+
+
+def driver_for(phases: int):
+    """``simulate_one`` with the phases outside ``phases`` stubbed (``simulate_one`` itself for PH_ALL)."""
+    replace = {name: stub for bit, stubs in STUBS.items() if not phases & bit for name, stub in stubs.items()}
+    return clone_inline(driver.simulate_one, replace) if replace else driver.simulate_one
+
+
+def run_individual_for(phases: int):
+    """``gfstool.sim.batch.run_individual`` on ``driver_for(phases)`` (one per set, kept)."""
+    got = _RUN.get(phases)
+    if got is None:
+        got = _RUN[phases] = clone_inline(batch.run_individual, {"simulate_one": driver_for(phases)})
+    return got

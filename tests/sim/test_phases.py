@@ -46,11 +46,19 @@ def test_phases_follow_the_drivers_conditions(kw, want):
     assert phases_of(_settings(**kw)) == want
 
 
-def test_driver_calls_optional_phases_only_through_the_selectors():
-    """A direct call of a phase in simulate_one would compile it for every spec."""
+def test_phases_are_global_names_of_the_driver():
+    """The stubs reach the driver through its globals: it must call every phase by its module-level name."""
     names = {i.argval for i in dis.get_instructions(driver.simulate_one.py_func) if i.opname == "LOAD_GLOBAL"}
-    assert not names & {"initial_step", "adaptive_step", "rk4_step", "exact_hold", "tail"}
-    assert {"maybe_initial_step", "maybe_adaptive_step", "maybe_rk4_step", "maybe_exact_hold", "maybe_tail"} <= names
+    assert {name for stubs in phases.STUBS.values() for name in stubs} <= names
+
+
+def test_cart_driver_binds_the_rk4_stub_only():
+    cart = PH_ADAPTIVE | PH_HOLD | PH_TAIL
+    g = phases.driver_for(cart).py_func.__globals__
+    assert g["rk4_step"] is phases._no_rk4_step
+    assert g["tail"] is driver.tail and g["exact_hold"] is driver.exact_hold
+    assert g["adaptive_step"] is driver.adaptive_step and g["initial_step"] is driver.initial_step
+    assert phases.driver_for(PH_ALL) is driver.simulate_one
 
 
 @nb.njit
@@ -58,31 +66,27 @@ def _real(x):
     return x + 1.0
 
 
-_maybe_real = phases._phase(PH_TAIL, _real, "-1.0")
+@nb.njit
+def _stub(x):
+    return -1.0
 
 
 @nb.njit(inline="always")
-def _inner(x, phases=PH_ALL):
-    return _maybe_real(phases, x)
+def _inner(x):
+    return _real(x)
 
 
-_WITHOUT_TAIL = PH_ADAPTIVE | PH_HOLD
-
-
-@nb.njit
-def _probe_without(x):
-    return _inner(x, _WITHOUT_TAIL)  # a module constant, as in the generated kernel entry
+_inner_stubbed = phases.clone_inline(_inner, {"_real": _stub})
 
 
 @nb.njit
-def _probe_default(x):
-    return _inner(x)
+def _probe(x):
+    return _inner_stubbed(x)
 
 
-def test_selector_resolves_at_typing_time():
-    """Through an inlined function (as simulate_one), a constant phase set without the bit gives the stub and
-    the phase is never compiled; the default compiles it."""
-    assert _probe_without(1.0) == -1.0
+def test_a_stubbed_phase_is_never_compiled():
+    """Inlined (as simulate_one into the entry), the copy calls the stub and the phase is never compiled."""
+    assert _probe(1.0) == -1.0
     assert _real.signatures == []
-    assert _probe_default(1.0) == 2.0
+    assert _inner(1.0) == 2.0
     assert len(_real.signatures) == 1
