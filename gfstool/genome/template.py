@@ -340,6 +340,7 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
     # genome (the initial genes when derivable, else the middle of the gene box).
     from gfstool.genome.initial import derive_initial  # local: initial imports this module's types
 
+    _check_finite_at_centre(proto, err)
     x0, fit_error = derive_initial(proto)
     structure = _structure(proto, x0)
     compiled = compile_fis(structure)
@@ -349,6 +350,22 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
         scale_cols=scale_cols, _initial=x0[None] if g.initial else None,
         initial_error=fit_error if g.initial else None,
     )
+
+
+def _check_finite_at_centre(proto: Genome, err: "_Err") -> None:
+    """Every templated point is a finite number at the centre of the gene box (where the initial fit starts
+    and a population is drawn around), or an error at the term (e.g. ``1/0`` or ``log(iTrap1 - 1)``)."""
+    x = 0.5 * (proto.space.lower + proto.space.upper)[None]
+    env = proto._env(x)
+    for slot in proto.slots:
+        with np.errstate(all="ignore"):
+            vals = np.asarray(proto._slot_raw(slot, x, env), dtype=float)[0]
+        bad = [k for k, v in enumerate(vals) if not np.isfinite(v)]
+        if bad:
+            var = (proto.source.inputs if slot.side == "in" else proto.source.outputs)[slot.var]
+            key = f"{var.name}.{var.labels[slot.term]}"
+            raise err(("terms", key, bad[0]), f"gives {vals[bad[0]]} at the centre of the gene box (a division by "
+                                              "zero or a function outside its domain?): every point must be finite")
 
 
 def _structure(proto: Genome, x: np.ndarray) -> FisSpec:

@@ -117,6 +117,10 @@ REGRESSIONS = [
     ("thesis", b"# gfstool-fis: 1\n# inputs: [1]\n(0, 1, 2) | (0, 1, 2) [0]\n", ": header inputs: expected a list"),
     ("thesis", b"# gfstool-fis: 1\n# outputs: [{terms: 5}]\n(0, 1, 2) | (0, 1, 2) [0]\n",
      ": header outputs[0].terms: expected a list of term names"),
+    # CI fuzz run: a genome template point 1/0 crashed the initial fit ("Residuals are not finite")
+    ("yaml", (fuzzlib.REPO / "specs" / "cart.yaml").read_bytes().replace(
+        b"v2.Zero: [0 - iTriBase2, 0, 0 + iTriBase2]", b"v2.Zero: [1/0, 0, 0 + iTriBase2]", 1),
+     "genome.terms.v2.Zero[0]: gives inf at the centre of the gene box"),
     # campaign seed 2027: a cart cost naming no plant param was a SpecError without a place
     ("yaml", (fuzzlib.REPO / "specs" / "cart.yaml").read_bytes().replace(b"masses: [m1, m2]", b"masses: ['', m2]", 1),
      "cart.masses[0]: '' is not a plant param"),
