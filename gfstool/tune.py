@@ -33,7 +33,9 @@ from gfstool.coverage import prune_candidates
 from gfstool.errors import ExportError, RunDirError, SpecError, WriteError
 from gfstool.experiment import Experiment, apply_overrides
 from gfstool.files import atomic_write_text
-from gfstool.ga.engine import HISTORY_FIELDS, GeneticAlgorithm
+from gfstool.ga.engine import HISTORY_FIELDS
+from gfstool.ga.optimizer import Optimizer
+from gfstool.ga.optimizers import make_optimizer, restore_optimizer
 from gfstool.ga.executor import (DEFAULT_MEMORY_BUDGET_MB, bytes_per_individual, concurrency, make_executor,
                                  rows_for_budget)
 from gfstool.rundir import RunDir, fresh_dir, jsonable
@@ -41,7 +43,7 @@ from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
 
 
-def history_csv(ga: GeneticAlgorithm) -> str:
+def history_csv(ga: Optimizer) -> str:
     """history.csv: the thesis GA's 8 columns; with ``constraints: feasibility`` also feasible, min_violation and
     best_violation (the feasibility per generation; run.json's "feasibility" has it for every run)."""
     buf = io.StringIO()
@@ -66,7 +68,7 @@ class TuneResult:
     evaluations: int
     wall_s: float
     status: str
-    ga: GeneticAlgorithm
+    ga: Optimizer
     case: Any
     problem: Any
     executor: dict[str, Any] = field(default_factory=dict)
@@ -213,14 +215,14 @@ class Tune:
             state, note = rd.load_checkpoint()
             if note:
                 self.notes.append(note)
-            self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
-                       GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
+            self.ga = (restore_optimizer(state, repair=problem.repair) if state is not None else
+                       make_optimizer(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
         else:
             self._created = _claim_new_dir(rd, force)
-            self.ga = GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
+            self.ga = make_optimizer(problem.space, ga_spec, repair=problem.repair, initial=problem.initial())
             info = {"gfstool_version": __version__, "spec_path": exp.path, "overrides": exp.overrides,
                     "spec": exp.data, "spec_hash": exp.spec_hash, "case": exp.case, "seed": ga_spec.seed,
-                    "genes": list(problem.space.names)}
+                    "genes": list(problem.space.names), "optimizer": ga_spec.optimizer}
         self.info, self.resume, self.force = info, resume, force
         self.wall0 = float(info.get("wall_s", 0.0)) if resume else 0.0
         self.ex = make_executor(settings["executor"], settings["workers"], settings["scheduler"])
@@ -300,7 +302,7 @@ class Tune:
             rd.write_spec(self.exp)
 
     # -- the loop
-    def run(self, on_generation: Callable[[GeneticAlgorithm], None] | None = None) -> TuneResult:
+    def run(self, on_generation: Callable[[Optimizer], None] | None = None) -> TuneResult:
         """Run the GA to its end, writing the run directory after every generation. A failed write (full disk,
         read-only directory) stops the run with one RunDirError; the files already written stay as they were."""
         ga, ex, rd = self.ga, self.ex, self.rd
@@ -376,7 +378,7 @@ def run_tune(
     scheduler: str | None = None,
     resume: bool = False,
     force: bool = False,
-    on_generation: Callable[[GeneticAlgorithm], None] | None = None,
+    on_generation: Callable[[Optimizer], None] | None = None,
     memory_budget_mb: float | None = None,
 ) -> TuneResult:
     """Run (or resume) a tune into ``out``. ``exp`` may be None when resuming (the run's spec is used).

@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import astuple, dataclass
-from typing import Any, Callable, Mapping
+from dataclasses import astuple
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -41,40 +41,15 @@ from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga import constraints as cons
 from gfstool.ga import operators as op
 from gfstool.ga import polish as pol
+from gfstool.ga.optimizer import HISTORY_FIELDS, HistoryRow, Optimizer, Repair, history_from_rows  # noqa: F401 (re-exported)
 from gfstool.ga.space import GeneSpace
 from gfstool.spec.base import validate
 from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
 
 STATE_FORMAT = "gfstool.ga.state/1"
-Repair = Callable[[np.ndarray], np.ndarray]
 
 
-@dataclass(frozen=True)
-class HistoryRow:
-    """Statistics of one evaluated generation. ``best`` is the best cost so far (never increases);
-    ``mean``/``median``/``worst`` are over the generation's finite costs (NaN if none); ``evaluations`` is
-    cumulative; ``failed`` counts non-finite costs in the generation; ``elapsed_s`` is wall time since the run
-    started (the only field that is not reproducible). ``feasible``: completed evaluations with violation 0 in
-    the generation; ``min_violation``: the generation's smallest total violation (+inf if none completed);
-    ``best_violation``: the best-so-far's. Statistics are over feasible rows in feasibility mode."""
-
-    generation: int
-    best: float
-    mean: float
-    median: float
-    worst: float
-    evaluations: int
-    elapsed_s: float
-    failed: int = 0
-    feasible: int = 0
-    min_violation: float = 0.0
-    best_violation: float = 0.0
-
-
-HISTORY_FIELDS = tuple(HistoryRow.__dataclass_fields__)
-
-
-class GeneticAlgorithm:
+class GeneticAlgorithm(Optimizer):
     """GA over ``space`` configured by ``spec``.
 
     repair: applied to every new genome (seeds, random, children, mutants, immigrants), ``(n, G) -> (n, G)``;
@@ -82,6 +57,8 @@ class GeneticAlgorithm:
     rows of generation 0. seed: overrides ``spec.seed`` (an int or a ``numpy.random.SeedSequence``, e.g. one
     spawned by a run). All randomness comes from one ``numpy.random.Generator`` owned by the engine.
     """
+
+    name = "ga"
 
     def __init__(
         self,
@@ -229,25 +206,6 @@ class GeneticAlgorithm:
         self._pending = np.ones(X.shape[0], bool)
         self._gen += 1
 
-    def run(
-        self,
-        fn: Callable[[np.ndarray], Any],
-        executor: Any = None,
-        callback: Callable[["GeneticAlgorithm", Any], None] | None = None,
-    ) -> "GeneticAlgorithm":
-        """Ask/evaluate/tell until done. ``fn(X (n, G))`` returns costs (n,) or a dict with key "cost";
-        with an optional "violation" (n,); ``executor.map_chunks(fn, X)`` is used when given; ``callback(self, result)`` after every tell."""
-        while not self._done:
-            X = self.ask()
-            result = executor.map_chunks(fn, X) if executor is not None else fn(X)
-            if isinstance(result, Mapping):
-                self.tell(result["cost"], result.get("violation"))
-            else:
-                self.tell(result)
-            if callback is not None:
-                callback(self, result)
-        return self
-
     # ------------------------------------------------------------------------------------------ breeding
     def _repair(self, X: np.ndarray) -> np.ndarray:
         if self.repair is None or X.shape[0] == 0:
@@ -369,10 +327,6 @@ class GeneticAlgorithm:
     def history(self) -> tuple[HistoryRow, ...]:
         return tuple(self._history)
 
-    def history_array(self) -> np.ndarray:
-        """(n_generations, len(HISTORY_FIELDS)) float array of the history, columns ``HISTORY_FIELDS``."""
-        return np.array([astuple(h) for h in self._history], dtype=float).reshape(-1, len(HISTORY_FIELDS))
-
     @property
     def evaluations(self) -> int:
         return self._evaluations
@@ -444,9 +398,7 @@ class GeneticAlgorithm:
             self._best_cost = float(state["best_cost"])
             bv = state.get("best_violation")
             self._best_viol = (0.0 if self._best_x is not None else math.inf) if bv is None else float(bv)
-            self._history = [HistoryRow(int(r[0]), *map(float, r[1:5]), int(r[5]), float(r[6]), int(r[7]),
-                                        *([int(r[8]), float(r[9]), float(r[10])] if len(r) > 8 else []))
-                             for r in state["history"]]
+            self._history = history_from_rows(state["history"])
             self._evaluations = int(state["evaluations"])
             self._stall = int(state["stall"])
             self._done = bool(state["done"])

@@ -14,9 +14,15 @@ Example (all keys optional; these are the thesis's values, section 2.4)::
       seed: 1
       constraints: death      # or feasibility (Deb's rules; docs/ga.md)
       polish: null            # or {method: pattern, fraction: 0.2, step: 0.02}
-      thesis: false           # true: constraints death and no polish, whatever the spec says
+      thesis: false           # true: the thesis GA (optimizer ga, constraints death, no polish), whatever the spec says
+      optimizer: ga           # or shade, cmaes, pso (docs/ga.md); each has its own section below
+      shade: {population: null, memory: 6, p_best: 0.11, archive: 1.0}
+      cmaes: {sigma0: 0.3, population: null, increase: 2.0}
+      pso: {population: null, inertia: 0.7298, c1: 1.49618, c2: 1.49618, topology: global, vmax: 0.5}
 
-``composition`` must sum to ``population``. Given only ``population``, the composition scales the thesis's
+Every optimizer spends the same budget, ``budget()`` evaluations (the thesis GA's; 870 for the defaults), and
+honours ``termination.target_cost``/``stagnation``, ``seed``, ``constraints`` and ``polish``; the GA-only keys
+(composition, operators) then only set the budget. ``composition`` must sum to ``population``. Given only ``population``, the composition scales the thesis's
 proportions 3:10:5:2 (see ``scaled_composition``); given only ``composition``, the population is its sum.
 """
 
@@ -145,6 +151,44 @@ class PolishSpec(StrictModel):
     min_step: float = Field(1e-6, gt=0, allow_inf_nan=False)
 
 
+class ShadeSpec(StrictModel):
+    """Success-history adaptive differential evolution (Tanabe & Fukunaga 2013): current-to-pbest/1/bin with
+    an archive. ``population: null`` is ``ga.population``; ``memory`` is H, the length of the F / CR
+    histories; ``p_best`` the fraction of the population the pbest is drawn from; ``archive`` the archive
+    size as a multiple of the population."""
+
+    population: int | None = Field(None, ge=4)
+    memory: int = Field(6, ge=1)
+    p_best: float = Field(0.11, gt=0, le=1, allow_inf_nan=False)
+    archive: float = Field(1.0, ge=0, allow_inf_nan=False)
+
+
+class CmaesSpec(StrictModel):
+    """CMA-ES with IPOP restarts (the ``cmaes`` package; CMA-ES with margin for integer genes).
+    ``sigma0``: first step size as a fraction of each gene's range; ``population: null``: CMA-ES's default
+    4 + floor(3 ln G) for the first run; ``increase``: factor on the population at each restart."""
+
+    sigma0: float = Field(0.3, gt=0, le=1, allow_inf_nan=False)
+    population: int | None = Field(None, ge=2)
+    increase: float = Field(2.0, ge=1, allow_inf_nan=False)
+
+
+class PsoSpec(StrictModel):
+    """Particle swarm with a constriction-equivalent inertia (Clerc & Kennedy 2002: w 0.7298, c1 = c2 1.49618).
+    ``population: null`` is ``ga.population``; ``topology``: ``global`` (one best for the swarm) or ``ring``
+    (each particle follows the best of itself and its two neighbours); ``vmax``: speed limit as a fraction
+    of each gene's range."""
+
+    population: int | None = Field(None, ge=2)
+    inertia: float = Field(0.7298, ge=0, lt=1, allow_inf_nan=False)
+    c1: float = Field(1.49618, ge=0, allow_inf_nan=False)
+    c2: float = Field(1.49618, ge=0, allow_inf_nan=False)
+    topology: Literal["global", "ring"] = "global"
+    vmax: float = Field(0.5, gt=0, le=1, allow_inf_nan=False)
+
+
+OPTIMIZERS: tuple[str, ...] = ("ga", "shade", "cmaes", "pso")
+
 Selection = Annotated[Union[TournamentSpec, RankedTriangularSpec], Field(discriminator="type")]
 Crossover = Annotated[Union[BlxAlphaSpec, FlatSpec], Field(discriminator="type")]
 
@@ -164,6 +208,10 @@ class GaSpec(StrictModel):
     constraints: Literal["death", "feasibility"] = "death"
     polish: PolishSpec | None = None
     thesis: bool = False
+    optimizer: Literal["ga", "shade", "cmaes", "pso"] = "ga"
+    shade: ShadeSpec = Field(default_factory=ShadeSpec)
+    cmaes: CmaesSpec = Field(default_factory=CmaesSpec)
+    pso: PsoSpec = Field(default_factory=PsoSpec)
 
     @model_validator(mode="before")
     @classmethod
@@ -171,7 +219,7 @@ class GaSpec(StrictModel):
         if not isinstance(data, dict):
             return data
         if data.get("thesis") is True:  # the thesis's GA one --set away from a spec that changed these
-            data = {**data, "constraints": "death", "polish": None}
+            data = {**data, "constraints": "death", "polish": None, "optimizer": "ga"}
         has_pop = data.get("population") is not None
         has_comp = data.get("composition") is not None
         if has_pop and not has_comp:
