@@ -1,0 +1,108 @@
+"""``ga.optimizer`` through the tune runner: the run directory, a resume after SIGKILL equal to the
+uninterrupted run, and the one-line error of a misspelled optimizer (the toy case of tests/toycase.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from gfstool.cli.main import app
+from gfstool.experiment import CASES
+
+TESTS = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+NEW = ("shade", "cmaes", "pso")
+
+
+@pytest.fixture(autouse=True)
+def toy_case(monkeypatch):
+    monkeypatch.setitem(CASES, "toy", "toycase")
+    monkeypatch.syspath_prepend(str(TESTS))
+
+
+def write_spec(tmp_path, name, extra="", generations=15):
+    p = tmp_path / f"toy-{name}.yaml"
+    p.write_text(f"case: toy\nname: toy\n{extra}ga:\n  seed: 3\n  optimizer: {name}\n"
+                 f"  termination: {{generations: {generations}}}\n  constraints: feasibility\n")
+    return p
+
+
+def rows(d):
+    return [line.split(",")[:6] + line.split(",")[7:] for line in (d / "history.csv").read_text().splitlines()]
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_tune_writes_the_run_directory(name, tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["tune", str(write_spec(tmp_path, name, "limit: 69.5\n")), "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    info = json.loads((out / "run.json").read_text())
+    assert info["optimizer"] == name and info["status"] == "finished"
+    assert info["evaluations"] == 20 + 15 * 17  # the thesis GA's budget, whatever the optimizer
+    assert info["best_violation"] == 0.0 and info["best_genes"][0] <= 69.5
+    hist = (out / "history.csv").read_text().splitlines()
+    assert hist[0].split(",")[-3:] == ["feasible", "min_violation", "best_violation"]
+    assert int(hist[-1].split(",")[5]) == 275
+    assert json.loads((out / "checkpoint.json").read_text())["state"]["optimizer"] == name
+
+
+def test_misspelled_optimizer_is_one_line(tmp_path):
+    r = runner.invoke(app, ["tune", str(write_spec(tmp_path, "shade")), "--out", str(tmp_path / "o"),
+                            "--set", "ga.optimizer=cmaess"])
+    assert r.exit_code != 0
+    assert "ga.optimizer" in r.output and "did you mean 'cmaes'" in r.output and "Traceback" not in r.output
+
+
+TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
+           "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
+
+
+def _cli(*args):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
+    return subprocess.Popen([sys.executable, "-c", TOY_CLI, *map(str, args)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_generation(out: Path, gen: int, proc, timeout=120.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            if json.loads((out / "run.json").read_text()).get("generation", -1) >= gen:
+                return
+        except (FileNotFoundError, json.JSONDecodeError):
+            pass
+        if proc.poll() is not None:
+            raise AssertionError(proc.communicate())
+        time.sleep(0.02)
+    raise AssertionError("timed out")
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
+    spec = write_spec(tmp_path, name, "sleep: 0.03\nlimit: 69.5\n", generations=8)
+    ref = tmp_path / "ref"
+    r = runner.invoke(app, ["tune", str(spec), "--out", str(ref)])  # in this process: the same numbers
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "killed"
+    p = _cli("tune", spec, "--out", out)
+    _wait_for_generation(out, 4, p)
+    p.send_signal(signal.SIGKILL)
+    p.wait(10)
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "running" and info["evaluations"] < 20 + 8 * 17
+    p = _cli("tune", "--resume", out)
+    _, stderr = p.communicate(timeout=180)
+    assert p.returncode == 0, stderr
+    assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
+    assert rows(out) == rows(ref)
+    done = json.loads((out / "run.json").read_text())
+    assert done["status"] == "finished" and done["best_genes"] == json.loads((ref / "run.json").read_text())["best_genes"]
