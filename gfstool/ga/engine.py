@@ -41,7 +41,8 @@ from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga import constraints as cons
 from gfstool.ga import operators as op
 from gfstool.ga import polish as pol
-from gfstool.ga.optimizer import HISTORY_FIELDS, HistoryRow, Optimizer, Repair, history_from_rows  # noqa: F401 (re-exported)
+# HISTORY_FIELDS and HistoryRow are imported from here too (their home before the Optimizer protocol)
+from gfstool.ga.optimizer import HISTORY_FIELDS, HistoryRow, Optimizer, Repair, history_from_rows  # noqa: F401
 from gfstool.ga.space import GeneSpace
 from gfstool.spec.base import validate
 from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec

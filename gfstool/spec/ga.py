@@ -14,16 +14,18 @@ Example (all keys optional; these are the thesis's values, section 2.4)::
       seed: 1
       constraints: death      # or feasibility (Deb's rules; docs/ga.md)
       polish: null            # or {method: pattern, fraction: 0.2, step: 0.02}
-      thesis: false           # true: the thesis GA (optimizer ga, constraints death, no polish), whatever the spec says
+      thesis: false           # true: the thesis GA (optimizer ga, death, no polish), whatever the spec says
       optimizer: ga           # or shade, cmaes, pso (docs/ga.md); each has its own section below
       shade: {population: null, memory: 6, p_best: 0.11, archive: 1.0}
       cmaes: {sigma0: 0.3, population: null, increase: 2.0}
-      pso: {population: null, inertia: 0.7298, c1: 1.49618, c2: 1.49618, topology: global, vmax: 0.5}
+      pso: {population: null, inertia: 0.7298, c1: 1.49618, c2: 1.49618, topology: global,
+            vmax: 0.5}
 
 Every optimizer spends the same budget, ``budget()`` evaluations (the thesis GA's; 870 for the defaults), and
 honours ``termination.target_cost``/``stagnation``, ``seed``, ``constraints`` and ``polish``; the GA-only keys
-(composition, operators) then only set the budget. ``composition`` must sum to ``population``. Given only ``population``, the composition scales the thesis's
-proportions 3:10:5:2 (see ``scaled_composition``); given only ``composition``, the population is its sum.
+(composition, operators) then only set the budget. ``composition`` must sum to ``population``. Given only
+``population``, the composition scales the thesis's proportions 3:10:5:2 (see ``scaled_composition``); given
+only ``composition``, the population is its sum.
 """
 
 from __future__ import annotations

@@ -105,4 +105,5 @@ def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
     assert rows(out) == rows(ref)
     done = json.loads((out / "run.json").read_text())
-    assert done["status"] == "finished" and done["best_genes"] == json.loads((ref / "run.json").read_text())["best_genes"]
+    assert done["status"] == "finished"
+    assert done["best_genes"] == json.loads((ref / "run.json").read_text())["best_genes"]
