@@ -46,6 +46,13 @@ def deb_values(cost: np.ndarray, key_viol: np.ndarray) -> np.ndarray:
     return np.where(ok, out, np.inf)
 
 
+def fits(initial: np.ndarray, population: int) -> np.ndarray:
+    """``initial`` (k, G) if k <= population, else the GA's SpecError."""
+    if initial.shape[0] > population:
+        raise SpecError(f"{initial.shape[0]} initial genomes do not fit in a population of {population}")
+    return initial
+
+
 class BatchOptimizer(Optimizer):
     """Base of SHADE, CMA-ES and PSO (see the module docstring); arguments as ``GeneticAlgorithm``'s."""
 

@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from gfstool.ga import constraints as cons
-from gfstool.ga.batch import BatchOptimizer
+from gfstool.ga.batch import BatchOptimizer, fits as _fits
 
 
 class ParticleSwarm(BatchOptimizer):
@@ -32,7 +32,7 @@ class ParticleSwarm(BatchOptimizer):
         n = s.population if s.population is not None else self.spec.population
         X = self.space.sample(self._rng, n)
         if initial is not None:
-            X[: min(initial.shape[0], n)] = initial[:n]
+            X[: initial.shape[0]] = _fits(initial, n)
         self._vmax = s.vmax * self._span
         self._x = X
         self._v = self._rng.uniform(-self._vmax, self._vmax, size=X.shape) / 2.0 * self._free

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from gfstool.ga import constraints as cons
-from gfstool.ga.batch import BatchOptimizer
+from gfstool.ga.batch import BatchOptimizer, fits as _fits
 
 
 class Shade(BatchOptimizer):
@@ -40,7 +40,7 @@ class Shade(BatchOptimizer):
         self._np = s.population if s.population is not None else self.spec.population
         X = self.space.sample(self._rng, self._np)
         if initial is not None:
-            X[: min(initial.shape[0], self._np)] = initial[: self._np]
+            X[: initial.shape[0]] = _fits(initial, self._np)
         self._pop = X
         self._pop_cost = np.full(self._np, np.nan)
         self._pop_viol = np.zeros(self._np)

@@ -175,6 +175,13 @@ def test_cmaes_instance_state_round_trips_exactly(integer, tmp_path):
         assert type(a[k]) is type(b[k]), k
 
 
+@pytest.mark.parametrize("name", ["shade", "pso"])
+def test_more_seeds_than_the_population_is_an_error(name):
+    with pytest.raises(SpecError, match="4 initial genomes do not fit in a population of 3"):
+        make_optimizer(GeneSpace(np.zeros(2), np.ones(2)), spec(optimizer=name, population=3),
+                       initial=np.full((4, 2), 0.5))
+
+
 def test_state_of_another_optimizer_is_refused():
     st_ = make_optimizer(mixed_space(), spec(optimizer="pso")).state_dict()
     with pytest.raises(SpecError, match="not a shade optimizer state"):
