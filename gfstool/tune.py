@@ -34,8 +34,10 @@ from gfstool.coverage import prune_candidates
 from gfstool.errors import ExportError, RunDirError, SpecError, WriteError
 from gfstool.experiment import Experiment, apply_overrides
 from gfstool.files import atomic_write_text
-from gfstool.ga.engine import HISTORY_FIELDS, GeneticAlgorithm
+from gfstool.ga.engine import HISTORY_FIELDS
 from gfstool.ga.nsga2 import Nsga2
+from gfstool.ga.optimizer import Optimizer
+from gfstool.ga.optimizers import make_optimizer, restore_optimizer
 from gfstool.ga.executor import (DEFAULT_MEMORY_BUDGET_MB, bytes_per_individual, concurrency, make_executor,
                                  rows_for_budget)
 from gfstool.rundir import RunDir, fresh_dir, jsonable
@@ -43,7 +45,7 @@ from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
 
 
-def history_csv(ga: GeneticAlgorithm) -> str:
+def history_csv(ga: Optimizer) -> str:
     """history.csv: the thesis GA's 8 columns; with ``constraints: feasibility`` also feasible, min_violation and
     best_violation (the feasibility per generation; run.json's "feasibility" has it for every run)."""
     if isinstance(ga, Nsga2):  # NSGA-II: its own columns (gfstool.ga.nsga2)
@@ -70,7 +72,7 @@ class TuneResult:
     evaluations: int
     wall_s: float
     status: str
-    ga: GeneticAlgorithm
+    ga: Optimizer
     case: Case
     problem: Problem
     executor: dict[str, Any] = field(default_factory=dict)
@@ -239,17 +241,17 @@ class Tune:
             if multi:
                 self.ga = pareto.optimizer(problem, ga_spec, state, self.pick or info.get("pick"))
             else:
-                self.ga = (GeneticAlgorithm.from_state_dict(state, repair=problem.repair) if state is not None else
-                           GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
+                self.ga = (restore_optimizer(state, repair=problem.repair) if state is not None else
+                           make_optimizer(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
             if state is not None and "failures" in state:  # the checkpoint's counts match its generation
                 info = {**info, "failures": {"per_generation": state["failures"]}}
         else:
             self._created = _claim_new_dir(rd, force)
             self.ga = (pareto.optimizer(problem, ga_spec, None, self.pick) if multi else
-                       GeneticAlgorithm(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
+                       make_optimizer(problem.space, ga_spec, repair=problem.repair, initial=problem.initial()))
             info = {"gfstool_version": __version__, "spec_path": exp.path, "overrides": exp.overrides,
                     "spec": exp.data, "spec_hash": exp.spec_hash, "case": exp.case, "seed": ga_spec.seed,
-                    "genes": list(problem.space.names)}
+                    "genes": list(problem.space.names), "optimizer": ga_spec.optimizer}
         if multi:
             info.update({"optimizer": "nsga2", "objectives": list(self.ga.objectives),
                               "pick": str(self.ga.pick)})
@@ -345,11 +347,11 @@ class Tune:
             rd.write_spec(self.exp)
 
     # -- the loop
-    def run(self, on_generation: Callable[[GeneticAlgorithm], None] | None = None, *,
+    def run(self, on_generation: Callable[[Optimizer], None] | None = None, *,
             after_tune: bool = True) -> TuneResult:
-        """Run the GA to its end, writing the run directory after every generation, then (``after_tune``) the
-        case's after-tune report of the best individual. A failed write (full disk, read-only directory) stops
-        the run with one RunDirError; the files already written stay as they were."""
+        """Run the optimizer to its end, writing the run directory after every generation, then (``after_tune``)
+        the case's after-tune report of the best individual. A failed write (full disk, read-only directory)
+        stops the run with one RunDirError; the files already written stay as they were."""
         ga, ex, rd = self.ga, self.ex, self.rd
         t0 = time.perf_counter()
         status, metrics, prune = "running", {}, None
@@ -437,7 +439,7 @@ def run_tune(
     scheduler: str | None = None,
     resume: bool = False,
     force: bool = False,
-    on_generation: Callable[[GeneticAlgorithm], None] | None = None,
+    on_generation: Callable[[Optimizer], None] | None = None,
     memory_budget_mb: float | None = None,
     after_tune: bool = True,
     pick: str | None = None,
