@@ -152,9 +152,10 @@ def test_problem_contract():
     prob = F4Problem(sp)
     X = prob.repair(prob.space.sample(np.random.default_rng(0), 5))
     res = prob.evaluate(X)
-    assert set(res) == {"cost", "Ts", "Tr", "Tp", "Mp", "FV", "overshoot"}
+    assert set(res) == {"cost", "Ts", "Tr", "Tp", "Mp", "FV", "overshoot", "failure.diverged"}
     assert all(v.shape == (5,) for v in res.values())
     ok = np.isfinite(res["cost"])
+    assert not np.any((res["failure.diverged"] > 0) & ok)  # a diverged individual never has a finite cost
     np.testing.assert_array_equal(res["cost"][ok], res["Ts"][ok])  # the original cost is Ts
     assert prob.to_fis_spec(X[0]).name == "f4_fuzzy_pid"
     assert prob.fis_header(X[0])["scaling"]["outputs"] == {"Kp": 20.0, "Ki": 5.0, "Kd": 10.0}
