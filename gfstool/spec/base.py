@@ -29,7 +29,9 @@ def format_loc(loc: tuple[Any, ...]) -> str:
             out += f"[{part}]"
         else:
             text = str(part)
-            out += ("." if out else "") + (text if text.isprintable() else repr(text))  # a key "a\nb" stays on one line
+            # a key "a\nb" stays on one line, and a blank or space-padded key shows its quotes
+            plain = text.isprintable() and text and text.strip() == text
+            out += ("." if out else "") + (text if plain else repr(text))
     return out or "<root>"
 
 

@@ -113,6 +113,8 @@ REGRESSIONS = [
              b"  rules: {grid: [A]}\n", ":3: fis.outputs[0].default: default must be a finite number"),
     ("yaml", (fuzzlib.REPO / "specs" / "landing.yaml").read_bytes().replace(
         b"    static:\n    - [2.1, 0.015, 0.2]\n", b"    static:\n    - [2.1, 0.015]\n", 1), "pid.static: expected 4 rows"),
+    # campaign seed 2028: a key of spaces printed as blanks after file:line (the place looked missing)
+    ("json", b'{\n  "' + b" " * 40 + b'": 1, "name": "a"}', ":2: '" + " " * 40 + "': unknown key"),
     # CI fuzz runs: a thesis header whose inputs are not mappings (or whose terms are not names) crashed
     ("thesis", b"# gfstool-fis: 1\n# inputs: [1]\n(0, 1, 2) | (0, 1, 2) [0]\n", ": header inputs: expected a list"),
     ("thesis", b"# gfstool-fis: 1\n# outputs: [{terms: 5}]\n(0, 1, 2) | (0, 1, 2) [0]\n",
