@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from typing import Any
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
 from gfstool.formats._common import build_spec, export_rules, meta_items, meta_parse, num, parse_num, split_repeated
-from gfstool.formats.names import export_names
+from gfstool.formats.names import FormatWarning, export_names
 from gfstool.spec.fis import FisSpec
 
 NAME = "fll"
@@ -360,6 +361,9 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
         if key not in allowed:
             raise ParseError(f"{source}:{n}: unknown key {key!r} here; expected one of {sorted(allowed)}")
         if key in ("description", "lock-previous", "lock-valid", "activation"):
+            if key == "lock-previous" and value.strip() == "true":
+                warnings.warn(f"{source}:{n}: lock-previous: true is not supported: where no rule fires, the output "
+                              "takes its default, not its previous value", FormatWarning, stacklevel=2)
             if key == "activation" and value.split()[:1] not in ([], ["General"]):
                 raise ParseError(f"{source}:{n}: activation {value!r} is not supported; expected General")
             continue
