@@ -39,6 +39,12 @@ _NINTS = 19
                                 "cosine", "discrete", "rectangle", "spike", "binary", "sigdiff"))
 KIND_SUGENO, KIND_TSUKAMOTO = C.KIND_SUGENO, C.KIND_TSUKAMOTO
 
+#: the small levels of the classic path, inlined into their callers at numba IR level: a call of a compiled
+#: function that takes arrays costs their reference counting and an argument struct each, more than the
+#: arithmetic of a small FIS (issue 11). The order of floating-point operations
+#: is that of the code as written, so the numbers are the same.
+_jit_in = nb.njit(cache=True, error_model="numpy", inline="always")
+
 
 class FastFis(NamedTuple):
     """Structure arrays of one FIS for the numba kernels (all contiguous, read-only by convention)."""
@@ -131,7 +137,7 @@ def fast_params(params: FisParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 # ------------------------------------------------------------------------------------------ kernels
 
-@_jit
+@_jit_in
 def mf_mu(kind, prm, j, x):
     """Membership of MF ``j`` (parameter row ``prm[j]``) at ``x``. Rows are indexed, not sliced: array views
     in a hot loop cost reference counting."""
@@ -210,7 +216,7 @@ def _tsukamoto(kind, prm, j, y):
     return math.nan
 
 
-@_jit
+@_jit_in
 def _centre(kind, prm, j):
     if kind == TRI:
         return prm[j, 1]
@@ -235,13 +241,13 @@ def _centre(kind, prm, j):
     return prm[j, 0]  # cosine, spike, binary
 
 
-@_jit
+@_jit_in
 def _probor_step(acc, m):
     """Accumulate log(1 - m) for the probabilistic OR ``-expm1(sum log1p(-m))``."""
     return acc + math.log1p(-min(m, 1.0))
 
 
-@_jit
+@_jit_in
 def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w):
     """mu of every input MF into work[o_mu:], rule strengths (weight included) into work[o_w:]."""
     n_in = ints[N_IN]
@@ -526,7 +532,7 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
     return moment / area, False
 
 
-@_jit
+@_jit_in
 def _activations(R, K, cons, o, work, o_w, o_act, agg):
     """Per-term activation of output o into work[o_act:]: the rules' strengths combined by aggregation
     ``agg`` (max; sum for the codes sum and probor, as this evaluator always did; the further s-norms
@@ -597,6 +603,24 @@ def _grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s
         work[o_g + n] = v
 
 
+@_jit_in
+def _wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg):
+    """A Mamdani output defuzzified by wtaver: the terms' activations (``_activations``) weighting their
+    centres. Returns (value, no rule fired)."""
+    s0 = out_start[o]
+    K = out_start[o + 1] - s0
+    _activations(R, K, cons, o, work, o_w, o_act, agg)
+    tot = 0.0
+    num = 0.0
+    for k in range(K):
+        a = work[o_act + k]
+        tot += a
+        num += a * _centre(out_type[s0 + k], op, s0 + k)
+    if not (tot > 0.0):
+        return 0.0, True
+    return num / tot, False
+
+
 @_jit
 def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g, o_muk,
                  o_lm, o_lk, o_c, agg, defz):
@@ -606,18 +630,10 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
     imp = ints[IMP_OP]
     imp_prod = imp == C.IMP_PROD
     imp_other = imp > C.IMP_PROD
+    if defz == C.WTAVER:
+        return _wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg)
     # per-term activation: max (or sum) over the rules whose consequent is that term
     _activations(R, K, cons, o, work, o_w, o_act, agg)
-    if defz == C.WTAVER:
-        tot = 0.0
-        num = 0.0
-        for k in range(K):
-            a = work[o_act + k]
-            tot += a
-            num += a * _centre(out_type[s0 + k], op, s0 + k)
-        if not (tot > 0.0):
-            return 0.0, True
-        return num / tot, False
     if ints[EXACT]:
         return _exact_centroid(out_type, op, s0, K, out_range[o, 0], out_range[o, 1], imp_prod, work,
                                o_act, o_lm, o_lk, o_c)
@@ -666,7 +682,7 @@ def _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
     return v
 
 
-@_jit
+@_jit_in
 def _grid_defuzz(grid, o, N, work, o_g, defz):
     """Defuzzify the aggregated set work[o_g:o_g+N] of output o on its grid: (value, no rule fired)."""
     area = 0.0
@@ -713,7 +729,7 @@ def _grid_defuzz(grid, o, N, work, o_g, defz):
     return grid[o, N - 1], False
 
 
-@_jit
+@_jit_in
 def _sugeno_z(ints, out_type, in_range, op, j, x):
     """The crisp consequent of Sugeno term j: its constant, or its linear function of the (clipped) inputs."""
     kw = op.shape[1]
@@ -728,7 +744,7 @@ def _sugeno_z(ints, out_type, in_range, op, j, x):
     return z + op[j, kw - 1]
 
 
-@_jit
+@_jit_in
 def _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x):
     s0 = out_start[o]
     tot = 0.0
@@ -798,7 +814,47 @@ def _weighted_out(ints, kind, out_type, out_start, in_range, out_range, op, cons
 @_jit
 def fis_eval(s, ip, op, cons, x, y, work):
     """One individual at one point: ``x (n_in,)`` -> ``y (n_out,)`` (written). Returns the number of outputs
-    that no rule fired (they take their default). ``work``: at least ``s.ints[WORK]`` floats."""
+    that no rule fired (they take their default). ``work``: at least ``s.ints[WORK]`` floats.
+
+    A classic FIS (``beyond_classic`` None) with Sugeno or Mamdani-wtaver outputs is evaluated here, its
+    small levels inlined; every other FIS by ``_eval_general`` (the same kernels and order of operations).
+    Issue 11: each compiled call level that takes the structure tuple cost about 0.35 us (the reference
+    counts of its 23 arrays), more than the arithmetic of a small FIS, so the classic path has none."""
+    ints = s.ints
+    if ints[EXTRA] == 0 and (ints[SUGENO] != 0 or ints[DEFUZZ] == C.WTAVER):
+        return _eval_classic(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
+                             s.out_type, s.out_start, s.default, ip, op, cons, x, y, work)
+    return _eval_general(s, ip, op, cons, x, y, work)
+
+
+@_jit_in
+def _eval_classic(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start, default,
+                  ip, op, cons, x, y, work):
+    """``fis_eval`` of a classic FIS with Sugeno or Mamdani-wtaver outputs (the structure's arrays it reads)."""
+    o_w = in_type.shape[0]
+    R = ints[N_RULES]
+    o_act = o_w + R
+    agg = ints[AGG_OP]
+    sugeno = ints[SUGENO] != 0
+    _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, 0, o_w)
+    n_empty = 0
+    for o in range(ints[N_OUT]):
+        if sugeno:
+            v, empty = _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x)
+        else:
+            v, empty = _wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg)
+        if empty:
+            y[o] = default[o]
+            n_empty += 1
+        else:
+            y[o] = v
+    return n_empty
+
+
+@_jit
+def _eval_general(s, ip, op, cons, x, y, work):
+    """``fis_eval`` of any FIS the kernel takes (registry MF types and operators, per-output engines, chained
+    outputs, hedges)."""
     ints = s.ints
     kmax = ints[KMAX]
     o_w = s.in_type.shape[0]
