@@ -133,3 +133,30 @@ def test_scalar_kernel_reports_no_fire():
     assert y[0] == 0.25
     assert fis_eval(s, ip[0], op[0], cons[0], np.array([0.1]), y, work) == 0
     assert y[0] == pytest.approx(0.5)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_classic_path_bit_identical_to_general_kernel(data):
+    """fis_eval's own path for a classic Sugeno / Mamdani-wtaver FIS (issue 11) gives exactly the numbers and
+    no-fire count of ``_eval_general`` (the kernels every other FIS takes): the same operations in the same
+    order, so equality is exact."""
+    from gfstool.fis.fast import EXTRA, WORK, _eval_general
+
+    kind = data.draw(st.sampled_from(["sugeno", "mamdani"]))
+    spec = data.draw(fis_specs(kind=kind, **({} if kind == "sugeno" else {"defuzzification": "wtaver"})))
+    c = compile_fis(spec)
+    s = fast_structure(c)
+    if c.beyond_classic() is not None:
+        assert s.ints[EXTRA] == 1
+        return
+    assert s.ints[EXTRA] == 0
+    ip, op, cons = fast_params(data.draw(fis_params(c, P=1)))
+    x = data.draw(fis_inputs(spec, n=(1, 6)))
+    y1, y2 = np.empty(c.n_out), np.empty(c.n_out)
+    work = np.full(s.ints[WORK], np.nan)
+    for xb in np.ascontiguousarray(x):
+        n1 = fis_eval(s, ip[0], op[0], cons[0], xb, y1, work)
+        n2 = _eval_general(s, ip[0], op[0], cons[0], xb, y2, work)
+        assert n1 == n2
+        assert np.array_equal(y1, y2, equal_nan=True), (xb, y1, y2)
