@@ -824,7 +824,36 @@ def fis_eval(s, ip, op, cons, x, y, work):
     if ints[EXTRA] == 0 and (ints[SUGENO] != 0 or ints[DEFUZZ] == C.WTAVER):
         return _eval_classic(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
                              s.out_type, s.out_start, s.default, ip, op, cons, x, y, work)
+    if ints[EXTRA] == 0:
+        return _eval_grid(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
+                          s.out_type, s.out_start, s.out_range, s.grid, s.default, ip, op, cons, x, y, work)
     return _eval_general(s, ip, op, cons, x, y, work)
+
+
+@_jit
+def _eval_grid(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start, out_range,
+               grid, default, ip, op, cons, x, y, work):
+    """``fis_eval`` of a classic Mamdani FIS defuzzified on its grid or by the exact centroid (the structure's
+    arrays it reads passed one by one: cheaper than the tuple)."""
+    kmax = ints[KMAX]
+    o_w = in_type.shape[0]
+    o_act = o_w + ints[N_RULES]
+    o_g = o_act + kmax
+    o_muk = o_g + ints[RES]
+    o_lm = o_muk + kmax
+    o_lk = o_lm + 2 * kmax
+    o_c = o_lk + 2 * kmax
+    _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, 0, o_w)
+    n_empty = 0
+    for o in range(ints[N_OUT]):
+        v, empty = _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g,
+                                o_muk, o_lm, o_lk, o_c, ints[AGG_OP], ints[DEFUZZ])
+        if empty:
+            y[o] = default[o]
+            n_empty += 1
+        else:
+            y[o] = v
+    return n_empty
 
 
 @_jit_in
