@@ -817,9 +817,10 @@ def fis_eval(s, ip, op, cons, x, y, work):
     that no rule fired (they take their default). ``work``: at least ``s.ints[WORK]`` floats.
 
     A classic FIS (``beyond_classic`` None) with Sugeno or Mamdani-wtaver outputs is evaluated here, its
-    small levels inlined; every other FIS by ``_eval_general`` (the same kernels and order of operations).
-    Issue 11: each compiled call level that takes the structure tuple cost about 0.35 us (the reference
-    counts of its 23 arrays), more than the arithmetic of a small FIS, so the classic path has none."""
+    small levels inlined; a classic grid/exact Mamdani FIS by ``_eval_grid`` (arrays passed one by one);
+    every other FIS by ``_eval_general`` (the same kernels and order of operations). Issue 11: each compiled
+    call level that takes the structure tuple cost about 0.35 us (the reference counts of its 23 arrays),
+    more than the arithmetic of a small FIS, so the classic paths add none."""
     ints = s.ints
     if ints[EXTRA] == 0 and (ints[SUGENO] != 0 or ints[DEFUZZ] == C.WTAVER):
         return _eval_classic(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
