@@ -17,6 +17,8 @@ best, as in the GA. All randomness comes from ``self._rng``, one ``numpy.random.
 
 from __future__ import annotations
 
+import abc
+
 import math
 import time
 from dataclasses import astuple
@@ -94,23 +96,28 @@ class BatchOptimizer(Optimizer):
         self._free = self._span > 0
 
     # -------------------------------------------------------------------------------- subclass hooks
+    @abc.abstractmethod
     def _start(self, initial: np.ndarray | None) -> None:
-        raise NotImplementedError
+        """Set up the algorithm's state from the seed genomes ``initial (k, G)`` or None."""
 
+    @abc.abstractmethod
     def _propose(self) -> np.ndarray:
-        raise NotImplementedError
+        """The next batch of genomes ``(n, G)``, inside the box."""
 
+    @abc.abstractmethod
     def _observe(self, X: np.ndarray, cost: np.ndarray, key_viol: np.ndarray, viol: np.ndarray) -> None:
-        raise NotImplementedError
+        """Take the batch's costs and violations (``key_viol``: the ranking's, 0 under death)."""
 
     def _generation(self) -> tuple[np.ndarray, np.ndarray]:
         return self._cost, self._viol
 
+    @abc.abstractmethod
     def _algo_state(self) -> dict[str, Any]:
-        raise NotImplementedError
+        """The algorithm's own state, plain data and arrays (``state_dict``'s ``algo``)."""
 
+    @abc.abstractmethod
     def _load_algo(self, d: Mapping[str, Any]) -> None:
-        raise NotImplementedError
+        """Restore ``_algo_state``'s output."""
 
     # -------------------------------------------------------------------------------- helpers
     def _key(self, v: np.ndarray) -> np.ndarray:
