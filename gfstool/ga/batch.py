@@ -29,7 +29,7 @@ import numpy as np
 from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga import constraints as cons
 from gfstool.ga import polish as pol
-from gfstool.ga.optimizer import HistoryRow, Optimizer, Repair, history_from_rows, history_row
+from gfstool.ga.optimizer import HistoryRow, Optimizer, Repair, StoredOptimizer, history_from_rows, history_row
 from gfstool.ga.space import GeneSpace
 from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
@@ -55,7 +55,7 @@ def fits(initial: np.ndarray, population: int) -> np.ndarray:
     return initial
 
 
-class BatchOptimizer(Optimizer):
+class BatchOptimizer(StoredOptimizer):
     """Base of SHADE, CMA-ES and PSO (see the module docstring); arguments as ``GeneticAlgorithm``'s."""
 
     def __init__(self, space: GeneSpace, spec: GaSpec | None = None, repair: Repair | None = None,
@@ -227,41 +227,6 @@ class BatchOptimizer(Optimizer):
             self._gen -= 1
 
     # -------------------------------------------------------------------------------- properties
-    @property
-    def generation(self) -> int:
-        return self._gen
-
-    @property
-    def done(self) -> bool:
-        return self._done
-
-    @property
-    def best_x(self) -> np.ndarray | None:
-        return None if self._best_x is None else self._best_x.copy()
-
-    @property
-    def best_cost(self) -> float:
-        return self._best_cost
-
-    @property
-    def best_violation(self) -> float:
-        return self._best_viol if self._best_x is not None else math.inf
-
-    @property
-    def polish_start(self) -> int | None:
-        return self._polish_start
-
-    @property
-    def history(self) -> tuple[HistoryRow, ...]:
-        return tuple(self._history)
-
-    @property
-    def evaluations(self) -> int:
-        return self._evaluations
-
-    @property
-    def elapsed_s(self) -> float:
-        return self._elapsed0 + (time.perf_counter() - self._t0)
 
     @property
     def progress(self) -> float:

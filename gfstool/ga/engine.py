@@ -42,7 +42,8 @@ from gfstool.ga import constraints as cons
 from gfstool.ga import operators as op
 from gfstool.ga import polish as pol
 # HISTORY_FIELDS and HistoryRow are imported from here too (their home before the Optimizer protocol)
-from gfstool.ga.optimizer import HISTORY_FIELDS, HistoryRow, Optimizer, Repair, history_from_rows  # noqa: F401
+from gfstool.ga.optimizer import (HISTORY_FIELDS, HistoryRow, Optimizer, Repair, StoredOptimizer,  # noqa: F401
+                                  history_from_rows)
 from gfstool.ga.space import GeneSpace
 from gfstool.spec.base import validate
 from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
@@ -50,7 +51,7 @@ from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
 STATE_FORMAT = "gfstool.ga.state/1"
 
 
-class GeneticAlgorithm(Optimizer):
+class GeneticAlgorithm(StoredOptimizer):
     """GA over ``space`` configured by ``spec``.
 
     repair: applied to every new genome (seeds, random, children, mutants, immigrants), ``(n, G) -> (n, G)``;
@@ -279,40 +280,11 @@ class GeneticAlgorithm(Optimizer):
         self._gen += 1
 
     # ------------------------------------------------------------------------------------------ properties
-    @property
-    def generation(self) -> int:
-        """Index of the current generation: the one ``ask()`` returns, or the last one once done."""
-        return self._gen
-
-    @property
-    def done(self) -> bool:
-        return self._done
-
-    @property
-    def best_x(self) -> np.ndarray | None:
-        """(G,) copy of the cheapest genome seen so far, None until some cost is finite."""
-        return None if self._best_x is None else self._best_x.copy()
-
-    @property
-    def best_cost(self) -> float:
-        """Cost of the best individual so far (+inf until one is finite). Death mode: the cheapest, never
-        increases; feasibility mode: the best by Deb's rules (an infeasible one's until one is feasible)."""
-        return self._best_cost
-
-    @property
-    def best_violation(self) -> float:
-        """Total violation of the best individual so far (0 = feasible; +inf before any)."""
-        return self._best_viol if self._best_x is not None else math.inf
 
     @property
     def violations(self) -> np.ndarray:
         """(P,) copy of the current generation's total violations (0 for rows not evaluated yet)."""
         return self._viol.copy()
-
-    @property
-    def polish_start(self) -> int | None:
-        """The first polish iteration's generation index, None if the polish has not started."""
-        return self._polish_start
 
     @property
     def population(self) -> np.ndarray:
@@ -323,18 +295,6 @@ class GeneticAlgorithm(Optimizer):
     def costs(self) -> np.ndarray:
         """(P,) copy of the current generation's costs; NaN for rows not evaluated yet."""
         return self._cost.copy()
-
-    @property
-    def history(self) -> tuple[HistoryRow, ...]:
-        return tuple(self._history)
-
-    @property
-    def evaluations(self) -> int:
-        return self._evaluations
-
-    @property
-    def elapsed_s(self) -> float:
-        return self._elapsed0 + (time.perf_counter() - self._t0)
 
     @property
     def progress(self) -> float:

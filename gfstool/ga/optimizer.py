@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import abc
 import math
+import time
 from dataclasses import astuple, dataclass
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 
@@ -171,3 +172,63 @@ class Optimizer(abc.ABC):
             if callback is not None:
                 callback(self, result)
         return self
+
+
+class StoredOptimizer(Optimizer):
+    """The ``Optimizer`` properties every optimizer here keeps in the same attributes (``_gen``, ``_done``,
+    ``_best_x``, ``_best_cost``, ``_best_viol``, ``_polish_start``, ``_history``, ``_evaluations``,
+    ``_elapsed0`` / ``_t0``), read once here instead of in each class."""
+
+    _gen: int
+    _done: bool
+    _best_x: np.ndarray | None
+    _best_cost: float
+    _best_viol: float
+    _polish_start: int | None
+    _history: list[HistoryRow]
+    _evaluations: int
+    _elapsed0: float
+    _t0: float
+
+    @property
+    def generation(self) -> int:
+        """Index of the current generation: the one ``ask()`` returns, or the last one once done."""
+        return self._gen
+
+    @property
+    def done(self) -> bool:
+        return self._done
+
+    @property
+    def best_x(self) -> np.ndarray | None:
+        """(G,) copy of the best genome seen so far, None until some cost is finite."""
+        return None if self._best_x is None else self._best_x.copy()
+
+    @property
+    def best_cost(self) -> float:
+        """Cost of the best individual so far (+inf until one is finite). Death mode: the cheapest, never
+        increases; feasibility mode: the best by Deb's rules (an infeasible one's until one is feasible)."""
+        return self._best_cost
+
+    @property
+    def best_violation(self) -> float:
+        """Total violation of the best individual so far (0 = feasible; +inf before any)."""
+        return self._best_viol if self._best_x is not None else math.inf
+
+    @property
+    def polish_start(self) -> int | None:
+        """The first polish iteration's generation index, None if the polish has not started."""
+        return self._polish_start
+
+    @property
+    def history(self) -> tuple[HistoryRow, ...]:
+        return tuple(self._history)
+
+    @property
+    def evaluations(self) -> int:
+        return self._evaluations
+
+    @property
+    def elapsed_s(self) -> float:
+        return self._elapsed0 + (time.perf_counter() - self._t0)
+
