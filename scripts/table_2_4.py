@@ -38,7 +38,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from gfstool.cases.cart_case import THESIS_24  # noqa: E402
+from gfstool.cases.cart.study import THESIS_24  # noqa: E402
 from gfstool.experiment import load_experiment  # noqa: E402
 from gfstool.expr import compile_expr  # noqa: E402
 from gfstool.tune import run_tune  # noqa: E402

@@ -1,14 +1,14 @@
 """The ``case: cart`` case study (thesis chapter 2) for the simulate/tune/plot commands.
 
-Spec: ``specs/cart.yaml`` (``plant``, ``sim``, ``cart`` as in ``gfstool.cases.cart``; the hand-tuned ``fis``;
-the 7-gene ``genome``; the thesis's ``ga``).
+Spec: ``specs/cart.yaml`` (``plant``, ``sim``, ``cart`` as in ``gfstool.cases.cart.model``; the hand-tuned
+``fis``; the 7-gene ``genome``; the thesis's ``ga``).
 
 - ``problem()``: the genome decoded onto the FIS, every individual simulated over the full horizon
   (``evaluate_cart``); cost J (eq 2.4 made safe, ``|L - x2(500)|``) and the breach depth as a constraint
   (the thesis's breach = +inf is ``ga.constraints: death``).
 - ``simulate(fis)``: the metrics beside tables 2.2 / 2.3 (nominal masses) or table 2.4 (its mass cases).
 - ``after_tune``: the tuned FIS beside the hand-tuned one and table 2.3, and the issue's target J <= 0.3231.
-- ``plot``: figs 2.5-2.10 and the control surface (``gfstool.plotting.cart_plots``).
+- ``plot``: figs 2.5-2.10 and the control surface (``gfstool.cases.cart.plots``).
 
 best.fis carries the genes and the plant params in its header, so ``gfstool simulate --fis best.fis`` of a
 run tuned with ``--set plant.params.m1=4`` simulates the plant it was tuned on (a ``--set`` still wins).
@@ -24,8 +24,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
-from gfstool.cases.cart import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, check_cart_names,
-                                evaluate_cart, rigid_body_limit)
+from gfstool.cases.cart.model import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, check_cart_names,
+                                      evaluate_cart, rigid_body_limit)
 from gfstool.errors import SpecError
 from gfstool.fis.compiled import compile_fis
 from gfstool.plants.ode import PlantSpec
@@ -296,7 +296,7 @@ class CartStudyCase(Case):
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = FORMATS) -> list[str]:
-        from gfstool.plotting import cart_plots
+        from gfstool.cases.cart import plots as cart_plots
 
         specs, runs = self.figure_runs(fis)
         return cart_plots.case_figures(specs, runs, self.case, out_dir, run_dir, formats)
