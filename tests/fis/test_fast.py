@@ -25,7 +25,7 @@ from gfstool.spec.yamlload import load_yaml
 from strategies import fis_inputs, fis_params, fis_specs
 
 SETTINGS = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _cart():

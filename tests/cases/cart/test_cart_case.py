@@ -29,7 +29,7 @@ from gfstool.cli.main import app
 from gfstool.experiment import load_experiment
 from gfstool.spec.yamlload import load_yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 SPEC = REPO / "specs" / "cart.yaml"
 GOLDEN = REPO / "tests" / "golden" / "cart"
 GOLDEN_ARGS = ["--seed", "1", "--generations", "3", "--population", "10", "--set", "plant.params.horizon=60",

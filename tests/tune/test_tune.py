@@ -16,14 +16,14 @@ from typer.testing import CliRunner
 from gfstool.cli.main import app
 from gfstool.experiment import CASES
 
-HERE = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 runner = CliRunner()
 
 
 @pytest.fixture(autouse=True)
 def toy_case(monkeypatch):
     monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(HERE))
+    monkeypatch.syspath_prepend(str(TESTS))
 
 
 @pytest.fixture
@@ -115,7 +115,7 @@ def test_bad_set_is_one_line_error(spec, tmp_path):
 
 def _env():
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
     return env
 
 

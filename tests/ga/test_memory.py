@@ -16,7 +16,7 @@ from gfstool.ga.executor import (ProcessExecutor, SerialExecutor, bytes_per_indi
                                  plan_rows, rows_for_budget)
 from gfstool.tune import run_tune
 
-HERE = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 MIB = 2 ** 20
 runner = CliRunner()
 
@@ -54,7 +54,7 @@ def _rows_fn(X):
 def cases(monkeypatch):
     monkeypatch.setitem(CASES, "toy", "toycase")
     monkeypatch.setitem(CASES, "bigtoy", "test_memory")
-    monkeypatch.syspath_prepend(str(HERE))
+    monkeypatch.syspath_prepend(str(TESTS))
 
 
 def _spec(tmp_path, case="toy"):

@@ -19,7 +19,7 @@ from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.yamlload import load_yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from gfstool.cli.main import app
 
-sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.dirname(os.path.dirname(__file__)))
 from browser import Browser, chromium_path, file_url  # noqa: E402
 
 runner = CliRunner()
@@ -26,7 +26,7 @@ import plotly  # noqa: E402,F401  (the report extra is in the test extra: a miss
 def report(tmp_path_factory):
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     d = tmp_path_factory.mktemp("run")
     r = runner.invoke(app, ["tune", str(root / "specs/cart.yaml"), "--generations", "2", "--population", "6",
                             "--set", "plant.params.horizon=60", "--seed", "5", "--out", str(d / "run"), "--json"])

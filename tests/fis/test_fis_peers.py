@@ -226,7 +226,7 @@ def _thesis_fiss():
     from gfstool.spec.base import validate
     from gfstool.spec.yamlload import load_yaml
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     for name in ("fan.yaml", "cart_fis.yaml"):
         data, lines = load_yaml(root / "specs" / name)
         spec = validate(FisSpec, data["fis"], lines, ("fis",)).model_copy(update={"exact_centroid": True})

@@ -9,7 +9,7 @@ import numpy as np
 
 from gfstool.experiment import load_experiment
 
-SPECS = Path(__file__).resolve().parent.parent / "specs"
+SPECS = Path(__file__).resolve().parents[2] / "specs"
 
 
 def test_cart_breach_depth_and_its_death_penalty_is_the_thesis_cost():

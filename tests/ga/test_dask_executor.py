@@ -26,19 +26,19 @@ from gfstool.ga.dask_executor import DaskExecutor  # noqa: E402
 from gfstool.ga.executor import SerialExecutor, make_executor  # noqa: E402
 from gfstool.tune import run_tune  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 
 
 @pytest.fixture(autouse=True)
 def toy_case(monkeypatch):
     monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(HERE))
+    monkeypatch.syspath_prepend(str(TESTS))
 
 
 @pytest.fixture(scope="module")
 def cluster():
     """Two worker processes, one thread each; the workers import tests/toycase.py through PYTHONPATH."""
-    env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    env = {"PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None,
                                   env=env, silence_logs=50) as c:
         yield c
@@ -178,7 +178,7 @@ TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'to
 
 def _cli(*args, timeout=120, **env):
     e = dict(os.environ, **env)
-    e["PYTHONPATH"] = os.pathsep.join([str(HERE), e.get("PYTHONPATH", "")])
+    e["PYTHONPATH"] = os.pathsep.join([str(TESTS), e.get("PYTHONPATH", "")])
     return subprocess.run([sys.executable, "-c", TOY_CLI, *map(str, args)], env=e, capture_output=True,
                           text=True, timeout=timeout)
 
@@ -206,7 +206,7 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
 def test_ctrl_c_on_the_dask_executor_saves_and_is_quiet(cluster, tmp_path):
     spec = _spec(tmp_path, sleep=0.2, generations=50)
     out = tmp_path / "run"
-    e = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    e = dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.Popen([sys.executable, "-c", TOY_CLI, "tune", str(spec), "--out", str(out), "--scheduler",
                           cluster.scheduler_address], env=e, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()

@@ -20,7 +20,7 @@ from gfstool.fis.reference import evaluate_scalar, mu
 from gfstool.spec.fis import FisSpec, TermSpec
 from strategies import INPUT_SHAPES, fis_specs, ranges, term_params
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -93,7 +93,7 @@ def test_seeds_in_parallel_equal_seeds_in_turn(tmp_path):
     """``--workers 2`` runs two seeds at once, each in its own process: every seed's run directory holds the
     same history and best FIS as the seeds run one after another (a real example: the toy case is not
     importable in the child processes)."""
-    repo = Path(__file__).resolve().parents[1]
+    repo = Path(__file__).resolve().parents[2]
     args = ["tune", str(repo / "examples/dc_motor.yaml"), "--seeds", "1-3", "--generations", "1",
             "--population", "6", "--json"]
     seq = runner.invoke(app, [*args, "-o", str(tmp_path / "seq")])
