@@ -9,7 +9,7 @@ the wall time of a full ``gfstool tune specs/cart.yaml`` (20 x 50, compile or ca
   hold and the linearised tail (the spec's setting);
 - the check: J of the spec's setting (exact hold + linear tail) and of plain DOP853 over the whole horizon for
   ``--tail-check`` random genomes and the seed: largest difference, breach decisions equal (against DOP853
-  at rtol 1e-12 see tests/test_cart.py and docs/cart.md);
+  at rtol 1e-12 see tests/cases/cart/test_cart.py and docs/cart.md);
 - the tune: ``gfstool tune specs/cart.yaml`` in a fresh process (so import, kernel load or compilation,
   and the run itself), wall time and best J.
 Wall times on a shared machine include waiting for a core; process CPU time is printed beside them.

@@ -48,7 +48,7 @@ REPO = Path(__file__).resolve().parents[1]
 # --------------------------------------------------------------------------------------------- the cart problem
 class CartProblem:
     """X (n, 7) -> {"cost": J, "nfev": ...}: the thesis's 7-gene cart genome, J of docs/cart.md (+inf on a breach).
-    Built from specs/cart_fis.yaml + cart_plant.yaml + cart_genome.yaml, as tests/test_cart.py does (the
+    Built from specs/cart_fis.yaml + cart_plant.yaml + cart_genome.yaml, as tests/cases/cart/test_cart.py does (the
     committed case module, when there is one, is used instead: see ``cart_problem``)."""
 
     def __init__(self, horizon: float | None = None):
@@ -88,7 +88,7 @@ def cart_problem(horizon: float | None = None):
             return prob, f"specs/cart.yaml case Problem{'' if horizon is None else f' (--set sim.t_end={horizon:g})'}"
         except Exception as exc:  # noqa: BLE001 - not committed/finished yet: build it from the parts
             print(f"  (specs/cart.yaml does not load as a case: {type(exc).__name__}: {exc}; using the parts)")
-    return CartProblem(horizon), "cart_fis + cart_plant + cart_genome (as tests/test_cart.py)"
+    return CartProblem(horizon), "cart_fis + cart_plant + cart_genome (as tests/cases/cart/test_cart.py)"
 
 
 def random_genomes(problem, P: int, seed: int) -> np.ndarray:

@@ -11,7 +11,7 @@ from gfstool.cli.common import atomic_write_text, handle_errors
 from gfstool.errors import SpecError
 
 #: every format ``export --format`` writes: the thesis notation, then ``gfstool.formats.FORMATS`` (imported
-#: only when a command runs, to keep start-up fast; tests/test_cli.py checks the two lists agree)
+#: only when a command runs, to keep start-up fast; tests/cli/test_cli.py checks the two lists agree)
 EXPORT_FORMATS = ("thesis", "matlab", "fll", "fcl", "fml", "json", "yaml", "c", "python")
 
 

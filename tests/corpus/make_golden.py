@@ -5,7 +5,7 @@
 Grids (``<fis>_grid.csv``): a regular grid over the input ranges (interior points: other readers do not
 clip). Columns: the inputs, then per output ``<out>.gfstool`` (gfstool.fis.evaluate), ``<out>.octave``
 (Octave fuzzy-logic-toolkit ``evalfis(x, readfis(<fis>.fis), resolution)``) and ``<out>.fuzzylite``
-(fuzzylite 6 CLI on ``<fis>.fll``). ``tests/test_formats_corpus.py`` checks each tool column against
+(fuzzylite 6 CLI on ``<fis>.fll``). ``tests/formats/test_formats_corpus.py`` checks each tool column against
 that tool's quadrature of gfstool's aggregated output set and re-runs the tools.
 """
 

@@ -1,6 +1,6 @@
 """Whole-FIS checks over the registry: every MF type and operator, the Tsukamoto and hybrid engines and
 grouped weighted defuzzifiers. numpy evaluator == scalar reference (tolerances and tie handling of
-tests/test_fis_reference.py), numba kernel == numpy evaluator (tests/test_fast.py's)."""
+tests/fis/test_fis_reference.py), numba kernel == numpy evaluator (tests/fis/test_fast.py's)."""
 
 from __future__ import annotations
 
