@@ -1,6 +1,8 @@
-"""The two-cart case of thesis chapter 2: metrics, the cost J (eq 2.4, made safe) and the rigid-body limit.
+"""The two-cart model of thesis chapter 2: ``CartModel`` (the compiled plant, how to integrate it, how to score
+it), its metrics, the cost J (eq 2.4, made safe) and the rigid-body limit.
 
-``load_cart_case(path)`` reads the ``plant``, ``sim`` and ``cart`` sections (``specs/cart_plant.yaml``);
+``load_cart_case(path)`` reads the ``plant``, ``sim`` and ``cart`` sections (``specs/cart_plant.yaml``) into a
+``CartModel``;
 ``evaluate_cart(fis, params (P), case)`` runs P closed-loop simulations (numba, or ``backend="reference"``
 for scipy) and returns a dict of (P,) arrays; ``cart_trajectory`` gives one individual's time histories.
 Definitions and the two traps of eq 2.4 are in docs/cart.md.
@@ -14,86 +16,30 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
 
+from gfstool.cases.cart.spec import CartCostSpec, CartModelSpec
 from gfstool.errors import SpecError
 from gfstool.fis.compiled import CompiledFis, FisParams
-from gfstool.plants.ode import CompiledPlant, PlantSpec, compile_plant
+from gfstool.plants.ode import CompiledPlant, compile_plant
 from gfstool.sim import kernel as kn
 from gfstool.sim.closed_loop import LoopResult, Monitor, SimSpec, Wiring, simulate
-from gfstool.spec.base import StrictModel, field_error, validate
-from gfstool.spec.wording import did_you_mean
+from gfstool.spec.base import validate
 from gfstool.spec.yamlload import load_yaml
 
 Backend = Literal["fast", "reference"]
 
 
-class CartCostSpec(StrictModel):
-    """Metric and cost settings. Names (wall, masses, force_max) are plant params, so overrides reach them.
-
-    J = t_f / time_scale + position_weight * |L - x2(t_end)|, +inf on a breach (a position above
-    L + breach_tolerance) or a failed run. ``stop_on_breach`` ends a breached run at once (its J is +inf
-    whatever follows); set it false to see the whole trajectory and eq 2.4 as printed (``J_eq24``).
-    """
-
-    wall: str = "L"
-    band: float = Field(default=1.0, gt=0)
-    breach_tolerance: float = Field(default=1e-3, ge=0)
-    time_scale: float = Field(default=100.0, gt=0)
-    position_weight: float = Field(default=2.0, ge=0)
-    masses: list[str] = Field(default_factory=lambda: ["m1", "m2"], min_length=1)
-    force_max: str = "F_max"
-    positions: list[str] = Field(default_factory=lambda: ["x1", "x2"], min_length=1)
-    track: str = "x2"
-    stop_on_breach: bool = True
-    inputs: dict[str, str] = Field(default_factory=dict)  # FIS input -> plant state (default: same name)
-    outputs: dict[str, str] = Field(default_factory=dict)  # FIS output -> plant input (default: same name)
-
-    @model_validator(mode="after")
-    def _track(self) -> "CartCostSpec":
-        if self.track not in self.positions:
-            raise field_error(("track",), f"track {self.track!r} must be one of positions {self.positions}")
-        return self
-
-
-def check_cart_names(plant: PlantSpec, cart: CartCostSpec) -> None:
-    """The cost's names exist in the plant (``cart.wall`` ... are params, ``cart.positions`` states), or a
-    ``field_error`` at the bad one with the closest valid name."""
-    params, states = list(plant.params), list(plant.states)
-    named = [(("wall",), cart.wall), (("force_max",), cart.force_max),
-             *((("masses", i), m) for i, m in enumerate(cart.masses))]
-    for path, name in named:
-        if name not in params:
-            raise field_error(("cart", *path), f"{name!r} is not a plant param{did_you_mean(name, params)}; "
-                                               f"params are {params}")
-    for i, name in enumerate(cart.positions):
-        if name not in states:
-            raise field_error(("cart", "positions", i), f"{name!r} is not a plant state"
-                                                         f"{did_you_mean(name, states)}; states are {states}")
-
-
-class CartCaseSpec(StrictModel):
-    plant: PlantSpec
-    sim: SimSpec = Field(default_factory=SimSpec)
-    cart: CartCostSpec = Field(default_factory=CartCostSpec)
-
-    @model_validator(mode="after")
-    def _names(self) -> "CartCaseSpec":
-        check_cart_names(self.plant, self.cart)
-        return self
-
-
 @dataclass(frozen=True, eq=False)
-class CartCase:
-    """A compiled cart case: the plant, how to integrate it, how to score it."""
+class CartModel:
+    """A compiled cart model: the plant, how to integrate it, how to score it."""
 
-    spec: CartCaseSpec
+    spec: CartModelSpec
     plant: CompiledPlant
     sim: SimSpec
     cost: CartCostSpec
 
     @classmethod
-    def from_spec(cls, spec: CartCaseSpec) -> "CartCase":
+    def from_spec(cls, spec: CartModelSpec) -> "CartModel":
         plant = compile_plant(spec.plant)
         case = cls(spec, plant, spec.sim, spec.cart)
         for name in [spec.cart.wall, spec.cart.force_max, *spec.cart.masses]:
@@ -103,11 +49,11 @@ class CartCase:
                 raise SpecError(f"cart.positions: {name!r} is not a plant state; states are {list(plant.states)}")
         return case
 
-    def with_params(self, **values: float) -> "CartCase":
-        return CartCase(self.spec, self.plant.with_params(**values), self.sim, self.cost)
+    def with_params(self, **values: float) -> "CartModel":
+        return CartModel(self.spec, self.plant.with_params(**values), self.sim, self.cost)
 
-    def with_sim(self, **values) -> "CartCase":
-        return CartCase(self.spec, self.plant, self.sim.model_copy(update=values), self.cost)
+    def with_sim(self, **values) -> "CartModel":
+        return CartModel(self.spec, self.plant, self.sim.model_copy(update=values), self.cost)
 
     @property
     def wall(self) -> float:
@@ -124,13 +70,13 @@ class CartCase:
                        stop_idx=tuple(st.index(s) for s in self.cost.positions), stop_limit=stop)
 
 
-def load_cart_case(path: str | os.PathLike[str]) -> CartCase:
+def load_cart_case(path: str | os.PathLike[str]) -> CartModel:
     """Read plant/sim/cart sections of a YAML file (other top-level keys are ignored)."""
     data, lines = load_yaml(path)
     if not isinstance(data, dict) or "plant" not in data:
         raise SpecError(f"{path}: expected a mapping with a 'plant' section")
     sub = {k: data[k] for k in ("plant", "sim", "cart") if k in data}
-    return CartCase.from_spec(validate(CartCaseSpec, sub, lines))
+    return CartModel.from_spec(validate(CartModelSpec, sub, lines))
 
 
 def rigid_body_limit(M: float | np.ndarray, L: float = 100.0, F: float = 1.0, band: float = 1.0):
@@ -142,7 +88,7 @@ def rigid_body_limit(M: float | np.ndarray, L: float = 100.0, F: float = 1.0, ba
     return t, t / 100.0
 
 
-def _metrics(case: CartCase, r: LoopResult) -> dict[str, np.ndarray]:
+def _metrics(case: CartModel, r: LoopResult) -> dict[str, np.ndarray]:
     st = case.plant.states
     c = case.cost
     L = case.wall
@@ -181,7 +127,7 @@ def _metrics(case: CartCase, r: LoopResult) -> dict[str, np.ndarray]:
     return out
 
 
-def evaluate_cart(fis: CompiledFis, params: FisParams | None, case: CartCase,
+def evaluate_cart(fis: CompiledFis, params: FisParams | None, case: CartModel,
                   backend: Backend = "fast") -> dict[str, np.ndarray]:
     """Closed-loop metrics of P individuals, each a (P,) array: J (+inf on breach/failure), J_completed (+inf on
     failure only), breach_depth (m past L + breach_tolerance, >= 0; NaN on failure), J_eq24 (eq 2.4 as
@@ -199,7 +145,7 @@ def evaluate_cart(fis: CompiledFis, params: FisParams | None, case: CartCase,
     return _metrics(case, r)
 
 
-def cart_trajectory(fis: CompiledFis, params: FisParams | None, case: CartCase, individual: int = 0,
+def cart_trajectory(fis: CompiledFis, params: FisParams | None, case: CartModel, individual: int = 0,
                     backend: Backend = "fast", max_points: int = 2_000_000) -> dict[str, np.ndarray]:
     """Time histories of one individual at the integrator's accepted steps: t and every state and input
     (t, x1, x2, v1, v2, F for the cart)."""
@@ -217,5 +163,4 @@ def cart_trajectory(fis: CompiledFis, params: FisParams | None, case: CartCase, 
     return {name: tr[:, k].copy() for k, name in enumerate(names)}
 
 
-__all__ = ["CartCase", "CartCaseSpec", "CartCostSpec", "cart_trajectory", "evaluate_cart", "load_cart_case",
-           "rigid_body_limit"]
+__all__ = ["CartModel", "cart_trajectory", "evaluate_cart", "load_cart_case", "rigid_body_limit"]

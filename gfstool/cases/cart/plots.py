@@ -1,15 +1,13 @@
 """Two-cart figures (thesis figs 2.5-2.10) and the FIS control surface.
 
 ``case_figures(specs, runs, case, out_dir, run_dir, formats)`` draws the trajectories the case simulated
-(``CartStudyCase.figure_runs``) and writes, for the hand-tuned FIS and (if given) a tuned one: ``cart_force`` (2.5 / 2.9: force vs time, overlaid), ``cart_positions`` (2.6, with the terminal phase
+(``CartStudy.figure_runs``) and writes, for the hand-tuned FIS and (if given) a tuned one: ``cart_force`` (2.5 / 2.9: force vs time, overlaid), ``cart_positions`` (2.6, with the terminal phase
 zoomed), ``cart_history_best`` / ``cart_history_mean`` (2.7 / 2.8, from the run's history.csv),
 ``cart_partitions`` (2.10: MFs before and after tuning), ``cart_surface`` (F over (x2, v2), whole universe and
 the terminal region).
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 
@@ -152,8 +150,8 @@ def partitions_figure(specs: dict[str, FisSpec], wall: float = 100.0):
 def case_figures(specs: dict[str, FisSpec], runs: dict[str, dict[str, np.ndarray]], case, out_dir: str,
                  run_dir: str | None = None, formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
     """Figs 2.5-2.10 and the control surfaces from simulated trajectories: ``specs`` label -> FIS ("hand-tuned",
-    "GA-tuned"), ``runs`` label -> trajectory columns (``CartStudyCase.figure_runs``), ``case`` the
-    ``CartCase`` model (wall, band, horizon); ``run_dir``'s history when it has one."""
+    "GA-tuned"), ``runs`` label -> trajectory columns (``CartStudy.figure_runs``), ``case`` the
+    ``CartModel`` (wall, band, horizon); ``run_dir``'s history when it has one."""
     t_f = max(float(np.nanmax(tr["t"][np.abs(case.wall - tr["x2"]) > case.cost.band], initial=0.0))
               for tr in runs.values())
     t_max = min(float(case.sim.horizon(case.plant)), max(60.0, 1.8 * t_f))

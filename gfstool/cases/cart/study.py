@@ -1,7 +1,7 @@
 """The ``case: cart`` case study (thesis chapter 2) for the simulate/tune/plot commands.
 
-Spec: ``specs/cart.yaml`` (``plant``, ``sim``, ``cart`` as in ``gfstool.cases.cart.model``; the hand-tuned
-``fis``; the 7-gene ``genome``; the thesis's ``ga``).
+Spec: ``specs/cart.yaml`` (``CartSpec`` of ``gfstool.cases.cart.spec``: ``plant``, ``sim``, ``cart``; the
+hand-tuned ``fis``; the 7-gene ``genome``; the thesis's ``ga``).
 
 - ``problem()``: the genome decoded onto the FIS, every individual simulated over the full horizon
   (``evaluate_cart``); cost J (eq 2.4 made safe, ``|L - x2(500)|``) and the breach depth as a constraint
@@ -16,25 +16,21 @@ run tuned with ``--set plant.params.m1=4`` simulates the plant it was tuned on (
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
-from typing import Any, Literal, Optional
+from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
-from gfstool.cases.cart.model import (CartCase, CartCaseSpec, CartCostSpec, cart_trajectory, check_cart_names,
-                                      evaluate_cart, rigid_body_limit)
+from gfstool.cases.cart.model import CartModel, cart_trajectory, evaluate_cart, rigid_body_limit
+from gfstool.cases.cart.spec import CartSpec
 from gfstool.errors import SpecError
 from gfstool.fis.compiled import compile_fis
-from gfstool.plants.ode import PlantSpec
+from gfstool.rundir import jsonable
 from gfstool.sim import kernel as kn
-from gfstool.sim.closed_loop import SimSpec
 from gfstool.sim.settings import ST_MAX_STEPS, ST_NONFINITE, ST_SMALL_STEP, STATUS_NAMES
-from gfstool.spec.base import StrictModel, validate
+from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
-from gfstool.spec.genome import GenomeSpec
 
 #: thesis table 2.2 (hand-tuned) and 2.3 (GA), nominal masses m1 = 1, m2 = 2 kg
 THESIS_22 = {"t_f": 32.303, "x2_final": 99.999821, "J": 0.32328}
@@ -49,40 +45,9 @@ METRIC_KEYS = ("J", "t_f", "x2_final", "x1_max", "x2_max", "breach", "failed", "
                "limit_t", "J_ratio", "J_eq24", "nfev")
 
 
-class CaseSpec(StrictModel):
-    """Top level of a cart experiment spec (``specs/cart.yaml``)."""
-
-    case: Literal["cart"]
-    name: str = "cart"
-    plant: PlantSpec
-    sim: SimSpec = Field(default_factory=SimSpec)
-    cart: CartCostSpec = Field(default_factory=CartCostSpec)
-    fis: FisSpec
-    genome: Optional[GenomeSpec] = None
-    ga: Optional[dict[str, Any]] = None
-
-    @model_validator(mode="after")
-    def _names(self) -> "CaseSpec":
-        check_cart_names(self.plant, self.cart)
-        return self
-
-    def cart_case(self) -> CartCase:
-        return CartCase.from_spec(CartCaseSpec(plant=self.plant, sim=self.sim, cart=self.cart))
-
-
-def _num(v: Any) -> Any:
-    """JSON-able scalar: numpy -> python, non-finite floats -> None."""
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 def metrics_row(m: dict[str, np.ndarray], i: int = 0) -> dict[str, Any]:
     """One individual's metrics as a JSON-able dict (J None on a breach or failure; status by name)."""
-    out = {k: _num(m[k][i]) for k in METRIC_KEYS if k in m}
+    out = {k: jsonable(m[k][i]) for k in METRIC_KEYS if k in m}
     out["status"] = kn.STATUS_NAMES.get(int(m["status"][i]), str(int(m["status"][i])))
     return out
 
@@ -90,14 +55,14 @@ def metrics_row(m: dict[str, np.ndarray], i: int = 0) -> dict[str, Any]:
 class CartProblem(GenomeProblem):
     """The 7-gene GA problem (picklable: only the validated spec travels; arrays are rebuilt lazily)."""
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: CartSpec):
         if spec.genome is None or spec.genome.is_empty:
             raise SpecError("the cart spec has no genome: section to tune (see specs/cart.yaml)")
         super().__init__(spec)
 
     @cached_property
-    def case(self) -> CartCase:
-        return self.spec.cart_case()
+    def case(self) -> CartModel:
+        return self.spec.cart_model()
 
     def metrics(self, X: np.ndarray) -> dict[str, np.ndarray]:
         X = np.asarray(X, dtype=float)
@@ -121,10 +86,10 @@ class CartProblem(GenomeProblem):
                 "plant_params": {k: float(v) for k, v in self.spec.plant.params.items()}}
 
 
-class CartStudyCase(Case):
+class CartStudy(Case):
     name = "cart"
 
-    def __init__(self, spec: CaseSpec, path: str = "<spec>", overrides: list[str] | None = None):
+    def __init__(self, spec: CartSpec, path: str = "<spec>", overrides: list[str] | None = None):
         self.spec = spec
         self.path = path
         self.overrides = list(overrides or [])
@@ -135,10 +100,10 @@ class CartStudyCase(Case):
         return CartProblem(self.spec)
 
     @cached_property
-    def case(self) -> CartCase:
-        return self.spec.cart_case()
+    def case(self) -> CartModel:
+        return self.spec.cart_model()
 
-    def plant_case(self, fis_header: dict[str, Any] | None = None) -> tuple[CartCase, list[str]]:
+    def plant_case(self, fis_header: dict[str, Any] | None = None) -> tuple[CartModel, list[str]]:
         """The cart case, with the plant params a best.fis header records (unless ``--set`` gave them)."""
         notes: list[str] = []
         case = self.case
@@ -154,19 +119,19 @@ class CartStudyCase(Case):
                              + ", ".join(f"{k} = {v:g}" for k, v in use.items()))
         return case, notes
 
-    def masses(self, case: CartCase) -> tuple[float, ...]:
+    def masses(self, case: CartModel) -> tuple[float, ...]:
         return tuple(case.plant.param(m) for m in case.cost.masses)
 
-    def nominal(self, case: CartCase) -> bool:
+    def nominal(self, case: CartModel) -> bool:
         p = {n: case.plant.param(n) for n in case.plant.param_names}
         return (p.get("m1"), p.get("m2"), p.get("K"), p.get("L"), p.get("F_max"), p.get("horizon")) == \
             (1.0, 2.0, 250.0, 100.0, 1.0, 500.0) and case.cost.band == 1.0
 
-    def run(self, fis: FisSpec | None = None, case: CartCase | None = None) -> dict[str, Any]:
+    def run(self, fis: FisSpec | None = None, case: CartModel | None = None) -> dict[str, Any]:
         fis = fis if fis is not None else self.spec.fis
         return metrics_row(evaluate_cart(compile_fis(fis), None, case or self.case))
 
-    def trajectory(self, fis: FisSpec | None = None, case: CartCase | None = None) -> dict[str, np.ndarray]:
+    def trajectory(self, fis: FisSpec | None = None, case: CartModel | None = None) -> dict[str, np.ndarray]:
         fis = fis if fis is not None else self.spec.fis
         return cart_trajectory(compile_fis(fis), None, case or self.case)
 
@@ -206,7 +171,7 @@ class CartStudyCase(Case):
                                 "sim": {"method": case.sim.method, "rtol": case.sim.rtol, "atol": case.sim.atol}}
         return Report(data, [self._table(m, case, fis is None, which)], notes + self._notes(m, case))
 
-    def _table(self, m: dict[str, Any], case: CartCase, hand: bool, which: str):
+    def _table(self, m: dict[str, Any], case: CartModel, hand: bool, which: str):
         def f(v, fmt):
             return "-" if v is None else format(v, fmt)
 
@@ -240,7 +205,7 @@ class CartStudyCase(Case):
         masses = ", ".join(f"{n} = {case.plant.param(n):g} kg" for n in case.cost.masses)
         return (f"two-cart system ({masses}), {case.sim.method} rtol {case.sim.rtol:g}", cols, rows)
 
-    def _notes(self, m: dict[str, Any], case: CartCase) -> list[str]:
+    def _notes(self, m: dict[str, Any], case: CartModel) -> list[str]:
         notes = [f"J = t_f/{case.cost.time_scale:g} + {case.cost.position_weight:g} |L - x2(t_end)|; a cart more "
                  f"than {1e3 * case.cost.breach_tolerance:g} mm past the wall is a failure (J = inf, null in --json)"]
         if m["breach"]:
@@ -306,15 +271,15 @@ def mass_limit(m1: float, m2: float) -> float:
     return float(rigid_body_limit(m1 + m2)[1])
 
 
-def load_case(exp) -> CartStudyCase:
-    spec = validate(CaseSpec, exp.data, exp.lines)
+def load_case(exp) -> CartStudy:
+    spec = validate(CartSpec, exp.data, exp.lines)
     if spec.genome is not None and not spec.genome.is_empty:
         from gfstool.genome.template import build_genome
 
         build_genome(spec.genome, spec.fis, lines=exp.lines)  # file:line errors for a bad template now
-    spec.cart_case()  # SpecError naming a missing param now
-    return CartStudyCase(spec, exp.path, exp.overrides)
+    spec.cart_model()  # SpecError naming a missing param now
+    return CartStudy(spec, exp.path, exp.overrides)
 
 
-__all__ = ["CaseSpec", "CartProblem", "CartStudyCase", "THESIS_22", "THESIS_23", "THESIS_24", "TARGET_J",
+__all__ = ["CartProblem", "CartStudy", "THESIS_22", "THESIS_23", "THESIS_24", "TARGET_J",
            "load_case", "mass_limit", "metrics_row"]
