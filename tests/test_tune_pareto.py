@@ -115,7 +115,7 @@ PTOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['ptoy'] = '
 
 
 def test_resume_after_sigkill_gives_the_identical_front(tmp_path):
-    from test_tune import _env, _wait_for_generation
+    from runproc import env as _env, wait_for_generation as _wait_for_generation
 
     spec = tmp_path / "ptoy.yaml"
     spec.write_text("case: ptoy\nname: ptoy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 15}\n")

@@ -21,7 +21,7 @@ import distributed  # noqa: E402  (the test extra installs it: missing, the suit
 
 from gfstool.cli.main import app  # noqa: E402
 from gfstool.errors import SimulationError, SpecError  # noqa: E402
-from gfstool.experiment import CASES, load_experiment  # noqa: E402
+from gfstool.experiment import load_experiment  # noqa: E402
 from gfstool.ga.dask_executor import DaskExecutor  # noqa: E402
 from gfstool.ga.executor import SerialExecutor, make_executor  # noqa: E402
 from gfstool.tune import run_tune  # noqa: E402
@@ -29,10 +29,7 @@ from gfstool.tune import run_tune  # noqa: E402
 TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 
 
-@pytest.fixture(autouse=True)
-def toy_case(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(TESTS))
+pytestmark = pytest.mark.usefixtures("toy_case")  # tests/conftest.py: case: toy
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ a generation's peak RSS is reported in the summary, the final table and run.json
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ from gfstool.ga.executor import (ProcessExecutor, SerialExecutor, bytes_per_indi
                                  plan_rows, rows_for_budget)
 from gfstool.tune import run_tune
 
-TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 MIB = 2 ** 20
 runner = CliRunner()
 
@@ -51,10 +49,8 @@ def _rows_fn(X):
 
 
 @pytest.fixture(autouse=True)
-def cases(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
+def cases(toy_case, monkeypatch):
     monkeypatch.setitem(CASES, "bigtoy", "test_memory")
-    monkeypatch.syspath_prepend(str(TESTS))
 
 
 def _spec(tmp_path, case="toy"):

@@ -4,28 +4,19 @@ uninterrupted run, and the one-line error of a misspelled optimizer (the toy cas
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
+import runproc
 from gfstool.cli.main import app
-from gfstool.experiment import CASES
 
-TESTS = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 NEW = ("shade", "cmaes", "pso")
 
 
-@pytest.fixture(autouse=True)
-def toy_case(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(TESTS))
+pytestmark = pytest.mark.usefixtures("toy_case")  # tests/conftest.py: case: toy
 
 
 def write_spec(tmp_path, name, extra="", generations=15):
@@ -61,31 +52,6 @@ def test_misspelled_optimizer_is_one_line(tmp_path):
     assert "ga.optimizer" in r.output and "did you mean 'cmaes'" in r.output and "Traceback" not in r.output
 
 
-TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
-           "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
-
-
-def _cli(*args):
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
-    return subprocess.Popen([sys.executable, "-c", TOY_CLI, *map(str, args)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def _wait_for_generation(out: Path, gen: int, proc, timeout=120.0):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        try:
-            if json.loads((out / "run.json").read_text()).get("generation", -1) >= gen:
-                return
-        except (FileNotFoundError, json.JSONDecodeError):
-            pass
-        if proc.poll() is not None:
-            raise AssertionError(proc.communicate())
-        time.sleep(0.02)
-    raise AssertionError("timed out")
-
-
 @pytest.mark.parametrize("name", NEW)
 def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     spec = write_spec(tmp_path, name, "sleep: 0.03\nlimit: 69.5\n", generations=8)
@@ -93,13 +59,13 @@ def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     r = runner.invoke(app, ["tune", str(spec), "--out", str(ref)])  # in this process: the same numbers
     assert r.exit_code == 0, r.output
     out = tmp_path / "killed"
-    p = _cli("tune", spec, "--out", out)
-    _wait_for_generation(out, 4, p)
+    p = runproc.cli("tune", spec, "--out", out)
+    runproc.wait_for_generation(out, 4, p)
     p.send_signal(signal.SIGKILL)
     p.wait(10)
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "running" and info["evaluations"] < 20 + 8 * 17
-    p = _cli("tune", "--resume", out)
+    p = runproc.cli("tune", "--resume", out)
     _, stderr = p.communicate(timeout=180)
     assert p.returncode == 0, stderr
     assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()

@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 
 import runproc
 from gfstool.cli.main import app
-from gfstool.experiment import CASES, load_experiment
+from gfstool.experiment import load_experiment
 from gfstool.files import atomic_write_text
 from gfstool.rundir import RunDir, fresh_dir, json_text, jsonable, spec_of_fis
 from gfstool.tune import executor_settings, prepare_tune, resume_command
@@ -27,10 +27,7 @@ from gfstool.tune import executor_settings, prepare_tune, resume_command
 runner = CliRunner()
 
 
-@pytest.fixture(autouse=True)
-def toy_case(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(runproc.HERE))
+pytestmark = pytest.mark.usefixtures("toy_case")  # tests/conftest.py: case: toy
 
 
 @pytest.fixture

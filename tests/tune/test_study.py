@@ -12,16 +12,13 @@ from typer.testing import CliRunner
 
 from gfstool.cli.main import app
 from gfstool.errors import SpecError
-from gfstool.experiment import CASES
 from gfstool.study import parse_seeds
 
 runner = CliRunner()
 SPEC = "case: toy\nname: toy\nlimit: 69\nga:\n  seed: 7\n  termination: {generations: 6}\n  constraints: feasibility\n"
 
 
-@pytest.fixture(autouse=True)
-def toy_case(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
+pytestmark = pytest.mark.usefixtures("toy_case")  # tests/conftest.py: case: toy
 
 
 @pytest.fixture

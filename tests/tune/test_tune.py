@@ -3,27 +3,18 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
+import runproc
 from gfstool.cli.main import app
-from gfstool.experiment import CASES
 
-TESTS = Path(__file__).resolve().parents[1]  # toycase.py's directory
 runner = CliRunner()
 
 
-@pytest.fixture(autouse=True)
-def toy_case(monkeypatch):
-    monkeypatch.setitem(CASES, "toy", "toycase")
-    monkeypatch.syspath_prepend(str(TESTS))
+pytestmark = pytest.mark.usefixtures("toy_case")  # tests/conftest.py: case: toy
 
 
 @pytest.fixture
@@ -113,50 +104,21 @@ def test_bad_set_is_one_line_error(spec, tmp_path):
     assert r.exit_code == 2 and "ga.selection" in r.output
 
 
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
-    return env
-
-
-TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
-           "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
-
-
-def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-c", TOY_CLI, *map(str, args)], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-
-
-def _wait_for_generation(out: Path, gen: int, proc, timeout=60.0):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        try:
-            if json.loads((out / "run.json").read_text()).get("generation", -1) >= gen:
-                return
-        except (FileNotFoundError, json.JSONDecodeError):
-            pass
-        if proc.poll() is not None:
-            raise AssertionError(proc.communicate())
-        time.sleep(0.02)
-    raise AssertionError("timed out")
-
-
 def test_resume_after_sigkill_matches_uninterrupted_run(tmp_path):
     spec = tmp_path / "toy.yaml"
     spec.write_text("case: toy\nname: toy\nsleep: 0.05\nfail_above: 69\nga:\n  seed: 3\n"
                     "  termination: {generations: 15}\n")
     ref = tmp_path / "ref"
-    p = _cli("tune", spec, "--out", ref)
+    p = runproc.cli("tune", spec, "--out", ref)
     assert p.wait(120) == 0, p.communicate()
     out = tmp_path / "killed"
-    p = _cli("tune", spec, "--out", out)
-    _wait_for_generation(out, 4, p)
+    p = runproc.cli("tune", spec, "--out", out)
+    runproc.wait_for_generation(out, 4, p)
     p.send_signal(signal.SIGKILL)
     p.wait(10)
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "running" and info["generation"] < 15
-    p = _cli("tune", "--resume", out)
+    p = runproc.cli("tune", "--resume", out)
     stdout, stderr = p.communicate(timeout=120)
     assert p.returncode == 0, stderr
     assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
@@ -174,15 +136,15 @@ def test_ctrl_c_saves_and_says_how_to_resume(tmp_path):
     spec = tmp_path / "toy.yaml"
     spec.write_text("case: toy\nname: toy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 200}\n")
     out = tmp_path / "run"
-    p = _cli("tune", spec, "--out", out)
-    _wait_for_generation(out, 2, p)
+    p = runproc.cli("tune", spec, "--out", out)
+    runproc.wait_for_generation(out, 2, p)
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=30)
     assert p.returncode == 130
     assert f"gfstool tune --resume {out}" in stderr and "Traceback" not in stderr
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted"
-    p = _cli("tune", "--resume", out, "--json")
+    p = runproc.cli("tune", "--resume", out, "--json")
     stdout, stderr = p.communicate(timeout=200)
     assert p.returncode == 0, stderr
     assert json.loads(stdout)["generations"] == 200
@@ -195,6 +157,6 @@ def test_resume_of_a_non_run_dir_is_a_clear_error(tmp_path):
 
 def test_workers_give_identical_results(spec, tmp_path):
     assert tune(spec, "--out", tmp_path / "w1").exit_code == 0
-    p = _cli("tune", spec, "--out", tmp_path / "w2", "--workers", 2)
+    p = runproc.cli("tune", spec, "--out", tmp_path / "w2", "--workers", 2)
     assert p.wait(120) == 0, p.communicate()
     assert (tmp_path / "w1/best.fis").read_text() == (tmp_path / "w2/best.fis").read_text()
