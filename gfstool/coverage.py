@@ -89,11 +89,11 @@ def write_trace(tr, out_dir: str) -> list[str]:
     weight share) and ``trace.json`` (rules, coverage, the control check) in ``out_dir``."""
     import csv
     import io
-    import json
     from pathlib import Path
 
     from gfstool.files import atomic_write_text
     from gfstool.fis.explain import coverage
+    from gfstool.rundir import json_text
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -116,7 +116,7 @@ def write_trace(tr, out_dir: str) -> list[str]:
            "inputs": [v.name for v in spec.inputs], "outputs": [o.name for o in spec.outputs],
            "steps": int(tr.t.size), "control_error": tr.control_error, "coverage": coverage(tr),
            "fis_spec": spec.model_dump(by_alias=True, mode="json")}
-    atomic_write_text(out / "trace.json", json.dumps(doc, indent=2) + "\n")
+    atomic_write_text(out / "trace.json", json_text(doc))
     return [str(out / "trace.csv"), str(out / "trace.json")]
 
 
@@ -186,16 +186,16 @@ def case_trace_figures(case: Case, fis: FisSpec | None, run_dir: str | None, out
     """``gfstool plot``'s rule-activation heatmap of the first scenario (cases that record traces)."""
     if not case.supports_traces():
         return []
-    from pathlib import Path
-
     from gfstool.plotting.style import save
     from gfstool.plotting.trace_plots import rule_activation_figure
+    from gfstool.rundir import RunDir
 
     header = None
-    if run_dir is not None and (Path(run_dir) / "best.fis").exists():
-        from gfstool.notation import read_header
+    best = None if run_dir is None else RunDir(run_dir).best_fis
+    if best is not None and best.exists():
+        from gfstool.formats.thesis import read_header
 
-        header = read_header((Path(run_dir) / "best.fis").read_text())
+        header = read_header(best.read_text())
     tr = traces(case, fis, header)[0]
     return save(rule_activation_figure(tr), out_dir, "rule_activation", formats)
 

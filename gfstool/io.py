@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gfstool import notation as thesis
 from gfstool.errors import SpecError
 from gfstool.files import read_text
+from gfstool.formats import thesis
 from gfstool.formats.yamlspec import fis_to_yaml  # noqa: F401 - the YAML writer, used by tune and import
 from gfstool.formats.yamlspec import from_string as fis_from_yaml  # noqa: F401
 from gfstool.spec.fis import FisSpec

@@ -117,7 +117,7 @@ def _seed_run(exp: Experiment, root: Path, seed: int, workers: int | None, execu
 
     d = root / f"seed-{seed}"
     rd = RunDir(d)
-    info = rd.read_info() if (d / "run.json").exists() else None
+    info = rd.read_info() if rd.is_run_dir() else None
     sexp = _seed_exp(exp, seed)
     if info is not None and info.get("status") == "finished" and info.get("spec_hash") == sexp.spec_hash:
         case = sexp.load_case()

@@ -413,7 +413,7 @@ class Tune:
         finally:
             if self._created and self.rd.is_empty():  # nothing was written: leave no empty directory behind
                 self.rd.lock.release()
-                for p in (self.rd.path / ".lock", self.rd.path):
+                for p in (self.rd.lock.path, self.rd.path):
                     try:
                         p.unlink() if p.is_file() else p.rmdir()
                     except OSError:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import typer
@@ -26,8 +25,9 @@ def register(app: typer.Typer) -> None:
         spec = load_fis(fis).spec
         findings = check(spec)
         if as_json:
-            sys.stdout.write(json.dumps({"fis": spec.name, "findings": [f.to_dict() for f in findings]},
-                                        indent=2) + "\n")
+            from gfstool.rundir import json_text
+
+            sys.stdout.write(json_text({"fis": spec.name, "findings": [f.to_dict() for f in findings]}))
         else:
             for f in findings:
                 sys.stdout.write(f.line() + "\n")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import sys
 from typing import List, Optional
 
@@ -123,7 +122,9 @@ def register(app: typer.Typer) -> None:
             if not (as_csv or as_json):
                 sys.stderr.write(f"rule viewer: {p}\n")
         if as_json:
-            sys.stdout.write(json.dumps(e.to_dict(), indent=2) + "\n")
+            from gfstool.rundir import json_text
+
+            sys.stdout.write(json_text(e.to_dict()))
         elif as_csv:
             write_csv(e, sys.stdout)
         else:

@@ -30,7 +30,7 @@ def register(app: typer.Typer) -> None:
         matplotlib.use("Agg")
         from gfstool.experiment import load_experiment
         from gfstool.io import load_fis
-        from gfstool.rundir import RunDir
+        from gfstool.rundir import FIGURES, RunDir
 
         bad = [f for f in fmt if f not in ("png", "svg", "pdf")]
         if bad:
@@ -45,7 +45,7 @@ def register(app: typer.Typer) -> None:
         if p.is_dir() and (p / "study.json").exists():  # tune --seeds: the spread of the seeds' histories
             from gfstool.plotting.history import study_figures
 
-            for path in study_figures(p, out or str(p / "figures"), tuple(fmt)):
+            for path in study_figures(p, out or str(RunDir(p).figures), tuple(fmt)):
                 typer.echo(path)
             return
         run_dir = None
@@ -59,7 +59,7 @@ def register(app: typer.Typer) -> None:
             out_dir = out or str(rd.figures)
         else:
             exp = load_experiment(target, list(set_ or []))
-            out_dir = out or "figures"
+            out_dir = out or FIGURES
         if mark and run_dir is None:
             raise SpecError("--mark needs a run directory of an NSGA-II run (pareto.csv) as the target")
         case = exp.load_case()

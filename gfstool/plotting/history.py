@@ -72,15 +72,16 @@ def study_figures(study_dir: str | Path, out_dir: str | Path, formats: tuple[str
     import json
 
     from gfstool.plotting.style import save
+    from gfstool.rundir import RunDir
 
     root = Path(study_dir)
     info = json.loads((root / "study.json").read_text())
     histories = {}
     for run in info.get("runs", []):
-        path = Path(run["out"]) if Path(run["out"]).is_absolute() else root / Path(run["out"]).name
-        if not (path / "history.csv").exists():
-            path = root / f"seed-{run['seed']}"  # the study directory was moved
-        if (path / "history.csv").exists():
-            histories[int(run["seed"])] = read_history(path / "history.csv")
+        rd = RunDir(Path(run["out"]) if Path(run["out"]).is_absolute() else root / Path(run["out"]).name)
+        if not rd.history.exists():
+            rd = RunDir(root / f"seed-{run['seed']}")  # the study directory was moved
+        if rd.history.exists():
+            histories[int(run["seed"])] = read_history(rd.history)
     fig = study_figure(histories)
     return save(fig, out_dir, "study_history", formats)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -41,7 +40,9 @@ def finite(v: Any) -> Any:
 
 
 def history(run_dir: Path) -> dict[str, list[float | None]]:
-    rows = list(csv.DictReader(io.StringIO(read_text(run_dir / "history.csv"))))
+    from gfstool.rundir import RunDir
+
+    rows = list(csv.DictReader(io.StringIO(read_text(RunDir(run_dir).history))))
     out: dict[str, list] = {k: [] for k in ("generation", "best", "mean", "median", "worst")}
     for r in rows:
         for k in out:
@@ -130,22 +131,17 @@ def _gene_ranges(case: Case) -> dict[str, list[float]]:
 def collect(run_dir: str | Path) -> dict[str, Any]:
     """Everything the report shows, as JSON-able data."""
     from gfstool import coverage as cov
-    from gfstool.experiment import Experiment
     from gfstool.io import load_fis
-    from gfstool.spec.yamlload import LineMap
+    from gfstool.rundir import RunDir
 
     d = Path(run_dir)
-    if not (d / "run.json").exists():
-        raise RunDirError(f"{d}: not a run directory (no run.json)")
-    try:
-        info = json.loads(read_text(d / "run.json"))
-    except json.JSONDecodeError as exc:
-        raise RunDirError(f"{d / 'run.json'}: not JSON: {exc}") from None
-    if not (d / "best.fis").exists():
+    rd = RunDir(d)
+    info = rd.read_info()
+    if not rd.best_fis.exists():
         raise RunDirError(f"{d}: no best.fis yet (the run has not finished a generation)")
-    exp = Experiment(info["spec_path"], info["spec"], LineMap(info["spec_path"]), info.get("overrides", []))
+    exp = rd.experiment(info)
     case = exp.load_case()
-    loaded = load_fis(d / "best.fis")
+    loaded = load_fis(rd.best_fis)
     best, header = loaded.spec, loaded.header
     hand = exp.fis()
     x = np.asarray(info.get("best_genes") or [], dtype=float)
@@ -159,7 +155,7 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
         "gene_ranges": _gene_ranges(case),
         "best_metrics": info.get("best_metrics"),
         "prune_candidates": info.get("prune_candidates"),
-        "history": history(d) if (d / "history.csv").exists() else None,
+        "history": history(d) if rd.history.exists() else None,
         "best": {"name": best.name, "outputs": [o.name for o in best.outputs], "thesis": thesis_string(best), "rules": rules_in_words(best),
                  "mfs": mf_curves(best), "surface": surface(best)},
         "hand": None if hand is None else {"name": hand.name, "thesis": thesis_string(hand),
