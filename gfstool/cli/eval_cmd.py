@@ -58,7 +58,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
     ) -> None:
         """Evaluate a FIS at one point or at every row of a CSV file."""
-        from gfstool.cli.import_cmd import report_warnings
+        from gfstool.cli.render import report_warnings
         from gfstool.io import load_fis
 
         fmt = "json" if as_json else out_format.lower()

@@ -2,32 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 import sys
-import warnings
 from typing import Optional
 
 import typer
 
 from gfstool.cli.common import atomic_write_text, handle_errors, read_text
+from gfstool.cli.render import report_warnings
 from gfstool.errors import SpecError
-
-
-@contextlib.contextmanager
-def report_warnings():
-    """Print each FormatWarning (a name a reader had to change, MF lines read positionally) as one line."""
-    from gfstool.formats.names import FormatWarning
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FormatWarning)
-        try:
-            yield
-        finally:
-            for w in caught:
-                if issubclass(w.category, FormatWarning):
-                    sys.stderr.write(f"warning: {w.message}\n")
-                else:
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def register(app: typer.Typer) -> None:

@@ -1,9 +1,13 @@
 """How the commands print results: rich tables of a ``Report`` (``simulate``, the report a ``tune`` ends
 with) and of plain (title, columns, rows) tables (``tune``'s summary and seed study). First column left, the
-others right-aligned; stdout (``out_console``)."""
+others right-aligned; stdout (``out_console``). A reader's ``FormatWarning``s go to stderr as one line each
+(``report_warnings``: ``import``, ``eval``)."""
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import warnings
 from typing import Any, Sequence
 
 from rich.table import Table
@@ -37,4 +41,22 @@ def print_report(report: Report) -> None:
         out_console.print(n)
 
 
-__all__ = ["cell", "print_report", "table"]
+
+@contextlib.contextmanager
+def report_warnings():
+    """Print each FormatWarning (a name a reader had to change, MF lines read positionally) as one line."""
+    from gfstool.formats.names import FormatWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FormatWarning)
+        try:
+            yield
+        finally:
+            for w in caught:
+                if issubclass(w.category, FormatWarning):
+                    sys.stderr.write(f"warning: {w.message}\n")
+                else:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+__all__ = ["cell", "print_report", "report_warnings", "table"]

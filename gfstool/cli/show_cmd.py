@@ -11,7 +11,7 @@ from gfstool.cli.common import handle_errors, out_console
 def render(spec) -> list[Table]:
     from gfstool.fis.compiled import compile_fis
     from gfstool.fis.hedges import clause_text
-    from gfstool.notation import format_number
+    from gfstool.formats.thesis import format_number
 
     tables = []
     t = Table(title=f"FIS {spec.name} ({spec.type}; and={spec.and_}, or={spec.or_}, "

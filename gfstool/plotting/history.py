@@ -43,6 +43,23 @@ def history_figures(history: dict[str, np.ndarray], cost_label: str = "cost J"):
     return best_fig, mean_fig
 
 
+def run_history_figures(run_dir: str | Path | None, out_dir: str | Path, cost_label: str,
+                        formats: tuple[str, ...], prefix: str = "") -> list[str]:
+    """``history_figures`` of a run directory's history.csv saved as ``{prefix}history_best`` and
+    ``{prefix}history_mean``; the paths written ([] without a run directory, a history, or a GA history)."""
+    from gfstool.plotting.style import save
+    from gfstool.rundir import RunDir
+
+    if run_dir is None or not RunDir(run_dir).history.exists():
+        return []
+    hist = read_history(RunDir(run_dir).history)
+    if not hist:
+        return []
+    best, mean = history_figures(hist, cost_label)
+    paths = save(best, out_dir, f"{prefix}history_best", formats)
+    return paths + save(mean, out_dir, f"{prefix}history_mean", formats)
+
+
 def study_figure(histories: dict[int, dict[str, np.ndarray]], cost_label: str = "cost"):
     """The spread of a seed study: each seed's best cost per evaluation count (thin lines), their median and
     their min-max band, on the evaluations every seed reached (histories may differ in length)."""

@@ -1,10 +1,10 @@
 """Two-cart figures (thesis figs 2.5-2.10) and the FIS control surface.
 
 ``case_figures(specs, runs, case, out_dir, run_dir, formats)`` draws the trajectories the case simulated
-(``CartStudy.figure_runs``) and writes, for the hand-tuned FIS and (if given) a tuned one: ``cart_force`` (2.5 / 2.9: force vs time, overlaid), ``cart_positions`` (2.6, with the terminal phase
-zoomed), ``cart_history_best`` / ``cart_history_mean`` (2.7 / 2.8, from the run's history.csv),
-``cart_partitions`` (2.10: MFs before and after tuning), ``cart_surface`` (F over (x2, v2), whole universe and
-the terminal region).
+(``CartStudy.figure_runs``) and writes, for the hand-tuned FIS and (if given) a tuned one: ``cart_force``
+(2.5 / 2.9: force vs time, overlaid), ``cart_positions`` (2.6, with the terminal phase zoomed),
+``cart_history_best`` / ``cart_history_mean`` (2.7 / 2.8, from the run's history.csv), ``cart_partitions``
+(2.10: MFs before and after tuning), ``cart_surface`` (F over (x2, v2), whole universe and the terminal region).
 """
 
 from __future__ import annotations
@@ -13,9 +13,8 @@ import numpy as np
 
 from gfstool.fis.membership import CODES, membership
 from gfstool.plotting.fis_plots import surface_figure
-from gfstool.plotting.history import history_figures, read_history
+from gfstool.plotting.history import run_history_figures
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
-from gfstool.rundir import RunDir
 from gfstool.spec.fis import FisSpec
 
 UNITS = {"x2": "m", "v2": "m/s", "F": "N"}
@@ -158,12 +157,7 @@ def case_figures(specs: dict[str, FisSpec], runs: dict[str, dict[str, np.ndarray
     paths: list[str] = []
     paths += save(force_figure(runs, t_max), out_dir, "cart_force", formats)
     paths += save(positions_figure(runs, case.wall, case.cost.band, t_max), out_dir, "cart_positions", formats)
-    if run_dir is not None and RunDir(run_dir).history.exists():
-        hist = read_history(RunDir(run_dir).history)
-        if hist:
-            best, mean = history_figures(hist, "cost J")
-            paths += save(best, out_dir, "cart_history_best", formats)
-            paths += save(mean, out_dir, "cart_history_mean", formats)
+    paths += run_history_figures(run_dir, out_dir, "cost J", formats, prefix="cart_")
     paths += save(partitions_figure(specs, case.wall), out_dir, "cart_partitions", formats)
     for label, s in specs.items():
         tag = "hand" if label == "hand-tuned" else "tuned"
