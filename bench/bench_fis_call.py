@@ -6,7 +6,7 @@
 A numba loop calls the kernel ``--calls`` times at points cycling through 64 random inputs in the FIS's input
 ranges (one individual, single thread), on the F-4 gains FIS (``specs/f4.yaml``: 3 inputs, 27 rules, wtaver),
 the two-cart FIS (``specs/cart_fis.yaml``: exact centroid) and the landing axis FIS
-(``gfstool.landing.controllers``: 25 rules, 201-point centroid) through both ``fis_eval`` and
+(``gfstool.cases.landing.controllers``: 25 rules, 201-point centroid) through both ``fis_eval`` and
 ``fis_eval_table``. The figure is process CPU time per call (best of --best loops), in microseconds.
 """
 
@@ -52,7 +52,10 @@ def _kernels():
 def _fises():
     from gfstool.fis import compile_fis
     from gfstool.io import load_fis
-    from gfstool.landing.controllers import axis_fis_spec
+    try:
+        from gfstool.cases.landing.controllers import axis_fis_spec
+    except ImportError:  # a --ref tree from before the landing package moved under gfstool/cases/
+        from gfstool.landing.controllers import axis_fis_spec  # type: ignore[no-redef]
 
     root = Path.cwd()
     out = {k: compile_fis(load_fis(root / "specs" / f).spec) for k, f in (("f4", "f4.yaml"), ("cart", "cart_fis.yaml"))}

@@ -18,7 +18,10 @@ import time
 
 import numpy as np
 
-from gfstool.landing.sim import LandingConfig, simulate
+try:
+    from gfstool.cases.landing.sim import LandingConfig, simulate
+except ImportError:  # a --ref tree from before the landing package moved under gfstool/cases/
+    from gfstool.landing.sim import LandingConfig, simulate  # type: ignore[no-redef]
 
 
 def scen(n: int) -> list[tuple[str, int]]:

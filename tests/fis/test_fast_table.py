@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from gfstool.fis import compile_fis
 from gfstool.fis.fast import RES, WORK, fast_params, fast_structure, fis_eval, fis_eval_table, output_table, table_ok
-from gfstool.landing.controllers import axis_fis
+from gfstool.cases.landing.controllers import axis_fis
 from strategies import fis_inputs, fis_params, fis_specs
 
 

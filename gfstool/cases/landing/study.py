@@ -1,6 +1,6 @@
 """Precision landing case study (thesis chapter 4): Monte Carlo simulation reports and GA tuning of the FLC.
 
-Spec (specs/landing.yaml): ``case: landing``, ``name``, ``landing:`` (the simulation, ``gfstool.landing.spec``),
+Spec (specs/landing.yaml): ``case: landing``, ``name``, ``landing:`` (the simulation, ``gfstool.cases.landing.spec``),
 ``evaluation:`` (scenario kinds and seeds of ``gfstool simulate``), ``tuning:`` (genome groups, training and
 held-out seeds, cost tail term) and ``ga:``.
 
@@ -21,10 +21,10 @@ from pydantic import Field, model_validator
 
 from gfstool.cases.base import FORMATS, Case, Report
 from gfstool.errors import GfsError, SpecError
-from gfstool.landing.controllers import AXES, LABELS, N_AXIS, N_THETA, axis_fis_spec, decode_theta
-from gfstool.landing.montecarlo import STATS, monte_carlo
-from gfstool.landing.spec import LandingSpec, compile_landing
-from gfstool.landing.tuning import LandingGenome, LandingProblem
+from gfstool.cases.landing.controllers import AXES, LABELS, N_AXIS, N_THETA, axis_fis_spec, decode_theta
+from gfstool.cases.landing.montecarlo import STATS, monte_carlo
+from gfstool.cases.landing.spec import LandingSpec, compile_landing
+from gfstool.cases.landing.tuning import LandingGenome, LandingProblem
 from gfstool.spec.base import StrictModel, validate
 from gfstool.spec.fis import FisSpec
 from gfstool.spec.genome import GenomeSpec
@@ -232,8 +232,8 @@ class LandingCase(Case):
              formats: tuple[str, ...] = FORMATS) -> list[str]:
         """Figures 4.7-4.9/4.12-4.13, top view and mode timeline for PID and the FLC (a run's tuned FLC when
         ``run_dir`` or ``fis`` is given), on the first evaluation seed of every evaluation scenario."""
-        from gfstool.landing.sim import simulate as simulate_landing
-        from gfstool.plotting import landing_plots
+        from gfstool.cases.landing.sim import simulate as simulate_landing
+        from gfstool.cases.landing import plots as landing_plots
 
         header = None
         if run_dir is not None:

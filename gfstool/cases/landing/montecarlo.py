@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from gfstool.landing.sim import LandingConfig, simulate
+from gfstool.cases.landing.sim import LandingConfig, simulate
 
 STATS = ("success_rate", "offset_mean", "offset_p95", "time_to_land", "effort", "track_losses", "aborts",
          "runs", "landed")

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from gfstool.cases.landing_case import fis_to_axis, theta_to_fis
+from gfstool.cases.landing.study import fis_to_axis, theta_to_fis
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment
 from gfstool.fis import compile_fis, evaluate
-from gfstool.landing import controllers as ctl
+from gfstool.cases.landing import controllers as ctl
 
 runner = CliRunner()
 FEW = ["--set", "evaluation.seeds.count=2"]

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from gfstool.errors import SimulationError
-from gfstool.landing import rotorpy_bridge as rb
-from gfstool.landing import vehicle as veh
+from gfstool.cases.landing import rotorpy_bridge as rb
+from gfstool.cases.landing import vehicle as veh
 
 
 def _require_rotorpy():
@@ -60,7 +60,7 @@ def test_rotorpy_vehicle_follows_velocity_commands():
 
 def test_swap_is_undone_and_bad_options_raise():
     _require_rotorpy()
-    from gfstool.landing import sim
+    from gfstool.cases.landing import sim
 
     real = sim.veh
     m = rb.RotorPyVehicle()
@@ -77,7 +77,7 @@ def test_swap_is_undone_and_bad_options_raise():
 def test_fly_and_compare_landing_mission():
     """PID on the moving pad, flown by gfstool's model and by RotorPy (about 15 s)."""
     _require_rotorpy()
-    from gfstool.landing.sim import LandingConfig, simulate
+    from gfstool.cases.landing.sim import LandingConfig, simulate
 
     cfg = LandingConfig()
     scen = [("moving", 0)]

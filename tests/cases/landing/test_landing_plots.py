@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gfstool.landing.sim import LandingConfig, simulate
-from gfstool.plotting import landing_plots as lp
+from gfstool.cases.landing.sim import LandingConfig, simulate
+from gfstool.cases.landing import plots as lp
 
 SCEN = [("static", 0), ("moving", 0)]
 

@@ -26,8 +26,8 @@ from gfstool.cases.base import Problem
 from gfstool.errors import SpecError
 from gfstool.ga.space import GeneSpace
 from gfstool.genome import build_genome
-from gfstool.landing.controllers import AXES, N_AXIS, N_THETA, axis_fis_spec
-from gfstool.landing.sim import LandingConfig, draw_scenarios, run_cost, simulate
+from gfstool.cases.landing.controllers import AXES, N_AXIS, N_THETA, axis_fis_spec
+from gfstool.cases.landing.sim import LandingConfig, draw_scenarios, run_cost, simulate
 from gfstool.spec.genome import GenomeSpec
 
 SCALE_NAMES = ("k_e", "k_de", "k_u")

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from gfstool.fis.fast import RES, WORK, fast_structure, output_table
-from gfstool.landing import camera as cam
-from gfstool.landing import controllers as ctl
-from gfstool.landing import kalman as kf
-from gfstool.landing import kernel
-from gfstool.landing.frames import cam_to_world
-from gfstool.landing.sim import TRAJ_KEYS, LandingConfig, simulate
+from gfstool.cases.landing import camera as cam
+from gfstool.cases.landing import controllers as ctl
+from gfstool.cases.landing import kalman as kf
+from gfstool.cases.landing import kernel
+from gfstool.cases.landing.frames import cam_to_world
+from gfstool.cases.landing.sim import TRAJ_KEYS, LandingConfig, simulate
 
 CFG = LandingConfig()
 CV = kernel.kernel_settings(CFG, seg_dt=5.0, T=10)

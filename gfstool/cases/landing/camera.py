@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gfstool.landing.frames import cam_to_world, wrap_angle
+from gfstool.cases.landing.frames import cam_to_world, wrap_angle
 
 
 @dataclass(frozen=True)

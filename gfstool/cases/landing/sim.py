@@ -24,14 +24,14 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from gfstool.errors import SimulationError
-from gfstool.landing import camera as cam
-from gfstool.landing import kalman as kf
-from gfstool.landing import mission as msm
-from gfstool.landing import platform as plat
-from gfstool.landing import vehicle as veh
-from gfstool.landing.frames import cam_to_world
-from gfstool.landing.controllers import FuzzyParams, PidParams, decode_theta, flc, pid
-from gfstool.landing.vehicle import G
+from gfstool.cases.landing import camera as cam
+from gfstool.cases.landing import kalman as kf
+from gfstool.cases.landing import mission as msm
+from gfstool.cases.landing import platform as plat
+from gfstool.cases.landing import vehicle as veh
+from gfstool.cases.landing.frames import cam_to_world
+from gfstool.cases.landing.controllers import FuzzyParams, PidParams, decode_theta, flc, pid
+from gfstool.cases.landing.vehicle import G
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class CostParams:
 
 @dataclass(frozen=True)
 class LandingConfig:
-    """Everything a landing simulation needs (compiled from specs/landing.yaml by ``gfstool.landing.spec``)."""
+    """Everything a landing simulation needs (compiled from specs/landing.yaml by ``gfstool.cases.landing.spec``)."""
 
     vehicle: veh.VehicleParams = field(default_factory=veh.VehicleParams)
     pad: plat.PadParams = field(default_factory=plat.PadParams)
@@ -172,8 +172,8 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
     """Run P x S landings. ``controller`` 'pid' (P = 1) or 'fuzzy' (``theta (P, N_THETA)``, default: the
     config's hand-tuned FLC). ``estimate`` overrides the controller's 'raw' / 'filter' error source.
 
-    ``backend``: 'fast' (the fused numba kernel, ``gfstool.landing.kernel``) or 'numpy' (the lockstep array
-    reference). Both give the same results to rounding (tests/test_landing_fast.py)."""
+    ``backend``: 'fast' (the fused numba kernel, ``gfstool.cases.landing.kernel``) or 'numpy' (the lockstep array
+    reference). Both give the same results to rounding (tests/cases/landing/test_landing_fast.py)."""
     if backend not in ("fast", "numpy"):
         raise SimulationError(f"backend must be 'fast' or 'numpy', got {backend!r}")
     if controller not in ("pid", "fuzzy"):
@@ -404,10 +404,10 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
 
 def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Draws, P: int, flc_p, gains,
                    est: str, record: bool) -> LandingResult:
-    """The fused numba kernel (``gfstool.landing.kernel``) on the same draws as the numpy path."""
+    """The fused numba kernel (``gfstool.cases.landing.kernel``) on the same draws as the numpy path."""
     from gfstool.fis.fast import fast_structure, table_ok
-    from gfstool.landing import kernel
-    from gfstool.landing.controllers import axis_fis, fis_rows
+    from gfstool.cases.landing import kernel
+    from gfstool.cases.landing.controllers import axis_fis, fis_rows
 
     S = len(scenarios)
     N = P * S

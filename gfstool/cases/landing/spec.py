@@ -14,13 +14,13 @@ import numpy as np
 from pydantic import Field, create_model
 
 from gfstool.errors import SpecError
-from gfstool.landing import camera as cam
-from gfstool.landing import kalman as kf
-from gfstool.landing import mission as msm
-from gfstool.landing import platform as plat
-from gfstool.landing import vehicle as veh
-from gfstool.landing.controllers import IN_MFS, OUT_MFS, SCALES, FuzzyParams, PidParams, default_theta
-from gfstool.landing.sim import CostParams, LandingConfig, ScenarioParams
+from gfstool.cases.landing import camera as cam
+from gfstool.cases.landing import kalman as kf
+from gfstool.cases.landing import mission as msm
+from gfstool.cases.landing import platform as plat
+from gfstool.cases.landing import vehicle as veh
+from gfstool.cases.landing.controllers import IN_MFS, OUT_MFS, SCALES, FuzzyParams, PidParams, default_theta
+from gfstool.cases.landing.sim import CostParams, LandingConfig, ScenarioParams
 from gfstool.spec.base import StrictModel, validate
 from gfstool.spec.yamlload import load_yaml
 

@@ -6,12 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gfstool.errors import SimulationError
-from gfstool.landing import camera as cam
-from gfstool.landing import controllers as ctl
-from gfstool.landing import kalman as kf
-from gfstool.landing import mission as msm
-from gfstool.landing.frames import R_CAM_BODY, cam_to_world, rotation
-from gfstool.landing.sim import LandingConfig, evaluate, simulate
+from gfstool.cases.landing import camera as cam
+from gfstool.cases.landing import controllers as ctl
+from gfstool.cases.landing import kalman as kf
+from gfstool.cases.landing import mission as msm
+from gfstool.cases.landing.frames import R_CAM_BODY, cam_to_world, rotation
+from gfstool.cases.landing.sim import LandingConfig, evaluate, simulate
 
 CP = cam.CameraParams()
 R_PAD = 0.255
@@ -260,9 +260,9 @@ def test_spec_file_matches_defaults_and_rejects_unknown_keys(tmp_path):
     from pathlib import Path
 
     from gfstool.errors import SpecError
-    from gfstool.landing.spec import load_landing
+    from gfstool.cases.landing.spec import load_landing
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[3]
     cfg = load_landing(root / "specs" / "landing.yaml", key="landing")
     ref = LandingConfig()
     for part in ("vehicle", "pad", "camera", "imu", "filter", "mission", "pid", "cost"):

@@ -8,7 +8,7 @@ velocity command: a P velocity loop (gain ``k_v``) gives a thrust vector, an SE(
 Everything except the vehicle is gfstool's own: the scenario draws (start, GPS error, pad motion, wind, sensor noise),
 the camera/tag/IMU models fed by RotorPy's vehicle state, the Kalman filter, the mission state machine, the PID or FLC
 velocity setpoints (clipped to the same flight-controller limits), touchdown and the metrics. This is done by running
-``gfstool.landing.sim.simulate`` (its numpy reference path, ``backend='numpy'``, which calls ``vehicle.step``; the
+``gfstool.cases.landing.sim.simulate`` (its numpy reference path, ``backend='numpy'``, which calls ``vehicle.step``; the
 numba kernel inlines gfstool's vehicle) with its vehicle module swapped for ``RotorPyVehicle`` (``flown_with``), so
 both simulations share every line of the mission code. The gfstool side of ``compare`` uses the default backend. If ``simulate`` ever stops calling ``vehicle.step``, ``fly`` raises
 instead of silently flying gfstool's model.
@@ -32,7 +32,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from gfstool.errors import SimulationError
-from gfstool.landing import vehicle as veh
+from gfstool.cases.landing import vehicle as veh
 
 INSTALL_HINT = "pip install 'gfstool[landing]'"
 METRICS = ("success", "offset", "time")
@@ -52,7 +52,7 @@ def import_rotorpy():
 
 
 class RotorPyVehicle:
-    """Batched stand-in for ``gfstool.landing.vehicle``'s ``initial_state``/``step``: one RotorPy ``Multirotor``
+    """Batched stand-in for ``gfstool.cases.landing.vehicle``'s ``initial_state``/``step``: one RotorPy ``Multirotor``
     state per run, advanced with the ``cmd_vel`` abstraction. ``quad_params`` is a RotorPy airframe dict or the
     name of a bundled one ('hummingbird'); ``integrator`` is solve_ivp's method; ``k_v`` (1/s) overrides the airframe's
     ``cmd_vel`` velocity gain (the Hummingbird's is 10)."""
@@ -108,7 +108,7 @@ class RotorPyVehicle:
 
     def step(self, vp: veh.VehicleParams, x: veh.VehicleState, v_sp: np.ndarray, r_sp: np.ndarray,
              wind: np.ndarray, dt: float, active: np.ndarray | None = None) -> veh.VehicleState:
-        """Same signature as ``gfstool.landing.vehicle.step``. Setpoints get the same flight-controller limits;
+        """Same signature as ``gfstool.cases.landing.vehicle.step``. Setpoints get the same flight-controller limits;
         ``wind`` is written into RotorPy's wind state (it acts through RotorPy's drag model); inactive runs are
         frozen. ``r_sp`` is ignored: ``cmd_vel`` holds yaw 0."""
         if self.model is None or len(self.states) != len(x.p):
@@ -131,14 +131,14 @@ class RotorPyVehicle:
 
 @contextmanager
 def flown_with(model: RotorPyVehicle):
-    """While active, ``gfstool.landing.sim.simulate`` flies ``model`` instead of gfstool's vehicle model (its
-    ``initial_state`` and ``step``; everything else of ``gfstool.landing.vehicle`` is kept). Not re-entrant across
+    """While active, ``gfstool.cases.landing.sim.simulate`` flies ``model`` instead of gfstool's vehicle model (its
+    ``initial_state`` and ``step``; everything else of ``gfstool.cases.landing.vehicle`` is kept). Not re-entrant across
     threads: a lock serialises swaps."""
-    from gfstool.landing import sim
+    from gfstool.cases.landing import sim
 
     with _SWAP_LOCK:
         real = sim.veh
-        proxy = types.ModuleType("gfstool.landing.vehicle[rotorpy]")
+        proxy = types.ModuleType("gfstool.cases.landing.vehicle[rotorpy]")
         proxy.__dict__.update({k: v for k, v in vars(real).items() if not k.startswith("__")})
         proxy.initial_state = model.initial_state
         proxy.step = model.step
@@ -157,7 +157,7 @@ def fly(cfg, controller: str, scenarios: Sequence[tuple[str, int]], theta: np.nd
     (the bandwidth of gfstool's PX4-like velocity loop, 2.9 1/s by default), None = the airframe's own."""
     import inspect
 
-    from gfstool.landing.sim import LandingConfig, simulate
+    from gfstool.cases.landing.sim import LandingConfig, simulate
 
     cfg = cfg or LandingConfig()
     # the numpy reference path routes the vehicle through ``vehicle.step``; the fused numba kernel does not
@@ -170,7 +170,7 @@ def fly(cfg, controller: str, scenarios: Sequence[tuple[str, int]], theta: np.nd
     with flown_with(model):
         res = simulate(cfg, controller, scenarios, theta=theta, record=record, **kw)
     if model.n_steps == 0:
-        raise SimulationError("gfstool.landing.sim.simulate did not call the vehicle model's step: the RotorPy "
+        raise SimulationError("gfstool.cases.landing.sim.simulate did not call the vehicle model's step: the RotorPy "
                               "bridge no longer reaches the simulation loop and needs a vehicle hook in sim.py")
     return res
 
@@ -218,7 +218,7 @@ def compare(cfg=None, controllers: Sequence[str] = ("pid", "fuzzy"),
             k_v: float | str | None = "matched") -> Comparison:
     """Fly each controller (its configured parameters: PID gains, the hand-tuned or given FLC in ``cfg``) on
     ``scenarios`` with gfstool's vehicle model and with RotorPy's, and compare success, offset and time."""
-    from gfstool.landing.sim import LandingConfig, simulate
+    from gfstool.cases.landing.sim import LandingConfig, simulate
 
     cfg = cfg or LandingConfig()
     scenarios = [(k, int(s)) for k, s in scenarios]

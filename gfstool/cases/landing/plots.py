@@ -1,4 +1,4 @@
-"""Landing figures (thesis chapter 4) drawn from a recorded ``gfstool.landing.sim.LandingResult``.
+"""Landing figures (thesis chapter 4) drawn from a recorded ``gfstool.cases.landing.sim.LandingResult``.
 
 - ``offset_height_figure``: normed horizontal offset from the pad centre and height above the pad over time, the
   mission modes shaded behind (figs 4.7, 4.8 for PID and 4.12, 4.13 for the FLC, static and moving pad).
@@ -28,7 +28,7 @@ import numpy as np
 from gfstool.errors import GfsError
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot, save
 
-#: mode code -> (name, colour); codes as in gfstool.landing.mission
+#: mode code -> (name, colour); codes as in gfstool.cases.landing.mission
 MODES = (
     ("ARM", "#9e9e9e"),
     ("TRACK", "#4c72b0"),
