@@ -1,5 +1,5 @@
 """NSGA-II (Deb et al. 2002) for several objectives: pymoo's ``NSGA2`` driven through its ask/tell interface,
-behind the public interface of ``GeneticAlgorithm`` (ask, tell, done, best_x, best_cost, ..., state_dict).
+an ``Optimizer`` (``gfstool.ga.optimizer``: ask, tell, done, best_x, best_cost, ..., state_dict) like every other.
 
 Usage::
 
@@ -23,6 +23,11 @@ Determinism: the initial population comes from a Generator of the seed's SeedSeq
 seed from the same SeedSequence; pymoo 0.6.2 draws only from the algorithm's ``random_state``. The state is the
 pickled pymoo algorithm (with the offspring of the next generation already asked) beside its SHA-256; resume
 checks the digest before unpickling.
+
+Where it differs from the single-cost optimizers (the same attributes of ``StoredOptimizer`` hold it): ``tell``
+takes objectives (n, k), ``best_cost`` is the picked front member's (k,) objectives, a history row has the fields
+``history_fields`` (the front's size and per-objective columns instead of best / mean / median / worst), and
+``run`` takes a Problem's evaluation dict (``objective.<name>`` and ``violation.<name>`` columns), (F, V) or F.
 """
 
 from __future__ import annotations
@@ -34,11 +39,13 @@ import io
 import math
 import pickle
 import time
+from types import SimpleNamespace
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from gfstool.errors import GfsError, SimulationError, SpecError
+from gfstool.ga.optimizer import Repair, StoredOptimizer
 from gfstool.ga.space import GeneSpace
 from gfstool.pareto import Front, front_order, nondominated, pick
 from gfstool.spec.base import validate
@@ -46,8 +53,9 @@ from gfstool.spec.ga import GaSpec
 from gfstool.spec.objectives import Pick, parse_pick
 
 STATE_FORMAT = "gfstool.nsga2.state/1"
-Repair = Callable[[np.ndarray], np.ndarray]
 BASE_FIELDS = ("generation", "evaluations", "elapsed_s", "failed", "feasible", "min_violation", "front")
+#: history fields that are counts (ints in a row and in history.csv)
+INT_FIELDS = ("generation", "evaluations", "failed", "feasible", "front")
 
 
 def _pymoo():
@@ -66,10 +74,12 @@ def _problem(space: GeneSpace, k: int, m: int):
     return BoxProblem(space.size, k, m, np.asarray(space.lower, float), np.asarray(space.upper, float))
 
 
-class Nsga2:
+class Nsga2(StoredOptimizer):
     """NSGA-II over ``space``: ``objectives`` names (k >= 2), ``constraints`` names of the violation columns
     (m; none: one column, the total violation); repair, initial and seed as for ``GeneticAlgorithm``;
     ``pick``: which front member is ``best_x`` (``knee`` or ``weights=...``)."""
+
+    name = "nsga2"
 
     def __init__(self, space: GeneSpace, spec: GaSpec | None = None, objectives: Sequence[str] = ("f1", "f2"),
                  constraints: Sequence[str] = (), repair: Repair | None = None, initial: np.ndarray | None = None,
@@ -96,10 +106,11 @@ class Nsga2:
         self._alg = alg
         self._gen = 0
         self._evaluations = 0
-        self._history: list[tuple[float, ...]] = []
+        self._history: list[SimpleNamespace] = []  # type: ignore[assignment]  # rows of history_fields
         self._done = False
         self._elapsed0 = 0.0
         self._t0 = time.perf_counter()
+        self._set_best()
         self._infill = alg.ask()
 
     def _setup(self, space, spec, objectives, constraints, repair, pick_rule) -> None:
@@ -125,7 +136,7 @@ class Nsga2:
         if self.pick.weights is not None and len(self.pick.weights) != len(self.objectives):
             raise SpecError(f"--pick {self.pick}: {len(self.pick.weights)} weight(s) for {len(self.objectives)} "
                             "objectives")
-        self.polish_start = None
+        self._polish_start = None
 
     @property
     def k(self) -> int:
@@ -180,6 +191,7 @@ class Nsga2:
         Evaluator().eval(StaticProblem(self._alg.problem, F=F, G=V), pop)
         self._alg.tell(infills=pop)
         self._evaluations += n
+        self._set_best()
         self._record(int(failed.sum()))
         if self._gen >= self.spec.termination.generations:
             self._done = True
@@ -220,6 +232,15 @@ class Nsga2:
         return Front(X[idx].copy(), F[idx].copy(), V[idx].copy(), self.objectives, self.space.names, p,
                      str(self.pick))
 
+    def _set_best(self) -> None:
+        """The picked front member as the best so far (``StoredOptimizer``'s attributes; none before a tell)."""
+        fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
+        if fr is None or fr.size == 0:
+            self._best_x, self._best_cost, self._best_viol = None, np.full(self.k, math.inf), math.inf  # type: ignore[assignment]
+        else:
+            self._best_x = fr.X[fr.picked].copy()
+            self._best_cost, self._best_viol = fr.F[fr.picked].copy(), float(fr.V[fr.picked])  # type: ignore[assignment]
+
     def _record(self, failed: int) -> None:
         X, F, V = self._pop_arrays()
         fr = self.front()
@@ -229,11 +250,11 @@ class Nsga2:
                float((V <= 0).sum()), float(V[ok].min()) if ok.any() else math.inf, float(fr.size),
                *(float(v) for v in (fr.F.min(axis=0) if fr.size else np.full(self.k, math.nan))),
                *(float(v) for v in best))
-        self._history.append(row)
+        self._history.append(self._row(row))
 
-    @property
-    def done(self) -> bool:
-        return self._done
+    def _row(self, values: Sequence[float]) -> SimpleNamespace:
+        return SimpleNamespace(**{f: (int(v) if f in INT_FIELDS else float(v))
+                                  for f, v in zip(self.history_fields, values)})
 
     @property
     def population(self) -> np.ndarray:
@@ -250,32 +271,9 @@ class Nsga2:
         return self._pop_arrays()[1]
 
     @property
-    def best_x(self) -> np.ndarray | None:
-        fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
-        return None if fr is None or fr.size == 0 else fr.X[fr.picked].copy()
-
-    @property
-    def best_cost(self) -> np.ndarray:
+    def best_cost(self) -> np.ndarray:  # type: ignore[override]
         """(k,) objectives of the picked front member (+inf before any evaluation)."""
-        fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
-        return np.full(self.k, math.inf) if fr is None or fr.size == 0 else fr.F[fr.picked].copy()
-
-    @property
-    def best_violation(self) -> float:
-        fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
-        return math.inf if fr is None or fr.size == 0 else float(fr.V[fr.picked])
-
-    @property
-    def generation(self) -> int:
-        return self._gen
-
-    @property
-    def evaluations(self) -> int:
-        return self._evaluations
-
-    @property
-    def elapsed_s(self) -> float:
-        return self._elapsed0 + (time.perf_counter() - self._t0)
+        return self._best_cost.copy()  # type: ignore[attr-defined]
 
     @property
     def progress(self) -> float:
@@ -290,26 +288,21 @@ class Nsga2:
         and ``<objective>_pick`` (the picked member's) per objective."""
         return BASE_FIELDS + tuple(f"{o}_min" for o in self.objectives) + tuple(f"{o}_pick" for o in self.objectives)
 
-    @property
-    def history(self) -> tuple[Any, ...]:
-        from types import SimpleNamespace
-
-        return tuple(SimpleNamespace(**{k: (int(v) if k in ("generation", "evaluations", "failed", "feasible",
-                                                             "front") else v)
-                                        for k, v in zip(self.history_fields, r)}) for r in self._history)
+    def _values(self, row: SimpleNamespace) -> list[float]:
+        return [float(getattr(row, f)) for f in self.history_fields]
 
     def history_array(self) -> np.ndarray:
         """(n_generations, len(history_fields)) float array."""
-        return np.array(self._history, dtype=float).reshape(-1, len(self.history_fields))
+        return np.array([self._values(r) for r in self._history], dtype=float).reshape(-1, len(self.history_fields))
 
     def history_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(self.history_fields)
         for r in self._history:
-            w.writerow([int(v) if f in ("generation", "evaluations", "failed", "feasible", "front") else
-                        (round(v, 3) if f == "elapsed_s" else repr(float(v)))
-                        for f, v in zip(self.history_fields, r)])
+            w.writerow([getattr(r, f) if f in INT_FIELDS else
+                        (round(getattr(r, f), 3) if f == "elapsed_s" else repr(getattr(r, f)))
+                        for f in self.history_fields])
         return buf.getvalue()
 
     # ------------------------------------------------------------------------------------------ state
@@ -329,7 +322,7 @@ class Nsga2:
             "algorithm_sha256": hashlib.sha256(blob).hexdigest(),
             "generation": self._gen,
             "evaluations": self._evaluations,
-            "history": [list(r) for r in self._history],
+            "history": [self._values(r) for r in self._history],
             "done": self._done,
             "elapsed_s": self.elapsed_s,
         }
@@ -350,7 +343,7 @@ class Nsga2:
                 raise SpecError("invalid NSGA-II state: the pickled algorithm fails its SHA-256 check")
             self._gen = int(state["generation"])
             self._evaluations = int(state["evaluations"])
-            self._history = [tuple(float(v) for v in r) for r in state["history"]]
+            self._history = [self._row([float(v) for v in r]) for r in state["history"]]
             self._done = bool(state["done"])
             self._elapsed0 = float(state["elapsed_s"])
             self._t0 = time.perf_counter()
@@ -363,16 +356,27 @@ class Nsga2:
         except Exception as exc:  # noqa: BLE001 - any unpickling failure means the same thing here
             raise SpecError(f"cannot restore the NSGA-II state (written with pymoo {state.get('pymoo_version')}, "
                             f"this is pymoo {_pymoo().__version__}): {type(exc).__name__}: {exc}") from None
+        self._set_best()  # of the restored population, under the (possibly new) pick
         return self
 
-    def run(self, fn: Callable[[np.ndarray], Any]) -> "Nsga2":
-        """Ask/evaluate/tell until done; ``fn(X)`` returns (F (n, k), V) or F."""
+    def run(self, fn: Callable[[np.ndarray], Any], executor: Any = None,
+            callback: Callable[["Nsga2", Any], None] | None = None) -> "Nsga2":
+        """Ask/evaluate/tell until done (``Optimizer.run``); ``fn(X)`` returns (F (n, k), V), F, or a Problem's
+        evaluation dict (its ``objective.<name>`` and ``violation.<name>`` columns, ``gfstool.pareto.tell_args``);
+        ``executor.map_chunks(fn, X)`` is used when given; ``callback(self, result)`` after every tell."""
+        from gfstool.pareto import tell_args
+
         while not self._done:
-            out = fn(self.ask())
-            if isinstance(out, tuple):
+            X = self.ask()
+            out = executor.map_chunks(fn, X) if executor is not None else fn(X)
+            if isinstance(out, Mapping):
+                self.tell(*tell_args(self, out))
+            elif isinstance(out, tuple):
                 self.tell(*out)
             else:
                 self.tell(out)
+            if callback is not None:
+                callback(self, out)
         return self
 
 

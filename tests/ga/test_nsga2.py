@@ -4,6 +4,7 @@ checkpoint, a mutually non-dominated front that equals pymoo's own sort, constra
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -174,3 +175,43 @@ def test_pick_changes_best_x_not_the_search():
     assert b.best_cost[0] == b.front().F[:, 0].min()
     c = Nsga2.from_state_dict(reload(a.state_dict()), pick="weights=0,1")
     assert c.best_cost[1] == a.front().F[:, 1].min() and str(c.pick) == "weights=0,1"
+
+
+def test_nsga2_is_an_optimizer_with_the_stored_properties():
+    from gfstool.ga.optimizer import Optimizer, StoredOptimizer
+
+    o = Nsga2(SPACE, spec(gens=3), objectives=("f1", "f2"))
+    assert isinstance(o, Optimizer) and isinstance(o, StoredOptimizer) and o.name == "nsga2"
+    # the properties live once in StoredOptimizer: Nsga2 defines none of them itself
+    for prop in ("done", "best_x", "best_violation", "generation", "evaluations", "elapsed_s", "polish_start",
+                 "history"):
+        assert prop not in Nsga2.__dict__, prop
+    assert o.best_x is None and o.best_violation == math.inf and np.all(o.best_cost == math.inf)
+    assert o.polish_start is None and o.history == () and o.generation == 0 and not o.done
+    o.tell(zdt1(o.ask()))
+    fr = o.front()
+    assert np.array_equal(o.best_x, fr.X[fr.picked]) and o.best_violation == 0.0
+    h = o.history[-1]
+    assert [getattr(h, f) for f in o.history_fields] == list(o.history_array()[-1])
+    assert isinstance(h.generation, int) and isinstance(h.front, int) and h.front == fr.size
+
+
+def test_optimizer_run_with_an_executor_and_a_problem_dict_equals_ask_tell():
+    from gfstool.ga.executor import SerialExecutor
+
+    def problem(X):  # a Problem's evaluation dict: objective.<name> columns and the named violations
+        F = zdt1(X)
+        v = np.maximum(0.2 - X[:, 0], 0.0)
+        return {"cost": F.sum(axis=1), "objective.f1": F[:, 0], "objective.f2": F[:, 1], "violation.f1_min": v,
+                "violation": v}
+
+    seen = []
+    a = Nsga2(SPACE, spec(gens=6), objectives=("f1", "f2"), constraints=("f1_min",))
+    a.run(problem, executor=SerialExecutor(chunk_size=7), callback=lambda opt, res: seen.append(opt.generation))
+    b = Nsga2(SPACE, spec(gens=6), objectives=("f1", "f2"), constraints=("f1_min",))
+    while not b.done:
+        r = problem(b.ask())
+        b.tell(np.column_stack([r["objective.f1"], r["objective.f2"]]), r["violation.f1_min"])
+    assert seen == [1, 2, 3, 4, 5, 6, 6]
+    assert np.array_equal(a.front().F, b.front().F) and np.array_equal(no_time(a), no_time(b))
+    assert np.all(a.front().F[:, 0] >= 0.2)
