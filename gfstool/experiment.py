@@ -25,7 +25,7 @@ from gfstool.spec.yamlload import LineMap, load_yaml
 CASES: dict[str, str] = {
     "cart": "gfstool.cases.cart_case",
     "f4": "gfstool.cases.f4_case",
-    "landing": "gfstool.cases.landing.study",
+    "landing": "gfstool.cases.landing",
     "ode": "gfstool.cases.ode_case",
 }
 

@@ -2,7 +2,7 @@
 # Units: m, s, rad, m/s, m/s^2; see docs/landing.md for every equation and choice.
 #   gfstool simulate specs/landing.yaml [--json] [--fis runs/.../best.fis]
 #   gfstool tune specs/landing.yaml
-# The simulation alone: gfstool.cases.landing.spec.load_landing("specs/landing.yaml", key="landing").
+# The simulation alone: gfstool.cases.landing.load_landing("specs/landing.yaml", key="landing").
 case: landing
 name: landing
 landing:

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from gfstool.errors import SimulationError
+from gfstool.errors import SimulationError, SpecError
 from gfstool.fis import FisParams, compile_fis, evaluate
+from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
 
 AXES = ("x", "y", "z", "yaw")
@@ -181,3 +182,51 @@ class FuzzyParams:
     theta: np.ndarray = field(default_factory=default_theta)
     u_max: tuple = (3.0, 3.0, 1.0, 1.0)
     estimate: str = "filter"      # filter (thesis: FLC + Kalman filter) | raw
+
+
+# ------------------------------------------------------------------------------------- FIS <-> theta
+#: best.fis holds one FIS (the thesis notation), the x/y axis FLC in physical units: the scaling factors folded
+#: into the universes (error in [-1/k_e, 1/k_e] m, rate in [-1/k_de, 1/k_de] m/s, u in [-k_u, k_u] m/s), the
+#: same controller exactly; its header holds the full 4-axis theta (``theta_header``).
+
+
+def theta_to_fis(theta: np.ndarray, axis: str = "x", name: str = "landing_xy") -> FisSpec:
+    """One axis of an FLC theta as a FIS in physical units (scales folded into the universes and points)."""
+    p = decode_theta(np.asarray(theta, dtype=float)[None])
+    a = AXES.index(axis)
+    k_e, k_de, k_u = (float(v) for v in p.scales[0, a])
+    data = axis_fis_spec().model_dump(by_alias=True)
+    data["name"] = name
+    for var, mf, k in ((data["inputs"][0], p.e_mf[0, a], 1.0 / k_e), (data["inputs"][1], p.de_mf[0, a], 1.0 / k_de),
+                       (data["outputs"][0], p.u_mf[0, a], k_u)):
+        var["range"] = [-k, k]
+        for t, pts in zip(var["terms"], mf):
+            t["type"], t["params"] = "tri", [float(v) * k for v in pts]
+    return validate(FisSpec, data)
+
+
+def fis_to_axis(fis: FisSpec) -> np.ndarray:
+    """Inverse of ``theta_to_fis``: a 2-input (error, rate), 1-output FIS with 5 triangles per variable and
+    symmetric universes -> one axis block (N_AXIS,) = k_e, k_de, k_u, 45 normalised points."""
+    if len(fis.inputs) != 2 or len(fis.outputs) != 1:
+        raise SpecError(f"FIS {fis.name!r}: a landing FLC axis has 2 inputs (error, rate) and 1 output, got "
+                        f"{len(fis.inputs)} and {len(fis.outputs)}")
+    out = [0.0, 0.0, 0.0]
+    pts = []
+    for j, var in enumerate(list(fis.inputs) + list(fis.outputs)):
+        lo, hi = var.range
+        if not np.isclose(lo, -hi) or hi <= 0:
+            raise SpecError(f"FIS {fis.name!r}: variable {var.name!r} needs a symmetric range [-a, a], got {[lo, hi]}")
+        if len(var.terms) != 5 or any(t.type != "tri" for t in var.terms):
+            raise SpecError(f"FIS {fis.name!r}: variable {var.name!r} needs 5 triangles ({', '.join(LABELS)})")
+        out[j] = 1.0 / hi if j < 2 else hi
+        pts += [float(v) / hi for t in var.terms for v in t.params]
+    return np.array(out + pts)
+
+
+def theta_header(theta: np.ndarray) -> dict[str, Any]:
+    th = np.asarray(theta, dtype=float).reshape(4, N_AXIS)
+    return {"landing_theta": [float(v) for v in th.ravel()],
+            "landing_scales": {ax: {"k_e": float(th[i, 0]), "k_de": float(th[i, 1]), "k_u": float(th[i, 2])}
+                               for i, ax in enumerate(AXES)},
+            "landing_note": "best.fis is the x/y axis FLC in physical units; landing_theta is the full 4-axis FLC"}

@@ -64,7 +64,12 @@ def monte_carlo(cfg: LandingConfig, controller: str, kinds: Sequence[str], seeds
     ``{kind: {stat: value}}`` (see the module docstring)."""
     scen = scenario_list(kinds, seeds)
     res = simulate(cfg, controller, scen, theta=theta, backend=backend)
-    return {k: {s: _scalar(v[0]) for s, v in st.items()} for k, st in by_kind(res.metrics, scen).items()}
+    return scalar_stats(res.metrics, scen)
+
+
+def scalar_stats(metrics: dict, scenarios: Sequence[tuple[str, int]], p: int = 0) -> dict[str, dict[str, float]]:
+    """``{kind: {stat: value}}`` of individual ``p`` of a result over ``scenarios`` (undefined values: None)."""
+    return {k: {s: _scalar(v[p]) for s, v in st.items()} for k, st in by_kind(metrics, scenarios).items()}
 
 
 def _scalar(v):
@@ -74,4 +79,4 @@ def _scalar(v):
     return v
 
 
-__all__ = ["STATS", "scenario_list", "kind_stats", "by_kind", "monte_carlo"]
+__all__ = ["STATS", "scenario_list", "kind_stats", "by_kind", "monte_carlo", "scalar_stats"]

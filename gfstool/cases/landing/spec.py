@@ -1,28 +1,28 @@
-"""YAML spec of the landing case study (specs/landing.yaml) -> ``LandingConfig``.
+"""The pydantic models of a landing spec (specs/landing.yaml): ``LandingSpec`` (the whole file, ``case: landing``)
+and its sections: ``LandingSimSpec`` (``landing:``, the simulation; ``model.compile_landing`` turns it into a
+``LandingConfig``), ``EvaluationSpec`` (``evaluation:``), ``TuningSpec`` (``tuning:``) and ``objectives:``.
 
-The spec models are generated from the compiled dataclasses' fields (names, types and defaults), so a
-parameter is declared once; unknown keys are errors with file:line (``gfstool.spec.base.validate``).
+The simulation's section models are generated from the compiled dataclasses' fields (names, types and
+defaults), so a parameter is declared once; unknown keys are errors with file:line (``gfstool.spec.base.validate``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 from typing import Any, Literal, Optional
 
-import numpy as np
-from pydantic import Field, create_model
+from pydantic import Field, create_model, model_validator
 
-from gfstool.errors import SpecError
 from gfstool.cases.landing import camera as cam
 from gfstool.cases.landing import kalman as kf
 from gfstool.cases.landing import mission as msm
 from gfstool.cases.landing import platform as plat
 from gfstool.cases.landing import vehicle as veh
-from gfstool.cases.landing.controllers import IN_MFS, OUT_MFS, SCALES, FuzzyParams, PidParams, default_theta
-from gfstool.cases.landing.sim import CostParams, LandingConfig, ScenarioParams
-from gfstool.spec.base import StrictModel, validate
-from gfstool.spec.yamlload import load_yaml
+from gfstool.cases.landing.controllers import IN_MFS, OUT_MFS, SCALES, PidParams
+from gfstool.cases.landing.sim import CostParams, ScenarioParams
+from gfstool.spec.base import StrictModel
+from gfstool.spec.genome import GenomeSpec
+from gfstool.spec.objectives import ObjectivesSpec
 
 _TYPES = {"float": float, "int": int, "bool": bool, "str": str, "float | None": Optional[float]}
 
@@ -74,8 +74,8 @@ class RatesSpec(StrictModel):
     loss_gap: float = 0.2
 
 
-class LandingSpec(StrictModel):
-    """Top level of specs/landing.yaml."""
+class LandingSimSpec(StrictModel):
+    """The ``landing:`` section: the simulation's parameters (``model.compile_landing`` -> ``LandingConfig``)."""
 
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)  # type: ignore[valid-type]
     pad: PadSpec = Field(default_factory=PadSpec)  # type: ignore[valid-type]
@@ -90,55 +90,80 @@ class LandingSpec(StrictModel):
     cost: CostSpec = Field(default_factory=CostSpec)  # type: ignore[valid-type]
 
 
-def _dc(dc: type, model: StrictModel, **extra: Any):
-    data = model.model_dump()
-    data.update(extra)
-    out = {}
-    for f in dataclasses.fields(dc):
-        if f.name in data:
-            v = data[f.name]
-            out[f.name] = tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v
-    return dc(**out)
+#: the names ``objectives:`` may use: the Monte Carlo statistics (``montecarlo.STATS``) that are minimized, over
+#: the training scenarios (``tuning.py``, "Several objectives")
+OBJECTIVE_NAMES: tuple[str, ...] = ("offset_mean", "offset_p95", "time_to_land", "effort", "track_losses", "aborts")
+#: the named constraints ``tuning.constraints`` may switch on (``tuning.off_pad_violation``)
+CONSTRAINT_NAMES: tuple[str, ...] = ("off_pad",)
 
 
-def compile_landing(spec: LandingSpec) -> LandingConfig:
-    """Validated spec -> LandingConfig (frozen dataclasses). Shape errors raise SpecError."""
-    fz = spec.fuzzy
+class SeedRange(StrictModel):
+    """Seeds ``start, start + 1, ..., start + count - 1``."""
 
-    def shape(rows: list[list[float]]) -> tuple[int, ...]:  # ragged rows: (n, None), never np.array's ValueError
-        lens = {len(r) for r in rows}
-        return (len(rows), lens.pop()) if len(lens) == 1 else (len(rows), None)
+    start: int = 1
+    count: int = Field(default=30, ge=1)
 
-    for name, v, want in (("fuzzy.scales", fz.scales, (4, 3)), ("fuzzy.input_mfs", fz.input_mfs, (5, 3)),
-                          ("fuzzy.output_mfs", fz.output_mfs, (5, 3))):
-        if shape(v) != want:
-            raise SpecError(f"{name}: expected {want[0]} rows of {want[1]} numbers, got rows of "
-                            f"{[len(r) for r in v]} numbers")
-    scales, in_mfs, out_mfs = (np.array(v, dtype=float) for v in (fz.scales, fz.input_mfs, fz.output_mfs))
-    theta = np.concatenate([np.r_[scales[i], in_mfs.ravel(), in_mfs.ravel(), out_mfs.ravel()] for i in range(4)])
-    for name in ("static", "moving"):
-        if shape(getattr(spec.pid, name)) != (4, 3):
-            raise SpecError(f"pid.{name}: expected 4 rows (x, y, z, yaw) of [kp, ki, kd]")
-    scen = {k: _dc(ScenarioParams, s, motion=_dc(plat.MotionParams, s.motion)) for k, s in spec.scenarios.items()}
-    return LandingConfig(
-        vehicle=_dc(veh.VehicleParams, spec.vehicle), pad=_dc(plat.PadParams, spec.pad),
-        camera=_dc(cam.CameraParams, spec.camera), imu=_dc(cam.ImuParams, spec.imu),
-        filter=_dc(kf.FilterParams, spec.filter), mission=_dc(msm.MissionParams, spec.mission),
-        scenarios=scen, pid=_dc(PidParams, spec.pid),
-        fuzzy=FuzzyParams(theta=theta, u_max=tuple(fz.u_max), estimate=fz.estimate),
-        cost=_dc(CostParams, spec.cost), **spec.rates.model_dump(),
-    )
+    def seeds(self) -> list[int]:
+        return list(range(self.start, self.start + self.count))
 
 
-def load_landing(path: str | Path, key: str | None = None) -> LandingConfig:
-    """Load specs/landing.yaml (or the ``key`` section of a larger file) into a LandingConfig."""
-    data, lines = load_yaml(path)
-    prefix: tuple = ()
-    if key is not None:
-        if not isinstance(data, dict) or key not in data:
-            raise SpecError(f"{path}: no top-level section {key!r}")
-        data, prefix = data[key], (key,)
-    return compile_landing(validate(LandingSpec, data, lines, prefix))
+class EvaluationSpec(StrictModel):
+    """``gfstool simulate``: N seeded runs per scenario kind (default: every kind of ``landing.scenarios``)."""
+
+    kinds: Optional[list[str]] = None
+    seeds: SeedRange = Field(default_factory=SeedRange)
 
 
-__all__ = ["LandingSpec", "compile_landing", "load_landing", "default_theta"]
+class GroupSpec(StrictModel):
+    """Axes sharing one genome template on the one-axis FIS (inputs error, rate; output u)."""
+
+    axes: list[Literal["x", "y", "z", "yaw"]] = Field(min_length=1)
+    genome: GenomeSpec
+
+
+class TuningSpec(StrictModel):
+    """GA tuning: training seeds (fixed for the whole run), held-out seeds (after the tune), cost tail term,
+    named constraints (``off_pad``: none by default, so the thesis-style cost alone decides), and the CVaR
+    fraction of the held-out report's aggregates."""
+
+    kinds: Optional[list[str]] = None
+    train_seeds: SeedRange = Field(default_factory=lambda: SeedRange(start=100001, count=16))
+    heldout_seeds: SeedRange = Field(default_factory=lambda: SeedRange(start=1, count=50))
+    tail_weight: float = Field(default=0.5, ge=0)
+    tail_quantile: float = Field(default=0.95, gt=0, le=1)
+    constraints: list[Literal["off_pad"]] = Field(default_factory=list)
+    cvar_alpha: float = Field(default=0.2, gt=0, le=1)
+    groups: dict[str, GroupSpec] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _disjoint(self) -> "TuningSpec":
+        both = set(self.train_seeds.seeds()) & set(self.heldout_seeds.seeds())
+        if both:
+            raise ValueError(f"train_seeds and heldout_seeds overlap (e.g. seed {min(both)}): held-out seeds must "
+                             "not be trained on")
+        if len(set(self.constraints)) != len(self.constraints):
+            raise ValueError("constraints: a constraint is named twice")
+        return self
+
+
+class LandingSpec(StrictModel):
+    """A landing experiment spec (specs/landing.yaml): ``case: landing`` and its sections."""
+
+    case: Literal["landing"]
+    name: str = "landing"
+    landing: LandingSimSpec
+    evaluation: EvaluationSpec = Field(default_factory=EvaluationSpec)
+    tuning: TuningSpec = Field(default_factory=TuningSpec)
+    #: several objectives (Monte Carlo statistics over the training scenarios): ``gfstool tune`` runs NSGA-II
+    objectives: Optional[ObjectivesSpec] = None
+    ga: Optional[dict[str, Any]] = None
+
+    @model_validator(mode="after")
+    def _objectives(self) -> "LandingSpec":
+        if self.objectives is not None:
+            self.objectives.validate_names(OBJECTIVE_NAMES)
+        return self
+
+
+__all__ = ["CONSTRAINT_NAMES", "EvaluationSpec", "GroupSpec", "LandingSimSpec", "LandingSpec", "OBJECTIVE_NAMES",
+           "SeedRange", "TuningSpec"]

@@ -1,33 +1,40 @@
-"""Precision landing case study (thesis chapter 4): Monte Carlo simulation reports and GA tuning of the FLC.
+"""The landing case study (thesis chapter 4) as the commands see it: ``LandingStudy``, the ``Case`` of
+``case: landing``: Monte Carlo reports (``gfstool simulate``), the GA / NSGA-II problem (``gfstool tune``), the
+after-tune held-out comparison and the figures (``gfstool plot``).
 
-Spec (specs/landing.yaml): ``case: landing``, ``name``, ``landing:`` (the simulation, ``gfstool.cases.landing.spec``),
+Spec (specs/landing.yaml, ``spec.LandingSpec``): ``case: landing``, ``name``, ``landing:`` (the simulation),
 ``evaluation:`` (scenario kinds and seeds of ``gfstool simulate``), ``tuning:`` (genome groups, training and
-held-out seeds, cost tail term) and ``ga:``.
+held-out seeds, cost tail term, constraints), ``objectives:`` (several: NSGA-II) and ``ga:``.
 
-best.fis: the four FLCs share one structure (table 4.1 on (error, rate) -> u); the thesis notation holds one
-FIS, so best.fis is the x/y axis FLC in physical units (the scaling factors folded into the universes: error in
-[-1/k_e, 1/k_e] m, rate in [-1/k_de, 1/k_de] m/s, u in [-k_u, k_u] m/s -- the same controller exactly), and
-the header (``fis_header``) holds the complete tuned controller as ``landing_theta`` (192 values, layout
-``controllers.THETA_NAMES``) plus per-axis scales. ``simulate(fis, fis_header=...)`` flies the full controller
-from the header; with the FIS alone, x and y fly the FIS and z and yaw the hand-tuned FLC (a report note says so).
+best.fis: the x/y axis FLC in physical units, the header (``fis_header``) the complete tuned controller as
+``landing_theta`` (192 values, layout ``controllers.THETA_NAMES``) plus per-axis scales (``controllers.theta_to_fis``).
+``simulate(fis, fis_header=...)`` flies the full controller from the header; with the FIS alone, x and y fly the FIS
+and z and yaw the hand-tuned FLC (a report note says so).
+
+Held-out report (``heldout``, the after-tune report): the tuned FLC, the hand-tuned FLC and the PID on
+``tuning.heldout_seeds`` (disjoint from the training seeds) per kind, and over the whole held-out set the mean,
+the worst case and the CVaR (``tuning.cvar_alpha``, the mean of the worst 20 %) of the per-run cost
+(``sim.run_cost``) and of the touchdown miss (m; a run that never touched down counts ``fail * radius``), by
+``gfstool.metrics.aggregate.summarize``.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal, Optional
+from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
 
 from gfstool.cases.base import FORMATS, Case, Report
-from gfstool.errors import GfsError, SpecError
-from gfstool.cases.landing.controllers import AXES, LABELS, N_AXIS, N_THETA, axis_fis_spec, decode_theta
-from gfstool.cases.landing.montecarlo import STATS, monte_carlo
-from gfstool.cases.landing.spec import LandingSpec, compile_landing
-from gfstool.cases.landing.tuning import LandingGenome, LandingProblem
-from gfstool.spec.base import StrictModel, validate
+from gfstool.cases.landing.controllers import N_AXIS, N_THETA, fis_to_axis
+from gfstool.cases.landing.model import LandingModel
+from gfstool.cases.landing.montecarlo import STATS, scalar_stats, scenario_list
+from gfstool.cases.landing.sim import run_cost
+from gfstool.cases.landing.spec import LandingSpec
+from gfstool.cases.landing.tuning import LandingGenome, LandingProblem, miss_distance
+from gfstool.errors import SpecError
+from gfstool.metrics.aggregate import summarize
+from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
-from gfstool.spec.genome import GenomeSpec
 
 #: thesis section 4.3.1 / 4.3.3 reference values
 THESIS = {
@@ -35,127 +42,27 @@ THESIS = {
     "moving": {"pid": "offset 0.07 m (nearly off the pad)", "fuzzy": "landed"},
     "uncertain": {"pid": "-", "fuzzy": "- (not in the thesis)"},
 }
+#: the held-out report's per-run quantities (larger is worse) aggregated by mean / worst / CVaR
+AGGREGATED = ("run_cost", "miss")
 
 
-class SeedRange(StrictModel):
-    """Seeds ``start, start + 1, ..., start + count - 1``."""
+class LandingStudy(Case):
+    """``case: landing``: the study of a validated ``LandingSpec`` on its compiled ``LandingModel``."""
 
-    start: int = 1
-    count: int = Field(default=30, ge=1)
-
-    def seeds(self) -> list[int]:
-        return list(range(self.start, self.start + self.count))
-
-
-class EvaluationSpec(StrictModel):
-    """``gfstool simulate``: N seeded runs per scenario kind (default: every kind of ``landing.scenarios``)."""
-
-    kinds: Optional[list[str]] = None
-    seeds: SeedRange = Field(default_factory=SeedRange)
-
-
-class GroupSpec(StrictModel):
-    """Axes sharing one genome template on the one-axis FIS (inputs error, rate; output u)."""
-
-    axes: list[Literal["x", "y", "z", "yaw"]] = Field(min_length=1)
-    genome: GenomeSpec
-
-
-class TuningSpec(StrictModel):
-    """GA tuning: training seeds (fixed for the whole run), held-out seeds (after the tune), cost tail term."""
-
-    kinds: Optional[list[str]] = None
-    train_seeds: SeedRange = Field(default_factory=lambda: SeedRange(start=100001, count=16))
-    heldout_seeds: SeedRange = Field(default_factory=lambda: SeedRange(start=1, count=50))
-    tail_weight: float = Field(default=0.5, ge=0)
-    tail_quantile: float = Field(default=0.95, gt=0, le=1)
-    groups: dict[str, GroupSpec] = Field(default_factory=dict)
-
-    @model_validator(mode="after")
-    def _disjoint(self) -> "TuningSpec":
-        both = set(self.train_seeds.seeds()) & set(self.heldout_seeds.seeds())
-        if both:
-            raise ValueError(f"train_seeds and heldout_seeds overlap (e.g. seed {min(both)}): held-out seeds must "
-                             "not be trained on")
-        return self
-
-
-class CaseSpec(StrictModel):
-    """Top level of a landing experiment spec."""
-
-    case: Literal["landing"]
-    name: str = "landing"
-    landing: LandingSpec
-    evaluation: EvaluationSpec = Field(default_factory=EvaluationSpec)
-    tuning: TuningSpec = Field(default_factory=TuningSpec)
-    ga: Optional[dict[str, Any]] = None
-
-
-def _kinds(cfg, kinds: Optional[list[str]], where: str) -> list[str]:
-    if kinds is None:
-        return list(cfg.scenarios)
-    for k in kinds:
-        if k not in cfg.scenarios:
-            raise SpecError(f"{where}: unknown scenario {k!r}; landing.scenarios has {', '.join(cfg.scenarios)}")
-    return list(kinds)
-
-
-# ------------------------------------------------------------------------------------- FIS <-> theta
-
-
-def theta_to_fis(theta: np.ndarray, axis: str = "x", name: str = "landing_xy") -> FisSpec:
-    """One axis of an FLC theta as a FIS in physical units (scales folded into the universes and points)."""
-    p = decode_theta(np.asarray(theta, dtype=float)[None])
-    a = AXES.index(axis)
-    k_e, k_de, k_u = (float(v) for v in p.scales[0, a])
-    data = axis_fis_spec().model_dump(by_alias=True)
-    data["name"] = name
-    for var, mf, k in ((data["inputs"][0], p.e_mf[0, a], 1.0 / k_e), (data["inputs"][1], p.de_mf[0, a], 1.0 / k_de),
-                       (data["outputs"][0], p.u_mf[0, a], k_u)):
-        var["range"] = [-k, k]
-        for t, pts in zip(var["terms"], mf):
-            t["type"], t["params"] = "tri", [float(v) * k for v in pts]
-    return validate(FisSpec, data)
-
-
-def fis_to_axis(fis: FisSpec) -> np.ndarray:
-    """Inverse of ``theta_to_fis``: a 2-input (error, rate), 1-output FIS with 5 triangles per variable and
-    symmetric universes -> one axis block (N_AXIS,) = k_e, k_de, k_u, 45 normalised points."""
-    if len(fis.inputs) != 2 or len(fis.outputs) != 1:
-        raise SpecError(f"FIS {fis.name!r}: a landing FLC axis has 2 inputs (error, rate) and 1 output, got "
-                        f"{len(fis.inputs)} and {len(fis.outputs)}")
-    out = [0.0, 0.0, 0.0]
-    pts = []
-    for j, var in enumerate(list(fis.inputs) + list(fis.outputs)):
-        lo, hi = var.range
-        if not np.isclose(lo, -hi) or hi <= 0:
-            raise SpecError(f"FIS {fis.name!r}: variable {var.name!r} needs a symmetric range [-a, a], got {[lo, hi]}")
-        if len(var.terms) != 5 or any(t.type != "tri" for t in var.terms):
-            raise SpecError(f"FIS {fis.name!r}: variable {var.name!r} needs 5 triangles ({', '.join(LABELS)})")
-        out[j] = 1.0 / hi if j < 2 else hi
-        pts += [float(v) / hi for t in var.terms for v in t.params]
-    return np.array(out + pts)
-
-
-def theta_header(theta: np.ndarray) -> dict[str, Any]:
-    th = np.asarray(theta, dtype=float).reshape(4, N_AXIS)
-    return {"landing_theta": [float(v) for v in th.ravel()],
-            "landing_scales": {ax: {"k_e": float(th[i, 0]), "k_de": float(th[i, 1]), "k_u": float(th[i, 2])}
-                               for i, ax in enumerate(AXES)},
-            "landing_note": "best.fis is the x/y axis FLC in physical units; landing_theta is the full 4-axis FLC"}
-
-
-# ---------------------------------------------------------------------------------------------- case
-
-
-class LandingCase(Case):
     name = "landing"
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: LandingSpec):
         self.spec = spec
-        self.cfg = compile_landing(spec.landing)
-        self.eval_kinds = _kinds(self.cfg, spec.evaluation.kinds, "evaluation.kinds")
-        self.train_kinds = _kinds(self.cfg, spec.tuning.kinds, "tuning.kinds")
+        self.model = LandingModel.from_spec(spec)
+
+    @property
+    def cfg(self):
+        """The simulator's ``LandingConfig``."""
+        return self.model.cfg
+
+    @property
+    def eval_kinds(self) -> list[str]:
+        return list(self.model.eval_kinds)
 
     # -- GA
     def genome(self) -> LandingGenome:
@@ -165,10 +72,10 @@ class LandingCase(Case):
         return LandingGenome(groups, self.cfg.fuzzy.theta)
 
     def problem(self) -> LandingProblem:
-        ts = self.spec.tuning
-        scen = [(k, s) for k in self.train_kinds for s in ts.train_seeds.seeds()]
-        return LandingProblem(self.cfg, self.genome(), scen, ts.tail_weight, ts.tail_quantile,
-                              to_fis=theta_to_fis, header=theta_header)
+        ts, obj = self.spec.tuning, self.spec.objectives
+        return LandingProblem(self.cfg, self.genome(), self.model.train_scenarios(), ts.tail_weight,
+                              ts.tail_quantile, objectives=tuple(obj.names) if obj is not None else (),
+                              constraints=tuple(ts.constraints), pick=obj.pick if obj is not None else None)
 
     # -- theta from a FIS (+ header)
     def theta_from(self, fis: FisSpec | None, header: dict | None = None) -> tuple[np.ndarray, list[str]]:
@@ -195,9 +102,8 @@ class LandingCase(Case):
             if c not in ("fuzzy", "pid"):
                 raise SpecError(f"--controller {c!r}: the landing case has fuzzy and pid")
         theta, notes = self.theta_from(fis, fis_header)
-        seeds = self.spec.evaluation.seeds.seeds()
-        res = {c: monte_carlo(self.cfg, c, self.eval_kinds, seeds, theta=theta if c == "fuzzy" else None)
-               for c in ctls}
+        seeds = list(self.model.eval_seeds)
+        res = {c: self.model.monte_carlo(c, seeds, theta=theta if c == "fuzzy" else None) for c in ctls}
         data = {"scenarios": {k: {c: res[c][k] for c in ctls} for k in self.eval_kinds},
                 "seeds": {"start": seeds[0], "count": len(seeds)}}
         tables = [_table(f"{k}: {len(seeds)} seeded runs", {c: res[c][k] for c in ctls},
@@ -207,23 +113,35 @@ class LandingCase(Case):
         return Report(data, tables, notes)
 
     def heldout(self, theta: np.ndarray) -> Report:
-        """Tuned FLC vs hand-tuned FLC vs PID on the held-out seeds."""
-        seeds = self.spec.tuning.heldout_seeds.seeds()
+        """Tuned FLC vs hand-tuned FLC vs PID on the held-out seeds: per kind the Monte Carlo statistics, over
+        the whole set the mean / worst / CVaR of the per-run cost and miss (module docstring)."""
+        seeds = list(self.model.heldout_seeds)
         kinds = self.eval_kinds
-        res = {"tuned": monte_carlo(self.cfg, "fuzzy", kinds, seeds, theta=theta),
-               "hand": monte_carlo(self.cfg, "fuzzy", kinds, seeds),
-               "pid": monte_carlo(self.cfg, "pid", kinds, seeds)}
+        scen = scenario_list(kinds, seeds)
+        alpha = self.spec.tuning.cvar_alpha
+        res, agg = {}, {}
+        for label, ctl, th in (("tuned", "fuzzy", theta), ("hand", "fuzzy", None), ("pid", "pid", None)):
+            m = self.model.fly(ctl, scen, theta=th).metrics
+            res[label] = scalar_stats(m, scen)
+            per_run = {"run_cost": run_cost(self.cfg, m)[0], "miss": miss_distance(self.cfg, m)[0]}
+            agg[label] = {q: {a: float(v) for a, v in summarize(per_run[q], alpha).items()} for q in AGGREGATED}
         beats = {}
         for k in kinds:
             t, h, p = res["tuned"][k], res["hand"][k], res["pid"][k]
             beats[k] = {"success_rate": _verdict(t["success_rate"], [h["success_rate"], p["success_rate"]], True),
                         "offset_p95": _verdict(t["offset_p95"], [h["offset_p95"], p["offset_p95"]], False)}
         data = {"heldout": {k: {c: res[c][k] for c in res} for k in kinds}, "beats": beats,
+                "aggregates": {"cvar_alpha": alpha, "runs": len(scen), **agg},
                 "seeds": {"start": seeds[0], "count": len(seeds)}}
         tables = [_table(f"held-out {k}: {len(seeds)} seeds (tuned vs best of hand/PID: success "
                          f"{beats[k]['success_rate']}, p95 {beats[k]['offset_p95']})",
                          {c: res[c][k] for c in res}, None) for k in kinds]
-        return Report(data, tables, ["held-out seeds are disjoint from the training seeds (tuning.train_seeds)"])
+        tables.append(_aggregate_table(f"held-out set: {len(scen)} runs ({', '.join(kinds)}), mean / worst / "
+                                       f"CVaR {alpha:g} (mean of the worst {alpha:.0%})", agg))
+        notes = ["held-out seeds are disjoint from the training seeds (tuning.train_seeds)",
+                 "run_cost: the per-run cost (offset/radius on the pad, else fail; + time and effort terms); miss: "
+                 "touchdown offset (m), a run that never touched down counting fail * radius"]
+        return Report(data, tables, notes)
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
         return self.heldout(self.problem().theta(x))
@@ -232,7 +150,6 @@ class LandingCase(Case):
              formats: tuple[str, ...] = FORMATS) -> list[str]:
         """Figures 4.7-4.9/4.12-4.13, top view and mode timeline for PID and the FLC (a run's tuned FLC when
         ``run_dir`` or ``fis`` is given), on the first evaluation seed of every evaluation scenario."""
-        from gfstool.cases.landing.sim import simulate as simulate_landing
         from gfstool.cases.landing import plots as landing_plots
 
         header = None
@@ -244,10 +161,9 @@ class LandingCase(Case):
             if best.exists():
                 header = read_header(best.read_text())
         theta, _ = self.theta_from(fis, header)
-        seed = self.spec.evaluation.seeds.seeds()[0]
-        scen = [(k, seed) for k in self.eval_kinds]
-        results = {"pid": simulate_landing(self.cfg, "pid", scen, record=True),
-                   "fuzzy": simulate_landing(self.cfg, "fuzzy", scen, theta=theta[None, :], record=True)}
+        scen = scenario_list(self.eval_kinds, self.model.eval_seeds[:1])
+        results = {"pid": self.model.fly("pid", scen, record=True),
+                   "fuzzy": self.model.fly("fuzzy", scen, theta=theta[None, :], record=True)}
         return landing_plots.landing_figures(results, out_dir, formats)
 
 
@@ -287,9 +203,14 @@ def _table(title: str, cols: dict[str, dict], ref: dict[str, str] | None):
     return (title, ["metric"] + names, rows)
 
 
-def load_case(exp) -> LandingCase:
-    spec = validate(CaseSpec, exp.data, exp.lines)
-    return LandingCase(spec)
+def _aggregate_table(title: str, agg: dict[str, dict[str, dict[str, float]]]):
+    names = list(agg)
+    rows = [[f"{q} {a}"] + [_fmt(agg[c][q][a]) for c in names] for q in AGGREGATED for a in ("mean", "worst", "cvar")]
+    return (title, ["aggregate"] + names, rows)
 
 
-__all__ = ["CaseSpec", "LandingCase", "load_case", "theta_to_fis", "fis_to_axis", "theta_header"]
+def load_case(exp) -> LandingStudy:
+    return LandingStudy(validate(LandingSpec, exp.data, exp.lines))
+
+
+__all__ = ["LandingStudy", "load_case"]

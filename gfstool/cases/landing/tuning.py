@@ -13,6 +13,17 @@ Cost of one individual over the training scenarios (kind-major (kind, seed) list
 ``sim.run_cost`` (offset/radius on the pad, else ``fail``; plus time and effort terms) and ``miss`` is the
 touchdown offset, or ``fail * radius`` for a run that did not land on the pad: the tail term pushes the
 95th-percentile offset down, not only the mean.
+
+Several objectives (``objectives: [offset_p95, time_to_land, effort]``, NSGA-II): each is a Monte Carlo statistic
+of ``montecarlo.kind_stats`` (the numbers ``gfstool simulate`` and the held-out report print, same definitions)
+over each training kind's runs, then the mean over the training kinds; ``evaluate`` returns them as
+``objective.<name>`` (P,). A statistic that is undefined (no run of a kind touched down: offsets and time to land
+have no value) makes the individual a failed evaluation (+inf). The single cost is unchanged by them.
+
+Constraint ``off_pad`` (``tuning.constraints: [off_pad]``): ``violation.off_pad`` (P,), the mean over the
+training runs of the distance beyond the pad's edge at touchdown, ``max(miss - radius, 0)`` m, with the cost's
+miss (a run that never touched down counts ``fail * radius``, so ``(fail - 1) * radius``); 0 when every training
+run landed on the pad.
 """
 
 from __future__ import annotations
@@ -22,11 +33,13 @@ from typing import Sequence
 
 import numpy as np
 
-from gfstool.cases.base import Problem
+from gfstool.cases.base import Problem, with_failures, with_violations
 from gfstool.errors import SpecError
 from gfstool.ga.space import GeneSpace
 from gfstool.genome import build_genome
-from gfstool.cases.landing.controllers import AXES, N_AXIS, N_THETA, axis_fis_spec
+from gfstool.metrics.objectives import with_objectives
+from gfstool.cases.landing.controllers import AXES, N_AXIS, N_THETA, axis_fis_spec, theta_header, theta_to_fis
+from gfstool.cases.landing.montecarlo import by_kind
 from gfstool.cases.landing.sim import LandingConfig, draw_scenarios, run_cost, simulate
 from gfstool.spec.genome import GenomeSpec
 
@@ -132,6 +145,26 @@ def tuning_cost(cfg: LandingConfig, metrics: dict, kinds_idx: list[np.ndarray], 
     return base + tail_weight * tail
 
 
+def miss_distance(cfg: LandingConfig, metrics: dict) -> np.ndarray:
+    """(P, S) touchdown offset (m) from (P, S) metrics, ``fail * radius`` for a run that never touched down."""
+    return np.where(metrics["landed"], metrics["offset"], cfg.cost.fail * cfg.pad.radius)
+
+
+def off_pad_violation(cfg: LandingConfig, metrics: dict) -> np.ndarray:
+    """(P,) constraint ``off_pad`` from (P, S) metrics: mean over runs of ``max(miss - radius, 0)`` (m), see the
+    module docstring."""
+    return np.maximum(miss_distance(cfg, metrics) - cfg.pad.radius, 0.0).mean(1)
+
+
+def objective_values(names: Sequence[str], metrics: dict, scenarios: Sequence[tuple[str, int]]) -> np.ndarray:
+    """(P, k) objectives from (P, S) metrics over ``scenarios``: each ``kind_stats`` statistic averaged over the
+    kinds; +inf where a kind's statistic is undefined (module docstring)."""
+    per_kind = by_kind(metrics, scenarios)
+    cols = [np.mean([np.asarray(st[n], dtype=float) for st in per_kind.values()], axis=0) for n in names]
+    F = np.stack(cols, axis=1) if cols else np.empty((next(iter(metrics.values())).shape[0], 0))
+    return np.where(np.isfinite(F), F, np.inf)
+
+
 class LandingProblem(Problem):
     """The GA problem: genes -> theta -> seeded FLC landings on fixed training scenarios -> cost (P,).
 
@@ -140,7 +173,8 @@ class LandingProblem(Problem):
     population it is evaluated with."""
 
     def __init__(self, cfg: LandingConfig, genome: LandingGenome, scenarios: list[tuple[str, int]],
-                 tail_weight: float = 0.5, tail_q: float = 0.95, to_fis=None, header=None):
+                 tail_weight: float = 0.5, tail_q: float = 0.95, objectives: Sequence[str] = (),
+                 constraints: Sequence[str] = (), pick: str | None = None):
         self.cfg = cfg
         self.genome = genome
         self.space = genome.space
@@ -148,8 +182,20 @@ class LandingProblem(Problem):
         kinds = np.array([k for k, _ in self.scenarios])
         self.kinds_idx = [np.nonzero(kinds == k)[0] for k in dict.fromkeys(kinds.tolist())]
         self.tail_weight, self.tail_q = tail_weight, tail_q
-        self._to_fis, self._header = to_fis, header
+        self.objectives, self.constraints, self.pick = tuple(objectives), tuple(constraints), pick
         self._draws = None
+
+    @property
+    def objective_names(self) -> tuple[str, ...]:
+        return self.objectives
+
+    @property
+    def violation_names(self) -> tuple[str, ...]:
+        return self.constraints
+
+    @property
+    def objectives_pick(self) -> str | None:
+        return self.pick
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -166,9 +212,16 @@ class LandingProblem(Problem):
             off = np.where(landed, m["offset"], np.nan)
             n_l = landed.sum(1)
             off_mean = np.where(n_l > 0, np.nansum(np.nan_to_num(off), 1) / np.maximum(n_l, 1), np.nan)
-        return {"cost": tuning_cost(self.cfg, m, self.kinds_idx, self.tail_weight, self.tail_q),
-                "success_rate": m["success"].mean(1), "offset_mean": off_mean,
-                "effort": m["effort"].mean(1), "track_losses": m["track_losses"].mean(1)}
+        out = {"cost": tuning_cost(self.cfg, m, self.kinds_idx, self.tail_weight, self.tail_q),
+               "success_rate": m["success"].mean(1), "offset_mean": off_mean,
+               "effort": m["effort"].mean(1), "track_losses": m["track_losses"].mean(1)}
+        if self.objectives:
+            F = objective_values(self.objectives, m, self.scenarios)
+            with_objectives(out, self.objectives, F)
+            with_failures(out, undefined_objective=~np.isfinite(F).all(axis=1))
+        if "off_pad" in self.constraints:
+            with_violations(out, off_pad=off_pad_violation(self.cfg, m))
+        return out
 
     def repair(self, X: np.ndarray) -> np.ndarray:
         return self.genome.repair(X)
@@ -180,7 +233,7 @@ class LandingProblem(Problem):
         return self.genome.decode(np.asarray(x, dtype=float)[None])[0]
 
     def to_fis_spec(self, x):
-        return self._to_fis(self.theta(x))
+        return theta_to_fis(self.theta(x))
 
     def fis_header(self, x) -> dict:
-        return self._header(self.theta(x))
+        return theta_header(self.theta(x))

@@ -260,7 +260,7 @@ def test_spec_file_matches_defaults_and_rejects_unknown_keys(tmp_path):
     from pathlib import Path
 
     from gfstool.errors import SpecError
-    from gfstool.cases.landing.spec import load_landing
+    from gfstool.cases.landing.model import load_landing
 
     root = Path(__file__).resolve().parents[3]
     cfg = load_landing(root / "specs" / "landing.yaml", key="landing")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from gfstool.cases.landing.study import fis_to_axis, theta_to_fis
+from gfstool.cases.landing.controllers import fis_to_axis, theta_to_fis
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment
 from gfstool.fis import compile_fis, evaluate
