@@ -305,7 +305,13 @@ def front_figures(run_dir: str | Path, out_dir: str | Path, marks: Sequence[str]
         return []
     front = read_front(path)
     placed = dict(mark_of(run_dir, m) for m in marks)
-    fig = front_figure(front, placed, f"Pareto front of {Path(run_dir).name} ({len(front['members'])} members)")
+    from gfstool.experiment import case_module
+    from gfstool.rundir import RunDir
+
+    # a case whose objectives are not step metrics names their units (e.g. the landing's OBJECTIVE_UNITS)
+    units = getattr(case_module(str(RunDir(run_dir).read_info().get("case"))), "OBJECTIVE_UNITS", None)
+    fig = front_figure(front, placed, f"Pareto front of {Path(run_dir).name} ({len(front['members'])} members)",
+                       units=units)
     return save(fig, out_dir, "pareto_front", tuple(formats))
 
 

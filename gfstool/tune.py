@@ -400,6 +400,8 @@ class Tune:
         report = None
         if after_tune and ga.best_x is not None:
             report = self.case.after_tune(self.problem.to_fis_spec(ga.best_x), ga.best_x)
+            if report is not None:  # run.json keeps it too (e.g. the landing's held-out aggregates)
+                rd.write_info({**rd.read_info(), "after_tune": jsonable(report.data)})
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
                           status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,
                           total_failures(self.failures), report)

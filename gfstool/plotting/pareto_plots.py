@@ -5,23 +5,27 @@ best of a single-cost run evaluated on the same objectives) as stars. Drawn from
 from __future__ import annotations
 
 from itertools import combinations
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from gfstool.plotting.style import COLUMN_W, WIDE_W, pyplot
 
+#: units of the step-metric objectives (gfstool.metrics.step); a case with other objectives passes its own
 UNITS = {"Ts": "s", "Tr": "s", "Tp": "s", "overshoot": "%", "undershoot": "%", "effort": "deg s",
          "energy": "deg² s", "Mp": "deg", "FV": "deg"}
 
 
-def _label(name: str) -> str:
-    u = UNITS.get(name)
+def _label(name: str, units: Mapping[str, str]) -> str:
+    u = units.get(name)
     return f"{name} ({u})" if u else name
 
 
-def front_figure(front: dict[str, Any], marks: dict[str, np.ndarray] | None = None, title: str | None = None):
-    """Figure of ``front`` (``gfstool.pareto.read_front``); ``marks``: {label: objectives (k,)}."""
+def front_figure(front: dict[str, Any], marks: dict[str, np.ndarray] | None = None, title: str | None = None,
+                 units: Mapping[str, str] | None = None):
+    """Figure of ``front`` (``gfstool.pareto.read_front``); ``marks``: {label: objectives (k,)}; ``units``:
+    {objective: unit} for the axis labels (default ``UNITS``)."""
+    units = UNITS if units is None else units
     plt = pyplot()
     names = list(front["objectives"])
     F = np.asarray(front["F"], dtype=float).reshape(-1, len(names))
@@ -38,7 +42,7 @@ def front_figure(front: dict[str, Any], marks: dict[str, np.ndarray] | None = No
         sc = ax.scatter(F[:, a], F[:, b], c=c, s=16, label="front members", zorder=2,
                         **({"cmap": "viridis"} if colour else {}))
         if colour:
-            fig.colorbar(sc, ax=ax, shrink=0.85).set_label(_label(names[third]))
+            fig.colorbar(sc, ax=ax, shrink=0.85).set_label(_label(names[third], units))
         p = front.get("picked")
         if p is not None and F.shape[0]:
             ax.scatter(F[p, a], F[p, b], s=90, facecolors="none", edgecolors="tab:red", linewidths=1.3,
@@ -47,8 +51,8 @@ def front_figure(front: dict[str, Any], marks: dict[str, np.ndarray] | None = No
             v = np.asarray(v, dtype=float)
             ax.scatter(v[a], v[b], marker="*", s=110, color=f"C{(i + 1) % 10}", edgecolors="black",
                        linewidths=0.5, label=lab, zorder=4)
-        ax.set_xlabel(_label(names[a]))
-        ax.set_ylabel(_label(names[b]))
+        ax.set_xlabel(_label(names[a], units))
+        ax.set_ylabel(_label(names[b], units))
     for ax in axes.ravel()[len(pairs):]:
         ax.set_visible(False)
     handles, labels = axes.ravel()[0].get_legend_handles_labels()

@@ -12,11 +12,11 @@ See docs/landing.md.
 """
 
 from gfstool.cases.landing.model import LandingModel, compile_landing, load_landing
-from gfstool.cases.landing.spec import LandingSpec
+from gfstool.cases.landing.spec import OBJECTIVE_UNITS, LandingSpec
 from gfstool.cases.landing.study import LandingStudy, load_case
 
 #: the registry's name for the case's spec model (``gfstool.experiment.CASES``, ``json_schema``)
 CaseSpec = LandingSpec
 
-__all__ = ["CaseSpec", "LandingModel", "LandingSpec", "LandingStudy", "compile_landing", "load_case",
+__all__ = ["CaseSpec", "OBJECTIVE_UNITS", "LandingModel", "LandingSpec", "LandingStudy", "compile_landing", "load_case",
            "load_landing"]

@@ -93,6 +93,9 @@ class LandingSimSpec(StrictModel):
 #: the names ``objectives:`` may use: the Monte Carlo statistics (``montecarlo.STATS``) that are minimized, over
 #: the training scenarios (``tuning.py``, "Several objectives")
 OBJECTIVE_NAMES: tuple[str, ...] = ("offset_mean", "offset_p95", "time_to_land", "effort", "track_losses", "aborts")
+#: their units (the Pareto-front figure's axis labels, ``gfstool.pareto.front_figures``)
+OBJECTIVE_UNITS: dict[str, str] = {"offset_mean": "m", "offset_p95": "m", "time_to_land": "s", "effort": "m²/s",
+                                   "track_losses": "per run", "aborts": "per run"}
 #: the named constraints ``tuning.constraints`` may switch on (``tuning.off_pad_violation``)
 CONSTRAINT_NAMES: tuple[str, ...] = ("off_pad",)
 
@@ -165,5 +168,5 @@ class LandingSpec(StrictModel):
         return self
 
 
-__all__ = ["CONSTRAINT_NAMES", "EvaluationSpec", "GroupSpec", "LandingSimSpec", "LandingSpec", "OBJECTIVE_NAMES",
+__all__ = ["CONSTRAINT_NAMES", "EvaluationSpec", "GroupSpec", "LandingSimSpec", "LandingSpec", "OBJECTIVE_NAMES", "OBJECTIVE_UNITS",
            "SeedRange", "TuningSpec"]

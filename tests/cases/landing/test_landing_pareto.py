@@ -92,6 +92,7 @@ def test_tune_writes_the_front_and_pick_chooses_best_fis(spec, tmp_path):
     summary = json.loads(r.stdout[r.stdout.index("{"):])
     agg = summary["report"]["aggregates"]
     assert set(agg) >= {"tuned", "hand", "pid", "cvar_alpha", "runs"} and agg["runs"] == 2
+    assert json.loads((out / "run.json").read_text())["after_tune"]["aggregates"] == agg  # run.json has it too
     # re-pick the finished run: the member of least offset_p95 becomes best.fis, the front stays
     r2 = run("tune", "--resume", out, "--pick", "weights=1,0,0")
     assert r2.exit_code == 0, r2.output
