@@ -24,7 +24,7 @@ from gfstool.spec.yamlload import LineMap, load_yaml
 #: case name -> module providing ``load_case(experiment) -> Case`` and ``CaseSpec`` (pydantic model)
 CASES: dict[str, str] = {
     "cart": "gfstool.cases.cart_case",
-    "f4": "gfstool.cases.f4_case",
+    "f4": "gfstool.cases.f4.study",
     "landing": "gfstool.cases.landing_case",
     "ode": "gfstool.cases.ode_case",
 }

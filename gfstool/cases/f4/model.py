@@ -380,7 +380,7 @@ class _GainRecorder:
 def _simulate_numpy(case: F4Case, controller: Controller, P: int, record_gains: bool = False
                     ) -> tuple[SimResult, np.ndarray | None]:
     """The lockstep numpy loop: the independent reference of the fused kernel (``gfstool.controllers.fused``;
-    ``tests/test_f4_fast.py`` compares them to 1e-9), ``engine: numpy``, and the path of the controllers the
+    ``tests/cases/f4/test_f4_fast.py`` compares them to 1e-9), ``engine: numpy``, and the path of the controllers the
     fused kernel does not cover (``fast_unsupported``: several FISs, back-calculation, FIS classes beyond its
     own). It shares no loop code with the kernel; its FIS goes through ``gfstool.fis.evaluate``."""
     plant = case.plant
@@ -670,7 +670,7 @@ def metrics_table(result: SimResult, p: int = 0) -> dict[str, dict[str, float]]:
 
 def default_spec_path() -> Path:
     """``specs/f4.yaml`` of the source tree."""
-    return Path(__file__).resolve().parents[2] / "specs" / "f4.yaml"
+    return Path(__file__).resolve().parents[3] / "specs" / "f4.yaml"
 
 
 __all__ = [

@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from gfstool.cases.f4 import default_spec_path, load_f4
-from gfstool.cases.f4_case import F4Problem, F4StudyCase, parse_sweep, region_end, sweep_plants
+from gfstool.cases.f4.study import F4Problem, F4StudyCase, parse_sweep, region_end, sweep_plants
 from gfstool.cli.main import app
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment

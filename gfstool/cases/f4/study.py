@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
-from gfstool.cases.f4 import (
+from gfstool.cases.f4.model import (
     F4Case,
     F4Spec,
     FuzzyPidControllerSpec,
@@ -331,7 +331,7 @@ class F4StudyCase(Case):
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = FORMATS) -> list[str]:
-        from gfstool.plotting import f4_plots
+        from gfstool.cases.f4 import plots as f4_plots
 
         steps, gains, specs = self.figure_runs(fis)
         return f4_plots.case_figures(steps, gains, specs, float(self.spec.settings.reference),
@@ -389,7 +389,7 @@ def sweep_controller(study: "F4StudyCase", name: str, values: np.ndarray, fis: F
     """Ts and stability of controller ``name`` over the plant family. Stable: for fixed gains the sampled
     loop's spectral radius is < 1 (exact); for the fuzzy PID (time-varying gains), not diverged and settled
     (2 % band) within the horizon, a proxy."""
-    from gfstool.cases.f4 import closed_loop_radius, compile_plants
+    from gfstool.cases.f4.model import closed_loop_radius, compile_plants
     from gfstool.controllers.base import GainController, PidController
     from gfstool.controllers.pid import PidConfig
 
@@ -424,7 +424,7 @@ def run_sweep(study: "F4StudyCase", text: str, controller: str | None, fis: FisS
     for n in names:
         study.check_controller(n)
     results = {n: sweep_controller(study, n, values, fis if n == "fuzzy_pid" else None) for n in names}
-    from gfstool.plotting.f4_plots import sweep_figure
+    from gfstool.cases.f4.plots import sweep_figure
     from gfstool.plotting.style import save
 
     fig = sweep_figure(values, results, param)
