@@ -400,6 +400,9 @@ class Tune:
         report = None
         if after_tune and ga.best_x is not None:
             report = self.case.after_tune(self.problem.to_fis_spec(ga.best_x), ga.best_x)
+            if report is not None and report.data.get("validation") is not None:
+                self.info["validation"] = report.data["validation"]  # the held-out report, kept in run.json
+                self.rd.write_info({**self.rd.read_info(), "validation": report.data["validation"]})
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
                           status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,
                           total_failures(self.failures), report)

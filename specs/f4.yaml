@@ -82,8 +82,15 @@ fuzzy_pid:
   out_scale: [20.0, 5.0, 10.0]
   anti_windup: clamp
 
-train:
-  conditions: [approach]   # the GA sees the design condition only; after_tune tests all four
+train:                     # docs/f4.md, "Training and held-out conditions"
+  conditions: [approach]   # the design condition (the thesis trained on it alone: --set ga.thesis=true)
+  family:                  # intermediate flight conditions: monic coefficients base + d (toward - base)
+    - {base: approach, toward: degraded, d: [0.5]}
+    - {base: approach, toward: subsonic, d: [0.33, 0.67]}
+    - {base: subsonic, toward: supersonic, d: [0.33, 0.67]}
+  validation: [degraded, subsonic, supersonic]   # held out: reported after the tune (mean, worst, CVaR)
+  cvar_alpha: 0.2
+  fv_band: 0.02            # constraint violation.fv = max over the training set of max(|FV - 1| - 0.02, 0)
 
 sweep:                     # simulate --sweep degradation=0:1.5:31: coefficients approach + d (degraded - approach)
   base: approach
@@ -144,7 +151,9 @@ genome:
   rules: true                            # every rule consequent is an integer gene
   initial: true                          # generation 0 holds the template FIS
 
-ga:
+ga:                      # --set ga.thesis=true: the thesis's GA and training (approach only, no FV constraint)
   population: 20
   termination: {generations: 50}
-  seed: 3                # seeds 1-5 all meet the Ts targets; 3 also meets the FV one (docs/f4.md)
+  seed: 3                # the seed of docs/f4.md's tables (the thesis GA's seed 3 meets its targets)
+  constraints: feasibility   # Deb's rules: feasible (FV in the band) beats infeasible
+  polish: {method: pattern, fraction: 0.2}   # the last 20 % of the 870 evaluations: pattern search on the best

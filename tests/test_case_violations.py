@@ -29,12 +29,13 @@ def test_cart_breach_depth_and_its_death_penalty_is_the_thesis_cost():
 
 
 def test_f4_fv_band_violation_is_opt_in():
-    exp = load_experiment(str(SPECS / "f4.yaml"))
+    exp = load_experiment(str(SPECS / "f4.yaml"), ["train.fv_band=null", "train.family=[]"])  # approach, no band
     problem = exp.load_case().problem()
     X = np.vstack([problem.initial(), problem.repair(problem.space.sample(np.random.default_rng(0), 3))])
     plain = problem.evaluate(X)
     assert not any(k.startswith("violation") for k in plain)
-    banded = load_experiment(str(SPECS / "f4.yaml"), ["train.fv_band=0.005"]).load_case().problem().evaluate(X)
+    banded = load_experiment(str(SPECS / "f4.yaml"), ["train.fv_band=0.005", "train.family=[]"]
+                             ).load_case().problem().evaluate(X)
     np.testing.assert_array_equal(banded["cost"], plain["cost"])
     fv = plain["FV"]  # approach, the only training condition
     want = np.where(np.isfinite(fv), np.maximum(np.abs(fv - 1.0) - 0.005, 0.0), np.nan)

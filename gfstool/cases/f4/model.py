@@ -18,257 +18,29 @@ code's kick-out); its states are frozen at 0 from then on so the batch stays fin
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
 
+from gfstool.cases.f4.spec import F4Spec, FuzzyPidSpec, GainControllerSpec, PidControllerSpec, PidGaSpec
 from gfstool.controllers.base import Controller, GainController, PidController, ScheduledPidController
 from gfstool.controllers.fuzzy_pid import FuzzyGains, mimo_arrangement, three_fis_arrangement
 from gfstool.controllers.pid import PidConfig, as_ps
 from gfstool.errors import SimulationError, SpecError
-from gfstool.metrics.cost import CostSpec, WeightedCost, weighted_cost
+from gfstool.metrics.cost import WeightedCost, weighted_cost
 from gfstool.metrics.step import StepMetrics, step_metrics
 from gfstool.plants.linear import LinearPlant, LinearPlantSpec, compile_linear
 from gfstool.fis import CompiledFis, FisParams, compile_fis
-from gfstool.spec.base import StrictModel, field_error, validate
-from gfstool.spec.wording import did_you_mean
 from gfstool.spec.fis import FisSpec
-from gfstool.spec.ga import GaSpec
-from gfstool.spec.genome import GenomeSpec
-from gfstool.spec.objectives import ObjectivesSpec
-from gfstool.spec.yamlload import load_yaml
-
-# --------------------------------------------------------------------------------------------- spec
-
-
-class F4Settings(StrictModel):
-    """Simulation settings. ``dt``, ``horizon`` in s; ``reference`` and ``divergence_bound`` in degrees.
-
-    ``final_value``: the steady-state value the metrics are relative to: ``last`` sample (``step_info`` on a
-    time series, and the author's C code) or the ``reference`` (a response that settles fast to the wrong
-    value then has an undefined, +inf, settling time instead of a good one).
-    """
-
-    dt: float = Field(default=0.003, gt=0)
-    horizon: float = Field(default=15.0, gt=0)
-    reference: float = 1.0
-    divergence_bound: float = Field(default=1000.0, gt=0)
-    final_value: Literal["last", "reference"] = "last"
-    engine: Literal["auto", "numpy", "fast"] = "auto"
-
-    @model_validator(mode="after")
-    def _steps(self) -> F4Settings:
-        if self.horizon < 2 * self.dt:
-            raise ValueError("horizon must cover at least two control steps")
-        if self.reference == 0 or not math.isfinite(self.reference):
-            raise ValueError("reference must be a nonzero number")
-        return self
-
-
-class GainControllerSpec(StrictModel):
-    """Unity feedback through a pure gain ``u = k e``."""
-
-    type: Literal["gain"]
-    k: float
-    horizon: float | None = Field(default=None, gt=0)
-    description: str = ""
-
-
-class PidControllerSpec(StrictModel):
-    """Unity-feedback parallel PID; see ``gfstool.controllers.pid`` for the discretization."""
-
-    type: Literal["pid"]
-    kp: float
-    ki: float
-    kd: float
-    n_filter: float | None = Field(default=None, gt=0)
-    anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
-    tracking_time: float | None = Field(default=None, gt=0)
-    horizon: float | None = Field(default=None, gt=0)
-    description: str = ""
-
-
-class PidGaSpec(StrictModel):
-    """PID gains as three genes ``(kp, ki, kd)`` tuned by the GA on ``cost`` (default: the spec's ``cost``)
-    over ``conditions``. ``population``/``generations`` size the GA (the rest of its settings, and the seed
-    unless ``seed`` is given, come from the spec's ``ga:`` section). ``gains``: skip the GA and use these."""
-
-    type: Literal["pid_ga"] = "pid_ga"
-    bounds: dict[Literal["kp", "ki", "kd"], tuple[float, float]] = {"kp": (0, 20), "ki": (0, 5), "kd": (0, 10)}
-    cost: str | None = None
-    conditions: list[str] = ["approach"]
-    population: int = Field(default=20, ge=2)
-    generations: int = Field(default=50, ge=0)
-    seed: int | None = Field(default=None, ge=0)
-    gains: tuple[float, float, float] | None = None
-    n_filter: float | None = Field(default=None, gt=0)
-    anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
-    horizon: float | None = Field(default=None, gt=0)
-    description: str = ""
-
-    @model_validator(mode="after")
-    def _bounds(self) -> PidGaSpec:
-        if set(self.bounds) != {"kp", "ki", "kd"}:
-            raise ValueError("bounds needs kp, ki and kd")
-        for k, (lo, hi) in self.bounds.items():
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ValueError(f"bounds.{k} must be finite [lo, hi] with lo <= hi")
-        return self
-
-
-class FuzzyPidControllerSpec(StrictModel):
-    """The fuzzy PID of the ``fuzzy_pid:`` section (its FIS: the spec's own, a tuned one from ``--fis``)."""
-
-    type: Literal["fuzzy_pid"]
-    horizon: float | None = Field(default=None, gt=0)
-    description: str = ""
-
-
-ControllerSpec = Annotated[Union[GainControllerSpec, PidControllerSpec, PidGaSpec, FuzzyPidControllerSpec],
-                           Field(discriminator="type")]
-
-
-class FuzzyPidSpec(StrictModel):
-    """Fuzzy gain scheduling. ``arrangement: mimo`` takes ``fis`` (3 inputs e, e_int, e_der -> 3 outputs Kp,
-    Ki, Kd; default: the spec's top-level ``fis:``, the GA template); ``arrangement: three`` takes ``fis_kp`` (e -> Kp), ``fis_ki`` ((e, e_int) -> Ki) and ``fis_kd``
-    ((e, e_der) -> Kd). Signals enter as ``(v + in_offset) / in_scale``; outputs are scaled by ``out_scale``."""
-
-    arrangement: Literal["mimo", "three"]
-    fis: FisSpec | None = None
-    fis_kp: FisSpec | None = None
-    fis_ki: FisSpec | None = None
-    fis_kd: FisSpec | None = None
-    in_offset: float = 2.5
-    in_scale: float = Field(default=5.0, gt=0)
-    out_scale: tuple[float, float, float] = (20.0, 5.0, 10.0)
-    n_filter: float | None = Field(default=None, gt=0)
-    anti_windup: Literal["none", "clamp", "backcalc"] = "clamp"
-
-    @model_validator(mode="after")
-    def _shape(self) -> FuzzyPidSpec:
-        want = {"mimo": {"fis": (3, 3)}, "three": {"fis_kp": (1, 1), "fis_ki": (2, 1), "fis_kd": (2, 1)}}
-        need = want[self.arrangement]
-        for key in ("fis", "fis_kp", "fis_ki", "fis_kd"):
-            f = getattr(self, key)
-            if key not in need:
-                if f is not None:
-                    raise ValueError(f"{key} is not used by arrangement {self.arrangement!r}")
-                continue
-            if f is None:
-                if key == "fis":
-                    continue  # the spec's top-level fis: (checked by F4Spec)
-                raise ValueError(f"arrangement {self.arrangement!r} needs {key}")
-            n_in, n_out = need[key]
-            if (len(f.inputs), len(f.outputs)) != (n_in, n_out):
-                raise ValueError(f"{key} must have {n_in} input(s) and {n_out} output(s), "
-                                 f"got {len(f.inputs)} and {len(f.outputs)}")
-        return self
-
-
-class TrainSpec(StrictModel):
-    """What the fuzzy-PID GA (``gfstool tune``) simulates: the design condition(s) only, by default."""
-
-    conditions: list[str] = ["approach"]
-    #: a constraint ``violation.fv``: max over the training conditions of ``|FV - 1| - fv_band`` (>= 0);
-    #: None (the thesis): no constraint
-    fv_band: float | None = Field(None, ge=0, allow_inf_nan=False)
-
-
-class SweepSpec(StrictModel):
-    """``simulate --sweep degradation=LO:HI:N``: plants with coefficients ``base + d (toward - base)``."""
-
-    base: str = "approach"
-    toward: str = "degraded"
-
-
-class F4Spec(StrictModel):
-    """The ``specs/f4.yaml`` document: plants, named controllers and costs, and the fuzzy-PID GA sections
-    (``fis:`` template, ``genome:``, ``ga:``; ``cost:`` names the cost the GA minimizes)."""
-
-    case: Literal["f4"]
-    name: str = ""
-    description: str = ""
-    settings: F4Settings = F4Settings()
-    conditions: dict[str, LinearPlantSpec] = Field(min_length=1)
-    controllers: dict[str, ControllerSpec] = {}
-    costs: dict[str, CostSpec] = {}
-    cost: str | None = None
-    fuzzy_pid: FuzzyPidSpec | None = None
-    fis: FisSpec | None = None
-    genome: GenomeSpec | None = None
-    ga: GaSpec | None = None
-    train: TrainSpec = TrainSpec()
-    sweep: SweepSpec = SweepSpec()
-    #: several objectives (metric names, aggregated over the training conditions as ``cost:`` aggregates):
-    #: ``gfstool tune`` runs NSGA-II and writes the Pareto front (docs/f4.md, "Pareto front")
-    objectives: ObjectivesSpec | None = None
-
-    @property
-    def selected_cost(self) -> str:
-        """The cost the GAs minimize: ``cost:``, else ``original`` if defined, else the first."""
-        if self.cost is not None:
-            return self.cost
-        return "original" if "original" in self.costs else next(iter(self.costs))
-
-    def fuzzy_fis(self) -> FisSpec | None:
-        """The FIS of the mimo arrangement (``fuzzy_pid.fis`` or the top-level ``fis:``)."""
-        if self.fuzzy_pid is None or self.fuzzy_pid.arrangement != "mimo":
-            return None
-        return self.fuzzy_pid.fis if self.fuzzy_pid.fis is not None else self.fis
-
-    @model_validator(mode="after")
-    def _refs(self) -> F4Spec:
-        if self.cost is not None and self.cost not in self.costs:
-            raise field_error(("cost",), f"unknown cost {self.cost!r}; costs: {', '.join(self.costs) or '(none)'}")
-        for name, c in self.controllers.items():
-            if isinstance(c, PidGaSpec):
-                if c.cost is not None and c.cost not in self.costs:
-                    raise field_error(("controllers", name, "cost"),
-                                      f"unknown cost {c.cost!r}; costs: {', '.join(self.costs)}")
-                for i, cond in enumerate(c.conditions):
-                    if cond not in self.conditions:
-                        raise field_error(("controllers", name, "conditions", i), f"unknown condition {cond!r}")
-            if isinstance(c, FuzzyPidControllerSpec) and self.fuzzy_pid is None:
-                raise field_error(("controllers", name), "a fuzzy_pid controller needs the fuzzy_pid: section")
-        fz = self.fuzzy_pid
-        if fz is not None and fz.arrangement == "mimo":
-            f = self.fuzzy_fis()
-            if f is None:
-                raise field_error(("fuzzy_pid",), "arrangement 'mimo' needs fis (here or the top-level fis:)")
-            if (len(f.inputs), len(f.outputs)) != (3, 3):
-                raise field_error(("fis",), f"the mimo fuzzy PID needs 3 inputs (e, e_int, e_der) and 3 outputs "
-                                            f"(Kp, Ki, Kd), got {len(f.inputs)} and {len(f.outputs)}")
-        for i, cond in enumerate(self.train.conditions):
-            if cond not in self.conditions:
-                raise field_error(("train", "conditions", i), f"unknown condition {cond!r}")
-        for key in ("base", "toward"):
-            if getattr(self.sweep, key) not in self.conditions:
-                raise field_error(("sweep", key), f"unknown condition {getattr(self.sweep, key)!r}")
-        if self.objectives is not None:
-            from gfstool.metrics.objectives import OBJECTIVE_NAMES
-
-            self.objectives.validate_names(OBJECTIVE_NAMES)
-        if self.genome is not None and (fz is None or fz.arrangement != "mimo"):
-            raise field_error(("genome",), "the genome applies to the mimo fuzzy PID (fuzzy_pid.arrangement: "
-                                           "mimo); write the three-FIS arrangement as one FIS with a rule list")
-        return self
-
-
-def load_f4(path: str | Path) -> F4Spec:
-    """Load and validate an F-4 spec; errors name ``file:line: field.path``."""
-    data, lines = load_yaml(path)
-    return validate(F4Spec, data, lines)
-
+from gfstool.spec.wording import did_you_mean
 
 # ------------------------------------------------------------------------------------------ compiled
 
 
 @dataclass(frozen=True, eq=False)
-class F4Case:
+class F4Model:
     """Compiled closed-loop setup: discrete plants for ``S`` conditions and the sample times ``t (T,)``."""
 
     plant: LinearPlant
@@ -284,6 +56,10 @@ class F4Case:
     @property
     def dt(self) -> float:
         return self.plant.dt
+
+
+#: the name before the case-package layout (issue 11)
+F4Case = F4Model
 
 
 def compile_f4(spec: F4Spec, *, conditions: Sequence[str] | None = None, dt: float | None = None,
@@ -556,109 +332,6 @@ def evaluate_cost(result: SimResult, cost: WeightedCost) -> np.ndarray:
     return weighted_cost(cost, result.metrics(), {"sat_frac": result.sat_frac})
 
 
-def closed_loop_radius(case: F4Case, kp, ki, kd, cfg: PidConfig) -> np.ndarray:
-    """Spectral radius ``(P, S)`` of the sampled linear loop with a fixed PID (no limits): > 1 is unstable.
-
-    Augmented state ``[x, e_int, e_prev, e_der]``; exact for ``anti_windup`` without active limits.
-    """
-    pl = case.plant
-    S, n = pl.n_conditions, pl.n_states
-    P = np.shape(np.asarray(kp))[0] if np.ndim(kp) else 1
-    kp, ki, kd = (as_ps(g, (P, S)) for g in (kp, ki, kd))
-    dt = cfg.dt
-    # e = -C x (the reference only shifts the fixed point). Derivative: e_der' = a e_der + b (e - e_prev).
-    a, b = (0.0, 1.0 / dt) if cfg.n_filter is None else (1 / (1 + cfg.n_filter * dt), cfg.n_filter / (1 + cfg.n_filter * dt))
-    m = n + 3
-    M = np.zeros((P, S, m, m))
-    C = pl.Cd[None]  # (1, S, n)
-    # u = kp e + ki (ei + dt e) + kd (a ed + b (e - ep)), e = -C x
-    gx = -(kp + ki * dt + kd * b)[..., None] * C  # (P, S, n)
-    gi, gp, gd = ki, -kd * b, kd * a
-    B = pl.Bd[None]
-    M[..., :n, :n] = pl.Ad[None] + B[..., :, None] * gx[..., None, :]
-    M[..., :n, n] = B * gi[..., None]
-    M[..., :n, n + 1] = B * gp[..., None]
-    M[..., :n, n + 2] = B * gd[..., None]
-    M[..., n, :n] = -dt * C
-    M[..., n, n] = 1.0
-    M[..., n + 1, :n] = -C
-    M[..., n + 2, :n] = -b * C
-    M[..., n + 2, n + 1] = -b
-    M[..., n + 2, n + 2] = a
-    return np.abs(np.linalg.eigvals(M)).max(axis=-1)
-
-
-def pid_evaluator(case: F4Case, cost: WeightedCost, *, n_filter: float | None = None,
-                  anti_windup: str = "clamp", engine: str = "auto") -> Callable[[np.ndarray], np.ndarray]:
-    """``evaluate(gains (P, 3)) -> cost (P,)``: PID gains ``(kp, ki, kd)`` as genes (the ``pid_ga`` path).
-
-    Fixed-gain loops that are unstable by their closed-loop spectral radius (> 1 + 1e-9, exact for plants
-    without actuator limits) also get the cost's failure penalty, even if they have not yet left the
-    divergence bound within the horizon.
-    """
-    cfg = pid_config(case, n_filter=n_filter, anti_windup=anti_windup)
-
-    def evaluate(gains: np.ndarray) -> np.ndarray:
-        g = np.asarray(gains, dtype=float)
-        if g.ndim != 2 or g.shape[1] != 3:
-            raise SimulationError(f"PID genes must be (P, 3), got {g.shape}")
-        res = simulate(case, PidController(g[:, 0], g[:, 1], g[:, 2], cfg), g.shape[0], engine=engine)
-        m = res.metrics()
-        if not case.plant.limited:
-            unstable = closed_loop_radius(case, g[:, 0], g[:, 1], g[:, 2], cfg) > 1 + 1e-9
-            m = res.metrics(diverged=res.diverged | unstable)
-        return weighted_cost(cost, m, {"sat_frac": res.sat_frac})
-
-    return evaluate
-
-
-def pid_ga_problem(spec: F4Spec, name: str = "pid_ga", *, engine: str | None = None
-                   ) -> tuple[Any, Callable[[np.ndarray], np.ndarray]]:
-    """``(GeneSpace, evaluate)`` for the ``pid_ga`` controller ``name``; the GA wiring is left to the caller."""
-    from gfstool.ga.space import GeneSpace
-
-    c = spec.controllers.get(name)
-    if not isinstance(c, PidGaSpec):
-        raise SpecError(f"the spec has no pid_ga controller {name!r}")
-    case = compile_f4(spec, conditions=c.conditions)
-    lo = [c.bounds[k][0] for k in ("kp", "ki", "kd")]
-    hi = [c.bounds[k][1] for k in ("kp", "ki", "kd")]
-    space = GeneSpace(np.array(lo), np.array(hi), names=("kp", "ki", "kd"))
-    cost = costs_of(spec)[c.cost or spec.selected_cost]
-    return space, pid_evaluator(case, cost, n_filter=c.n_filter, anti_windup=c.anti_windup,
-                                engine=engine or spec.settings.engine)
-
-
-def tune_pid_ga(spec: F4Spec, name: str = "pid_ga", *, seed: int | None = None) -> tuple[np.ndarray, float, Any]:
-    """Tune the ``pid_ga`` controller ``name`` with the GA: ``(gains (3,), best cost, GeneticAlgorithm)``.
-
-    The GA's settings are the spec's ``ga:`` section (seed included, unless ``seed`` or the controller's
-    ``seed`` is given) with the controller's ``population`` and ``generations``; the cost is the controller's
-    ``cost`` or the spec's ``cost``. Fixed ``gains`` in the spec are returned as they are.
-    """
-    from gfstool.ga.engine import GeneticAlgorithm
-
-    c = spec.controllers.get(name)
-    if not isinstance(c, PidGaSpec):
-        raise SpecError(f"the spec has no pid_ga controller {name!r}")
-    space, evaluate = pid_ga_problem(spec, name)
-    if c.gains is not None:
-        g = np.asarray(c.gains, dtype=float)
-        return g, float(evaluate(g[None])[0]), None
-    base = spec.ga.model_dump() if spec.ga is not None else {}
-    base.pop("composition", None)
-    base["population"] = c.population
-    base.setdefault("termination", {})
-    base["termination"] = dict(base["termination"], generations=c.generations)
-    s = seed if seed is not None else (c.seed if c.seed is not None else base.get("seed", 1))
-    base["seed"] = s
-    ga = GeneticAlgorithm(space, GaSpec.model_validate(base))
-    ga.run(evaluate)
-    if ga.best_x is None:
-        raise SimulationError(f"{name}: every PID the GA tried failed (unstable or never settled)")
-    return np.asarray(ga.best_x, dtype=float), float(ga.best_cost), ga
-
-
 def metrics_table(result: SimResult, p: int = 0) -> dict[str, dict[str, float]]:
     """``{condition: {Ts, Tr, Tp, Mp, FV, overshoot}}`` for individual ``p`` (for reports and tests)."""
     m = result.metrics()
@@ -668,14 +341,9 @@ def metrics_table(result: SimResult, p: int = 0) -> dict[str, dict[str, float]]:
     return out
 
 
-def default_spec_path() -> Path:
-    """``specs/f4.yaml`` of the source tree."""
-    return Path(__file__).resolve().parents[3] / "specs" / "f4.yaml"
-
 
 __all__ = [
-    "F4Case", "F4Settings", "F4Spec", "SimResult", "closed_loop_radius", "compile_f4", "compile_plants", "costs_of",
-    "default_spec_path", "evaluate_cost", "fast_unsupported", "fuzzy_pid_controller", "load_f4", "metrics_table",
-    "named_controller", "pid_config", "pid_evaluator", "pid_ga_problem", "simulate", "simulate_fast",
-    "simulate_gains", "tune_pid_ga",
+    "F4Case", "F4Model", "SimResult", "compile_f4", "compile_plants", "costs_of", "evaluate_cost",
+    "fast_unsupported", "fuzzy_pid_controller", "metrics_table", "named_controller", "pid_config", "simulate",
+    "simulate_fast", "simulate_gains",
 ]

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,23 +20,23 @@ import numpy as np
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
 from gfstool.cases.f4.model import (
     F4Case,
-    F4Spec,
-    FuzzyPidControllerSpec,
-    GainControllerSpec,
-    PidGaSpec,
     SimResult,
     compile_f4,
+    compile_plants,
     costs_of,
     fuzzy_pid_controller,
     named_controller,
     simulate,
     simulate_gains,
-    tune_pid_ga,
 )
-from gfstool.errors import SimulationError, SpecError
+from gfstool.cases.f4.pid_ga import PidGaProblem, tune_pid_ga
+from gfstool.cases.f4.spec import F4Spec, FuzzyPidControllerSpec, PidGaSpec, training_plants
+from gfstool.cases.f4.sweep import parse_sweep, region_end, sweep_controller, sweep_plants  # noqa: F401 - re-exported
+from gfstool.errors import SpecError
 from gfstool.spec.wording import did_you_mean
 from gfstool.fis.compiled import compile_fis
-from gfstool.metrics.cost import weighted_cost
+from gfstool.metrics.aggregate import summarize
+from gfstool.metrics.cost import trace_cost, weighted_cost
 from gfstool.metrics.objectives import objective_values, with_objectives
 from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
@@ -96,7 +95,8 @@ class F4Problem(GenomeProblem):
 
     @cached_property
     def case(self) -> F4Case:
-        return compile_f4(self.spec, conditions=self.spec.train.conditions)
+        """The training set (``train.conditions`` and the ``train.family`` plants) compiled."""
+        return compile_plants(self.spec, training_plants(self.spec))
 
     @cached_property
     def cost(self):
@@ -120,7 +120,7 @@ class F4Problem(GenomeProblem):
         if self.spec.objectives is not None:
             names = self.objective_names
             with_objectives(out, names, objective_values(names, m, self.cost.aggregate, {"sat_frac": res.sat_frac}))
-        band = self.spec.train.fv_band
+        band = self.spec.fv_band
         if band is None:
             return out
         fv = np.asarray(m.get("FV"), dtype=float).reshape(out["cost"].size, -1)
@@ -133,7 +133,7 @@ class F4Problem(GenomeProblem):
 
     @property
     def violation_names(self) -> tuple[str, ...]:
-        return ("fv",) if self.spec.train.fv_band is not None else ()
+        return ("fv",) if self.spec.fv_band is not None else ()
 
     @property
     def objectives_pick(self) -> str | None:
@@ -146,7 +146,9 @@ class F4Problem(GenomeProblem):
                             "outputs": {"Kp": fz.out_scale[0], "Ki": fz.out_scale[1], "Kd": fz.out_scale[2]}}}  # type: ignore[union-attr]
 
 
-class F4StudyCase(Case):
+class F4Study(Case):
+    """The ``case: f4`` study: tune the fuzzy PID, simulate and compare the controllers, the sweep, figures."""
+
     name = "f4"
 
     def __init__(self, spec: F4Spec, path: str = "<spec>"):
@@ -156,7 +158,10 @@ class F4StudyCase(Case):
 
     # -------------------------------------------------------------------------------- building blocks
 
-    def problem(self) -> F4Problem:
+    def problem(self) -> F4Problem | PidGaProblem:
+        """The fuzzy PID's genome problem, or (``train.controller``) the named pid_ga controller's three gains."""
+        if self.spec.train.controller is not None:
+            return PidGaProblem(self.spec, self.spec.train.controller)
         return F4Problem(self.spec)
 
     def controller_names(self) -> list[str]:
@@ -256,12 +261,16 @@ class F4StudyCase(Case):
     def sweep(self, sweep: str, controller: str | None = None, fis: FisSpec | None = None, *,
               out: str | None = None, formats: tuple[str, ...] = FORMATS) -> Report:
         """The degradation sweep (``run_sweep``); its figure goes to ``out`` (default ``figures``)."""
+        from gfstool.cases.f4.sweep import run_sweep
+
         return run_sweep(self, sweep, controller, fis, out, tuple(formats))
 
     def _seed(self) -> int:
         return self.spec.ga.seed if self.spec.ga is not None else 1
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
+        if self.spec.train.controller is not None:  # a pid_ga tune: best is that PID as a FIS
+            self._pid_ga[self.spec.train.controller] = np.asarray(x, dtype=float)
         cost = self.spec.selected_cost
         names = [n for n in REPORT_ORDER if n in self.spec.controllers]
         results = {n: self.metrics(n, best if n == "fuzzy_pid" else None) for n in names}
@@ -291,14 +300,58 @@ class F4StudyCase(Case):
                          f"with cost {cost}, seed {self._seed()}: kp {g[0]:.4g}, ki {g[1]:.4g}, kd {g[2]:.4g}")
         for t in targets.get("checks", []):
             notes.append(f"target {t['what']}: {'met' if t['met'] else 'NOT met'} ({t['value']})")
-        title = f"F-4 step metrics, tuned with cost {cost!r} on {', '.join(self.spec.train.conditions)} " \
+        title = f"F-4 step metrics, tuned with cost {cost!r} on {', '.join(self.spec.training_conditions())} " \
                 "(tables 3.2-3.4)"
-        return Report(data, [(title, ["condition", "controller", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"],
-                              rows)], notes)
+        tables = [(title, ["condition", "controller", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"], rows)]
+        val = self.validation(best)
+        if val is not None:
+            data["validation"] = val
+            tables.append(validation_table(val))
+            notes.append(validation_note(val))
+        return Report(data, tables, notes)
+
+    def validation(self, best: FisSpec) -> dict[str, Any] | None:
+        """The tuned fuzzy PID on the held-out conditions (``F4Spec.validation_conditions``): per condition its
+        cost, metrics and the thesis's Ts, and the mean / worst / CVaR of the cost and of Ts over the set
+        (``gfstool.metrics.aggregate.summarize``). None without a fuzzy_pid controller or held-out conditions."""
+        names = self.spec.validation_conditions()
+        if not names or "fuzzy_pid" not in self.spec.controllers:
+            return None
+        cost, alpha = self.spec.selected_cost, self.spec.train.cvar_alpha
+        res = self.run("fuzzy_pid", best, conditions=names)
+        m = res.metrics()
+        per_cond = trace_cost(costs_of(self.spec)[cost], m, {"sat_frac": res.sat_frac})[0]  # (S,)
+        per: dict[str, Any] = {}
+        for s, n in enumerate(names):
+            th = thesis_row("fuzzy_pid", cost, n)
+            ts = float(m.Ts[0, s])
+            per[n] = {"cost": _num(per_cond[s]), **{k: _num(m.get(k)[0, s]) for k in METRICS},
+                      "thesis_Ts": None if th is None else th[0],
+                      "beats_thesis": None if th is None else bool(ts < th[0])}
+        agg = {what: {k: _num(v) for k, v in summarize(vals, alpha).items()}
+               for what, vals in (("cost", per_cond), ("Ts", np.asarray(m.Ts[0], dtype=float)))}
+        return {"conditions": names, "training": self.spec.training_conditions(), "cost_name": cost,
+                "cvar_alpha": alpha, "per_condition": per, "aggregates": agg}
 
     def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
-        """The after-tune targets of the tuned fuzzy PID alone (no pid_ga tune): for seed studies."""
-        return self.targets(self.metrics("fuzzy_pid", best), self.spec.selected_cost)
+        """The after-tune targets of the tuned fuzzy PID alone (no pid_ga tune): for seed studies. The checks
+        also list, as ``kind: held-out`` entries that do not count toward ``met``, each held-out condition's Ts
+        beside the thesis's and the validation aggregates (the seed table of docs/f4.md)."""
+        t = self.targets(self.metrics("fuzzy_pid", best), self.spec.selected_cost)
+        val = self.validation(best)
+        if val is None:
+            return t
+        checks = list(t["checks"])
+        for n, r in val["per_condition"].items():
+            ts = math.inf if r["Ts"] is None else r["Ts"]
+            checks.append({"what": f"held-out {n} Ts < thesis {r['thesis_Ts']} s", "kind": "held-out",
+                           "value": f"{ts:.3f}", "Ts": r["Ts"], "FV": r["FV"], "met": r["beats_thesis"]})
+        a = val["aggregates"]["cost"]
+        checks.append({"what": f"held-out cost {val['cost_name']} mean / worst / CVaR{val['cvar_alpha']:g}",
+                       "kind": "held-out", "value": " / ".join("inf" if a[k] is None else f"{a[k]:.4f}"
+                                                             for k in ("mean", "worst", "cvar")),
+                       **a, "met": None})
+        return {"met": t["met"], "checks": checks}
 
     @staticmethod
     def targets(fz: dict[str, dict[str, float]], cost: str) -> Targets:
@@ -338,126 +391,40 @@ class F4StudyCase(Case):
                                      self.spec.selected_cost, out_dir, run_dir, formats)
 
 
-# ---------------------------------------------------------------------------------------------- sweep
-
-SWEEP_PARAMS = ("degradation",)
-
-
-def parse_sweep(text: str) -> tuple[str, np.ndarray]:
-    """``'degradation=0:1.5:31'`` -> ``('degradation', linspace(0, 1.5, 31))``; one-line SpecError otherwise."""
-    usage = "expected PARAM=LO:HI:N, e.g. degradation=0:1.5:31"
-    if "=" not in text:
-        raise SpecError(f"--sweep {text!r}: {usage}")
-    name, rng = (p.strip() for p in text.split("=", 1))
-    if name not in SWEEP_PARAMS:
-        raise SpecError(f"--sweep {text!r}: unknown parameter {name!r}; known: {', '.join(SWEEP_PARAMS)}")
-    parts = rng.split(":")
-    if len(parts) != 3:
-        raise SpecError(f"--sweep {text!r}: {usage}")
-    try:
-        lo, hi = float(parts[0]), float(parts[1])
-        n = int(parts[2])
-    except ValueError:
-        raise SpecError(f"--sweep {text!r}: LO and HI must be numbers and N an integer; {usage}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or n < 1 or n > 2001:
-        raise SpecError(f"--sweep {text!r}: LO, HI finite and 1 <= N <= 2001; {usage}")
-    if n == 1 and lo != hi:
-        raise SpecError(f"--sweep {text!r}: N = 1 needs LO == HI")
-    return name, np.linspace(lo, hi, n)
+#: the name before the case-package layout (issue 11)
+F4StudyCase = F4Study
 
 
-def sweep_plants(spec: F4Spec, values: np.ndarray) -> dict[str, Any]:
-    """Plants ``base + d (toward - base)`` for each ``d`` (see ``gfstool.plants.linear.interpolate_tf``)."""
-    from gfstool.plants.linear import interpolate_tf
-
-    base, toward = spec.conditions[spec.sweep.base], spec.conditions[spec.sweep.toward]
-    if base.tf is None or toward.tf is None:
-        raise SpecError(f"sweep: {spec.sweep.base} and {spec.sweep.toward} must be tf plants to interpolate")
-    return {f"d={d:.6g}": interpolate_tf(base, toward, float(d)) for d in values}
-
-
-def region_end(values: np.ndarray, ok: np.ndarray) -> float | None:
-    """The last value of the run of ``ok`` starting at the first value (None if the first fails)."""
-    if not ok.size or not ok[0]:
-        return None
-    bad = np.flatnonzero(~ok)
-    return float(values[-1] if bad.size == 0 else values[bad[0] - 1])
+def validation_table(val: dict[str, Any]) -> tuple[str, list[str], list[list[Any]]]:
+    """The after-tune report's held-out table: one row per condition, then the aggregates."""
+    rows: list[list[Any]] = []
+    for n, r in val["per_condition"].items():
+        rows.append([n, _r4(_inf(r["cost"]))] + [_r4(_inf(r[k])) for k in METRICS]
+                    + ["-" if r["thesis_Ts"] is None else r["thesis_Ts"],
+                       "-" if r["beats_thesis"] is None else ("yes" if r["beats_thesis"] else "no")])
+    ts = val["aggregates"]["Ts"]
+    for k, label in (("mean", "mean"), ("worst", "worst"), ("cvar", f"CVaR {val['cvar_alpha']:g}")):
+        rows.append([label, _r4(_inf(val["aggregates"]["cost"][k])), _r4(_inf(ts[k])), "", "", "", "", "", ""])
+    cols = ["held-out condition", f"cost ({val['cost_name']})", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)",
+            "thesis Ts", "beats thesis"]
+    return (f"F-4 fuzzy PID on the held-out conditions (trained on {', '.join(val['training'])})", cols, rows)
 
 
-def sweep_controller(study: "F4StudyCase", name: str, values: np.ndarray, fis: FisSpec | None = None
-                     ) -> dict[str, Any]:
-    """Ts and stability of controller ``name`` over the plant family. Stable: for fixed gains the sampled
-    loop's spectral radius is < 1 (exact); for the fuzzy PID (time-varying gains), not diverged and settled
-    (2 % band) within the horizon, a proxy."""
-    from gfstool.cases.f4.model import closed_loop_radius, compile_plants
-    from gfstool.controllers.base import GainController, PidController
-    from gfstool.controllers.pid import PidConfig
-
-    spec = study.spec
-    case = compile_plants(spec, sweep_plants(spec, values), horizon=study.horizon(name))
-    ctrl = study.build(name, case, fis)
-    res = simulate(case, ctrl, 1, engine=spec.settings.engine)
-    m = res.metrics()
-    ts = np.asarray(m.Ts[0], dtype=float)
-    settled = ~res.diverged[0] & np.isfinite(ts)
-    if isinstance(ctrl, (GainController, PidController)) and not case.plant.limited:
-        if isinstance(ctrl, GainController):
-            kp, ki, kd, cfg = ctrl.k, 0.0, 0.0, PidConfig(case.dt, None, "none")
-        else:
-            kp, ki, kd, cfg = ctrl.kp, ctrl.ki, ctrl.kd, ctrl.cfg
-        rad = closed_loop_radius(case, np.atleast_1d(kp), np.atleast_1d(ki), np.atleast_1d(kd), cfg)[0]
-        stable = (rad < 1.0 + 1e-12) & ~res.diverged[0]
-        how = "spectral radius < 1"
-    else:
-        rad = np.full(values.shape, np.nan)
-        stable = settled
-        how = "settled within the horizon"
-    return {"Ts": ts, "FV": np.asarray(m.FV[0], dtype=float), "Mp": np.asarray(m.Mp[0], dtype=float),
-            "stable": stable, "settled": settled, "radius": rad, "criterion": how,
-            "region_end": region_end(values, stable), "horizon": study.horizon(name)}
+def validation_note(val: dict[str, Any]) -> str:
+    beats = [n for n, r in val["per_condition"].items() if r["beats_thesis"]]
+    known = [n for n, r in val["per_condition"].items() if r["beats_thesis"] is not None]
+    return (f"held-out: {', '.join(val['conditions'])} (disjoint from the training set); the tuned fuzzy PID beats "
+            f"the thesis's Ts on {len(beats)} of {len(known)}" + (f" ({', '.join(beats)})" if beats else ""))
 
 
-def run_sweep(study: "F4StudyCase", text: str, controller: str | None, fis: FisSpec | None, out: str | None,
-              formats: tuple[str, ...] = ("png", "svg")) -> Report:
-    param, values = parse_sweep(text)
-    names = [controller] if controller else list(study.spec.controllers)
-    for n in names:
-        study.check_controller(n)
-    results = {n: sweep_controller(study, n, values, fis if n == "fuzzy_pid" else None) for n in names}
-    from gfstool.cases.f4.plots import sweep_figure
-    from gfstool.plotting.style import save
-
-    fig = sweep_figure(values, results, param)
-    paths = save(fig, out or "figures", f"sweep_{param}", formats)
-    rows = []
-    for i, d in enumerate(values):
-        row: list[Any] = [float(d)]
-        for n in names:
-            r = results[n]
-            row += [float(r["Ts"][i]), "yes" if r["stable"][i] else "NO"]
-        rows.append(row)
-    cols = [param] + [f"{n} {k}" for n in names for k in ("Ts", "stable")]
-    data = {"sweep": {"param": param, "values": [float(v) for v in values], "base": study.spec.sweep.base,
-                      "toward": study.spec.sweep.toward,
-                      "controllers": {n: {"Ts": [_num(v) for v in r["Ts"]], "stable": [bool(v) for v in r["stable"]],
-                                          "region_end": r["region_end"], "criterion": r["criterion"],
-                                          "horizon": r["horizon"]}
-                                      for n, r in results.items()}},
-            "figures": paths}
-    notes = [f"{param} d: coefficients {study.spec.sweep.base} + d ({study.spec.sweep.toward} - "
-             f"{study.spec.sweep.base}); d = 1 is 50 % less C_m_alpha and C_m_q, d = 2 is 100 % less"]
-    for n, r in results.items():
-        end = r["region_end"]
-        notes.append(f"{n}: stable ({r['criterion']}, {r['horizon']:g} s) from d = {values[0]:g} up to "
-                     + ("(unstable at the first value)" if end is None else f"d = {end:g}"))
-    notes.append("figure: " + ", ".join(paths))
-    return Report(data, [(f"F-4 sweep of {param}", cols, rows)], notes)
+def _inf(v: float | None) -> float:
+    return math.inf if v is None else float(v)
 
 
-def load_case(exp) -> F4StudyCase:
+def load_case(exp) -> F4Study:
     spec = validate(F4Spec, exp.data, exp.lines)
-    return F4StudyCase(spec, exp.path)
+    return F4Study(spec, exp.path)
 
 
-__all__ = ["CaseSpec", "F4Problem", "F4StudyCase", "THESIS", "load_case", "parse_sweep", "region_end", "run_sweep",
+__all__ = ["CaseSpec", "F4Problem", "F4Study", "F4StudyCase", "THESIS", "load_case", "validation_table", "parse_sweep", "region_end", "run_sweep",
            "sweep_controller", "sweep_plants", "thesis_row"]

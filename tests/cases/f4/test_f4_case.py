@@ -104,7 +104,7 @@ def test_sweep_cli(tmp_path):
 
 
 def test_seeded_tune_is_deterministic_and_beats_the_initial(tmp_path):
-    exp = load_experiment(SPEC)
+    exp = load_experiment(SPEC, ["ga.thesis=true"])  # the thesis GA: 3 generations of 10 beat the template
     a = run_tune(exp, str(tmp_path / "a"), seed=7, generations=3, population=10)
     b = run_tune(exp, str(tmp_path / "b"), seed=7, generations=3, population=10)
     assert a.best_cost == b.best_cost
@@ -147,9 +147,13 @@ def test_tune_cli_after_tune_report(tmp_path):
             "fuzzy_pid_gains.png", "fuzzy_pid_partitions.png", "history_best.png"} <= names
 
 
+def thesis_spec():
+    """The shipped spec on the thesis's path (``--set ga.thesis=true``: its GA, approach only, no FV band)."""
+    return load_experiment(SPEC, ["ga.thesis=true"]).load_case().spec
+
+
 def test_problem_contract():
-    sp = load_f4(default_spec_path())
-    prob = F4Problem(sp)
+    prob = F4Problem(thesis_spec())
     X = prob.repair(prob.space.sample(np.random.default_rng(0), 5))
     res = prob.evaluate(X)
     assert set(res) == {"cost", "Ts", "Tr", "Tp", "Mp", "FV", "overshoot", "failure.diverged"}
@@ -164,8 +168,8 @@ def test_problem_contract():
 @pytest.mark.slow
 @pytest.mark.parametrize("cost", ["original", "modified"])
 def test_default_tune_meets_the_targets(tmp_path, cost):
-    """The full default run (20 x 50, seed 3): the issue's targets for both costs."""
-    exp = load_experiment(SPEC, [f"cost={cost}"])
+    """The thesis GA's full run (20 x 50, seed 3, ``--set ga.thesis=true``): the issue's targets for both costs."""
+    exp = load_experiment(SPEC, [f"cost={cost}", "ga.thesis=true"])
     res = run_tune(exp, str(tmp_path / cost))
     assert res.wall_s < 30
     study = res.case

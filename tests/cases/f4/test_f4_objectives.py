@@ -14,7 +14,8 @@ SPEC = str(default_spec_path())
 
 
 def problem(*overrides):
-    return load_experiment(SPEC, list(overrides)).load_case().problem()
+    """The spec trained on approach alone without the FV band (the shipped spec adds a family and the band)."""
+    return load_experiment(SPEC, ["train.family=[]", "train.fv_band=null", *overrides]).load_case().problem()
 
 
 def genomes(p, n=6, seed=0):
@@ -56,7 +57,8 @@ def test_objectives_are_the_metrics_and_the_cost_is_unchanged():
 
 
 def test_objectives_aggregate_over_the_training_conditions_like_the_cost():
-    p = problem("objectives=[Ts, effort]", "train.conditions=[approach, degraded]")
+    p = problem("objectives=[Ts, effort]", "train.conditions=[approach, degraded]",
+                "train.validation=[subsonic, supersonic]")
     X = genomes(p, 4)
     out = p.evaluate(X)
     m = p.simulate(X).metrics()
