@@ -26,7 +26,7 @@ CASES: dict[str, str] = {
     "cart": "gfstool.cases.cart_case",
     "f4": "gfstool.cases.f4_case",
     "landing": "gfstool.cases.landing_case",
-    "ode": "gfstool.cases.ode_case",
+    "ode": "gfstool.cases.ode.study",
 }
 
 

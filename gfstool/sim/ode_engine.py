@@ -103,7 +103,7 @@ def record_times(sim: Any, t_end: float, record: int) -> tuple[float, np.ndarray
 
 
 class OdeEngine:
-    """The compiled closed loop of an ``OdeLoop`` (gfstool.cases.ode_case): its wiring cfuncs and tables."""
+    """The compiled closed loop of an ``OdeLoop`` (gfstool.cases.ode.study): its wiring cfuncs and tables."""
 
     def __init__(self, loop: Any):
         from gfstool.sim.ode_wiring import WiringSource, build_wiring
@@ -138,7 +138,7 @@ class OdeEngine:
                 aw = ok.AW_NONE
             act = -1
             if aw != ok.AW_NONE or ctl.type != "fis":
-                from gfstool.cases.ode_control import _actuator
+                from gfstool.cases.ode.control import _actuator
 
                 act = loop.inputs.index(_actuator(ch, spec.plant, ()))
             self.ch_i[k] = (int(ch.derivative == "error"), aw, act, int(k in stateful))
@@ -156,7 +156,7 @@ class OdeEngine:
 
     def _gains(self, env0: dict[str, Any], N: int) -> np.ndarray:
         """(N, 19) the pid / fuzzy_pid constants of ``ode_kernel.sample`` per simulation."""
-        from gfstool.cases.ode_control import GAIN_INDEX, SIGNAL_INDEX, _const
+        from gfstool.cases.ode.control import GAIN_INDEX, SIGNAL_INDEX, _const
 
         G = np.zeros((N, 19))
         ctl = self.loop.spec.controller

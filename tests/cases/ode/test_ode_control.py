@@ -15,7 +15,7 @@ import yaml
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from gfstool.cases.ode_case import load_case
+from gfstool.cases.ode.study import load_case
 from gfstool.cli.main import app
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment

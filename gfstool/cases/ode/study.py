@@ -5,7 +5,7 @@ Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
     case: ode
     plant:      an ODE plant (gfstool.plants.ode: states, inputs, params, derivatives, saturation, initial)
     fis:        the controller's FIS;  genome: what the GA tunes (its scales: are names for the wiring)
-    controller:   (gfstool.cases.ode_control)
+    controller:   (gfstool.cases.ode.control)
       type:     fis (default) | pid | fuzzy_pid (the F-4 case's FIS-scheduled PID)
       gains:    {name: value}              named constants for the expressions
       errors:   {c: {output, reference, derivative, n_filter, anti_windup, actuator, limit}}  error channels:
@@ -36,7 +36,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, with_failures
-from gfstool.cases.ode_control import CompiledController, ControllerSpec, Law, check_controller, vector_function
+from gfstool.cases.ode.control import CompiledController, ControllerSpec, Law, check_controller, vector_function
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import Expr, compile_expr
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
