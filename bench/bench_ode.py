@@ -4,8 +4,9 @@ compiled engine (gfstool.sim.ode_engine), side by side in one run, on ``examples
     python bench/bench_ode.py [--repeat 3] [--no-tune]
 
 - population evaluation: 20 random genomes x 2 scenarios (one GA generation), best of ``--repeat``, for the
-  numpy RK4 loop and the compiled engine with rk4 (the example's own sim: section) and dop853
-  (``--set sim.method=dop853``, rtol = atol = 1e-10, the 1 kHz sampled controller unchanged);
+  numpy RK4 loop and the compiled engine with rk4 (the example's own sim: section), dop853
+  (``--set sim.method=dop853``, rtol = atol = 1e-10, the 1 kHz sampled controller unchanged) and the exact
+  zero-order hold (``--set sim.method=exact``, gfstool.sim.ode_exact);
 - the tune: ``gfstool tune examples/dc_motor.yaml`` in-process (seed 1, 20 x 20), kernels compiled or loaded
   before the clock starts, for the numpy loop and the compiled engine;
 - accuracy: the cost J of the tuned controller and its metrics per scenario against an independent reference:
@@ -62,9 +63,9 @@ def _tune(engine: str, method: str):
     from gfstool.tune import run_tune
 
     exp = load_experiment(str(SPEC))
-    if method == "dop853":
+    if method != "rk4":
         exp.data = copy.deepcopy(exp.data)
-        exp.data["sim"]["method"] = "dop853"
+        exp.data["sim"]["method"] = method
     OdeProblem.loop = ode_case.cached_property(lambda self: OdeLoop(self.spec, engine=engine))
     OdeProblem.loop.__set_name__(OdeProblem, "loop")
     with tempfile.TemporaryDirectory() as d:
@@ -141,19 +142,21 @@ def main() -> None:
     ap.add_argument("--no-tune", action="store_true")
     args = ap.parse_args()
     paths = [("numpy loop, rk4 dt 0.1 ms", "numpy", "rk4"), ("compiled, rk4 dt 0.1 ms", "compiled", "rk4"),
-             ("compiled, dop853 1e-10", "compiled", "dop853")]
+             ("compiled, dop853 1e-10", "compiled", "dop853"), ("compiled, exact hold", "compiled", "exact")]
     prob = OdeProblem(_spec("rk4"))
     X = prob.repair(np.random.default_rng(7).uniform(prob.space.lower, prob.space.upper,
                                                        (20, prob.space.lower.size)))
     print("population of 20 genomes x 2 scenarios (one generation):")
+    base = {}
     for label, engine, method in paths:
         spec = _spec(method)
         p = OdeProblem(spec)
         p.__dict__["loop"] = OdeLoop(spec, engine=engine)
         p.evaluate(X[:1])  # compile or load the kernels before the clock starts
         wall, cpu, out = _timed(lambda: p.evaluate(X), args.repeat)
-        print(f"  {label:28s} {wall * 1e3:8.1f} ms wall ({cpu * 1e3:7.1f} ms CPU)   mean J "
-              f"{np.mean(out['cost'][np.isfinite(out['cost'])]):.6f}")
+        base.setdefault("gen", cpu)
+        print(f"  {label:28s} {wall * 1e3:8.1f} ms wall ({cpu * 1e3:7.1f} ms CPU, {base['gen'] / cpu:4.1f}x)   "
+              f"mean J {np.mean(out['cost'][np.isfinite(out['cost'])]):.6f}")
     if args.no_tune:
         return
     print("tune examples/dc_motor.yaml (seed 1, 20 x 20), kernels ready:")
@@ -161,8 +164,9 @@ def main() -> None:
     for label, engine, method in paths:
         wall, cpu, res = _tune(engine, method)
         tuned[label] = res
-        print(f"  {label:28s} {wall:7.2f} s wall ({cpu:6.2f} s CPU)   best J {res.best_cost:.7f}   "
-              f"{res.evaluations} evaluations")
+        base.setdefault("tune", cpu)
+        print(f"  {label:28s} {wall:7.2f} s wall ({cpu:6.2f} s CPU, {base['tune'] / cpu:4.1f}x)   best J "
+              f"{res.best_cost:.7f}   {res.evaluations} evaluations")
     res = tuned["numpy loop, rk4 dt 0.1 ms"]
     prob = OdeProblem(_spec("rk4"))
     x = np.asarray(res.ga.best_x, dtype=float)

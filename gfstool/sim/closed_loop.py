@@ -40,10 +40,13 @@ class SimSpec(StrictModel):
     exactly with matrix exponentials instead of the Runge-Kutta method (``gfstool.sim.hold``).
     control_dt (``case: ode``): the controller's sample period (zero-order hold; the steps end on every
     sample), null = the controller inside every stage; ``zoh`` is ``dop853`` with ``control_dt = dt``.
-    ``euler`` (``case: ode``): explicit first-order fixed step. ``horizon`` is accepted for ``t_end``.
+    ``euler`` (``case: ode``): explicit first-order fixed step. ``exact`` (``case: ode``): the sampled
+    controller (``control_dt``) on a plant proven affine in its states and inputs, stepped with matrix
+    exponentials and its metrics taken from the exact solution (``gfstool.sim.ode_exact``).
+    ``horizon`` is accepted for ``t_end``.
     """
 
-    method: Literal["dop853", "rk45", "rk4", "euler", "zoh"] = "dop853"
+    method: Literal["dop853", "rk45", "rk4", "euler", "zoh", "exact"] = "dop853"
     rtol: float = Field(default=1e-10, gt=0, lt=1)
     atol: float = Field(default=1e-10, gt=0)
     dt: float = Field(default=0.01, gt=0)
@@ -188,9 +191,9 @@ def simulate(fis: CompiledFis, params: FisParams, plant: CompiledPlant, sim: Sim
     """
     if plant.rhs_cfunc is None:
         raise SimulationError("a 'python' plant has no compiled right-hand side; use gfstool.sim.reference")
-    if sim.method == "euler" or sim.control_dt is not None:
-        raise SpecError("sim.method euler and sim.control_dt are for case: ode; here the sampled controller is "
-                        "method: zoh with its period dt")
+    if sim.method in ("euler", "exact") or sim.control_dt is not None:
+        raise SpecError("sim.method euler, exact and sim.control_dt are for case: ode; here the sampled "
+                        "controller is method: zoh with its period dt")
     P = params.size
     n, nu = plant.n_states, plant.n_inputs
     # writable C copies: a read-only array is another numba type, i.e. another compilation

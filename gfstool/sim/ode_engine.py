@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from gfstool.errors import SimulationError
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
-from gfstool.fis.fast import WORK, fast_params, fast_structure
+from gfstool.fis.fast import RES, WORK, fast_params, fast_structure, output_table, table_ok
 from gfstool.sim import kernel as kn
+from gfstool.sim import ode_exact as oe
 from gfstool.sim import ode_kernel as ok
 from gfstool.sim.rk import TABLEAU
 from gfstool.sim.settings import METHODS
@@ -152,6 +154,16 @@ class OdeEngine:
         self.n, self.nu = len(loop.states), len(loop.inputs)
         self.n_q = 3 + 2 * self.nu
 
+    @cached_property
+    def exact_tables(self) -> list:
+        """Per scenario the exact hold's tables (``gfstool.sim.ode_exact``) of ``sim.method: exact``."""
+        from gfstool.sim.ode_affine import affine_model
+
+        loop = self.loop
+        models = [affine_model(loop.plant, loop.spec.cost.output, row) for row in loop.PS]
+        M = oe.substeps([mdl.A for mdl in models], loop.period)
+        return [oe.tables(mdl.A, mdl.B, mdl.c, mdl.cy, loop.period, M) for mdl in models]
+
     # ---------------------------------------------------------------------------------------- one batch
 
     def _gains(self, env0: dict[str, Any], N: int) -> np.ndarray:
@@ -213,7 +225,8 @@ class OdeEngine:
         OUT, XABS, WFIN = np.zeros((N, ok.O_N)), np.zeros((N, n)), np.zeros((N, m))
         REC, NREC = np.zeros((N, R, ncols)), np.zeros(N, dtype=np.int64)
         ZD = np.zeros((N, nch, 5))
-        method = ok.M_EULER if sim.method == "euler" else METHODS["dop853" if sim.method == "zoh" else sim.method]
+        method = ok.M_EULER if sim.method == "euler" else \
+            METHODS["dop853" if sim.method in ("zoh", "exact") else sim.method]
         ctl_dt = control_period(sim) or 0.0
         st = ok.OdeSettings(method, float(sim.rtol), float(sim.atol), float(sim.dt), float(t_end),
                             float(sim.max_step), int(sim.max_steps), float(ctl_dt), self.ctype, float(rec_dt), 0.0)
@@ -222,22 +235,36 @@ class OdeEngine:
         if plant_fn is None:
             raise SimulationError("a 'python' plant has no compiled right-hand side")
         no_ye = n_out if self.ctype == ok.T_FIS else 0
+        tabs = [np.zeros((0, 0))] * op.shape[0]
+        if table_ok(fis):  # the output MFs on the grid once per individual (fis_eval_table: the same numbers)
+            tabs = [np.zeros((op.shape[1], s_fis.ints[RES])) for _ in range(op.shape[0])]
+            for p, tab in enumerate(tabs):
+                output_table(s_fis, op[p], tab)
         bundles = []
         for q in range(N):
             p = pidx[q]
             H = ok.Hot(mod.measure, plant_fn, PC[q], np.zeros(2 + 2 * nch), n, self.n_z)
             C = ok.Cold(mod.observe, mod.outputs, s_fis, ip[p], op[p], cons[p], u_lo[q], u_hi[q], self.ch_i.copy(),
                         self.ch_f.copy(), self.zidx.copy(), np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out),
-                        np.zeros(no_ye + 1 + 3 * nch), np.zeros(nu), np.zeros(s_fis.ints[WORK]))
+                        np.zeros(no_ye + 1 + 3 * nch), np.zeros(nu), np.zeros(s_fis.ints[WORK]),
+                        tabs[p])
             bundles.append((H if not self.continuous else (H, C), H, C))
         band = np.ascontiguousarray(band, dtype=float)
         r_final = np.ascontiguousarray(r_final, dtype=float)
         bounds = np.ascontiguousarray(np.broadcast_to(bounds, (N, n)), dtype=float)
 
-        def one(q: int) -> None:
-            NREC[q] = ok.simulate_ode(*bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
-                                      bounds[q], OUT[q], XABS[q], WFIN[q], REC[q])
-        _run_all(one, N)
+        if sim.method == "exact":
+            exact = self.exact_tables
+
+            def one(q: int) -> None:
+                NREC[q] = oe.simulate_exact(bundles[q][1], bundles[q][2], st, exact[q % S], W0[q], ZD[q], G[q],
+                                            band[q], r_final[q], bounds[q], OUT[q], XABS[q], WFIN[q], REC[q])
+            _run_all(one, N, oe.simulate_exact)
+        else:
+            def one(q: int) -> None:
+                NREC[q] = ok.simulate_ode(*bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
+                                          bounds[q], OUT[q], XABS[q], WFIN[q], REC[q])
+            _run_all(one, N, ok.simulate_ode)
         status = OUT[:, ok.O_STATUS].astype(np.int64)
         res = EngineResult(WFIN[:, :n].copy(), status != OK, status, OUT[:, ok.O_TFAIL].copy(),
                            OUT[:, ok.O_NSTEP].astype(np.int64), OUT[:, ok.O_NFEV].astype(np.int64), t_end)
@@ -265,25 +292,24 @@ def _validated_no_fis():
     return validate(FisSpec, _NO_FIS)
 
 
-def _kernel_cached() -> bool:
-    """True when the ode kernel is compiled in this process or numba's disk cache of it exists."""
+def _kernel_cached(kernel) -> bool:
+    """True when the kernel is compiled in this process or numba's disk cache of it exists."""
     from pathlib import Path
 
-    kernel = ok.simulate_ode
     if kernel.signatures:
         return True
     index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None), "_index_path", None)
     return index is not None and Path(index).exists()
 
 
-def _run_all(one, N: int) -> None:
-    """one(q) for q < N on the engine's thread pool (the first call alone: it may compile the kernel)."""
+def _run_all(one, N: int, kernel) -> None:
+    """one(q) for q < N on the engine's thread pool (the first call alone: it may compile ``kernel``)."""
     from gfstool.sim.notice import compiling
 
     if N == 0:
         return
     first = 0
-    if not _kernel_cached():
+    if not _kernel_cached(kernel):
         import warnings
 
         from numba.core.errors import NumbaIRAssumptionWarning

@@ -28,7 +28,7 @@ import numpy as np
 from numba.core import types
 from numba.extending import overload
 
-from gfstool.fis.fast import FastFis, fis_eval
+from gfstool.fis.fast import FastFis, fis_eval, fis_eval_table
 from gfstool.sim.dense import dense_eval, hermite
 from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER, RK45_STAGES, \
     SAFETY
@@ -97,19 +97,32 @@ class Cold(NamedTuple):
     YE: np.ndarray  # (n_out + 1 + 3 n_ch)
     uraw: np.ndarray
     work: np.ndarray
+    tab: np.ndarray  # (Mo, N) the output MFs on the grid (gfstool.fis.fast.output_table), (0, 0) when unused
+
+
+@jit_inline
+def _fis(C):
+    """C.yout = FIS(C.xin): through the output table when the engine made one (a classic grid Mamdani FIS;
+    the same numbers, gfstool.fis.fast.fis_eval_table), else fis_eval."""
+    if C.tab.shape[0] > 0:
+        fis_eval_table(C.fis, C.ip, C.cons, C.tab, C.xin, C.yout, C.work)
+    else:
+        fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
 
 
 @jit_inline
 def fis_outputs(H, C, t, x):
-    """FIS of the current C.E -> C.uraw (the plant inputs before saturation); C.xin holds the FIS inputs."""
-    C.observe(t, x, H.pc, C.E, C.xin)
-    fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
-    no = C.yout.shape[0]
+    """FIS of the current C.E -> C.uraw (the plant inputs before saturation); C.xin holds the FIS inputs.
+    (Arrays bound once: each read of a tuple's array field costs a reference count.)"""
+    E, YE, yout = C.E, C.YE, C.yout
+    C.observe(t, x, H.pc, E, C.xin)
+    _fis(C)
+    no = yout.shape[0]
     for o in range(no):
-        C.YE[o] = C.yout[o]
-    for k in range(C.E.shape[0]):
-        C.YE[no + k] = C.E[k]
-    C.outputs(t, x, H.pc, C.YE, C.uraw)
+        YE[o] = yout[o]
+    for k in range(E.shape[0]):
+        YE[no + k] = E[k]
+    C.outputs(t, x, H.pc, YE, C.uraw)
 
 
 @jit_inline
@@ -222,8 +235,7 @@ def pid_signals(zs, e, m, dt, nf, corr):
     return e_int, e_der
 
 
-@jit
-def sample(H, C, st, t, x, zd, gains, U):
+def _sample(H, C, st, t, x, zd, gains, U):
     """The sampled controller at (t, x): held input U (n_u,), discrete channel states zd (n_ch, 5) updated.
     gains (19,): [0:3] kp, ki, kd (pid) or the out_scale of Kp, Ki, Kd (fuzzy_pid); per FIS input i of a
     fuzzy_pid: offset [6 + i], scale [9 + i], signal [12 + i] (0 e, 1 ie, 2 de); per FIS output o its gain
@@ -280,7 +292,7 @@ def sample(H, C, st, t, x, zd, gains, U):
         sig = (ek, e_int, e_der)
         for i in range(C.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
             C.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
-        fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
+        _fis(C)
         g = np.zeros(3)
         for o in range(C.yout.shape[0]):
             gi = int(gains[15 + o])
@@ -312,6 +324,12 @@ def sample(H, C, st, t, x, zd, gains, U):
     zd[k, 2] = e_der
     zd[k, 3] = u
     zd[k, 4] = U[a] - u
+
+
+#: the sampled controller, called from simulate_ode; inlined into gfstool.sim.ode_exact's kernel, which calls
+#: nothing else per sample (the controller tuple crosses no function level there)
+sample = jit(_sample)
+sample_inline = jit_inline(_sample)
 
 
 # ------------------------------------------------------------------------------------------- monitors

@@ -13,7 +13,8 @@ Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
       inputs:   {fis_input: expression}    of states, t, r, plant params, gains, scales, channel names
       outputs:  {plant_input: expression}  of the FIS outputs and the same names; then saturated by the plant
     reference:  {step: amplitude, at: 0} or {signal: expression of t and the params}
-    sim:        the one sim: schema (gfstool.sim.closed_loop.SimSpec): method dop853 | rk45 | rk4 | euler | zoh,
+    sim:        the one sim: schema (gfstool.sim.closed_loop.SimSpec): method dop853 | rk45 | rk4 | euler | zoh
+                | exact (the sampled controller on an affine plant, gfstool.sim.ode_exact),
                 t_end (or horizon), control_dt: null (continuous) | sample period, dt (rk4/euler), rtol, atol
     cost:       {output: expression of states, terms: {metric: weight}, band, aggregate, bounds: {state: limit}}
     scenarios:  {name: {params: {...}, initial: {...}, reference: {...}}}   (default: one, 'nominal')
@@ -188,6 +189,8 @@ class CaseSpec(StrictModel):
                                       f"{list(pl.states)}")
                 _expr(v, params, ("scenarios", s, "initial", x))
         _check_sim(self.sim, params, isinstance(pl, OdePlantSpec))
+        if self.sim.method == "exact":
+            _check_exact(self)
         return self
 
 
@@ -201,7 +204,7 @@ def _check_sim(sim: SimSpec, params: list[str], compiled: bool) -> None:
     for key in ("exact_hold", "tail"):
         if key in sim.model_fields_set and getattr(sim, key) not in (False, "none"):
             raise field_error(("sim", key), f"sim.{key} is for case: cart (a FIS reading plant states directly); "
-                              "case: ode integrates with dop853, rk45, rk4, euler or zoh: remove it")
+                              "case: ode integrates with dop853, rk45, rk4, euler, zoh or exact: remove it")
     if sim.method == "zoh" and sim.control_dt is not None:
         raise field_error(("sim", "control_dt"), "method zoh samples every dt; for another period use method: "
                           "dop853 with control_dt")
@@ -210,6 +213,33 @@ def _check_sim(sim: SimSpec, params: list[str], compiled: bool) -> None:
     if not compiled and sim.method not in ("rk4", "euler"):
         raise field_error(("sim", "method"), f"a python plant runs on the numpy fixed-step loop: method rk4 or "
                           f"euler, not {sim.method} (write the plant as type: ode for the adaptive methods)")
+
+
+def _check_exact(spec: "CaseSpec") -> None:
+    """``sim.method: exact`` needs a sampled controller, a plant and cost output proven affine
+    (gfstool.sim.ode_affine) and step references that change on the control grid."""
+    from gfstool.sim.ode_affine import nonaffine_parts
+
+    sim = spec.sim
+    if sim.control_dt is None:
+        raise field_error(("sim", "control_dt"), "method exact holds a sampled controller: give its period "
+                          "control_dt (s)")
+    bad = nonaffine_parts(spec.plant, spec.cost.output)
+    if bad:
+        raise field_error(("sim", "method"), f"method exact needs a plant affine in its states and inputs and a "
+                          f"cost output affine in the states (no t); not affine: {', '.join(bad)} (use dop853 "
+                          "or rk4)")
+    for where, ref in [(("reference",), spec.reference)] + [(("scenarios", k, "reference"), sc.reference)
+                                                          for k, sc in spec.scenarios.items()]:
+        if ref is None:
+            continue
+        if ref.signal is not None:
+            raise field_error(where + ("signal",), "method exact needs step references (a signal changes "
+                              "between samples); use dop853 or rk4")
+        k = ref.at / sim.control_dt
+        if abs(k - round(k)) > 1e-9 * max(1.0, k):
+            raise field_error(where + ("at",), f"method exact: the step at {ref.at:g} s must fall on the control "
+                              f"grid (a multiple of control_dt = {sim.control_dt:g} s)")
 
 
 # ------------------------------------------------------------------------------------------ compiled
@@ -286,6 +316,8 @@ class OdeLoop:
                 n_steps_of(self.t_end, spec.sim.dt)
                 if self.period is not None:
                     self.hold = n_steps_of(self.period, spec.sim.dt, "sim.control_dt", "sim.dt")
+            if spec.sim.method == "exact":
+                n_steps_of(self.t_end, self.period, "sim.t_end", "sim.control_dt")
         except SimulationError as exc:
             raise SpecError(str(exc)) from None
         names = list(self.states) + self.param_names
@@ -588,7 +620,8 @@ class OdeCase(Case):
         if unsettled:
             notes.append("not settled: " + "; ".join(unsettled))
         sim = self.spec.sim
-        how = f"dt {sim.dt:g} s" if sim.method in ("rk4", "euler") else f"rtol {sim.rtol:g}, atol {sim.atol:g}"
+        how = f"dt {sim.dt:g} s" if sim.method in ("rk4", "euler") else "exact hold" if sim.method == "exact" \
+            else f"rtol {sim.rtol:g}, atol {sim.atol:g}"
         period = self.loop.period
         notes.append(f"cost = {' + '.join(f'{w:g} {k}' for k, w in self.spec.cost.terms.items())} per scenario "
                      f"(+inf on failure); {sim.method}, {how}, horizon {self.loop.t_end:g} s"
@@ -599,7 +632,7 @@ class OdeCase(Case):
         sim = self.spec.sim
         d: dict[str, Any] = {"method": sim.method, "dt": sim.dt, "horizon": self.loop.t_end,
                              "control_dt": sim.control_dt}
-        if sim.method not in ("rk4", "euler"):
+        if sim.method not in ("rk4", "euler", "exact"):
             d.update(rtol=sim.rtol, atol=sim.atol)
         return d
 

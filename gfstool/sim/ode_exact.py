@@ -1,0 +1,358 @@
+"""Exact zero-order hold of a ``case: ode`` loop (``sim.method: exact``): a sampled controller on a plant
+affine in its states and inputs (proven from the expression trees, ``gfstool.sim.ode_affine``).
+
+Between two samples the input u is held, so the plant is x' = A x + v with v = B u + c constant. Each control
+period T is cut into M sub-steps of h = T / M (h ||A||_inf <= 1); a sub-step propagates the state exactly,
+x(t + h) = Phi x + Gam v with [[Phi, Gam], [0, I]] = exp(h [[A, I], [0, 0]]) (``gfstool.sim.expm.expm``, once
+per scenario), and inside it the solution is the Taylor polynomial x(t + s) = sum_k s^k (A^k x + A^(k-1) v) / k!
+of degree K = 20 (h ||A||_inf <= 1: remainder <= e / 21! < 1.4e-19 of the state's scale: exact in double
+precision). The metrics come from that polynomial, not from samples of it: y(s) = cy . x(s) + dy is a
+polynomial; its critical points in the sub-step (none when |y'(0)| exceeds the bound sum_k k |Y_k| h^(k-1) of
+the change of y' over the sub-step; else sign changes of y' at Q + 1 points, then bisection) cut the
+sub-step into monotone pieces, on which the zero of e = r - y (for int |e|, int t |e|, integrated exactly
+from the antiderivative), the crossing of the band (settling time) and the peak (overshoot, max |e|) are
+found by bisection to the last bit; int e^2 is the exact integral of the squared polynomial (terms of degree
+<= K). A state's extreme (max |x_i|, ``cost.bounds``) is found where its derivative changes sign between the
+sub-step's ends. The controller is ``gfstool.sim.ode_kernel.sample`` (the same sampled FIS / PID as rk4 and
+dop853 with ``control_dt``), the monitors at sub-step ends ``ode_kernel.watch``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from gfstool.sim.expm import expm
+from gfstool.sim.ode_kernel import BOUND, NONFINITE, O_EMAX, O_N, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
+    O_TOUT, O_YMAX, O_YMIN, OK, record, sample_inline, signals, watch
+
+#: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
+DEGREE, H_NORM, CHECKS = 20, 1.0, 8
+#: bisection steps (an interval of h 2^-60: below the spacing of doubles)
+BISECT = 60
+
+jit = nb.njit(error_model="numpy", cache=True)
+jit_inline = nb.njit(error_model="numpy", inline="always")
+
+
+class ExactTables(NamedTuple):
+    """One scenario's exact hold: dx/dt = A x + B u + c, y = cy . x + dy; phi, gam (n, n) of the sub-step h;
+    ky (K+1, n) = cy A^k / k!, ly (K+1, n) = cy A^(k-1) / k! (ly[0] = 0), kx, lx (K+1, n, n) the same without
+    cy; hp (2K+2,) = h^(m+1) / (m+1); M sub-steps per control period."""
+
+    A: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    phi: np.ndarray
+    gam: np.ndarray
+    ky: np.ndarray
+    ly: np.ndarray
+    kx: np.ndarray
+    lx: np.ndarray
+    hp: np.ndarray
+    h: float
+    M: int
+
+
+def substeps(As: list[np.ndarray], period: float) -> int:
+    """Sub-steps per control period: the smallest M with (period / M) ||A||_inf <= H_NORM for every A."""
+    rho = max(float(np.abs(A).sum(axis=1).max()) if A.size else 0.0 for A in As)
+    return max(1, math.ceil(period * rho / H_NORM - 1e-12))
+
+
+def tables(A: np.ndarray, B: np.ndarray, c: np.ndarray, cy: np.ndarray, period: float, M: int) -> ExactTables:
+    """The exact hold's tables of one scenario (see ``ExactTables``)."""
+    n = A.shape[0]
+    h = period / M
+    Mu = np.zeros((2 * n, 2 * n))
+    Mu[:n, :n] = A
+    Mu[:n, n:] = np.eye(n)
+    E = expm(Mu, h)
+    K = DEGREE
+    kx = np.zeros((K + 1, n, n))
+    lx = np.zeros((K + 1, n, n))
+    P = np.eye(n)  # A^k / k!
+    Q = np.zeros((n, n))  # A^(k-1) / k!
+    for k in range(K + 1):
+        kx[k], lx[k] = P, Q
+        Q = P / (k + 1)
+        P = A @ P / (k + 1)
+    ky = np.einsum("i,kij->kj", cy, kx)
+    ly = np.einsum("i,kij->kj", cy, lx)
+    m = np.arange(2 * K + 2)
+    hp = h ** (m + 1) / (m + 1)
+    c_ = np.ascontiguousarray
+    return ExactTables(c_(A), c_(B), c_(c), c_(E[:n, :n]), c_(E[:n, n:]), c_(ky), c_(ly), c_(kx), c_(lx), hp,
+                       float(h), int(M))
+
+
+# ------------------------------------------------------------------------------------------- polynomials
+
+@jit_inline
+def _poly(Y, s):
+    acc = 0.0
+    for k in range(Y.shape[0] - 1, -1, -1):
+        acc = acc * s + Y[k]
+    return acc
+
+
+@jit_inline
+def _dpoly(Y, s):
+    acc = 0.0
+    for k in range(Y.shape[0] - 1, 0, -1):
+        acc = acc * s + k * Y[k]
+    return acc
+
+
+@jit_inline
+def _anti(Y, s, r, shift):
+    """int_0^s sigma^shift (r - y(sigma)) d sigma for shift 0 or 1 (y = sum Y_k sigma^k)."""
+    acc = 0.0
+    for k in range(Y.shape[0] - 1, -1, -1):
+        acc = acc * s - Y[k] / (k + 1 + shift)
+    acc = (acc + r / (1 + shift)) * s
+    return acc * s if shift else acc
+
+
+@jit_inline
+def _root(Y, a, b, level, deriv):
+    """s in [a, b] where y(s) = level (deriv 0) or y'(s) = level (deriv 1), the two ends on either side:
+    bisection."""
+    fa = (_dpoly(Y, a) if deriv else _poly(Y, a)) - level
+    for _ in range(BISECT):
+        mid = 0.5 * (a + b)
+        if mid <= a or mid >= b:
+            break
+        fm = (_dpoly(Y, mid) if deriv else _poly(Y, mid)) - level
+        if (fm < 0.0) == (fa < 0.0):
+            a, fa = mid, fm
+        else:
+            b = mid
+    return 0.5 * (a + b)
+
+
+@jit_inline
+def interval(Y, h, t0, r, band, r_final, hp, crit, out, q):
+    """The metrics over one sub-step [t0, t0 + h] where y(t0 + s) = sum Y_k s^k and r is constant: q[0..2]
+    += int |e|, int e^2, int t |e|; out's peak, trough, max |e| and last time outside the band at the interior
+    critical points and crossings (the ends are ``watch``'s)."""
+    K = Y.shape[0] - 1
+    npt = 1
+    crit[0] = 0.0
+    slack = 0.0  # |y'(s) - y'(0)| <= slack on [0, h]: no critical point when |y'(0)| > slack
+    hk = 1.0
+    for k in range(2, K + 1):
+        hk *= h
+        slack += k * abs(Y[k]) * hk
+    if not abs(Y[1]) > slack:
+        d0 = Y[1]
+        s0 = 0.0
+        for i in range(1, CHECKS + 1):
+            s1 = h * i / CHECKS
+            d1 = _dpoly(Y, s1)
+            if (d0 < 0.0 < d1) or (d1 < 0.0 < d0):
+                crit[npt] = _root(Y, s0, s1, 0.0, 1)
+                npt += 1
+            s0, d0 = s1, d1
+    crit[npt] = h
+    npt += 1
+    ya = _poly(Y, 0.0)
+    for j in range(npt - 1):
+        a, b = crit[j], crit[j + 1]
+        yb = _poly(Y, b)
+        if j < npt - 2:  # an interior extreme
+            out[O_YMAX] = max(out[O_YMAX], yb - r_final)
+            out[O_YMIN] = max(out[O_YMIN], r_final - yb)
+            out[O_EMAX] = max(out[O_EMAX], abs(r - yb))
+        ea, eb = r - ya, r - yb
+        Fa, Ga = _anti(Y, a, r, 0), _anti(Y, a, r, 1)
+        if (ea < 0.0 < eb) or (eb < 0.0 < ea):
+            z = _root(Y, a, b, r, 0)
+            Fz, Gz = _anti(Y, z, r, 0), _anti(Y, z, r, 1)
+            q[0] += abs(Fz - Fa)
+            q[2] += abs(t0 * (Fz - Fa) + Gz - Ga)
+            Fa, Ga = Fz, Gz
+        Fb, Gb = _anti(Y, b, r, 0), _anti(Y, b, r, 1)
+        q[0] += abs(Fb - Fa)
+        q[2] += abs(t0 * (Fb - Fa) + Gb - Ga)
+        if abs(eb) > band:
+            out[O_TOUT] = t0 + b
+        elif abs(ea) > band:  # leaves the band inside this monotone piece
+            out[O_TOUT] = t0 + _root(Y, a, b, r - band if ea > 0.0 else r + band, 0)
+        ya = yb
+    acc = 0.0  # int_0^h e^2, e = r - y: the squared polynomial's terms of degree <= K
+    for i in range(K + 1):
+        ei = (r - Y[0]) if i == 0 else -Y[i]
+        if 2 * i <= K:
+            acc += ei * ei * hp[2 * i]
+        part = 0.0
+        for k in range(i + 1, K + 1 - i):  # e_k = -Y_k for k >= 1
+            part += Y[k] * hp[i + k]
+        acc -= 2.0 * ei * part
+    q[1] += acc
+
+
+@jit_inline
+def state_extremes(kx, h, Qx, x, f, fn, t0, bound, xabs, Xp):
+    """Interior extremes of the states over a sub-step from x (derivative f at its start, fn at its end):
+    where f_i and fn_i differ in sign, the extreme of x_i's polynomial; returns (code, time)."""
+    n = x.shape[0]
+    K = kx.shape[0] - 1
+    for i in range(n):
+        if (f[i] < 0.0 < fn[i]) or (fn[i] < 0.0 < f[i]):
+            Xp[0] = x[i]
+            for k in range(1, K + 1):
+                acc = Qx[k, i]
+                for l in range(n):
+                    acc += kx[k, i, l] * x[l]
+                Xp[k] = acc
+            s = _root(Xp, 0.0, h, 0.0, 1)
+            v = abs(_poly(Xp, s))
+            xabs[i] = max(xabs[i], v)
+            if v > bound[i]:
+                return BOUND, t0 + s
+    return OK, 0.0
+
+
+@jit_inline
+def _affine(A, x, v, out):
+    n = x.shape[0]
+    for i in range(n):
+        acc = v[i]
+        for j in range(n):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@nb.njit(nogil=True, error_model="numpy", cache=True)
+def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec):
+    """One sampled closed loop from w0 over [0, st.t_end] (a whole number of st.ctl_dt) with the exact hold
+    ``T``: the arguments and outputs of ``ode_kernel.simulate_ode``; returns the number of recorded rows."""
+    m = w0.shape[0]
+    n = H.n
+    nu = C.u_lo.shape[0]
+    K = T.ky.shape[0] - 1
+    qo = n + H.n_z
+    x = w0[:n].copy()
+    xn = np.empty(n)
+    f = np.empty(n)
+    fn = np.empty(n)
+    v = np.empty(n)
+    g = np.empty(n)
+    Y = np.empty(K + 1)
+    Xp = np.empty(K + 1)
+    qy = np.zeros(K + 1)
+    Qx = np.zeros((K + 1, n))
+    crit = np.empty(CHECKS + 2)
+    q = np.zeros(3)
+    uh = np.zeros(nu)
+    for k in range(O_N):
+        out[k] = 0.0
+    out[O_YMAX] = -np.inf
+    out[O_YMIN] = -np.inf
+    out[O_TOUT] = -1.0
+    for i in range(n):
+        xabs[i] = 0.0
+    for i in range(m):
+        wfin[i] = w0[i]
+    nch = C.ch_i.shape[0]
+    e0 = np.empty(nch)
+    m0 = np.empty(nch)
+    from_signals(H, C, x, e0, m0, zd)
+    sample_inline(H, C, st, 0.0, x.copy(), zd, gains, uh)
+    status = watch(H, 0.0, x, band, r_final, bound, xabs, out)
+    t_fail = 0.0
+    nrec = record(rec, np.int64(0), 0.0, x, uh, C, n)
+    Ks = int(round(st.t_end / st.ctl_dt))
+    g_next = 1
+    nsub = 0
+    nfis = 1
+    h = T.h
+    t = 0.0
+    for ks in range(Ks):
+        if status != OK:
+            break
+        t_s = ks * st.ctl_dt
+        for i in range(n):  # v = B u + c, g = Gam v, the input's part of the polynomials
+            acc = T.c[i]
+            for j in range(nu):
+                acc += T.B[i, j] * uh[j]
+            v[i] = acc
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += T.gam[i, j] * v[j]
+            g[i] = acc
+        for k in range(K + 1):
+            acc = 0.0
+            for j in range(n):
+                acc += T.ly[k, j] * v[j]
+            qy[k] = acc
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += T.lx[k, i, j] * v[j]
+                Qx[k, i] = acc
+        _affine(T.A, x, v, f)
+        for j in range(T.M):
+            t0 = t_s + j * h
+            H.measure(t0 + 0.5 * h, x, H.pc, H.m, H.m)  # r inside the sub-step, y at its start
+            r = H.m[0]
+            Y[0] = H.m[1]
+            for k in range(1, K + 1):
+                acc = qy[k]
+                for i in range(n):
+                    acc += T.ky[k, i] * x[i]
+                Y[k] = acc
+            interval(Y, h, t0, r, band, r_final, T.hp, crit, out, q)
+            for i in range(n):
+                acc = g[i]
+                for l in range(n):
+                    acc += T.phi[i, l] * x[l]
+                xn[i] = acc
+            _affine(T.A, xn, v, fn)
+            code, tb = state_extremes(T.kx, h, Qx, x, f, fn, t0, bound, xabs, Xp)
+            t = t_s + (j + 1) * h if j + 1 < T.M else (ks + 1) * st.ctl_dt
+            for i in range(n):
+                x[i] = xn[i]
+                f[i] = fn[i]
+            nsub += 1
+            if code != OK:
+                status, t_fail = code, tb
+                break
+            status = watch(H, t, x, band, r_final, bound, xabs, out)
+            if status != OK:
+                t_fail = t
+                break
+        for j in range(nu):
+            wfin[qo + 3 + j] += abs(uh[j]) * st.ctl_dt
+            wfin[qo + 3 + nu + j] += uh[j] * uh[j] * st.ctl_dt
+        if status != OK:
+            break
+        if ks + 1 < Ks:
+            sample_inline(H, C, st, t, x.copy(), zd, gains, uh)
+            nfis += 1
+        if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or ks + 1 == Ks):
+            nrec = record(rec, nrec, t, x, uh, C, n)
+            g_next += 1
+    out[O_STATUS] = status
+    out[O_NFEV] = nfis
+    out[O_NSTEP] = nsub
+    out[O_NREJ] = 0
+    out[O_TFAIL] = np.nan if status == OK else t_fail
+    for i in range(n):
+        wfin[i] = x[i]
+    for i in range(3):
+        wfin[qo + i] = q[i]
+    return nrec
+
+
+@jit
+def from_signals(H, C, x, e0, m0, zd):
+    """No derivative kick: each channel's previous sample starts at its signal (``simulate_ode``'s start)."""
+    signals(H, C, 0.0, x.copy(), e0, m0)
+    for k in range(e0.shape[0]):
+        zd[k, 1] = m0[k]
