@@ -33,7 +33,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from gfstool.cases.ode import study as ode_case  # noqa: E402
-from gfstool.cases.ode.study import OdeLoop, OdeProblem, load_case  # noqa: E402
+from gfstool.cases.ode.model import OdeLoop  # noqa: E402
+from gfstool.cases.ode.study import OdeProblem, load_case  # noqa: E402
 from gfstool.experiment import load_experiment  # noqa: E402
 from gfstool.fis import evaluate  # noqa: E402
 from gfstool.fis.compiled import compile_fis  # noqa: E402

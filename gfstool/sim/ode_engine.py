@@ -105,7 +105,7 @@ def record_times(sim: Any, t_end: float, record: int) -> tuple[float, np.ndarray
 
 
 class OdeEngine:
-    """The compiled closed loop of an ``OdeLoop`` (gfstool.cases.ode.study): its wiring cfuncs and tables."""
+    """The compiled closed loop of an ``OdeLoop`` (gfstool.cases.ode.model): its wiring cfuncs and tables."""
 
     def __init__(self, loop: Any):
         from gfstool.sim.ode_wiring import WiringSource, build_wiring

@@ -26,7 +26,7 @@ import numba as nb
 import numpy as np
 
 from gfstool.sim.expm import expm
-from gfstool.sim.ode_kernel import BOUND, NONFINITE, O_EMAX, O_N, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
+from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_N, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
     O_TOUT, O_YMAX, O_YMIN, OK, record, sample_inline, signals, watch
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
@@ -41,7 +41,7 @@ jit_inline = nb.njit(error_model="numpy", inline="always")
 class ExactTables(NamedTuple):
     """One scenario's exact hold: dx/dt = A x + B u + c, y = cy . x + dy; phi, gam (n, n) of the sub-step h;
     ky (K+1, n) = cy A^k / k!, ly (K+1, n) = cy A^(k-1) / k! (ly[0] = 0), kx, lx (K+1, n, n) the same without
-    cy; hp (2K+2,) = h^(m+1) / (m+1); M sub-steps per control period."""
+    cy; hp (2K+2,) = h^(m+1) / (m+1), inv (K+2,) = 1 / (m+1); M sub-steps per control period."""
 
     A: np.ndarray
     B: np.ndarray
@@ -53,6 +53,7 @@ class ExactTables(NamedTuple):
     kx: np.ndarray
     lx: np.ndarray
     hp: np.ndarray
+    inv: np.ndarray
     h: float
     M: int
 
@@ -86,7 +87,7 @@ def tables(A: np.ndarray, B: np.ndarray, c: np.ndarray, cy: np.ndarray, period: 
     hp = h ** (m + 1) / (m + 1)
     c_ = np.ascontiguousarray
     return ExactTables(c_(A), c_(B), c_(c), c_(E[:n, :n]), c_(E[:n, n:]), c_(ky), c_(ly), c_(kx), c_(lx), hp,
-                       float(h), int(M))
+                       1.0 / np.arange(1.0, K + 3.0), float(h), int(M))
 
 
 # ------------------------------------------------------------------------------------------- polynomials
@@ -108,13 +109,14 @@ def _dpoly(Y, s):
 
 
 @jit_inline
-def _anti(Y, s, r, shift):
-    """int_0^s sigma^shift (r - y(sigma)) d sigma for shift 0 or 1 (y = sum Y_k sigma^k)."""
-    acc = 0.0
+def _anti(Y, s, r, inv):
+    """(int_0^s e, int_0^s sigma e) d sigma for e = r - y(sigma), y = sum Y_k sigma^k; inv[m] = 1 / (m + 1)."""
+    f = 0.0
+    g = 0.0
     for k in range(Y.shape[0] - 1, -1, -1):
-        acc = acc * s - Y[k] / (k + 1 + shift)
-    acc = (acc + r / (1 + shift)) * s
-    return acc * s if shift else acc
+        f = f * s - Y[k] * inv[k]
+        g = g * s - Y[k] * inv[k + 1]
+    return (f + r) * s, (g + 0.5 * r) * s * s
 
 
 @jit_inline
@@ -135,7 +137,7 @@ def _root(Y, a, b, level, deriv):
 
 
 @jit_inline
-def interval(Y, h, t0, r, band, r_final, hp, crit, out, q):
+def interval(Y, h, t0, r, band, r_final, hp, inv, crit, out, q):
     """The metrics over one sub-step [t0, t0 + h] where y(t0 + s) = sum Y_k s^k and r is constant: q[0..2]
     += int |e|, int e^2, int t |e|; out's peak, trough, max |e| and last time outside the band at the interior
     critical points and crossings (the ends are ``watch``'s)."""
@@ -160,6 +162,7 @@ def interval(Y, h, t0, r, band, r_final, hp, crit, out, q):
     crit[npt] = h
     npt += 1
     ya = _poly(Y, 0.0)
+    Fa = Ga = 0.0
     for j in range(npt - 1):
         a, b = crit[j], crit[j + 1]
         yb = _poly(Y, b)
@@ -168,14 +171,13 @@ def interval(Y, h, t0, r, band, r_final, hp, crit, out, q):
             out[O_YMIN] = max(out[O_YMIN], r_final - yb)
             out[O_EMAX] = max(out[O_EMAX], abs(r - yb))
         ea, eb = r - ya, r - yb
-        Fa, Ga = _anti(Y, a, r, 0), _anti(Y, a, r, 1)
         if (ea < 0.0 < eb) or (eb < 0.0 < ea):
             z = _root(Y, a, b, r, 0)
-            Fz, Gz = _anti(Y, z, r, 0), _anti(Y, z, r, 1)
+            Fz, Gz = _anti(Y, z, r, inv)
             q[0] += abs(Fz - Fa)
             q[2] += abs(t0 * (Fz - Fa) + Gz - Ga)
             Fa, Ga = Fz, Gz
-        Fb, Gb = _anti(Y, b, r, 0), _anti(Y, b, r, 1)
+        Fb, Gb = _anti(Y, b, r, inv)
         q[0] += abs(Fb - Fa)
         q[2] += abs(t0 * (Fb - Fa) + Gb - Ga)
         if abs(eb) > band:
@@ -183,6 +185,7 @@ def interval(Y, h, t0, r, band, r_final, hp, crit, out, q):
         elif abs(ea) > band:  # leaves the band inside this monotone piece
             out[O_TOUT] = t0 + _root(Y, a, b, r - band if ea > 0.0 else r + band, 0)
         ya = yb
+        Fa, Ga = Fb, Gb
     acc = 0.0  # int_0^h e^2, e = r - y: the squared polynomial's terms of degree <= K
     for i in range(K + 1):
         ei = (r - Y[0]) if i == 0 else -Y[i]
@@ -262,7 +265,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     e0 = np.empty(nch)
     m0 = np.empty(nch)
     from_signals(H, C, x, e0, m0, zd)
-    sample_inline(H, C, st, 0.0, x.copy(), zd, gains, uh)
+    sample_inline(H, C, st, 0.0, x, zd, gains, uh)
     status = watch(H, 0.0, x, band, r_final, bound, xabs, out)
     t_fail = 0.0
     nrec = record(rec, np.int64(0), 0.0, x, uh, C, n)
@@ -307,7 +310,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
                 for i in range(n):
                     acc += T.ky[k, i] * x[i]
                 Y[k] = acc
-            interval(Y, h, t0, r, band, r_final, T.hp, crit, out, q)
+            interval(Y, h, t0, r, band, r_final, T.hp, T.inv, crit, out, q)
             for i in range(n):
                 acc = g[i]
                 for l in range(n):
@@ -333,7 +336,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         if status != OK:
             break
         if ks + 1 < Ks:
-            sample_inline(H, C, st, t, x.copy(), zd, gains, uh)
+            sample_inline(H, C, st, t, x, zd, gains, uh)
             nfis += 1
         if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or ks + 1 == Ks):
             nrec = record(rec, nrec, t, x, uh, C, n)

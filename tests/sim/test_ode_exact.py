@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm as scipy_expm
 from scipy.optimize import brentq, minimize_scalar
 
-from gfstool.cases.ode.study import OdeLoop
+from gfstool.cases.ode.model import OdeLoop
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment
 from gfstool.fis import evaluate

@@ -13,7 +13,8 @@ import yaml
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from gfstool.cases.ode.study import OdeLoop, load_case
+from gfstool.cases.ode.model import OdeLoop
+from gfstool.cases.ode.study import load_case
 from gfstool.cli.main import app
 from gfstool.errors import SimulationError, SpecError
 from gfstool.experiment import load_experiment

@@ -11,7 +11,8 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from gfstool.cases.ode.study import OdeLoop, load_case
+from gfstool.cases.ode.model import OdeLoop
+from gfstool.cases.ode.study import load_case
 from gfstool.errors import SpecError
 from gfstool.experiment import load_experiment
 from gfstool.fis.compiled import compile_fis
