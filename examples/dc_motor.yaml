@@ -61,6 +61,16 @@ scenarios:
   nominal: {}
   heavy: {params: {J: 1.0e-4}}    # twice the inertia: the controller must work for both
 
+# held-out scenarios: never seen by the GA, reported after the tune (per scenario, mean, worst, CVaR of the
+# worst alpha share); disjoint from the training scenarios above
+validation:
+  alpha: 0.5
+  scenarios:
+    light: {params: {J: 3.0e-5}}
+    loaded: {params: {T_load: 0.01}}                # 0.2 A of load current
+    heavy_loaded: {params: {J: 1.0e-4, T_load: 0.01}}
+    stiff_bearing: {params: {b: 1.0e-4}}            # ten times the viscous friction
+
 fis:
   name: dc_motor_pd
   type: mamdani

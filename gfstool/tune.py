@@ -400,6 +400,10 @@ class Tune:
         report = None
         if after_tune and ga.best_x is not None:
             report = self.case.after_tune(self.problem.to_fis_spec(ga.best_x), ga.best_x)
+            if report is not None and "heldout" in report.data:  # a held-out set's report goes into run.json too
+                info = self.rd.read_info()
+                info["heldout"] = report.data["heldout"]
+                self.rd.write_info(info)
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
                           status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,
                           total_failures(self.failures), report)

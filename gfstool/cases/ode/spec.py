@@ -19,6 +19,7 @@ Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
                 t_end (or horizon), control_dt: null (continuous) | sample period, dt (rk4/euler), rtol, atol
     cost:       {output: expression of states, terms: {metric: weight}, band, aggregate, bounds: {state: limit}}
     scenarios:  {name: {params: {...}, initial: {...}, reference: {...}}}   (default: one, 'nominal')
+    validation: {scenarios: {name: {...}}, alpha: 0.2}  held-out scenarios reported after the tune
     ga:         the GA (gfstool.spec.ga)
 """
 
@@ -77,6 +78,15 @@ class ScenarioSpec(StrictModel):
     reference: Optional[ReferenceSpec] = None
 
 
+class ValidationSpec(StrictModel):
+    """Held-out scenarios: never seen by the optimizer, simulated after the tune for the hand-written and the
+    tuned controller and reported per scenario and as mean / worst / CVaR of the worst ``alpha`` share
+    (gfstool.metrics.aggregate.summarize). Disjoint from ``scenarios:`` (no shared name, no identical one)."""
+
+    scenarios: dict[str, ScenarioSpec] = Field(min_length=1)
+    alpha: float = Field(default=0.2, gt=0, le=1)
+
+
 def metric_names(plant: OdePlantSpec | Any) -> list[str]:
     return (list(BASE_METRICS) + [f"{k}.{u}" for k in ("effort", "energy") for u in plant.inputs]
             + [f"max_abs.{x}" for x in plant.states])
@@ -106,6 +116,7 @@ class CaseSpec(StrictModel):
     sim: SimSpec
     cost: CostSpec
     scenarios: dict[str, ScenarioSpec] = Field(default_factory=lambda: {"nominal": ScenarioSpec()})
+    validation: Optional[ValidationSpec] = None
 
     @property
     def scale_names(self) -> list[str]:
@@ -160,23 +171,37 @@ class CaseSpec(StrictModel):
             _expr(b, params, ("cost", "bounds", k))
         if not self.scenarios:
             raise field_error(("scenarios",), "at least one scenario is needed (or leave scenarios: out)")
+        sets = [(("scenarios",), self.scenarios)]
+        if self.validation is not None:
+            sets.append((("validation", "scenarios"), self.validation.scenarios))
+            for s, sc in self.validation.scenarios.items():
+                if s in self.scenarios:
+                    raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is also a training "
+                                      "scenario: the held-out set must be disjoint from scenarios:")
+                same = [t for t, tr in self.scenarios.items() if tr == sc]
+                if same:
+                    raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is the training "
+                                      f"scenario {same[0]!r} under another name: the held-out set must be "
+                                      "disjoint from scenarios:")
         refs = [(("reference",), self.reference)] + [
-            (("scenarios", s, "reference"), sc.reference) for s, sc in self.scenarios.items() if sc.reference]
+            (where + (s, "reference"), sc.reference) for where, group in sets for s, sc in group.items()
+            if sc.reference]
         for loc, ref in refs:
             if ref.signal is not None:
                 _expr(ref.signal, params + ["t"], loc + ("signal",))
             else:
                 _expr(ref.step, params, loc + ("step",))  # type: ignore[arg-type]
-        for s, sc in self.scenarios.items():
-            for p in sc.params:
-                if p not in params:
-                    raise field_error(("scenarios", s, "params", p), f"unknown plant param {p!r}; params are "
-                                      f"{params}")
-            for x, v in sc.initial.items():
-                if x not in pl.states:
-                    raise field_error(("scenarios", s, "initial", x), f"unknown state {x!r}; states are "
-                                      f"{list(pl.states)}")
-                _expr(v, params, ("scenarios", s, "initial", x))
+        for where, group in sets:
+            for s, sc in group.items():
+                for p in sc.params:
+                    if p not in params:
+                        raise field_error(where + (s, "params", p), f"unknown plant param {p!r}; params are "
+                                          f"{params}")
+                for x, v in sc.initial.items():
+                    if x not in pl.states:
+                        raise field_error(where + (s, "initial", x), f"unknown state {x!r}; states are "
+                                          f"{list(pl.states)}")
+                    _expr(v, params, where + (s, "initial", x))
         _check_sim(self.sim, params, isinstance(pl, OdePlantSpec))
         if self.sim.method == "exact":
             _check_exact(self)
@@ -218,8 +243,10 @@ def _check_exact(spec: "CaseSpec") -> None:
         raise field_error(("sim", "method"), f"method exact needs a plant affine in its states and inputs and a "
                           f"cost output affine in the states (no t); not affine: {', '.join(bad)} (use dop853 "
                           "or rk4)")
-    for where, ref in [(("reference",), spec.reference)] + [(("scenarios", k, "reference"), sc.reference)
-                                                          for k, sc in spec.scenarios.items()]:
+    held = spec.validation.scenarios if spec.validation is not None else {}
+    groups = ((("scenarios",), spec.scenarios), (("validation", "scenarios"), held))
+    for where, ref in [(("reference",), spec.reference)] + [
+            (group + (k, "reference"), sc.reference) for group, scs in groups for k, sc in scs.items()]:
         if ref is None:
             continue
         if ref.signal is not None:
@@ -233,4 +260,5 @@ def _check_exact(spec: "CaseSpec") -> None:
 
 
 
-__all__ = ["CaseSpec", "CostSpec", "HEADER_KEY", "RESERVED", "ReferenceSpec", "ScenarioSpec", "metric_names"]
+__all__ = ["CaseSpec", "CostSpec", "HEADER_KEY", "RESERVED", "ReferenceSpec", "ScenarioSpec", "ValidationSpec",
+           "metric_names"]

@@ -75,6 +75,35 @@ class OdeCase(Case):
     def problem(self) -> OdeProblem:
         return OdeProblem(self.spec)
 
+    @cached_property
+    def heldout_loop(self) -> OdeLoop | None:
+        """The closed loops of the held-out scenarios (``validation:``), None without them."""
+        v = self.spec.validation
+        if v is None:
+            return None
+        return OdeLoop(self.spec.model_copy(update={"scenarios": v.scenarios, "validation": None}))
+
+    def heldout(self, x: np.ndarray) -> tuple[dict[str, Any], tuple[str, list[str], list[list[Any]]]]:
+        """The held-out report of genome ``x``: per held-out scenario the cost of the hand-written controller
+        (spec fis:, scales 1) and of the tuned one, and their mean / worst / CVaR (JSON data, a table)."""
+        from gfstool.metrics.aggregate import summarize
+
+        loop, v, prob = self.heldout_loop, self.spec.validation, self.problem()
+        X = np.asarray(x, dtype=float)[None]
+        tuned = loop.run(prob.genome.compiled, prob.genome.decode(X), prob.genome.scales(X)).trace_cost[0]
+        c = compile_fis(self.spec.fis)  # a tuned spec has a fis: (OdeProblem)
+        hand = loop.run(c, c.params(1), {n: np.ones(1) for n in self.spec.scale_names}).trace_cost[0]
+        agg = {k: summarize(vals, v.alpha) for k, vals in (("before", hand), ("tuned", tuned))}
+        data = {"alpha": v.alpha, "scenarios": {s: {"before": _num(hand[j]), "tuned": _num(tuned[j])}
+                                                for j, s in enumerate(loop.scenarios)},
+                **{k: {a: _num(float(val)) for a, val in d.items()} for k, d in agg.items()}}
+        rows = [[s, _fmt_cost(data["scenarios"][s]["before"]), _fmt_cost(data["scenarios"][s]["tuned"])]
+                for s in loop.scenarios]
+        rows += [[f"{a}" + (f" (worst {100 * v.alpha:g} %)" if a == "cvar" else ""),
+                  _fmt_cost(data["before"][a]), _fmt_cost(data["tuned"][a])] for a in ("mean", "worst", "cvar")]
+        return data, (f"held-out scenarios ({len(loop.scenarios)}, never seen by the optimizer): cost",
+                      ["scenario", "before", "tuned"], rows)
+
     def scales_from(self, header: dict | None) -> tuple[dict[str, float], list[str]]:
         """Scale values for a simulation: the FIS header's ``ode_scales`` (a tuned run's), else 1."""
         names = self.spec.scale_names
@@ -191,8 +220,14 @@ class OdeCase(Case):
                 "improvement": gain}
         title = (f"{self.spec.name}: hand-written cost {_fmt_cost(b)} -> tuned {_fmt_cost(a)}"
                  + (f" ({100 * gain:.1f} % lower)" if gain is not None else ""))
-        return Report(data, [(title, ["metric"] + list(cols), self._rows(cols))],
-                      ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"])
+        tables = [(title, ["metric"] + list(cols), self._rows(cols))]
+        notes = ["before: the spec's fis: with every scale = 1; tuned: the GA's best genome"]
+        if self.spec.validation is not None:
+            data["heldout"], table = self.heldout(x)
+            tables.append(table)
+            notes.append("held-out: validation.scenarios, disjoint from the training scenarios; worst = max, cvar = "
+                         "mean of the worst alpha share (gfstool.metrics.aggregate)")
+        return Report(data, tables, notes)
 
     def supports_traces(self) -> bool:
         """Rule traces exist for a FIS that gives the plant inputs (not for a pid or a gain-scheduling FIS)."""
