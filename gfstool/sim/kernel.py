@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from gfstool.fis.fast import FastFis
-from gfstool.sim.phases import PH_ALL, phase_names, phases_of
+from gfstool.sim.phases import FIS_ALL, PH_ALL, fis_names, fis_paths, phase_names, phases_of
 from gfstool.sim.settings import (HOLD_DT_NORM, HOLD_MAX_DT, M_DOP853, M_RK4, M_RK45, M_ZOH, METHODS, R_EVENTS,  # noqa: F401
                                   R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T, R_TOUT, R_TSTOP, ST_BREACH,
                                   ST_MAX_STEPS, ST_NONFINITE, ST_OK, ST_REST, ST_SMALL_STEP, ST_TAIL, STATUS_NAMES,
@@ -40,8 +40,8 @@ KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.compiled", "gfstool.fis.membe
                   "gfstool.sim.batch", "gfstool.sim.phases", "gfstool.plants.ode")
 
 _MODULE: dict = {}
-#: the phases of the last batch run (what ``batch_kernel()`` without an argument returns)
-_LAST: list = [PH_ALL]
+#: the phases and FIS paths of the last batch run (what ``batch_kernel()`` without arguments returns)
+_LAST: list = [PH_ALL, FIS_ALL]
 
 
 def _kernel_sources() -> str:
@@ -50,33 +50,39 @@ def _kernel_sources() -> str:
     return "\0".join(Path(importlib.import_module(m).__file__).read_text() for m in KERNEL_MODULES)
 
 
-def kernel_source(phases: int = PH_ALL) -> str:
-    """The batch kernel module's source for a set of integrator phases, rendered from the template."""
+def kernel_source(phases: int = PH_ALL, fis: int = FIS_ALL) -> str:
+    """The batch kernel module's source for a set of integrator phases and FIS paths, rendered from the
+    template."""
     return string.Template(TEMPLATE.read_text()).substitute(
-        sources=", ".join(KERNEL_MODULES), phases=int(phases), phase_names=", ".join(phase_names(phases)) or "none")
+        sources=", ".join(KERNEL_MODULES), phases=int(phases), phase_names=", ".join(phase_names(phases)) or "none",
+        fis=int(fis), fis_names=", ".join(fis_names(fis)) or "none")
 
 
-def _module(phases: int | None = None):
-    ph = _LAST[0] if phases is None else int(phases)
-    mod = _MODULE.get(ph)
+def _key(phases: int | None, fis: int | None) -> tuple[int, int]:
+    return (_LAST[0] if phases is None else int(phases)), (_LAST[1] if fis is None else int(fis))
+
+
+def _module(phases: int | None = None, fis: int | None = None):
+    key = _key(phases, fis)
+    mod = _MODULE.get(key)
     if mod is None:
         from gfstool.plants.ode import generated_module
 
-        mod = _MODULE[ph] = generated_module("batch", kernel_source(ph), _kernel_sources())
+        mod = _MODULE[key] = generated_module("batch", kernel_source(*key), _kernel_sources())
     return mod
 
 
-def batch_kernel(phases: int | None = None):
+def batch_kernel(phases: int | None = None, fis: int | None = None):
     """The dispatcher ``simulate_individual(rhs, p, job: Batch, tab: Tableau, st: Settings, out: Outputs)`` with
-    the integrator ``phases`` compiled in (``gfstool.sim.phases.phases_of``); None: those of the last batch run
-    (every phase before the first)."""
-    return _module(phases).simulate_individual
+    the integrator ``phases`` (``gfstool.sim.phases.phases_of``) and the FIS paths ``fis``
+    (``gfstool.sim.phases.fis_paths``) compiled in; None: those of the last batch run (all before the first)."""
+    return _module(phases, fis).simulate_individual
 
 
-def kernel_is_cached(phases: int | None = None) -> bool:
-    """True when calling the batch kernel (of ``phases``, as ``batch_kernel``) will not compile it: compiled in
-    this process already, or numba's on-disk cache of it exists (its index file)."""
-    batch = batch_kernel(phases)
+def kernel_is_cached(phases: int | None = None, fis: int | None = None) -> bool:
+    """True when calling the batch kernel (of ``phases`` and ``fis``, as ``batch_kernel``) will not compile it:
+    compiled in this process already, or numba's on-disk cache of it exists (its index file)."""
+    batch = batch_kernel(phases, fis)
     if batch.signatures:
         return True
     cache = getattr(batch, "_cache", None)  # numba internals, read defensively
@@ -86,10 +92,10 @@ def kernel_is_cached(phases: int | None = None) -> bool:
     return Path(index).exists()
 
 
-def cache_location(phases: int | None = None) -> str:
+def cache_location(phases: int | None = None, fis: int | None = None) -> str:
     """Where the compiled kernel is cached (the generated module's directory; "memory" when the cache directory
     is not writable and the module lives in memory only)."""
-    path = getattr(_module(phases), "__file__", None)
+    path = getattr(_module(phases, fis), "__file__", None)
     return str(Path(path).parent) if path else "memory"
 
 
@@ -119,18 +125,19 @@ def _pool(k: int) -> ThreadPoolExecutor:
 def run_batch(rhs, job: Batch, tab, st: Settings, out: Outputs) -> None:
     """All P = job.ip.shape[0] simulations of a batch into ``out``, in parallel over ``threads()``, on the kernel
     of the phases ``st`` can take; the first one compiles that kernel when it is not cached yet (with the compile
-    notice of ``gfstool.sim.notice``)."""
+    notice of ``gfstool.sim.notice``); the kernel has only the FIS evaluator ``job.fis`` takes compiled in."""
     from gfstool.sim.notice import compiling
 
-    phases = phases_of(st)
-    _LAST[0] = phases
-    kernel = batch_kernel(phases)
+    phases, fis = phases_of(st), fis_paths(job.fis.ints)
+    _LAST[:] = [phases, fis]
+    kernel = batch_kernel(phases, fis)
     P = job.ip.shape[0]
     if P == 0:
         return
     first = 0
-    if not kernel_is_cached(phases):
-        with compiling(cache_location(phases), "closed loop with " + ", ".join(phase_names(phases))):
+    if not kernel_is_cached(phases, fis):
+        with compiling(cache_location(phases, fis),
+                       "closed loop with " + ", ".join(phase_names(phases) + fis_names(fis))):
             kernel(rhs, 0, job, tab, st, out)
         first = 1
     k = min(threads(), P - first)

@@ -17,7 +17,11 @@ from __future__ import annotations
 import types
 
 import numba as nb
+import numpy as np
+from numba.core.dispatcher import Dispatcher
 
+from gfstool.fis import compiled as FC
+from gfstool.fis import fast as F
 from gfstool.sim import batch, driver
 from gfstool.sim.control import jit
 from gfstool.sim.settings import M_RK4, M_ZOH, ST_SMALL_STEP
@@ -75,28 +79,162 @@ STUBS = {PH_ADAPTIVE: {"initial_step": _no_initial_step, "adaptive_step": _no_ad
          PH_RK4: {"rk4_step": _no_rk4_step}, PH_HOLD: {"exact_hold": _no_exact_hold}, PH_TAIL: {"tail": _no_tail}}
 
 
+# ---- FIS paths: which evaluator of gfstool.fis.fast.fis_eval a spec's FIS takes (its structure, shared by
+# every individual of a batch, decides: FastFis.ints). Each stub has its function's signature and returns
+# NaN, so that a wrongly chosen set shows as a non-finite run, never as a plausible number.
+FIS_GENERAL, FIS_WEIGHTED, FIS_GRID, FIS_EXACT = 1, 2, 4, 8
+FIS_ALL = FIS_GENERAL | FIS_WEIGHTED | FIS_GRID | FIS_EXACT
+FIS_NAMES = {FIS_GENERAL: "general FIS", FIS_WEIGHTED: "classic Sugeno/wtaver FIS", FIS_GRID: "classic grid FIS",
+             FIS_EXACT: "classic exact-centroid FIS"}
+
+
+def fis_paths(ints) -> int:
+    """The path ``fis_eval`` takes for a FIS of structure ints (``FastFis.ints``): beyond the classic set
+    (registry MF types and operators, per-output engines, chained outputs, hedges) the general evaluator;
+    classic Sugeno or wtaver ``_eval_classic``; classic Mamdani ``_eval_grid``, by the exact centroid or on
+    the grid (``fis_eval``'s and ``_mamdani_out``'s conditions)."""
+    if ints[F.EXTRA]:
+        return FIS_GENERAL
+    if ints[F.SUGENO] or ints[F.DEFUZZ] == FC.WTAVER:
+        return FIS_WEIGHTED
+    return FIS_EXACT if ints[F.EXACT] else FIS_GRID
+
+
+_stub = nb.njit(error_model="numpy", inline="always")
+
+
+@_stub
+def _no_eval_general(s, ip, op, cons, x, y, work):
+    y[:] = np.nan
+    return y.shape[0]
+
+
+@_stub
+def _no_eval_classic(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start,
+                     default, ip, op, cons, x, y, work):
+    y[:] = np.nan
+    return y.shape[0]
+
+
+@_stub
+def _no_eval_grid(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start,
+                  out_range, grid, default, ip, op, cons, x, y, work):
+    y[:] = np.nan
+    return y.shape[0]
+
+
+@_stub
+def _no_grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s0, K, R, agg, imp):
+    for n in range(ints[F.RES]):
+        work[o_g + n] = np.nan
+
+
+@_stub
+def _no_wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg):
+    return np.nan, False
+
+
+@_stub
+def _no_exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_lk, o_c):
+    return np.nan, False
+
+
+@_stub
+def _no_grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
+    return np.nan
+
+
+@_stub
+def _no_grid_defuzz(grid, o, N, work, o_g, defz):
+    return np.nan, False
+
+
+#: gfstool.fis.fast's function, its stub, and the FIS paths that reach it
+FIS_STUBS = {"_eval_general": (_no_eval_general, FIS_GENERAL), "_eval_classic": (_no_eval_classic, FIS_WEIGHTED),
+             "_eval_grid": (_no_eval_grid, FIS_GRID | FIS_EXACT), "_grid_any": (_no_grid_any, FIS_GENERAL),
+             "_wtaver_out": (_no_wtaver_out, FIS_WEIGHTED | FIS_GENERAL),
+             "_exact_centroid": (_no_exact_centroid, FIS_EXACT | FIS_GENERAL),
+             "_grid_point": (_no_grid_point, FIS_GRID | FIS_GENERAL),
+             "_grid_defuzz": (_no_grid_defuzz, FIS_GRID | FIS_GENERAL)}
+
+
+def fis_stubs(fis: int) -> dict:
+    """{fis_eval's function: its stub} for the functions that none of the FIS paths ``fis`` reaches."""
+    return {getattr(F, name): stub for name, (stub, reach) in FIS_STUBS.items() if not fis & reach}
+
+
+def fis_names(fis: int) -> tuple[str, ...]:
+    """The names of the FIS paths in a bit set, in bit order."""
+    return tuple(name for bit, name in FIS_NAMES.items() if fis & bit)
+
+
+
 def clone_inline(fn, replace: dict):
     """An ``inline="always"`` copy of the numba function ``fn`` whose globals ``replace`` overrides."""
+    return _clone(fn, replace, {"error_model": "numpy", "inline": "always"})
+
+
+def _clone(fn, replace: dict, options: dict):
     py = fn.py_func
     g = dict(py.__globals__)
     g.update(replace)
     f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
     f.__qualname__, f.__doc__, f.__module__ = py.__qualname__, py.__doc__, py.__module__
-    return nb.njit(error_model="numpy", inline="always")(f)
+    return nb.njit(**options)(f)
+
+
+def _global_names(code) -> set[str]:
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= _global_names(const)
+    return names
+
+
+def rebind(fn, replace: dict, memo: dict | None = None):
+    """``fn`` with every numba function it reaches (through module globals, transitively) that is a key of
+    ``replace`` swapped for its value: ``fn`` itself when it reaches none, else a copy (same options, not cached
+    on its own: the generated entry is) whose globals name the rebound callees. Shared callees get one copy."""
+    memo = {} if memo is None else memo
+    if fn in replace:
+        return replace[fn]
+    got = memo.get(id(fn))
+    if got is not None:
+        return got
+    memo[id(fn)] = fn  # the kernels are not recursive; this only ends a cycle
+    g = fn.py_func.__globals__
+    new = {}
+    for name in _global_names(fn.py_func.__code__):
+        v = g.get(name)
+        if isinstance(v, Dispatcher):
+            r = rebind(v, replace, memo)
+            if r is not v:
+                new[name] = r
+    if new:
+        options = {k: v for k, v in fn.targetoptions.items() if k != "cache"}
+        memo[id(fn)] = _clone(fn, new, options)
+    return memo[id(fn)]
 
 
 _RUN: dict = {}
 
 
-def driver_for(phases: int):
-    """``simulate_one`` with the phases outside ``phases`` stubbed (``simulate_one`` itself for PH_ALL)."""
-    replace = {name: stub for bit, stubs in STUBS.items() if not phases & bit for name, stub in stubs.items()}
-    return clone_inline(driver.simulate_one, replace) if replace else driver.simulate_one
+def _phase_stubs(phases: int) -> dict:
+    """{the driver's phase function: its stub} for the phases outside ``phases``."""
+    g = driver.simulate_one.py_func.__globals__
+    return {g[name]: stub for bit, stubs in STUBS.items() if not phases & bit for name, stub in stubs.items()}
 
 
-def run_individual_for(phases: int):
-    """``gfstool.sim.batch.run_individual`` on ``driver_for(phases)`` (one per set, kept)."""
-    got = _RUN.get(phases)
+def driver_for(phases: int, fis: int = FIS_ALL):
+    """``simulate_one`` with the phases outside ``phases`` and the FIS paths outside ``fis`` stubbed
+    (``simulate_one`` itself for PH_ALL, FIS_ALL)."""
+    return rebind(driver.simulate_one, {**_phase_stubs(phases), **fis_stubs(fis)})
+
+
+def run_individual_for(phases: int, fis: int = FIS_ALL):
+    """``gfstool.sim.batch.run_individual`` on ``driver_for(phases, fis)`` (one per set, kept)."""
+    key = (phases, fis)
+    got = _RUN.get(key)
     if got is None:
-        got = _RUN[phases] = clone_inline(batch.run_individual, {"simulate_one": driver_for(phases)})
+        got = _RUN[key] = rebind(batch.run_individual, {**_phase_stubs(phases), **fis_stubs(fis)})
     return got
