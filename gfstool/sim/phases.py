@@ -211,7 +211,7 @@ def rebind(fn, replace: dict, memo: dict | None = None):
             if r is not v:
                 new[name] = r
     if new:
-        options = {k: v for k, v in fn.targetoptions.items() if k != "cache"}
+        options = {k: v for k, v in fn.targetoptions.items() if k not in ("cache", "nopython")}
         memo[id(fn)] = _clone(fn, new, options)
     return memo[id(fn)]
 
