@@ -1,8 +1,9 @@
 """Cold kernel compilation of a reference tree beside this tree's, measured side by side in one run, and where
 this tree's compile goes (``--breakdown``).
 
-    python bench/bench_compile.py [--ref 3065a9a] [--repeat 3] [--command simulate|tune] [--no-ref]
+    python bench/bench_compile.py [--ref 2503543] [--repeat 3] [--command simulate|tune] [--no-ref]
     python bench/bench_compile.py --breakdown [--command tune] [--top 40]
+    (either with --tree DIR: measure DIR, e.g. a ``git archive`` of a commit, instead of this checkout)
 
 For each repetition and each tree it runs ``python -m gfstool <command> specs/cart.yaml`` twice in a fresh
 process: cold (empty ``GFSTOOL_CACHE_DIR`` and ``NUMBA_CACHE_DIR``, so nothing of numba's cache survives, the
@@ -80,16 +81,16 @@ def _args(command: str, cache: Path) -> list[str]:
     return [command, "specs/cart.yaml", "--json"]
 
 
-def breakdown(command: str, top: int) -> None:
-    """One cold process of this tree under the compile-event listener: the dispatchers by exclusive CPU."""
+def breakdown(command: str, top: int, tree: Path = REPO) -> None:
+    """One cold process of ``tree`` under the compile-event listener: the dispatchers by exclusive CPU."""
     import json
 
     with tempfile.TemporaryDirectory(prefix="gfs-bench-compile-") as tmp:
         cache = Path(tmp)
-        env = dict(os.environ, PYTHONPATH=str(REPO), GFSTOOL_CACHE_DIR=str(cache / "gfstool"),
+        env = dict(os.environ, PYTHONPATH=str(tree), GFSTOOL_CACHE_DIR=str(cache / "gfstool"),
                    NUMBA_CACHE_DIR=str(cache / "numba"))
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        proc = subprocess.run([sys.executable, "-c", _LISTENER, *_args(command, cache)], cwd=REPO, env=env,
+        proc = subprocess.run([sys.executable, "-c", _LISTENER, *_args(command, cache)], cwd=tree, env=env,
                               capture_output=True, text=True)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     line = next((ln for ln in proc.stderr.splitlines() if ln.startswith("BREAKDOWN ")), None)
@@ -107,18 +108,21 @@ def breakdown(command: str, top: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--ref", default="3065a9a", help="commit of the reference tree")
+    ap.add_argument("--ref", default="2503543", help="commit of the reference tree")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--command", choices=("simulate", "tune"), default="simulate")
     ap.add_argument("--no-ref", action="store_true", help="measure this tree only")
     ap.add_argument("--breakdown", action="store_true", help="per-function compile times of this tree, cold")
     ap.add_argument("--top", type=int, default=40, help="rows of --breakdown")
+    ap.add_argument("--tree", type=Path, default=REPO,
+                    help="the tree to measure as 'this tree' (default this checkout; e.g. a git archive of a commit, "
+                         "so that editing the checkout during a long run changes nothing)")
     args = ap.parse_args()
     if args.breakdown:
-        breakdown(args.command, args.top)
+        breakdown(args.command, args.top, args.tree.resolve())
         return
     with tempfile.TemporaryDirectory(prefix="gfs-bench-compile-") as tmp:
-        trees = {"this tree": REPO}
+        trees = {"this tree": args.tree.resolve()}
         if not args.no_ref:
             ref = Path(tmp) / "ref"
             ref.mkdir()
