@@ -181,7 +181,7 @@ class BatchOptimizer(StoredOptimizer):
             self._stall += 1
         if self._polish is not None:
             self._record(c, v)
-            self._polish = pol.update(self._polish, self._X, c, kv)
+            self._polish = pol.tell(self._polish, self._X, c, kv, self.space)
             self._polish_next()
             return
         self._observe(self._X, c, kv, v)
@@ -198,7 +198,8 @@ class BatchOptimizer(StoredOptimizer):
         if self.spec.polish is not None and not target and self._best_x is not None:
             self._done = False
             self._polish_start = self._gen
-            self._polish = pol.start(self._best_x, self._best_cost, self._best_key(), self.spec.polish.step)
+            self._polish = pol.begin(self._best_x, self._best_cost, self._best_key(), self.spec.polish,
+                                     self.space)
             self._polish_next(first=True)
         else:
             self._gen -= 1
@@ -216,12 +217,8 @@ class BatchOptimizer(StoredOptimizer):
             self._gen += 1
         left = self.spec.budget() - self._evaluations
         X = np.empty((0, self.space.size))
-        if left > 0 and self._polish["step"] >= self.spec.polish.min_step:
-            X = pol.candidates(self._polish, self.space)
-            while X.shape[0] == 0 and self._polish["step"] >= self.spec.polish.min_step:
-                self._polish["step"] /= 2.0
-                X = pol.candidates(self._polish, self.space)
-            X = X[:left]
+        if left > 0:
+            X = pol.batch(self._polish, self.space, self.spec.polish)[:left]
         self._set_batch(X)
         if self._done:
             self._gen -= 1

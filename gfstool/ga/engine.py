@@ -153,7 +153,7 @@ class GeneticAlgorithm(StoredOptimizer):
             self._stall += 1
         self._record()
         if self._polish is not None:
-            self._polish = pol.update(self._polish, self._pop, self._cost, kv)
+            self._polish = pol.tell(self._polish, self._pop, self._cost, kv, self.space)
             self._polish_next()
             return
         term = self.spec.termination
@@ -165,7 +165,7 @@ class GeneticAlgorithm(StoredOptimizer):
             self._done = False
             self._polish_start = self._gen + 1
             kb = self._best_viol_key()
-            self._polish = pol.start(self._best_x, self._best_cost, kb, self.spec.polish.step)
+            self._polish = pol.begin(self._best_x, self._best_cost, kb, self.spec.polish, self.space)
             self._polish_next()
         elif not self._done:
             self._breed()
@@ -188,17 +188,13 @@ class GeneticAlgorithm(StoredOptimizer):
                                         self._best_viol if self._best_x is not None else math.inf))
 
     def _polish_next(self) -> None:
-        """The next batch of the pattern search as the current 'generation', or done when the budget or the
-        step is spent."""
+        """The next batch of the polish as the current 'generation', or done when the budget or the polish
+        is spent."""
         assert self._polish is not None and self.spec.polish is not None
         left = self.spec.budget() - self._evaluations
         X = np.empty((0, self.space.size))
-        if left > 0 and self._polish["step"] >= self.spec.polish.min_step:
-            X = pol.candidates(self._polish, self.space)
-            while X.shape[0] == 0 and self._polish["step"] >= self.spec.polish.min_step:
-                self._polish["step"] /= 2.0
-                X = pol.candidates(self._polish, self.space)
-            X = self._repair(X[:left])
+        if left > 0:
+            X = self._repair(pol.batch(self._polish, self.space, self.spec.polish)[:left])
         if X.shape[0] == 0:
             self._done = True
             return

@@ -6,6 +6,9 @@ move (integer genes move by at least 1 and are rounded) and, after a success, th
 ``x + (x - x_previous)``. The best of them replaces ``x`` if it beats it (``constraints.better``: feasibility
 rules or plain cost); otherwise the step halves. It stops when the step falls below ``min_step`` or the budget
 is spent. The state is plain data (JSON-able), so a checkpoint can hold it.
+
+``begin`` / ``batch`` / ``tell`` are what the optimizers call: they dispatch on ``PolishSpec.method``
+(``pattern``, here; ``valley``, the predictor-corrector search of ``gfstool.ga.valley``).
 """
 
 from __future__ import annotations
@@ -14,8 +17,39 @@ from typing import Any
 
 import numpy as np
 
+from gfstool.ga import valley
 from gfstool.ga.constraints import better
 from gfstool.ga.space import GeneSpace
+
+
+def begin(x: np.ndarray, cost: float, key_violation: float, spec: Any, space: GeneSpace) -> dict[str, Any]:
+    """The polish state of ``spec.method`` (a ``PolishSpec``) at ``x`` (G,) of known cost and key violation."""
+    if spec.method == "valley":
+        return valley.start(x, cost, key_violation, spec, space)
+    return start(x, cost, key_violation, spec.step)
+
+
+def batch(state: dict[str, Any], space: GeneSpace, spec: Any) -> np.ndarray:
+    """(n, G) points of the next polish batch, (0, G) when the polish is over. The pattern search halves
+    its step (in ``state``) while no poll point can move, and is over below ``spec.min_step``."""
+    if state.get("method") == "valley":
+        return valley.candidates(state, space)
+    X = np.empty((0, space.size))
+    if state["step"] >= spec.min_step:
+        X = candidates(state, space)
+        while X.shape[0] == 0 and state["step"] >= spec.min_step:
+            state["step"] /= 2.0
+            X = candidates(state, space)
+    return X
+
+
+def tell(state: dict[str, Any], X: np.ndarray, cost: np.ndarray, key_violation: np.ndarray,
+         space: GeneSpace) -> dict[str, Any]:
+    """The state after the batch ``X`` (n, G) (the first n rows of the last ``batch``) scored ``cost`` /
+    ``key_violation`` (n,)."""
+    if state.get("method") == "valley":
+        return valley.update(state, X, cost, key_violation, space)
+    return update(state, X, cost, key_violation)
 
 
 def start(x: np.ndarray, cost: float, key_violation: float, step: float) -> dict[str, Any]:

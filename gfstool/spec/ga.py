@@ -144,13 +144,18 @@ class TerminationSpec(StrictModel):
 
 
 class PolishSpec(StrictModel):
-    """A pattern search around the best individual for the last ``fraction`` of the evaluation budget
-    (``gfstool.ga.polish``); ``step`` is the first poll step as a fraction of each gene's range."""
+    """A local search around the best individual for the last ``fraction`` of the evaluation budget
+    (``gfstool.ga.polish``): ``pattern`` (compass poll + pattern move) or ``valley`` (predictor-corrector:
+    every trial point corrected along the stiff gene, ``gfstool.ga.valley``). ``step``: the first poll step as
+    a fraction of each gene's range; ``min_step``: the smallest. ``valley`` only: ``probe``, the step (fraction
+    of the range) that finds the stiff gene; ``line_evals``, evaluations per correction."""
 
-    method: Literal["pattern"] = "pattern"
+    method: Literal["pattern", "valley"] = "pattern"
     fraction: float = Field(0.2, gt=0, lt=1, allow_inf_nan=False)
     step: float = Field(0.02, gt=0, le=1, allow_inf_nan=False)
     min_step: float = Field(1e-6, gt=0, allow_inf_nan=False)
+    probe: float = Field(1e-3, gt=0, le=1, allow_inf_nan=False)
+    line_evals: int = Field(6, ge=2)
 
 
 class ShadeSpec(StrictModel):
