@@ -8,13 +8,15 @@ for both engines, then a whole tune of population x generations through ``gfstoo
 fast path (the numpy tune is extrapolated from --numpy-generations whole generations, or run in full with
 --full-numpy). Numba compilation is warmed up first and reported separately. With ``--ref COMMIT`` the fused
 kernel's generation (best of ``--best``) and the fast tune are measured on this tree and on that commit side
-by side, a fresh process per tree and repetition (``bench/reftree.py``), with the ratio this / ref.
+by side, a fresh process per tree and repetition (``bench/reftree.py``), with the ratio this / ref; those
+figures are process CPU time (the machine is shared) with ``--threads`` numba threads (default 1).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -35,13 +37,15 @@ def _child(a) -> None:
     prob.evaluate(X[:1])
     gen = []
     for _ in range(a.best):
-        t = time.perf_counter()
+        t = time.process_time()
         prob.evaluate(X)
-        gen.append(time.perf_counter() - t)
+        gen.append(time.process_time() - t)
     with tempfile.TemporaryDirectory() as d:
+        t = time.process_time()
         r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast"]), f"{d}/fast", seed=a.seed,
                      generations=a.generations, population=a.population)
-    print(json.dumps({"fast generation s": min(gen), "fast tune s": r.wall_s, "best cost": r.best_cost}))
+        tune_cpu = time.process_time() - t
+    print(json.dumps({"fast generation cpu s": min(gen), "fast tune cpu s": tune_cpu, "best cost": r.best_cost}))
 
 
 def main() -> None:
@@ -54,10 +58,12 @@ def main() -> None:
     ap.add_argument("--ref", help="also measure the fast path on this commit, side by side")
     ap.add_argument("--repeat", type=int, default=3, help="with --ref: processes per tree")
     ap.add_argument("--best", type=int, default=3, help="with --ref: generations timed, the fastest counts")
+    ap.add_argument("--threads", type=int, default=1, help="with --ref: numba threads per process")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     P, G = a.population, a.generations
     if a.ref:
+        os.environ["NUMBA_NUM_THREADS"] = str(a.threads)  # inherited by both trees' processes
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from reftree import side_by_side
 

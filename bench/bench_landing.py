@@ -6,13 +6,15 @@
 N runs = (kind, seed) scenarios over static / moving / uncertain; the kernel's compile time (first call, or
 numba's on-disk cache) is excluded by a warm-up call and reported separately. With ``--ref COMMIT`` the fused
 kernel's times (best of ``--best`` calls per size and controller, in a fresh process per tree and repetition)
-are measured on this tree and on that commit side by side (``bench/reftree.py``), with the ratio this / ref.
+are measured on this tree and on that commit side by side (``bench/reftree.py``), with the ratio this / ref;
+those figures are process CPU time (the machine is shared) with ``--threads`` numba threads (default 1).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -26,10 +28,10 @@ def scen(n: int) -> list[tuple[str, int]]:
     return [(kinds[i % 3], 1000 + i) for i in range(n)]
 
 
-def timed(cfg, ctl, sc, backend, theta=None) -> tuple[float, float]:
-    t0 = time.perf_counter()
+def timed(cfg, ctl, sc, backend, theta=None, clock=time.perf_counter) -> tuple[float, float]:
+    t0 = clock()
     res = simulate(cfg, ctl, sc, theta=theta, backend=backend)
-    dt = time.perf_counter() - t0
+    dt = clock() - t0
     flight = np.nanmean(np.where(res.metrics["landed"], res.metrics["time"], 90.0))
     return dt, flight
 
@@ -41,7 +43,8 @@ def _child(cfg, args) -> None:
     out = {}
     for ctl in args.controllers.split(","):
         for n in (int(s) for s in args.sizes.split(",")):
-            out[f"{ctl} N={n} fast s"] = min(timed(cfg, ctl, scen(n), "fast")[0] for _ in range(args.best))
+            out[f"{ctl} N={n} fast cpu s"] = min(timed(cfg, ctl, scen(n), "fast", clock=time.process_time)[0]
+                                                 for _ in range(args.best))
     print(json.dumps(out))
 
 
@@ -53,9 +56,11 @@ def main() -> None:
     ap.add_argument("--ref", help="also measure the fused kernel on this commit, side by side")
     ap.add_argument("--repeat", type=int, default=3, help="with --ref: processes per tree")
     ap.add_argument("--best", type=int, default=3, help="with --ref: calls per size, the fastest counts")
+    ap.add_argument("--threads", type=int, default=1, help="with --ref: numba threads per process")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.ref:
+        os.environ["NUMBA_NUM_THREADS"] = str(args.threads)  # inherited by both trees' processes
         sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
         from reftree import side_by_side
 
