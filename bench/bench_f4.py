@@ -15,6 +15,7 @@ figures are process CPU time (the machine is shared) with ``--threads`` numba th
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import sys
@@ -41,9 +42,11 @@ def _child(a) -> None:
         prob.evaluate(X)
         gen.append(time.process_time() - t)
     with tempfile.TemporaryDirectory() as d:
+        # the tune loop only: run_tune's after-tune report (a commit before issue 11 had none in run_tune)
+        extra = {"after_tune": False} if "after_tune" in inspect.signature(run_tune).parameters else {}
         t = time.process_time()
         r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast"]), f"{d}/fast", seed=a.seed,
-                     generations=a.generations, population=a.population)
+                     generations=a.generations, population=a.population, **extra)
         tune_cpu = time.process_time() - t
     print(json.dumps({"fast generation cpu s": min(gen), "fast tune cpu s": tune_cpu, "best cost": r.best_cost}))
 
