@@ -236,10 +236,11 @@ class Nsga2(StoredOptimizer):
         """The picked front member as the best so far (``StoredOptimizer``'s attributes; none before a tell)."""
         fr = self.front() if self._alg.pop is not None and len(self._alg.pop) else None
         if fr is None or fr.size == 0:
-            self._best_x, self._best_cost, self._best_viol = None, np.full(self.k, math.inf), math.inf  # type: ignore[assignment]
+            self._best_x, self._best_viol = None, math.inf
+            self._best_cost = np.full(self.k, math.inf)  # type: ignore[assignment]  # (k,): one per objective
         else:
-            self._best_x = fr.X[fr.picked].copy()
-            self._best_cost, self._best_viol = fr.F[fr.picked].copy(), float(fr.V[fr.picked])  # type: ignore[assignment]
+            self._best_x, self._best_viol = fr.X[fr.picked].copy(), float(fr.V[fr.picked])
+            self._best_cost = fr.F[fr.picked].copy()  # type: ignore[assignment]
 
     def _record(self, failed: int) -> None:
         X, F, V = self._pop_arrays()

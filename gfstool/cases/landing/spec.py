@@ -168,5 +168,5 @@ class LandingSpec(StrictModel):
         return self
 
 
-__all__ = ["CONSTRAINT_NAMES", "EvaluationSpec", "GroupSpec", "LandingSimSpec", "LandingSpec", "OBJECTIVE_NAMES", "OBJECTIVE_UNITS",
-           "SeedRange", "TuningSpec"]
+__all__ = ["CONSTRAINT_NAMES", "EvaluationSpec", "GroupSpec", "LandingSimSpec", "LandingSpec", "OBJECTIVE_NAMES",
+           "OBJECTIVE_UNITS", "SeedRange", "TuningSpec"]
