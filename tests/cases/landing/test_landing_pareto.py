@@ -67,7 +67,7 @@ def test_objectives_are_the_monte_carlo_statistics_and_off_pad_the_mean_overshoo
     assert not any(k.startswith(("objective.", "violation")) for k in plain)
 
 
-def test_tune_writes_the_front_and_pick_chooses_best_fis(spec, tmp_path):
+def test_tune_writes_the_front_and_pick_chooses_best_fis(spec, tmp_path, monkeypatch):
     out = tmp_path / "pareto"
     sets = [a for s in SMALL for a in ("--set", s)]
     r = run("tune", spec, "--out", out, "--seed", 2, "--generations", 2, "--population", 8, *sets, "--json")
@@ -100,6 +100,16 @@ def test_tune_writes_the_front_and_pick_chooses_best_fis(spec, tmp_path):
     np.testing.assert_array_equal(fr2["F"], fr["F"])
     assert fr2["F"][fr2["picked"], 0] == fr["F"][:, 0].min()
     assert json.loads((out / "run.json").read_text())["best_genes"] == list(fr2["X"][fr2["picked"]])
+    # the front figure labels the landing's objectives with their own units (not the step metrics')
+    import gfstool.plotting.pareto_plots as pp
+    from gfstool.pareto import front_figures
+
+    real, figs = pp.front_figure, []
+    monkeypatch.setattr(pp, "front_figure", lambda *a, **k: figs.append(real(*a, **k)) or figs[-1])
+    assert [p.name for p in map(__import__("pathlib").Path, front_figures(out, tmp_path / "f", formats=("png",)))] \
+        == ["pareto_front.png"]
+    labels = {ax.get_xlabel() for ax in figs[0].axes} | {ax.get_ylabel() for ax in figs[0].axes}
+    assert {"offset_p95 (m)", "time_to_land (s)", "effort (m²/s)"} <= labels and "effort (deg s)" not in labels
 
 
 def test_heldout_report_aggregates_are_summarize_of_the_runs(spec):
