@@ -169,3 +169,31 @@ def test_exact_refuses_what_it_cannot_hold(repo, tmp_path, edit, words):
     edit(data)
     with pytest.raises(SpecError, match=words.replace("(", r"\(")):
         _loop(tmp_path, data)
+
+
+@pytest.mark.parametrize("example", ["dc_motor_pid", "dc_motor_fuzzy_pid"])
+def test_pid_and_fuzzy_pid_controllers_hold_exactly(repo, example):
+    """The sampled pid / fuzzy_pid (ode_kernel.sample) on the exact hold: every scenario's metrics equal
+    dop853's at 1e-10 with the same controller to dop853's error. The examples' load steps on at t_load (a
+    time-varying plant, refused by exact); here the load is on from t = 0 for both methods."""
+    path = str(repo / "examples" / f"{example}.yaml")
+    with pytest.raises(SpecError, match="not affine: plant.derivatives.omega"):
+        load_experiment(path, ["sim.method=exact"]).load_case()
+    runs = {}
+    for m in ("exact", "dop853"):
+        case = load_experiment(path, [f"sim.method={m}", "plant.derivatives.omega=(K * i - b * omega - T_load) / J"]
+                               ).load_case()
+        runs[m] = case.run_fis(None, {n: 1.0 for n in case.spec.scale_names})
+    for k in ("iae", "overshoot", "settling_time", "effort", "final_error"):
+        np.testing.assert_allclose(runs["exact"].metrics[k], runs["dop853"].metrics[k], rtol=1e-6, atol=1e-7,
+                                   err_msg=k)
+    # dop853 watches |i| at 8 points of each step's interpolant, so its max can only fall short of the
+    # peak that the exact hold finds on the solution (measured: by up to 6e-6 relative on the fast current)
+    mx, md = runs["exact"].metrics["max_abs.i"], runs["dop853"].metrics["max_abs.i"]
+    assert np.all(mx >= md * (1 - 1e-9)) and np.allclose(mx, md, rtol=2e-5)
+    assert float(runs["exact"].cost[0]) == pytest.approx(float(runs["dop853"].cost[0]), rel=1e-6)
+
+
+def test_cart_pole_is_refused_for_exact(repo):
+    with pytest.raises(SpecError, match="not affine: plant.derivatives"):
+        load_experiment(str(repo / "examples/cart_pole.yaml"), ["sim.method=exact"]).load_case()
