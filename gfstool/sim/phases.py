@@ -1,15 +1,24 @@
-"""Which optional phases of the integration loop a batch kernel compiles, so that a spec pays only for its own.
+"""Which optional phases of the integration loop, and which evaluator of the FIS kernel, a batch kernel compiles,
+so that a spec pays only for its own.
 
 A phase is a call of ``gfstool.sim.driver.simulate_one`` that whole specs never take: the adaptive step (with
 its initial step), the classic RK4 step, the exact hold and the linear tail. ``phases_of(st)`` is the bit set a
-run's ``Settings`` can reach. ``run_individual_for(phases)`` is ``gfstool.sim.batch.run_individual`` calling a
-copy of ``simulate_one`` whose module globals name, for every phase outside the set, a stub of the same
-signature and return type (the driver's source is not touched: numba reads a function's globals when it
-inlines it). The generated kernel entry (``templates/batch_kernel.py.tmpl``) calls the one of its ``PHASES``, so a
-stubbed phase and everything below it is never typed, lowered or optimised.
+run's ``Settings`` can reach. A FIS path is the evaluator ``gfstool.fis.fast.fis_eval`` takes for a FIS
+structure (shared by every individual of a batch): general (registry MF types and operators, per-output
+engines, chains, hedges), classic Sugeno/wtaver, classic Mamdani on its grid or by the exact centroid;
+``fis_paths(ints)`` is the one of a ``FastFis``. ``run_individual_for(phases, fis)`` is
+``gfstool.sim.batch.run_individual`` with, for every phase and every FIS function outside the sets, a stub of
+the same signature and return type swapped in by ``rebind``: every numba function on the way from the entry
+to a stubbed one is copied with globals naming the copies below it (the sources are not touched: numba reads a
+function's globals when it compiles or inlines it). The generated kernel entry
+(``templates/batch_kernel.py.tmpl``) calls the one of its ``PHASES`` and ``FIS_PATHS``, so a stubbed function
+and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step nor the general,
+Sugeno/wtaver and grid FIS evaluators).
 
-The stubs are unreachable: the driver takes a phase only under the conditions ``phases_of`` tests (kept side by
-side here). Measured effect: bench/bench_compile.py, docs/benchmarks.md ("Cold compile").
+The stubs are unreachable: the driver takes a phase only under the conditions ``phases_of`` tests, and
+``fis_eval`` a path only under those of ``fis_paths`` (kept side by side here); a FIS stub returns NaN, so that
+a wrong choice would show as a non-finite run. Measured effect: bench/bench_compile.py, docs/benchmarks.md
+("Cold compile").
 """
 
 from __future__ import annotations
