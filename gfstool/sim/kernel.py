@@ -9,8 +9,9 @@ is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
 (``kernel_is_cached``). There is one entry per set of integrator phases (``gfstool.sim.phases``): a run
 compiles only the phases its settings can take (a dop853 spec with exact hold and tail never compiles the RK4
-step) and only the FIS evaluator its FIS takes (the cart's classic exact-centroid FIS: not the general one). ``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases the GIL), one
-task per individual, so that short runs (breaches) and long ones balance over the cores.
+step) and only the FIS evaluator its FIS takes (the cart's classic exact-centroid FIS: not the general one).
+``run_batch`` runs the individuals of a batch on a pool of threads (the kernel releases the GIL), one task per
+individual, so that short runs (breaches) and long ones balance over the cores.
 """
 
 from __future__ import annotations
