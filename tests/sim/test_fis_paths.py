@@ -58,7 +58,8 @@ def test_stubs_have_the_signature_of_their_function():
     gfstool.fis.fast fails here, not as a typing error inside the batch kernel)."""
     for name, (stub, _) in phases.FIS_STUBS.items():
         real = getattr(F, name)
-        assert list(inspect.signature(stub.py_func).parameters) == list(inspect.signature(real.py_func).parameters), name
+        want = list(inspect.signature(real.py_func).parameters)
+        assert list(inspect.signature(stub.py_func).parameters) == want, name
 
 
 def test_rebind_copies_only_the_functions_on_the_way():
