@@ -27,9 +27,11 @@ from gfstool.experiment import load_experiment
 from gfstool.tune import run_tune
 
 
+#: the thesis's problem (approach only, its GA) on every tree: the shipped spec's training family would make
+#: the tune six plants wide (docs/f4.md)
 def _child(a) -> None:
     """One process of a --ref comparison: the fast generation (best of --best) and the fast tune (JSON)."""
-    exp = load_experiment(str(default_spec_path()), ["settings.engine=fast"])
+    exp = load_experiment(str(default_spec_path()), ["settings.engine=fast", "ga.thesis=true"])
     prob = exp.load_case().problem()
     X = prob.repair(prob.space.sample(np.random.default_rng(0), a.population))
     prob.evaluate(X[:1])
@@ -39,7 +41,8 @@ def _child(a) -> None:
         prob.evaluate(X)
         gen.append(time.perf_counter() - t)
     with tempfile.TemporaryDirectory() as d:
-        r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast"]), f"{d}/fast", seed=a.seed,
+        r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast", "ga.thesis=true"]),
+                     f"{d}/fast", seed=a.seed,
                      generations=a.generations, population=a.population)
     print(json.dumps({"fast generation s": min(gen), "fast tune s": r.wall_s, "best cost": r.best_cost}))
 
@@ -69,7 +72,7 @@ def main() -> None:
         return
 
     def exp_for(engine: str):
-        return load_experiment(str(default_spec_path()), [f"settings.engine={engine}"])
+        return load_experiment(str(default_spec_path()), [f"settings.engine={engine}", "ga.thesis=true"])
 
     case = exp_for("fast").load_case()
     prob = case.problem()

@@ -92,7 +92,7 @@ def sweep_figure(values: np.ndarray, results: dict[str, dict[str, Any]], param: 
 def case_figures(steps: dict[str, Any], gains: tuple[Any, np.ndarray] | None, fis_specs: list, reference: float,
                  cost: str, out_dir: str, run_dir: str | None = None,
                  formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
-    """Every F-4 figure from simulated results (``F4StudyCase.figure_runs``): ``steps`` controller name ->
+    """Every F-4 figure from simulated results (``F4Study.figure_runs``): ``steps`` controller name ->
     SimResult, ``gains`` the fuzzy PID's (SimResult, gains) or None without one, ``fis_specs`` its [template,
     tuned FIS] (either None when absent), ``reference`` the step (deg), ``cost`` the history's cost name."""
     from gfstool.plotting.fis_plots import partitions_figure

@@ -1,11 +1,13 @@
-"""The ``case: f4`` case study (thesis chapter 3) for the tune/simulate/plot commands.
+"""The ``case: f4`` case study (thesis chapter 3) for the tune/simulate/plot commands (``F4Study``).
 
-- ``problem()``: the fuzzy PID's genome (``genome:`` over the ``fis:`` template) evaluated on the training
-  conditions (``train.conditions``, the approach condition by default) with the selected named cost.
-- ``simulate(fis, controller, sweep=...)``: metrics per condition beside the thesis's numbers, or a
-  degradation sweep (``gfstool.cases.f4_sweep``).
-- ``after_tune(best, x)``: the tuned fuzzy PID, a GA-tuned fixed PID (same cost, same seed), Bossert & Cohen's
-  PID and the root-locus gain on all four conditions, in the form of tables 3.2-3.4, and the issue's targets.
+- ``problem()``: the fuzzy PID's genome (``genome:`` over the ``fis:`` template) evaluated on the training set
+  (``train.conditions`` and the ``train.family`` plants; ``F4Spec.training_conditions``) with the selected
+  named cost and the FV band as a constraint; or, with ``train.controller``, a pid_ga controller's gains.
+- ``simulate(fis, controller)``: metrics per condition beside the thesis's numbers; ``sweep(...)``: the
+  degradation sweep (``gfstool.cases.f4.sweep``).
+- ``after_tune(best, x)``: the tuned fuzzy PID, a tuned fixed PID (same cost, same seed), Bossert & Cohen's
+  PID and the root-locus gain on all four conditions, in the form of tables 3.2-3.4, the issue's targets, and
+  the held-out report (``validation``: the validation conditions and their mean / worst / CVaR).
 - ``plot(...)``: step responses per controller, the fuzzy PID's gains over time, MF partitions, GA history.
 """
 
@@ -31,7 +33,13 @@ from gfstool.cases.f4.model import (
 )
 from gfstool.cases.f4.pid_ga import PidGaProblem, tune_pid_ga
 from gfstool.cases.f4.spec import F4Spec, FuzzyPidControllerSpec, PidGaSpec, training_plants
-from gfstool.cases.f4.sweep import parse_sweep, region_end, sweep_controller, sweep_plants  # noqa: F401 - re-exported
+from gfstool.cases.f4.sweep import (  # noqa: F401 - re-exported
+    parse_sweep,
+    region_end,
+    run_sweep,
+    sweep_controller,
+    sweep_plants,
+)
 from gfstool.errors import SpecError
 from gfstool.spec.wording import did_you_mean
 from gfstool.fis.compiled import compile_fis
@@ -261,8 +269,6 @@ class F4Study(Case):
     def sweep(self, sweep: str, controller: str | None = None, fis: FisSpec | None = None, *,
               out: str | None = None, formats: tuple[str, ...] = FORMATS) -> Report:
         """The degradation sweep (``run_sweep``); its figure goes to ``out`` (default ``figures``)."""
-        from gfstool.cases.f4.sweep import run_sweep
-
         return run_sweep(self, sweep, controller, fis, out, tuple(formats))
 
     def _seed(self) -> int:
@@ -426,5 +432,5 @@ def load_case(exp) -> F4Study:
     return F4Study(spec, exp.path)
 
 
-__all__ = ["CaseSpec", "F4Problem", "F4Study", "F4StudyCase", "THESIS", "load_case", "validation_table", "parse_sweep", "region_end", "run_sweep",
-           "sweep_controller", "sweep_plants", "thesis_row"]
+__all__ = ["CaseSpec", "F4Problem", "F4Study", "F4StudyCase", "THESIS", "load_case", "parse_sweep", "region_end",
+           "run_sweep", "sweep_controller", "sweep_plants", "thesis_row", "validation_note", "validation_table"]

@@ -16,7 +16,7 @@ from gfstool.errors import SpecError
 from gfstool.spec.fis import FisSpec
 
 if TYPE_CHECKING:
-    from gfstool.cases.f4.study import F4StudyCase
+    from gfstool.cases.f4.study import F4Study
 
 
 def _num(v: float) -> float | None:
@@ -69,7 +69,7 @@ def region_end(values: np.ndarray, ok: np.ndarray) -> float | None:
     return float(values[-1] if bad.size == 0 else values[bad[0] - 1])
 
 
-def sweep_controller(study: "F4StudyCase", name: str, values: np.ndarray, fis: FisSpec | None = None
+def sweep_controller(study: "F4Study", name: str, values: np.ndarray, fis: FisSpec | None = None
                      ) -> dict[str, Any]:
     """Ts and stability of controller ``name`` over the plant family. Stable: for fixed gains the sampled
     loop's spectral radius is < 1 (exact); for the fuzzy PID (time-varying gains), not diverged and settled
@@ -101,7 +101,7 @@ def sweep_controller(study: "F4StudyCase", name: str, values: np.ndarray, fis: F
             "region_end": region_end(values, stable), "horizon": study.horizon(name)}
 
 
-def run_sweep(study: "F4StudyCase", text: str, controller: str | None, fis: FisSpec | None, out: str | None,
+def run_sweep(study: "F4Study", text: str, controller: str | None, fis: FisSpec | None, out: str | None,
               formats: tuple[str, ...] = ("png", "svg")) -> Report:
     param, values = parse_sweep(text)
     names = [controller] if controller else list(study.spec.controllers)
