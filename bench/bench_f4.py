@@ -30,9 +30,11 @@ from gfstool.experiment import load_experiment
 from gfstool.tune import run_tune
 
 
+#: the thesis's problem (approach only, its GA) on every tree: the shipped spec's training family would make
+#: the tune six plants wide (docs/f4.md)
 def _child(a) -> None:
     """One process of a --ref comparison: the fast generation (best of --best) and the fast tune (JSON)."""
-    exp = load_experiment(str(default_spec_path()), ["settings.engine=fast"])
+    exp = load_experiment(str(default_spec_path()), ["settings.engine=fast", "ga.thesis=true"])
     prob = exp.load_case().problem()
     X = prob.repair(prob.space.sample(np.random.default_rng(0), a.population))
     prob.evaluate(X[:1])
@@ -44,9 +46,12 @@ def _child(a) -> None:
     with tempfile.TemporaryDirectory() as d:
         # the tune loop only: run_tune's after-tune report (a commit before issue 11 had none in run_tune)
         extra = {"after_tune": False} if "after_tune" in inspect.signature(run_tune).parameters else {}
+        try:  # the thesis's one-plant problem (trees before the shipped training family know no ga.thesis)
+            exp = load_experiment(str(default_spec_path()), ["settings.engine=fast", "ga.thesis=true"])
+        except Exception:
+            exp = load_experiment(str(default_spec_path()), ["settings.engine=fast"])
         t = time.process_time()
-        r = run_tune(load_experiment(str(default_spec_path()), ["settings.engine=fast"]), f"{d}/fast", seed=a.seed,
-                     generations=a.generations, population=a.population, **extra)
+        r = run_tune(exp, f"{d}/fast", seed=a.seed, generations=a.generations, population=a.population, **extra)
         tune_cpu = time.process_time() - t
     print(json.dumps({"fast generation cpu s": min(gen), "fast tune cpu s": tune_cpu, "best cost": r.best_cost}))
 
@@ -78,7 +83,7 @@ def main() -> None:
         return
 
     def exp_for(engine: str):
-        return load_experiment(str(default_spec_path()), [f"settings.engine={engine}"])
+        return load_experiment(str(default_spec_path()), [f"settings.engine={engine}", "ga.thesis=true"])
 
     case = exp_for("fast").load_case()
     prob = case.problem()
