@@ -18,17 +18,22 @@ FAN = os.path.join(os.path.dirname(__file__), "..", "specs", "fan.yaml")
 
 class ToyProblem(Problem):
     def __init__(self, sleep: float = 0.0, limit: float | None = None, fail_above: float | None = None,
-                 nan_below: float | None = None):
+                 nan_below: float | None = None, pause_file: str | None = None):
         self.space = GeneSpace(np.array([56.0, 0.1]), np.array([74.0, 9.0]), np.array([False, False]),
                                ("peak", "spread"))
         self.sleep = sleep
         self.limit = limit  # a constraint peak <= limit (violation peak - limit), like the cart's wall
         self.fail_above = fail_above  # peak > fail_above: the evaluation fails (+inf, reason "peak past limit")
         self.nan_below = nan_below  # peak < nan_below: a NaN cost with no reason given
+        self.pause_file = pause_file  # from the 4th evaluation on, wait while this file exists
+        self.calls = 0
 
     def evaluate(self, X):
         if self.sleep:
             time.sleep(self.sleep)
+        self.calls += 1
+        while self.pause_file is not None and self.calls > 3 and os.path.exists(self.pause_file):
+            time.sleep(0.05)  # a run that holds its directory for as long as a test needs, whatever the load
         cost = (X[:, 0] - 70.0) ** 2 + (X[:, 1] - 5.0) ** 2
         out = {"cost": cost, "peak": X[:, 0].copy()}
         if self.fail_above is not None:
@@ -64,7 +69,7 @@ class ToyCase(Case):
     def problem(self):
         d = self.exp.data
         opt = {k: (None if d.get(k) is None else float(d[k])) for k in ("limit", "fail_above", "nan_below")}
-        return ToyProblem(float(d.get("sleep", 0.0)), **opt)
+        return ToyProblem(float(d.get("sleep", 0.0)), **opt, pause_file=d.get("pause_file"))
 
     def study_targets(self, best: FisSpec, x: np.ndarray) -> Targets:
         return {"met": bool(abs(x[0] - 70.0) < 1.0), "checks": []}
@@ -80,7 +85,7 @@ class ToyCase(Case):
 
 
 def load_case(exp):
-    unknown = set(exp.data) - {"case", "name", "ga", "sleep", "limit", "fail_above", "nan_below"}
+    unknown = set(exp.data) - {"case", "name", "ga", "sleep", "limit", "fail_above", "nan_below", "pause_file"}
     if unknown:
         from gfstool.errors import SpecError
 

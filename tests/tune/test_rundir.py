@@ -170,7 +170,9 @@ def test_written_files_get_the_umask_mode(spec, tmp_path, mask, mode):
 
 def test_second_tune_on_a_locked_directory_stops_at_once_naming_the_pid(tmp_path):
     spec = tmp_path / "toy.yaml"
-    spec.write_text("case: toy\nname: toy\nsleep: 0.05\nga:\n  seed: 3\n  termination: {generations: 60}\n")
+    pause = tmp_path / "pause"  # the holder waits in its 4th generation until the file goes: no race with the load
+    pause.write_text("")
+    spec.write_text(f"case: toy\nname: toy\npause_file: {pause}\nga:\n  seed: 3\n  termination: {{generations: 60}}\n")
     out = tmp_path / "run"
     holder = runproc.cli("tune", spec, "--out", out)
     try:
@@ -188,6 +190,7 @@ def test_second_tune_on_a_locked_directory_stops_at_once_naming_the_pid(tmp_path
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait(10)
+        pause.unlink()
     assert (out / ".lock").read_text().strip() == str(holder.pid)  # the stale lock file stays ...
     p = runproc.cli("tune", "--resume", out, "--json")  # ... and blocks nothing
     stdout, stderr = p.communicate(timeout=300)
