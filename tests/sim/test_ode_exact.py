@@ -128,9 +128,10 @@ def test_exact_agrees_with_dop853_on_every_metric(repo, tmp_path):
     loop_d = _loop(tmp_path, {**data, "sim": {**data["sim"], "method": "dop853"}})
     c = compile_fis(loop_x.spec.fis)
     mx, md = loop_x.run(c, c.params(1)).metrics, loop_d.run(c, c.params(1)).metrics
-    for k in ("iae", "ise", "itae", "overshoot", "settling_time", "final_error", "max_error", "effort", "energy",
-              "max_abs.theta", "max_abs.omega", "max_abs.i"):
+    for k in ("iae", "ise", "itae", "overshoot", "settling_time", "final_error", "max_error", "effort", "energy"):
         np.testing.assert_allclose(mx[k], md[k], rtol=2e-6, atol=1e-7, err_msg=k)
+    for k in ("max_abs.theta", "max_abs.omega", "max_abs.i"):  # dop853's cubic Hermite monitor (test below)
+        np.testing.assert_allclose(mx[k], md[k], rtol=1e-5, err_msg=k)
 
 
 def test_a_bound_ends_the_run_as_it_does_on_dop853(repo, tmp_path):
@@ -187,10 +188,11 @@ def test_pid_and_fuzzy_pid_controllers_hold_exactly(repo, example):
     for k in ("iae", "overshoot", "settling_time", "effort", "final_error"):
         np.testing.assert_allclose(runs["exact"].metrics[k], runs["dop853"].metrics[k], rtol=1e-6, atol=1e-7,
                                    err_msg=k)
-    # dop853 watches |i| at 8 points of each step's interpolant, so its max can only fall short of the
-    # peak that the exact hold finds on the solution (measured: by up to 6e-6 relative on the fast current)
-    mx, md = runs["exact"].metrics["max_abs.i"], runs["dop853"].metrics["max_abs.i"]
-    assert np.all(mx >= md * (1 - 1e-9)) and np.allclose(mx, md, rtol=2e-5)
+    # dop853 watches |i| at 8 points of each step's cubic Hermite interpolant: its max misses the peak or
+    # overshoots it by the interpolant's error, h^4/384 |d4i/dt4| ~ 5e-5 A for the 0.5 ms current at its
+    # steps (measured 1.5e-6 to 5.6e-6 relative); the exact hold's max is checked against solve_ivp's dense
+    # output in test_exact_hold_matches_the_reference
+    np.testing.assert_allclose(runs["exact"].metrics["max_abs.i"], runs["dop853"].metrics["max_abs.i"], rtol=1e-5)
     assert float(runs["exact"].cost[0]) == pytest.approx(float(runs["dop853"].cost[0]), rel=1e-6)
 
 
