@@ -40,7 +40,8 @@ def _error(tmp_path, repo, name, old, new):
     ("specs/fan.yaml", "  name: fan\n", "  name: fan\n  and: minimum\n",
      "fis.and: unknown value 'minimum' (did you mean 'min'?)"),
     ("specs/cart.yaml", "method: dop853 ", "method: dop85 ",
-     "sim.method: unknown value 'dop85' (did you mean 'dop853'?); expected 'dop853', 'rk45', 'rk4', 'euler' or 'zoh'"),
+     "sim.method: unknown value 'dop85' (did you mean 'dop853'?); expected 'dop853', 'rk45', 'rk4', 'euler', "
+     "'zoh' or 'exact'"),
     ("specs/cart.yaml", "  rtol: 1.0e-10\n", "  rtool: 1.0e-10\n", "sim.rtool: unknown key 'rtool' (did you mean 'rtol'?)"),
     ("specs/cart.yaml", "plant:\n  type: ode\n", "plant:\n  type: oed\n", "plant.type: unknown type 'oed' (did you mean 'ode'?)"),
 ])
