@@ -37,3 +37,7 @@ class RunDirError(GfsError, OSError):
 
 class CheckpointWriteError(RunDirError, WriteError):
     """A checkpoint could not be written; the previous checkpoint is unchanged."""
+
+
+class MissingExtraError(GfsError):
+    """An optional dependency is not installed; the message names the extra that installs it."""

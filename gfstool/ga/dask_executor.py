@@ -22,18 +22,14 @@ import numpy as np
 
 from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga.executor import EvalFn, Result, _check, _concat, measured_call, plan_rows
+from gfstool.optional import install_hint, require
 
-INSTALL_HINT = "pip install 'gfstool[dask]'"
+INSTALL_HINT = install_hint("dask")
 
 
 def _distributed() -> Any:
-    """The ``distributed`` module, or a SimulationError saying how to install it."""
-    try:
-        import distributed
-    except ImportError:
-        raise SimulationError(f"the dask executor needs dask.distributed, which is not installed: "
-                              f"{INSTALL_HINT}") from None
-    return distributed
+    """The ``distributed`` module, or a MissingExtraError saying how to install it."""
+    return require("distributed", "dask", "the dask executor")
 
 
 def _gfstool_version() -> str:

@@ -47,6 +47,7 @@ import numpy as np
 from gfstool.errors import GfsError, SimulationError, SpecError
 from gfstool.ga.optimizer import Repair, StoredOptimizer
 from gfstool.ga.space import GeneSpace
+from gfstool.optional import require
 from gfstool.pareto import Front, front_order, nondominated, pick
 from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
@@ -59,13 +60,7 @@ INT_FIELDS = ("generation", "evaluations", "failed", "feasible", "front")
 
 
 def _pymoo():
-    try:
-        import pymoo  # noqa: F401
-    except ImportError:
-        raise SpecError("several objectives need pymoo: pip install 'gfstool[moo]'") from None
-    import pymoo
-
-    return pymoo
+    return require("pymoo", "moo", "several objectives (NSGA-II)")
 
 
 def _problem(space: GeneSpace, k: int, m: int):

@@ -8,20 +8,14 @@ import html
 import json
 from typing import Any
 
-from gfstool.errors import GfsError
-
-
-class MissingExtraError(GfsError):
-    """An optional dependency is not installed."""
+from gfstool.errors import MissingExtraError
+from gfstool.optional import require
 
 
 def _plotly():
-    try:
-        import plotly.graph_objects as go
-        from plotly.subplots import make_subplots
-    except ImportError:
-        raise MissingExtraError("gfstool report needs plotly: pip install 'gfstool[report]'") from None
-    return go, make_subplots
+    """``(plotly.graph_objects, make_subplots)``, or MissingExtraError naming the ``report`` extra."""
+    go = require("plotly.graph_objects", "report", "gfstool report")
+    return go, require("plotly.subplots", "report", "gfstool report").make_subplots
 
 
 COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]

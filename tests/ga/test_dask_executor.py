@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 import distributed  # noqa: E402  (the test extra installs it: missing, the suite fails instead of skipping)
 
 from gfstool.cli.main import app  # noqa: E402
-from gfstool.errors import SimulationError, SpecError  # noqa: E402
+from gfstool.errors import MissingExtraError, SimulationError, SpecError  # noqa: E402
 from gfstool.experiment import load_experiment  # noqa: E402
 from gfstool.ga.dask_executor import DaskExecutor  # noqa: E402
 from gfstool.ga.executor import SerialExecutor, make_executor  # noqa: E402
@@ -258,7 +258,7 @@ def test_executor_choice_errors(tmp_path):
 
 def test_dask_not_installed_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    with pytest.raises(SimulationError, match=r"pip install 'gfstool\[dask\]'"):
+    with pytest.raises(MissingExtraError, match=r"pip install 'gfstool\[dask\]'"):
         make_executor("dask", None, "tcp://127.0.0.1:8786")
-    with pytest.raises(SimulationError, match=r"pip install 'gfstool\[dask\]'"):
+    with pytest.raises(MissingExtraError, match=r"pip install 'gfstool\[dask\]'"):
         make_executor("dask-local", 2)

@@ -68,18 +68,12 @@ def test_report_content(report):
 
 
 def test_missing_plotly_is_one_line(report, monkeypatch):
-    import builtins
-
-    real = builtins.__import__
-
-    def fake(name, *a, **k):
-        if name.startswith("plotly"):
-            raise ImportError("no plotly")
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(builtins, "__import__", fake)
+    for name in [m for m in sys.modules if m == "plotly" or m.startswith("plotly.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "plotly", None)  # import plotly -> ImportError
     r = runner.invoke(app, ["report", str(report[0])])
-    assert r.exit_code == 1 and r.output.strip() == "error: gfstool report needs plotly: pip install 'gfstool[report]'"
+    assert r.exit_code == 1 and r.output.strip() == ("error: gfstool report needs the 'report' extra (plotly is not installed): "
+                                                "pip install 'gfstool[report]'")
 
 
 def test_not_a_run_dir(tmp_path):

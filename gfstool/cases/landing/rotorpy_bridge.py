@@ -32,22 +32,20 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from gfstool.errors import SimulationError
+from gfstool.optional import install_hint, require
 from gfstool.cases.landing import vehicle as veh
 
-INSTALL_HINT = "pip install 'gfstool[landing]'"
+INSTALL_HINT = install_hint("landing")
 METRICS = ("success", "offset", "time")
 MODELS = ("gfstool", "rotorpy")
 _SWAP_LOCK = threading.Lock()
 
 
 def import_rotorpy():
-    """``(Multirotor, {airframe name: quad_params})`` from RotorPy, or SimulationError naming the package."""
-    try:
-        from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
-        from rotorpy.vehicles.multirotor import Multirotor
-    except ImportError as exc:
-        raise SimulationError(f"the RotorPy comparison needs the 'rotorpy' package ({exc}); install it with "
-                              f"{INSTALL_HINT}") from exc
+    """``(Multirotor, {airframe name: quad_params})`` from RotorPy, or MissingExtraError naming the extra."""
+    feature = "the RotorPy comparison"
+    Multirotor = require("rotorpy.vehicles.multirotor", "landing", feature).Multirotor
+    hummingbird = require("rotorpy.vehicles.hummingbird_params", "landing", feature).quad_params
     return Multirotor, {"hummingbird": hummingbird}
 
 

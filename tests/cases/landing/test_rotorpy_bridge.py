@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from gfstool.errors import SimulationError
+from gfstool.errors import MissingExtraError, SimulationError
 from gfstool.cases.landing import rotorpy_bridge as rb
 from gfstool.cases.landing import vehicle as veh
 
@@ -25,9 +25,9 @@ def test_missing_rotorpy_names_the_extra(monkeypatch):
     for name in [m for m in sys.modules if m == "rotorpy" or m.startswith("rotorpy.")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "rotorpy", None)  # import rotorpy -> ImportError
-    with pytest.raises(SimulationError, match=r"rotorpy.*pip install 'gfstool\[landing\]'"):
+    with pytest.raises(MissingExtraError, match=r"rotorpy is not installed.*pip install 'gfstool\[landing\]'"):
         rb.RotorPyVehicle()
-    with pytest.raises(SimulationError, match=r"pip install 'gfstool\[landing\]'"):
+    with pytest.raises(MissingExtraError, match=r"pip install 'gfstool\[landing\]'"):
         rb.fly(None, "pid", [("static", 0)])
 
 
