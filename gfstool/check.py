@@ -27,7 +27,7 @@ import numpy as np
 from gfstool.fis.compiled import CompiledFis, compile_fis
 from gfstool.fis.evaluate import evaluate_with_info
 from gfstool.fis.membership import CODES, membership
-from gfstool.notation import format_number
+from gfstool.formats.notation import format_number
 from gfstool.spec.fis import FisSpec, TermSpec, VariableSpec
 
 #: an interval (lo, hi, lo_closed, hi_closed)

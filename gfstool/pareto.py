@@ -242,7 +242,7 @@ def tell_args(opt: Any, result: Any) -> tuple[np.ndarray, np.ndarray | None]:
 
 def fis_text(problem: Any, x: np.ndarray, spec_path: str, extra: dict[str, Any]) -> str:
     """The file text of the FIS genome ``x`` encodes: thesis notation, or YAML where that cannot express it."""
-    from gfstool import notation as thesis
+    from gfstool.formats import notation as thesis
     from gfstool.errors import ExportError
 
     fis = problem.to_fis_spec(x)

@@ -305,7 +305,7 @@ class Tune:
         ga, problem, exp = self.ga, self.problem, self.exp
         if ga.best_x is None:
             return
-        from gfstool import notation as thesis
+        from gfstool.formats import notation as thesis
 
         fis = problem.to_fis_spec(ga.best_x)
         extra = {"best_cost": jsonable(ga.best_cost), "generation": ga.generation}

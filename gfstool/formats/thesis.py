@@ -1,15 +1,15 @@
 """The thesis notation as a format (section 1.3): ``(a, b, c, d) (a, b, c) ... | (...) ... [r0, r1, ...]``, in a
 ``.fis`` file after optional ``#`` header lines holding names, ranges and operators. The grammar and its
-parser live in ``gfstool.notation``; this module is its entry in the registry."""
+parser live in ``gfstool.formats.notation``; this module is its entry in the registry."""
 
 from __future__ import annotations
 
 import re
 from typing import Any
 
-from gfstool import notation
+from gfstool.formats import notation
 from gfstool.errors import ExportError, ParseError
-from gfstool.notation import (  # noqa: F401 - the notation's public names, re-exported
+from gfstool.formats.notation import (  # noqa: F401 - the notation's public names, re-exported
     HEADER_MAGIC,
     format_number,
     grid_indices,
@@ -17,7 +17,7 @@ from gfstool.notation import (  # noqa: F401 - the notation's public names, re-e
     read_header,
     to_file_text,
 )
-from gfstool.notation import to_string as bare_string
+from gfstool.formats.notation import to_string as bare_string
 from gfstool.formats.yamlspec import _grid_of
 from gfstool.spec.fis import FisSpec, RuleGrid
 
@@ -56,7 +56,7 @@ def to_string(spec: FisSpec, bare: bool = False, source_spec: str | None = None,
 
 
 def from_string(text: str, source: str = "<string>") -> FisSpec:
-    """Read the notation (``gfstool.notation.from_string``) and apply the header's display names."""
+    """Read the notation (``gfstool.formats.notation.from_string``) and apply the header's display names."""
     spec = notation.from_string(text, source)
     labels = read_header(text).get("display") or {}
     if not labels:

@@ -97,7 +97,7 @@ def rules_in_words(spec: FisSpec) -> list[str]:
 
 
 def thesis_string(spec: FisSpec) -> str | None:
-    from gfstool import notation
+    from gfstool.formats import notation
     from gfstool.errors import ExportError
 
     try:

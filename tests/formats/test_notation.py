@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gfstool.errors import ExportError, ParseError
-from gfstool import notation as thesis
+from gfstool.formats import notation as thesis
 from gfstool.io import fis_from_yaml
 
 FAN = "(0, 0, 55, 65) (55, 65, 75) (65, 75, 100, 100) | (0, 0, 0.25) (0, 0.25, 1) (0.25, 1, 1) [0, 1, 2]"

@@ -48,7 +48,8 @@ MEMORY_EXTRA = 1 << 30  # address space a case may add to the process (bytes)
 
 def _read_fis(fmt: str) -> Callable[[Path], Any]:
     def read(path: Path) -> Any:
-        from gfstool import formats, notation
+        from gfstool import formats
+        from gfstool.formats import notation
         from gfstool.files import read_text
 
         text = read_text(path)
@@ -136,7 +137,7 @@ def _fuzzylite_files(ext: str) -> list[Path]:
 
 
 def _thesis_seeds() -> list[bytes]:
-    from gfstool import notation
+    from gfstool.formats import notation
     from gfstool.io import load_fis
 
     out = []
@@ -563,7 +564,8 @@ def random_fis_spec(draw):
 
 
 def _export(spec, fmt: str, draw) -> bytes | None:
-    from gfstool import formats, notation
+    from gfstool import formats
+    from gfstool.formats import notation
     from gfstool.errors import ExportError
 
     try:

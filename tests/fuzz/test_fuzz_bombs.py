@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 import fuzzlib
-from gfstool import notation
+from gfstool.formats import notation
 from gfstool.cli.eval_cmd import read_points
 from gfstool.cli.main import app
 from gfstool.fis import compile_fis, evaluate

@@ -154,7 +154,7 @@ class LandingStudy(Case):
 
         header = None
         if run_dir is not None:
-            from gfstool.notation import read_header
+            from gfstool.formats.notation import read_header
             from gfstool.rundir import RunDir
 
             best = RunDir(run_dir).best_fis
