@@ -143,6 +143,28 @@ def _word(buf, lo, hi, w0, w1, w2):
 
 
 @jit
+def _read_digits(buf, i, hi, man, nd, frac):
+    """Read the digits from ``buf[i]`` into the mantissa ``man`` (uint64) holding ``nd`` significant digits (at
+    most 19 kept): ``(i after them, man, nd, seen: digits read, e10: minus the fraction digits kept (frac 1),
+    drop: a digit not kept changes the value)``. An integer digit beyond 19 always drops (its place would raise
+    the exponent), a fraction digit only when it is not 0."""
+    seen = 0
+    e10 = 0
+    drop = False
+    while i < hi and 48 <= buf[i] <= 57:
+        seen += 1
+        if nd < 19:
+            if man or buf[i] != 48:
+                man = man * U64(10) + U64(buf[i] - 48)
+                nd += 1 if man else 0
+            e10 -= frac
+        elif frac == 0 or buf[i] != 48:
+            drop = True
+        i += 1
+    return i, man, nd, seen, e10, drop
+
+
+@jit
 def parse_cell(buf, lo, hi):
     """``(value, status)`` of the number in ``buf[lo:hi]`` (no surrounding blanks): ``[+-] digits [. digits]
     [e [+-] digits]`` (digits on at least one side of the point), or ``inf``, ``infinity``, ``nan``."""
@@ -152,32 +174,11 @@ def parse_cell(buf, lo, hi):
     i = lo + 1 if buf[lo] == 45 or buf[lo] == 43 else lo
     if i < hi and (_word(buf, i, hi, 105, 110, 102) or _word(buf, i, hi, 110, 97, 110)):
         return 0.0, SLOW
-    man = U64(0)
-    nd = 0          # significant digits kept in man
-    drop = 0        # digits not kept (beyond 19): their count raises the exponent
-    seen = 0
-    e10 = 0
-    while i < hi and 48 <= buf[i] <= 57:
-        seen += 1
-        if nd < 19:
-            if man or buf[i] != 48:
-                man = man * U64(10) + U64(buf[i] - 48)
-                nd += 1 if man else 0
-        else:
-            drop += 1
-        i += 1
+    i, man, nd, seen, e10, drop = _read_digits(buf, i, hi, U64(0), 0, 0)
     if i < hi and buf[i] == 46:
-        i += 1
-        while i < hi and 48 <= buf[i] <= 57:
-            seen += 1
-            if nd < 19:
-                if man or buf[i] != 48:
-                    man = man * U64(10) + U64(buf[i] - 48)
-                    nd += 1 if man else 0
-                e10 -= 1
-            elif buf[i] != 48:
-                drop += 1
-            i += 1
+        i, man, nd, seen_f, e10, drop_f = _read_digits(buf, i + 1, hi, man, nd, 1)
+        seen += seen_f
+        drop = drop or drop_f
     if seen == 0:
         return 0.0, BAD
     if i < hi and (buf[i] == 101 or buf[i] == 69):
