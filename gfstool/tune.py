@@ -402,10 +402,9 @@ class Tune:
             report = self.case.after_tune(self.problem.to_fis_spec(ga.best_x), ga.best_x)
             if report is not None:  # run.json keeps it too (the held-out aggregates, the landing's tables)
                 info = {**rd.read_info(), "after_tune": jsonable(report.data)}
-                for key in ("validation", "heldout"):  # a held-out set's report, at the top level as well
-                    if report.data.get(key) is not None:
-                        self.info[key] = report.data[key]
-                        info[key] = jsonable(report.data[key])
+                if report.data.get("heldout") is not None:  # every case's held-out report, at the top level too
+                    self.info["heldout"] = report.data["heldout"]
+                    info["heldout"] = jsonable(report.data["heldout"])
                 rd.write_info(info)
         return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
                           status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,

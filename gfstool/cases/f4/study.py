@@ -311,7 +311,7 @@ class F4Study(Case):
         tables = [(title, ["condition", "controller", "Ts (s)", "Tr (s)", "Tp (s)", "Mp (deg)", "FV (deg)"], rows)]
         val = self.validation(best)
         if val is not None:
-            data["validation"] = val
+            data["heldout"] = val
             tables.append(validation_table(val))
             notes.append(validation_note(val))
         return Report(data, tables, notes)

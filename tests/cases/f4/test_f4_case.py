@@ -135,10 +135,10 @@ def test_tune_cli_after_tune_report(tmp_path):
     assert [c["what"] for c in rep["targets"]["checks"]] == ["approach Mp <= 1.05", "approach Ts <= 5 s"]
     assert len(rep["pid_ga_gains"]) == 3
     # the held-out report: in --json and in run.json, the same
-    val = rep["validation"]
+    val = rep["heldout"]
     assert val["conditions"] == ["degraded", "subsonic", "supersonic"] and val["cost_name"] == "modified"
     assert set(val["aggregates"]["cost"]) == {"mean", "worst", "cvar"}
-    assert json.loads((out / "run.json").read_text())["validation"] == val
+    assert json.loads((out / "run.json").read_text())["heldout"] == val
     # the tuned FIS simulates and plots from its run directory
     fis = out / "best.fis"
     assert "cost: modified" in fis.read_text()
