@@ -348,37 +348,42 @@ def _weighted_one(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarra
     return val, empty
 
 
-def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outputs with their own engine, defuzzifier and aggregation (hybrid / Tsukamoto / per-output)."""
+def _each_output(c: CompiledFis, w: np.ndarray, x: np.ndarray, one) -> tuple[np.ndarray, np.ndarray]:
+    """The outputs in evaluation order: ``one(o, x, done) -> (value (P, B), empty (P, B))`` for output ``o``, with
+    ``x`` clipped to the input ranges when the FIS clips them and ``done`` the outputs so far (name -> (P, B)), for
+    formulas that read outputs. ``(y (P, B, n_out), empty (P, B, n_out))``, an output no rule fires at its default."""
     P, B = w.shape[:2]
     if c.clip_inputs:
         x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
     y_out = np.empty((P, B, c.n_out))
     empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
+    done: dict = {}
     for o in c.out_order or range(c.n_out):
-        kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
-        wo = conclusion_strengths(c, w, o)
-        if kind == C.KIND_MAMDANI:
-            val, empty = _mamdani_one(c, params, wo, o, agg, defz)
-        else:
-            val, empty = _weighted_one(c, params, wo, x, o, kind, agg, defz, done)
+        val, empty = one(o, x, done)
         y_out[..., o] = np.where(empty, c.default[o], val)
         empty_out[..., o] = empty
         done[c.spec.outputs[o].name] = y_out[..., o]
     return y_out, empty_out
 
 
+def _mixed(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs with their own engine, defuzzifier and aggregation (hybrid / Tsukamoto / per-output)."""
+
+    def one(o: int, x: np.ndarray, done: dict) -> tuple[np.ndarray, np.ndarray]:
+        kind, agg, defz = int(c.out_kind[o]), int(c.out_agg[o]), int(c.out_defuzz[o])
+        wo = conclusion_strengths(c, w, o)
+        if kind == C.KIND_MAMDANI:
+            return _mamdani_one(c, params, wo, o, agg, defz)
+        return _weighted_one(c, params, wo, x, o, kind, agg, defz, done)
+
+    return _each_output(c, w, x, one)
+
+
 def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P, B = w.shape[:2]
-    if c.clip_inputs:
-        x = np.clip(x, c.in_range[:, 0], c.in_range[:, 1])
-    y_out = np.empty((P, B, c.n_out))
-    empty_out = np.empty((P, B, c.n_out), dtype=bool)
-    done: dict = {}  # values of the outputs evaluated so far, for formulas that read outputs
-    for o in c.out_order or range(c.n_out):
+
+    def one(o: int, x: np.ndarray, done: dict) -> tuple[np.ndarray, np.ndarray]:
         s0, s1 = int(c.out_start[o]), int(c.out_start[o + 1])
-        K = s1 - s0
         coef = params.out_params[:, s0:s1, :]  # (P, K, n_in + 1)
         const = c.out_type[s0:s1] == CONSTANT
         z_lin = np.einsum("pbi,pki->pbk", x, coef[..., :-1]) + coef[:, None, :, -1]
@@ -392,11 +397,9 @@ def _sugeno(c: CompiledFis, params: FisParams, w: np.ndarray, x: np.ndarray) -> 
         tot = wr.sum(axis=-1)
         num = (wr * zr).sum(axis=-1)
         empty = ~(tot > 0)
-        val = num if c.defuzz_op == C.WTSUM else num / np.where(empty, 1.0, tot)
-        y_out[..., o] = np.where(empty, c.default[o], val)
-        empty_out[..., o] = empty
-        done[c.spec.outputs[o].name] = y_out[..., o]
-    return y_out, empty_out
+        return (num if c.defuzz_op == C.WTSUM else num / np.where(empty, 1.0, tot)), empty
+
+    return _each_output(c, w, x, one)
 
 
 #: bound on the largest intermediate array for one individual at one input point; a FIS beyond it is refused
@@ -454,18 +457,24 @@ def _chunk_size(c: CompiledFis, P: int, B: int) -> int:
     return max(1, min(B, CHUNK_BYTES // max(per_point, 1)))
 
 
-def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluate and also return which outputs had no rule firing: ``(y (P, B, n_out), no_fire (P, B, n_out))``.
-
-    ``params`` None uses the spec's own parameters. ``x`` may be (B, n_in) when params has P = 1 / is None.
-    """
-    c = compiled
+def as_points(c: CompiledFis, x) -> tuple[np.ndarray, bool]:
+    """``x`` as float ``(P, B, n_in)`` and whether it came as ``(B, n_in)`` (a leading axis added), or ValueError."""
     x = np.asarray(x, dtype=float)
     squeeze = x.ndim == 2
     if squeeze:
         x = x[None]
     if x.ndim != 3 or x.shape[-1] != c.n_in:
         raise ValueError(f"x must be (P, B, {c.n_in}), got {x.shape}")
+    return x, squeeze
+
+
+def evaluate_with_info(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluate and also return which outputs had no rule firing: ``(y (P, B, n_out), no_fire (P, B, n_out))``.
+
+    ``params`` None uses the spec's own parameters. ``x`` may be (B, n_in) when params has P = 1 / is None.
+    """
+    c = compiled
+    x, squeeze = as_points(c, x)
     params = _as_params(c, params, x.shape[0])
     P = params.size
     if x.shape[0] != P:
