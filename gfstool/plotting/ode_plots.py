@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from gfstool.plotting.history import run_history_figures
 from gfstool.plotting.style import WIDE_W, pyplot, save
-from gfstool.rundir import RunDir
 
 
 def response_figure(case, runs: dict[str, Any], scenario: int = 0):
@@ -64,15 +64,7 @@ def case_figures(case, runs: dict[str, Any], out_dir: str, fis=None, run_dir: st
         specs = [case.spec.fis] + ([fis] if fis is not None else [])
         labels = ["hand-written", "tuned"] if fis is not None else []
         paths += save(partitions_figure(specs, labels), out_dir, "partitions", formats)
-    if run_dir is not None and RunDir(run_dir).history.exists():
-        from gfstool.plotting.history import history_figures, read_history
-
-        h = read_history(RunDir(run_dir).history)
-        if h:
-            best, mean = history_figures(h, "cost")
-            paths += save(best, out_dir, "history_best", formats)
-            paths += save(mean, out_dir, "history_mean", formats)
-    return paths
+    return paths + run_history_figures(run_dir, out_dir, "cost", formats)
 
 
 __all__ = ["case_figures", "response_figure"]
