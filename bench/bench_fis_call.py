@@ -5,9 +5,9 @@
 
 A numba loop calls the kernel ``--calls`` times at points cycling through 64 random inputs in the FIS's input
 ranges (one individual, single thread), on the F-4 gains FIS (``specs/f4.yaml``: 3 inputs, 27 rules, wtaver),
-the two-cart FIS (``specs/cart_fis.yaml``: exact centroid) and the landing axis FIS
+the two-cart FIS (``specs/cart_fis.yaml``: exact centroid), the landing axis FIS
 (``gfstool.landing.controllers``: 25 rules, 201-point centroid) through both ``fis_eval`` and
-``fis_eval_table``. The figure is process CPU time per call (best of --best loops), in microseconds.
+``fis_eval_table``, and the dc_motor example's FIS (``examples/dc_motor.yaml``: 9 rules, 201-point centroid). The figure is process CPU time per call (best of --best loops), in microseconds.
 """
 
 from __future__ import annotations
@@ -57,6 +57,13 @@ def _fises():
     root = Path.cwd()
     out = {k: compile_fis(load_fis(root / "specs" / f).spec) for k, f in (("f4", "f4.yaml"), ("cart", "cart_fis.yaml"))}
     out["landing"] = compile_fis(axis_fis_spec())
+    # the dc_motor example's FIS (examples/dc_motor.yaml: 9 rules, min/max, 201-point centroid)
+    import yaml
+
+    from gfstool.spec.fis import FisSpec
+
+    fis = yaml.safe_load((root / "examples" / "dc_motor.yaml").read_text())["fis"]
+    out["dc_motor"] = compile_fis(FisSpec.model_validate(fis))
     return out
 
 

@@ -47,9 +47,10 @@ def side_by_side(script: str, ref: str, args: list[str], repeat: int) -> None:
                 print(f"  {rep + 1:>2} {name:>16}: " + ", ".join(f"{k} {v:.4g}" for k, v in got.items()), flush=True)
     keys = list(rows["this tree"][0])
     (rname, rrows), (tname, trows) = rows.items()
-    print(f"{'median':>28} {rname:>16} {tname:>16} {'this / ref':>11}")
+    print(f"{'median':>28} {rname:>16} {tname:>16} {'this / ref':>11}   {'best: ref':>10} {'this':>10} {'this / ref':>10}")
     for k in keys:
         r = statistics.median(x[k] for x in rrows)
         t = statistics.median(x[k] for x in trows)
-        print(f"{k:>28} {r:16.4g} {t:16.4g} {t / r:11.3f}")
+        rb, tb = min(x[k] for x in rrows), min(x[k] for x in trows)  # CPU time on a loaded machine: noise only adds
+        print(f"{k:>28} {r:16.4g} {t:16.4g} {t / r:11.3f}   {rb:10.4g} {tb:10.4g} {tb / rb:10.3f}")
     print(f"load average now {os.getloadavg()[0]:.1f}")

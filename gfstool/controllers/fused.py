@@ -11,7 +11,8 @@ Semantics, step ``k`` (identical to the numpy loop with ``ScheduledPidController
 FIS on ``(signal + in_offset) / in_scale`` scaled by ``out_scale``; ``u = Kp e + Ki e_i + Kd e_d`` with
 conditional-integration clamp; then the actuator (rate limit, saturation) and ``x = A x + B u``.
 
-The FIS is evaluated by ``gfstool.fis.fast.fis_eval`` (the one FIS kernel). The class of FIS this loop takes
+The FIS is evaluated by ``gfstool.fis.fast.fis_eval_classic`` (the one FIS kernel's classic path, inlined into
+the time loop: no call level per step). The class of FIS this loop takes
 (``fis_unsupported`` names what it does not) is the one it was validated on against the numpy loop: one FIS
 whose inputs are tri/trap MFs, rules with AND (min/prod) or OR (max/probor), NOT and weights, and either a
 Mamdani FIS defuzzified by ``wtaver`` (aggregation max or sum) or a Sugeno FIS with constant consequents
@@ -35,7 +36,7 @@ import numpy as np
 from gfstool.controllers.pid import PidConfig
 from gfstool.fis import compiled as C
 from gfstool.fis.compiled import CompiledFis, FisParams
-from gfstool.fis.fast import WORK, FastFis, fast_params, fast_structure, fis_eval, private_copy
+from gfstool.fis.fast import WORK, FastFis, classic_ok, fast_params, fast_structure, fis_eval_classic, private_copy
 from gfstool.fis.membership import CONSTANT, TRAP, TRI
 
 
@@ -104,6 +105,8 @@ def fis_unsupported(c: CompiledFis) -> str | None:
             return "Sugeno defuzzification other than wtaver/wtsum"
     elif c.defuzz_op != C.WTAVER:
         return "Mamdani defuzzification other than wtaver"
+    if not classic_ok(c):  # what fis_eval_classic evaluates; implied by the checks above
+        return "a FIS beyond fis_eval_classic"
     return None
 
 
@@ -127,7 +130,7 @@ def _fis_gains(s, ip, op, cons, in_sig, out_gain, off, scale, osc, e, ei, ed, si
     sig[2] = (ed + off) / scale
     for i in range(xin.shape[0]):
         xin[i] = sig[in_sig[i]]
-    fis_eval(s, ip, op, cons, xin, yf, work)
+    fis_eval_classic(s, ip, op, cons, xin, yf, work)
     for o in range(yf.shape[0]):
         gain[out_gain[o]] = osc[out_gain[o]] * yf[o]
 

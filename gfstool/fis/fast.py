@@ -642,12 +642,35 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
         _grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s0, K, R, agg, imp)
     else:
         general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
-        for n in range(N):
-            yn = grid[o, n]
-            for k in range(K):
-                work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
-            work[o_g + n] = _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general)
+        if agg == C.AGG_MAX:
+            _grid_set_max(out_type, grid, op, o, work, o_act, o_g, s0, K, N, imp_prod)
+        else:
+            for n in range(N):
+                yn = grid[o, n]
+                for k in range(K):
+                    work[o_muk + k] = mf_mu(out_type[s0 + k], op, s0 + k, yn)
+                work[o_g + n] = _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general)
     return _grid_defuzz(grid, o, N, work, o_g, defz)
+
+
+@_jit_in
+def _grid_set_max(out_type, grid, op, o, work, o_act, o_g, s0, K, N, imp_prod):
+    """``_grid_point``'s set of a max-aggregated output on the whole grid into work[o_g:], term by term (the
+    same max updates at each point in the same k order): a term with activation 0 is skipped, as it cannot
+    raise a max that starts at 0 (min(0, mu) <= 0, and 0 mu is 0 or NaN), so its MF is not evaluated."""
+    for n in range(N):
+        work[o_g + n] = 0.0
+    for k in range(K):
+        a = work[o_act + k]
+        if a == 0.0:
+            continue
+        j = s0 + k
+        kind = out_type[j]
+        for n in range(N):
+            mk = mf_mu(kind, op, j, grid[o, n])
+            cl = a * mk if imp_prod else min(a, mk)
+            g = work[o_g + n]
+            work[o_g + n] = cl if cl > g else g  # an unconditional store (a select): vectorisable
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")  # inlined into the grid loops (a call per point was 8x)
@@ -685,16 +708,21 @@ def _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
 @_jit_in
 def _grid_defuzz(grid, o, N, work, o_g, defz):
     """Defuzzify the aggregated set work[o_g:o_g+N] of output o on its grid: (value, no rule fired)."""
+    if defz == C.CENTROID:  # area and moment in one pass (two sums, each in grid order)
+        area = 0.0
+        num = 0.0
+        for n in range(N):
+            g = work[o_g + n]
+            area += g
+            num += g * grid[o, n]
+        if not (area > 0.0):
+            return 0.0, True
+        return num / area, False
     area = 0.0
     for n in range(N):
         area += work[o_g + n]
     if not (area > 0.0):
         return 0.0, True
-    if defz == C.CENTROID:
-        num = 0.0
-        for n in range(N):
-            num += work[o_g + n] * grid[o, n]
-        return num / area, False
     if defz == C.BISECTOR:
         cum = 0.0
         for n in range(N):
@@ -817,10 +845,11 @@ def fis_eval(s, ip, op, cons, x, y, work):
     that no rule fired (they take their default). ``work``: at least ``s.ints[WORK]`` floats.
 
     A classic FIS (``beyond_classic`` None) with Sugeno or Mamdani-wtaver outputs is evaluated here, its
-    small levels inlined; a classic grid/exact Mamdani FIS by ``_eval_grid`` (arrays passed one by one);
+    small levels inlined; a classic grid/exact Mamdani FIS by ``_eval_grid`` (also inlined here);
     every other FIS by ``_eval_general`` (the same kernels and order of operations). Issue 11: each compiled
     call level that takes the structure tuple cost about 0.35 us (the reference counts of its 23 arrays),
-    more than the arithmetic of a small FIS, so the classic paths add none."""
+    more than the arithmetic of a small FIS, so the classic paths add none. A loop whose FIS is known to be
+    classic Sugeno/wtaver calls ``fis_eval_classic`` instead, which is inlined into the loop itself."""
     ints = s.ints
     if ints[EXTRA] == 0 and (ints[SUGENO] != 0 or ints[DEFUZZ] == C.WTAVER):
         return _eval_classic(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
@@ -831,7 +860,22 @@ def fis_eval(s, ip, op, cons, x, y, work):
     return _eval_general(s, ip, op, cons, x, y, work)
 
 
-@_jit
+@_jit_in
+def fis_eval_classic(s, ip, op, cons, x, y, work):
+    """``fis_eval`` for a FIS of ``classic_ok`` (the caller checked it once, outside its loop), inlined into
+    the caller: no call level at all, so a closed loop that evaluates it at every step pays only the
+    arithmetic (``fis_eval``'s classic branch, the same kernel)."""
+    return _eval_classic(s.ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range,
+                         s.out_type, s.out_start, s.default, ip, op, cons, x, y, work)
+
+
+def classic_ok(compiled: CompiledFis) -> bool:
+    """``fis_eval_classic`` applies: a classic FIS (``beyond_classic`` None), Sugeno or Mamdani-``wtaver``."""
+    c = compiled
+    return c.beyond_classic() is None and (bool(c.is_sugeno) or c.defuzz_op == C.WTAVER)
+
+
+@_jit_in
 def _eval_grid(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start, out_range,
                grid, default, ip, op, cons, x, y, work):
     """``fis_eval`` of a classic Mamdani FIS defuzzified on its grid or by the exact centroid (the structure's
@@ -946,7 +990,7 @@ def output_table(s, op, tab):
                 tab[j, n] = mf_mu(s.out_type[j], op, j, s.grid[o, n])
 
 
-@_jit
+@_jit_in
 def _table_set(tab, s0, K, N, work, o_act, o_g, agg_max, imp_prod):
     """``_grid_point``'s max (or sum) of imp(a_k, mu_k) over the terms at every grid point, term by term over
     contiguous table rows, skipping terms that no rule activates. The same numbers: max does not depend on the
@@ -959,10 +1003,10 @@ def _table_set(tab, s0, K, N, work, o_act, o_g, agg_max, imp_prod):
             continue
         j = s0 + k
         if agg_max and not imp_prod:
-            for n in range(N):
+            for n in range(N):  # an unconditional store (a select): LLVM vectorises the row
                 cl = min(a, tab[j, n])
-                if cl > work[o_g + n]:
-                    work[o_g + n] = cl
+                g = work[o_g + n]
+                work[o_g + n] = cl if cl > g else g
         else:
             for n in range(N):
                 cl = a * tab[j, n] if imp_prod else min(a, tab[j, n])
@@ -973,11 +1017,52 @@ def _table_set(tab, s0, K, N, work, o_act, o_g, agg_max, imp_prod):
                     work[o_g + n] += cl
 
 
-@_jit
+@_jit_in
+def _table_centroid_k(tab, grid, o, s0, K, N, work, o_act, imp_prod):
+    """``_table_set`` (max aggregation) then ``_grid_defuzz``'s centroid in one pass over the grid, the set at
+    each point kept in a register: every term in k order, branch-free (a term with activation 0 cannot raise
+    a max that starts at 0, so taking it is the same as skipping it), then the area and the moment summed in
+    grid order. The two sums are a chain of dependent additions (their order is the result); the set's
+    min/max work runs under their latency when the k loop is unrolled, hence ``_table_centroid_max``."""
+    area = 0.0
+    num = 0.0
+    for n in range(N):
+        v = 0.0
+        for k in range(K):
+            a = work[o_act + k]
+            t = tab[s0 + k, n]
+            cl = a * t if imp_prod else min(a, t)
+            if cl > v:
+                v = cl
+        area += v
+        num += v * grid[o, n]
+    if not (area > 0.0):
+        return 0.0, True
+    return num / area, False
+
+
+@_jit_in
+def _table_centroid_max(tab, grid, o, s0, K, N, work, o_act, imp_prod):
+    """``_table_centroid_k`` with the implication and the usual term counts as constants, so that LLVM
+    unrolls the k loop into straight min/max code (a loop over a run-time K of 5 costs ~13 cycles a grid
+    point, more than the two sums' latency under which the unrolled form runs)."""
+    if imp_prod:
+        return _table_centroid_k(tab, grid, o, s0, K, N, work, o_act, True)
+    if K == 5:
+        return _table_centroid_k(tab, grid, o, s0, 5, N, work, o_act, False)
+    if K == 3:
+        return _table_centroid_k(tab, grid, o, s0, 3, N, work, o_act, False)
+    if K == 7:
+        return _table_centroid_k(tab, grid, o, s0, 7, N, work, o_act, False)
+    return _table_centroid_k(tab, grid, o, s0, K, N, work, o_act, False)
+
+
+@_jit_in
 def fis_eval_table(s, ip, cons, tab, x, y, work):
     """``fis_eval`` for a FIS of ``table_ok``, its output MFs read from ``tab`` (``output_table``) instead of
     evaluated on the grid at every call: the same numbers, for a controller that evaluates one individual
-    many times (the grid is most of a Mamdani evaluation's cost). Returns the number of outputs no rule fired."""
+    many times (the grid is most of a Mamdani evaluation's cost). Returns the number of outputs no rule fired.
+    Inlined into its caller (no call level that takes the structure tuple, issue 11)."""
     ints = s.ints
     kmax = ints[KMAX]
     o_w = s.in_type.shape[0]
@@ -1000,9 +1085,12 @@ def fis_eval_table(s, ip, cons, tab, x, y, work):
                 for k in range(K):
                     work[o_muk + k] = tab[s0 + k, n]
                 work[o_g + n] = _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general)
+        elif agg == C.AGG_MAX and ints[DEFUZZ] == C.CENTROID:
+            v, empty = _table_centroid_max(tab, s.grid, o, s0, K, N, work, o_act, imp_prod)
         else:
             _table_set(tab, s0, K, N, work, o_act, o_g, agg == C.AGG_MAX, imp_prod)
-        v, empty = _grid_defuzz(s.grid, o, N, work, o_g, ints[DEFUZZ])
+        if general or not (agg == C.AGG_MAX and ints[DEFUZZ] == C.CENTROID):
+            v, empty = _grid_defuzz(s.grid, o, N, work, o_g, ints[DEFUZZ])
         if empty:
             y[o] = s.default[o]
             n_empty += 1
@@ -1114,5 +1202,5 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     return y
 
 
-__all__ = ["FastFis", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "fis_eval_table", "mf_any", "mf_mu",
-           "output_table", "table_ok", "trap_mu"]
+__all__ = ["FastFis", "classic_ok", "evaluate_fast", "fast_params", "fast_structure", "fis_eval", "fis_eval_classic",
+           "fis_eval_table", "mf_any", "mf_mu", "output_table", "table_ok", "trap_mu"]
