@@ -321,7 +321,7 @@ def _wp(st, p, tx, ty, tz, out):
     out[0], out[1], out[2] = v0 * s, v1 * s, _clip(v2, -1.0, 1.0)
 
 
-@nb.njit(cache=True)  # fis_eval_table is inlined here: one call level taking the FIS tuple per control step
+@nb.njit(cache=True, inline="always")  # into _run: no call level per control step (issue 11)
 def _flc(fs, ip, cons, tab, sc, e, de, u, x, y, work):
     """The four table-4.1 FLCs (x, y, z, yaw) of one individual through ``gfstool.fis.fast.fis_eval_table``:
     ``fs`` the axis FIS's structure, ``ip (4, 10, 4)`` its input parameter rows per axis, ``cons (25, 1)``,
