@@ -94,7 +94,8 @@ def main(argv=None) -> int:
     prev_genes, prev_m = None, HAND_M
     for m1, m2 in masses:
         mass = m1 + m2
-        sets = args.sets + [f"plant.params.m1={m1:g}", f"plant.params.m2={m2:g}"]
+        # the thesis's GA (the spec ships the valley polish); a --set ga.thesis=false gives the spec's optimizer
+        sets = ["ga.thesis=true"] + args.sets + [f"plant.params.m1={m1:g}", f"plant.params.m2={m2:g}"]
         hand_exp = load_experiment(args.spec, sets)
         study = hand_exp.load_case()
         hand = study.run(None)

@@ -2,7 +2,8 @@
 # table 2.1), the 7-gene reduction (section 2.4.1) and the thesis's GA (sections 2.4.2-2.4.4).
 #
 #   gfstool simulate specs/cart.yaml                  # hand-tuned FIS beside table 2.2
-#   gfstool tune specs/cart.yaml                      # 20 x 50 GA (table 2.3)
+#   gfstool tune specs/cart.yaml                      # GA + valley polish, 870 evaluations (table 2.3)
+#   gfstool tune specs/cart.yaml --set ga.thesis=true # the thesis's 20 x 50 GA
 #   gfstool simulate specs/cart.yaml --set plant.params.m1=4 --set plant.params.m2=16
 #   python scripts/table_2_4.py                       # table 2.4 (four mass cases)
 #
@@ -102,7 +103,11 @@ genome:
 
 # The thesis's GA (sections 2.4.2-2.4.4): 20 = 3 elites + 10 BLX children + 5 mutants + 2 immigrants,
 # parents = elites + 7 tournament (k = 3) winners, adaptive BLX-alpha, non-uniform mutation (b = 1.5) of 2
-# genes, 50 generations.
+# genes, 50 generations: the budget, 20 + 50 x 17 = 870 evaluations.
+# As shipped, that budget is spent differently (docs/cart.md "Seed studies"): the GA with Deb's feasibility
+# rules for the first 20 % (9 generations), then the valley polish for the rest (a pattern search whose every
+# trial point is moved back onto the floor of J's narrow valley along the gene J is most sensitive to).
+# `--set ga.thesis=true` is the thesis's GA exactly (death penalty, no polish: seed 5 gives J 0.3225653).
 ga:
   population: 20
   composition: {elites: 3, crossover: 10, mutated: 5, immigrants: 2}
@@ -110,5 +115,8 @@ ga:
   crossover: {type: blx_alpha, alpha: null}
   mutation: {type: non_uniform, b: 1.5, genes: 2}
   termination: {generations: 50}
-  # seed 5: chosen from the 10-seed study in docs/cart.md (3 of 10 seeds reach J <= 0.3231; median 0.32347)
+  # seed 5: the thesis GA's seed from its 10-seed study (3 of 10 seeds reach J <= 0.3231); as shipped,
+  # every seed of 1-20 does (docs/cart.md)
   seed: 5
+  constraints: feasibility
+  polish: {method: valley, fraction: 0.8}

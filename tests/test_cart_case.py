@@ -7,7 +7,8 @@ Golden values (why they are right: docs/cart.md, "Golden tests"):
   DOP853 + numpy FIS) agrees with plain DOP853 to 5e-8. The tolerances below (2e-7 in J, 2e-6 s in t_f) are
   that integration error with margin, far below the 9e-5 that separates it from table 2.2 (0.32328).
 - tests/golden/cart/: ``gfstool tune specs/cart.yaml --seed 1 --generations 3 --population 10
-  --set plant.params.horizon=60 --set genome.initial=false`` (same seed, same spec, same platform -> same
+  --set plant.params.horizon=60 --set genome.initial=false --set ga.thesis=true`` (the thesis GA, one
+  ``--set`` away from the shipped valley polish; same seed, same spec, same platform -> same
   numbers; elapsed_s and the spec path in best.fis are dropped). Generation 0 is random (no seeding) so that
   the best improves within 3 generations (1.588 -> 0.909 -> 0.569): the file checks the GA, the genome decode
   and the simulations together, not just a copy of the seed.
@@ -33,7 +34,7 @@ REPO = Path(__file__).resolve().parents[1]
 SPEC = REPO / "specs" / "cart.yaml"
 GOLDEN = REPO / "tests" / "golden" / "cart"
 GOLDEN_ARGS = ["--seed", "1", "--generations", "3", "--population", "10", "--set", "plant.params.horizon=60",
-               "--set", "genome.initial=false"]
+               "--set", "genome.initial=false", "--set", "ga.thesis=true"]
 J_HAND, TF_HAND = 0.3231927, 32.301062
 
 runner = CliRunner()
@@ -144,11 +145,20 @@ def test_golden_short_tune(tmp_path):
 
 
 @pytest.mark.slow
-def test_full_tune_default_seed_beats_hand_tuned(tmp_path):
-    """The thesis GA, 20 x 50, default seed 5 (docs/cart.md has the 10-seed distribution: 3 of 10 reach it)."""
-    r = runner.invoke(app, ["tune", str(SPEC), "-o", str(tmp_path / "run"), "--json"])
+def test_full_tune_thesis_ga_seed_5_is_the_pinned_result(tmp_path):
+    """The thesis GA (``--set ga.thesis=true``), 20 x 50, spec seed 5: the result every benchmark and doc
+    quotes, bit for bit (docs/cart.md has its 10-seed distribution: 3 of 10 reach 0.3231)."""
+    r = runner.invoke(app, ["tune", str(SPEC), "--set", "ga.thesis=true", "-o", str(tmp_path / "run"), "--json"])
     d = _json(r)
-    assert d["best_cost"] <= 0.3231  # issue 4: table 2.3's 0.32311 or better with the default seed (5)
+    assert d["best_cost"] == 0.3225653038135946 and d["evaluations"] == 870
+
+
+@pytest.mark.slow
+def test_full_tune_as_shipped_beats_hand_tuned(tmp_path):
+    """The shipped optimizer (GA with feasibility rules, then the valley polish; 870 evaluations), seed 5:
+    table 2.3's 0.32311 or better (issue 4; docs/cart.md has the 20-seed distribution)."""
+    d = _json(runner.invoke(app, ["tune", str(SPEC), "-o", str(tmp_path / "run"), "--json"]))
+    assert d["best_cost"] <= 0.3231 and d["evaluations"] <= 870
 
 
 @pytest.mark.slow

@@ -29,7 +29,8 @@ def report(tmp_path_factory):
     root = Path(__file__).resolve().parents[1]
     d = tmp_path_factory.mktemp("run")
     r = runner.invoke(app, ["tune", str(root / "specs/cart.yaml"), "--generations", "2", "--population", "6",
-                            "--set", "plant.params.horizon=60", "--seed", "5", "--out", str(d / "run"), "--json"])
+                            "--set", "plant.params.horizon=60", "--set", "ga.thesis=true", "--seed", "5", "--out",
+                            str(d / "run"), "--json"])
     assert r.exit_code == 0, r.output
     out = d / "report.html"
     r = runner.invoke(app, ["report", str(d / "run"), "-o", str(out)])

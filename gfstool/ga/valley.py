@@ -41,7 +41,8 @@ def start(x: np.ndarray, cost: float, key_violation: float, spec: Any, space: Ge
     return {"method": "valley", "x": [float(v) for v in x], "cost": float(cost), "violation": float(key_violation),
             "phase": "probe", "probe": float(spec.probe), "line_evals": int(spec.line_evals),
             "min_step": float(spec.min_step), "steps": [float(spec.step * s) for s in span],
-            "ratio": [0.0] * int(x.size), "slope": [0.0] * int(x.size), "stiff": None, "shift": 0.0, "n0": 1, "k": 0, "sign": 1.0, "base": None, "pts": [],
+            "ratio": [0.0] * int(x.size), "slope": [0.0] * int(x.size), "stiff": None, "shift": 0.0, "n0": 1,
+            "k": 0, "sign": 1.0, "base": None, "pts": [],
             "first": 0.0, "trial": False, "done": False}
 
 
@@ -236,11 +237,6 @@ def _expected_shift(new: dict[str, Any], k: int, dk: float, span: np.ndarray) ->
 def _next_gene(k: int, others: list[int]) -> int:
     later = [g for g in others if g > k]
     return later[0] if later else others[0]
-
-
-def _key(p: list[float]) -> tuple[float, float]:
-    """Deb's order of a line point [t, cost, key violation]: violation first, then cost."""
-    return (p[2], p[1])
 
 
 def _best(pts: list[list[float]]) -> tuple[float, float, float]:

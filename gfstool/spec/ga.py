@@ -13,7 +13,7 @@ Example (all keys optional; these are the thesis's values, section 2.4)::
       termination: {generations: 50, target_cost: null, stagnation: null}
       seed: 1
       constraints: death      # or feasibility (Deb's rules; docs/ga.md)
-      polish: null            # or {method: pattern, fraction: 0.2, step: 0.02}
+      polish: null            # or {method: pattern | valley, fraction: 0.2, step: 0.02}
       thesis: false           # true: the thesis GA (optimizer ga, death, no polish), whatever the spec says
       optimizer: ga           # or shade, cmaes, pso (docs/ga.md); each has its own section below
       shade: {population: null, memory: 6, p_best: 0.11, archive: 1.0}

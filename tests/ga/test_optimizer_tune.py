@@ -107,3 +107,32 @@ def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     done = json.loads((out / "run.json").read_text())
     assert done["status"] == "finished"
     assert done["best_genes"] == json.loads((ref / "run.json").read_text())["best_genes"]
+
+
+@pytest.mark.parametrize("name", ["ga", "cmaes"])
+def test_valley_polish_resumes_after_sigkill_like_the_uninterrupted_run(name, tmp_path):
+    """Killed inside the valley polish (one evaluation per generation from generation 5 on): the resumed
+    run's history, best genes and best.fis equal the uninterrupted run's."""
+    spec = tmp_path / f"toy-valley-{name}.yaml"
+    spec.write_text(f"case: toy\nname: toy\nsleep: 0.03\nlimit: 69.5\nga:\n  seed: 3\n  optimizer: {name}\n"
+                    "  termination: {generations: 8}\n  constraints: feasibility\n"
+                    "  polish: {method: valley, fraction: 0.5}\n")
+    ref = tmp_path / "ref"
+    r = runner.invoke(app, ["tune", str(spec), "--out", str(ref)])
+    assert r.exit_code == 0, r.output
+    ref_info = json.loads((ref / "run.json").read_text())
+    assert ref_info["polish_start"] is not None and ref_info["generation"] > ref_info["polish_start"] + 8
+    out = tmp_path / "killed"
+    p = _cli("tune", spec, "--out", out)
+    _wait_for_generation(out, ref_info["polish_start"] + 4, p)
+    p.send_signal(signal.SIGKILL)
+    p.wait(10)
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "running" and info["generation"] < ref_info["generation"]
+    p = _cli("tune", "--resume", out)
+    _, stderr = p.communicate(timeout=180)
+    assert p.returncode == 0, stderr
+    assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
+    assert rows(out) == rows(ref)
+    done = json.loads((out / "run.json").read_text())
+    assert done["status"] == "finished" and done["best_genes"] == ref_info["best_genes"]
