@@ -26,7 +26,7 @@ CASES: dict[str, str] = {
     "cart": "gfstool.cases.cart",
     "f4": "gfstool.cases.f4.study",
     "landing": "gfstool.cases.landing",
-    "ode": "gfstool.cases.ode.study",
+    "ode": "gfstool.cases.ode",
 }
 
 

@@ -1,6 +1,6 @@
 """Figures of the generic closed-loop case (``case: ode``): the response (output and reference, every state,
 every plant input against time) per scenario, the hand-written controller beside the tuned one; MF partitions
-before/after; GA history. Built from ``OdeCase`` runs; matplotlib imported lazily."""
+before/after; GA history. Built from ``OdeStudy`` runs; matplotlib imported lazily."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ def response_figure(case, runs: dict[str, Any], scenario: int = 0):
 def case_figures(case, runs: dict[str, Any], out_dir: str, fis=None, run_dir: str | None = None,
                  formats: tuple[str, ...] = ("png", "svg")) -> list[str]:
     """Response per scenario from recorded runs (label -> ``Run``: the hand-written controller, and the tuned
-    one when ``fis`` is given; ``OdeCase.figure_runs``), partitions, GA history. ``case`` gives the loop's
+    one when ``fis`` is given; ``OdeStudy.figure_runs``), partitions, GA history. ``case`` gives the loop's
     structure (states, inputs, scenarios, bounds) and the spec's FIS."""
     from gfstool.plotting.fis_plots import partitions_figure
 

@@ -110,7 +110,7 @@ def _expr(text: Number, names: list[str], loc: tuple):
 
 
 def check_controller(spec: Any, taken: dict[str, str], base: list[str], fis_out: list[str]) -> set[str]:
-    """Validate ``spec.controller`` (a CaseSpec's) and return the names its expressions use. ``taken``:
+    """Validate ``spec.controller`` (a OdeSpec's) and return the names its expressions use. ``taken``:
     name -> what it is (states, inputs, params, gains, scales); ``base``: the names of a wiring expression
     before the channel names."""
     ctl, pl = spec.controller, spec.plant

@@ -14,7 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from gfstool.cases.ode.control import CompiledController, Law, vector_function
-from gfstool.cases.ode.spec import CaseSpec, Number, ReferenceSpec
+from gfstool.cases.ode.spec import OdeSpec, Number, ReferenceSpec
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import compile_expr
 from gfstool.fis.compiled import CompiledFis, FisParams
@@ -53,7 +53,7 @@ class Run:
 class OdeLoop:
     """The compiled closed loop of a spec: plant, scenarios, wiring expressions, metrics and cost."""
 
-    def __init__(self, spec: CaseSpec, engine: Literal["compiled", "numpy"] = "compiled"):
+    def __init__(self, spec: OdeSpec, engine: Literal["compiled", "numpy"] = "compiled"):
         """``engine``: ``compiled`` (gfstool.sim.ode_engine; a python plant always runs on ``numpy``, the
         fixed-step loop of gfstool.sim.lockstep, which the benchmark and the tests compare against)."""
         self.spec = spec

@@ -1,4 +1,4 @@
-"""The spec of the generic closed-loop case (``case: ode``): ``CaseSpec`` and its sections, and the checks
+"""The spec of the generic closed-loop case (``case: ode``): ``OdeSpec`` and its sections, and the checks
 that need more than one section (the sim: methods, the exact hold's requirements).
 
 Spec sections (see docs/ode_case.md and examples/dc_motor.yaml)::
@@ -101,7 +101,7 @@ def _expr(text: Number, names: list[str], loc: tuple) -> Expr | None:
         raise field_error(loc, str(exc)) from None
 
 
-class CaseSpec(StrictModel):
+class OdeSpec(StrictModel):
     """Top level of a ``case: ode`` experiment."""
 
     case: Literal["ode"]
@@ -123,7 +123,7 @@ class CaseSpec(StrictModel):
         return list(self.genome.scales) if self.genome is not None else []
 
     @model_validator(mode="after")
-    def _check(self) -> "CaseSpec":
+    def _check(self) -> "OdeSpec":
         pl = self.plant
         params = list(pl.params)
         ctl = self.controller
@@ -229,7 +229,7 @@ def _check_sim(sim: SimSpec, params: list[str], compiled: bool) -> None:
                           f"euler, not {sim.method} (write the plant as type: ode for the adaptive methods)")
 
 
-def _check_exact(spec: "CaseSpec") -> None:
+def _check_exact(spec: "OdeSpec") -> None:
     """``sim.method: exact`` needs a sampled controller, a plant and cost output proven affine
     (gfstool.sim.ode_affine) and step references that change on the control grid."""
     from gfstool.sim.ode_affine import nonaffine_parts
@@ -260,5 +260,5 @@ def _check_exact(spec: "CaseSpec") -> None:
 
 
 
-__all__ = ["CaseSpec", "CostSpec", "HEADER_KEY", "RESERVED", "ReferenceSpec", "ScenarioSpec", "ValidationSpec",
+__all__ = ["OdeSpec", "CostSpec", "HEADER_KEY", "RESERVED", "ReferenceSpec", "ScenarioSpec", "ValidationSpec",
            "metric_names"]

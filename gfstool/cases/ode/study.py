@@ -1,5 +1,5 @@
 """The study of the generic closed-loop case (``case: ode``): the GA problem (``OdeProblem``) and the
-``Case`` the commands call (``OdeCase``: simulate, after-tune report, traces, figures); ``load_case``.
+``Case`` the commands call (``OdeStudy``: simulate, after-tune report, traces, figures); ``load_case``.
 The spec is ``gfstool.cases.ode.spec``, the compiled loop ``gfstool.cases.ode.model`` (docs/ode_case.md).
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, with_failures
 from gfstool.cases.ode.model import OdeLoop, Run
-from gfstool.cases.ode.spec import HEADER_KEY, CaseSpec
+from gfstool.cases.ode.spec import HEADER_KEY, OdeSpec
 from gfstool.errors import SpecError
 from gfstool.fis.compiled import FisParams, compile_fis
 from gfstool.sim.ode_engine import OK, REASONS
@@ -27,7 +27,7 @@ from gfstool.spec.fis import FisSpec
 class OdeProblem(GenomeProblem):
     """GA problem: genes -> FisParams + scales -> P x S closed loops -> cost (P,). Picklable (the spec only)."""
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: OdeSpec):
         if spec.controller.type == "pid":
             raise SpecError("controller.type: a pid has no FIS to tune (its gains are not genes); tune a "
                             "fuzzy_pid, or see docs/ode_case.md for a GA-tuned fixed-gain PID")
@@ -64,10 +64,10 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-class OdeCase(Case):
+class OdeStudy(Case):
     name = "ode"
 
-    def __init__(self, spec: CaseSpec, path: str = "<spec>"):
+    def __init__(self, spec: OdeSpec, path: str = "<spec>"):
         self.spec = spec
         self.path = path
         self.loop = OdeLoop(spec)
@@ -302,9 +302,9 @@ def _fmt_cost(v: float | None) -> str:
     return "inf" if v is None else f"{v:.6g}"
 
 
-def load_case(exp) -> OdeCase:
+def load_case(exp) -> OdeStudy:
     try:
-        spec = validate(CaseSpec, exp.data, exp.lines)
+        spec = validate(OdeSpec, exp.data, exp.lines)
     except SpecError as exc:
         # gfstool.spec.base keeps the union tag of ``plant`` (type: ode|python) in the path of an error raised
         # by the plant's own model validator ('plant.ode.derivatives.i'); the YAML has no such key
@@ -318,7 +318,7 @@ def load_case(exp) -> OdeCase:
 
         validate(GaSpec, spec.ga, exp.lines, ("ga",))
     try:
-        return OdeCase(spec, exp.path)
+        return OdeStudy(spec, exp.path)
     except SpecError as exc:  # a message that starts with a field path: add the file and line
         msg = str(exc)
         m = re.match(r"([a-z_]+(?:\.[A-Za-z_]\w*)*) ", msg)
@@ -327,4 +327,4 @@ def load_case(exp) -> OdeCase:
         raise SpecError(f"{exp.lines.where(tuple(m.group(1).split('.')))}: {msg}") from None
 
 
-__all__ = ["CaseSpec", "OdeCase", "OdeProblem", "load_case"]
+__all__ = ["OdeSpec", "OdeStudy", "OdeProblem", "load_case"]
