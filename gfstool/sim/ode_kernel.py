@@ -100,7 +100,7 @@ class Cold(NamedTuple):
     tab: np.ndarray  # (Mo, N) the output MFs on the grid (gfstool.fis.fast.output_table), (0, 0) when unused
 
 
-@jit_inline
+@jit  # not inlined: numba 0.68 fails ("op-code null()") inlining the inlined table kernel chain into the stages
 def _fis(C):
     """C.yout = FIS(C.xin): through the output table when the engine made one (a classic grid Mamdani FIS;
     the same numbers, gfstool.fis.fast.fis_eval_table), else fis_eval."""
