@@ -26,13 +26,13 @@ class ToyProblem(Problem):
         self.fail_above = fail_above  # peak > fail_above: the evaluation fails (+inf, reason "peak past limit")
         self.nan_below = nan_below  # peak < nan_below: a NaN cost with no reason given
         self.pause_file = pause_file  # from the 4th evaluation on, wait while this file exists
-        self.calls = 0
+        self.evaluations = 0
 
     def evaluate(self, X):
         if self.sleep:
             time.sleep(self.sleep)
-        self.calls += 1
-        while self.pause_file is not None and self.calls > 3 and os.path.exists(self.pause_file):
+        self.evaluations += 1
+        while self.pause_file is not None and self.evaluations > 3 and os.path.exists(self.pause_file):
             time.sleep(0.05)  # a run that holds its directory for as long as a test needs, whatever the load
         cost = (X[:, 0] - 70.0) ** 2 + (X[:, 1] - 5.0) ** 2
         out = {"cost": cost, "peak": X[:, 0].copy()}

@@ -89,13 +89,13 @@ def test_valley_polish_resumes_after_sigkill_like_the_uninterrupted_run(name, tm
     ref_info = json.loads((ref / "run.json").read_text())
     assert ref_info["polish_start"] is not None and ref_info["generation"] > ref_info["polish_start"] + 8
     out = tmp_path / "killed"
-    p = _cli("tune", spec, "--out", out)
-    _wait_for_generation(out, ref_info["polish_start"] + 4, p)
+    p = runproc.cli("tune", spec, "--out", out)
+    runproc.wait_for_generation(out, ref_info["polish_start"] + 4, p)
     p.send_signal(signal.SIGKILL)
     p.wait(10)
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "running" and info["generation"] < ref_info["generation"]
-    p = _cli("tune", "--resume", out)
+    p = runproc.cli("tune", "--resume", out)
     _, stderr = p.communicate(timeout=180)
     assert p.returncode == 0, stderr
     assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
