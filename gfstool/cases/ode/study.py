@@ -274,7 +274,7 @@ class OdeStudy(Case):
 
     def plot(self, out_dir: str, fis: FisSpec | None = None, run_dir: str | None = None,
              formats: tuple[str, ...] = FORMATS) -> list[str]:
-        from gfstool.plotting import ode_plots
+        from gfstool.cases.ode import plots as ode_plots
 
         header = None
         if run_dir is not None:

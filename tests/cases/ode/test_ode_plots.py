@@ -1,4 +1,4 @@
-"""``gfstool.plotting.ode_plots.case_figures``: the ODE case's figures, with the GA history of a run directory."""
+"""``gfstool.cases.ode.plots.case_figures``: the ODE case's figures, with the GA history of a run directory."""
 
 from __future__ import annotations
 
