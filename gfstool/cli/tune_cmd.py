@@ -41,7 +41,8 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
             best = " ".join(_fmt(float(getattr(h, f"{o}_pick"))) for o in ga.objectives)
             mean = f"front {h.front}"
         else:
-            best, mean = _fmt(h.best), _fmt(h.mean)
+            # the mean is over the generation's feasible, finite costs: '-' when it has none (a polish step)
+            best, mean = _fmt(h.best), (_fmt(h.mean) if math.isfinite(h.mean) else "-")
         progress.update(task, completed=ga.progress, gen=h.generation, best=best, mean=mean, rate=f"{rate:.0f}")
         if not console.is_terminal and not as_json:
             console.print(f"gen {h.generation:3d}  best {best}  mean {mean}  evals {h.evaluations}")
