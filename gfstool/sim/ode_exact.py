@@ -26,8 +26,8 @@ import numba as nb
 import numpy as np
 
 from gfstool.sim.expm import expm
-from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_N, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
-    O_TOUT, O_YMAX, O_YMIN, OK, record, sample_inline, signals, watch
+from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
+    O_TOUT, O_YMAX, O_YMIN, OK, record, reset_outputs, sample_inline, signals, watch
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
 DEGREE, H_NORM, CHECKS = 20, 1.0, 8
@@ -252,13 +252,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     crit = np.empty(CHECKS + 2)
     q = np.zeros(3)
     uh = np.zeros(nu)
-    for k in range(O_N):
-        out[k] = 0.0
-    out[O_YMAX] = -np.inf
-    out[O_YMIN] = -np.inf
-    out[O_TOUT] = -1.0
-    for i in range(n):
-        xabs[i] = 0.0
+    reset_outputs(out, xabs, n)
     for i in range(m):
         wfin[i] = w0[i]
     nch = C.ch_i.shape[0]

@@ -335,6 +335,18 @@ sample_inline = jit_inline(_sample)
 # ------------------------------------------------------------------------------------------- monitors
 
 @jit_inline
+def reset_outputs(out, xabs, n):
+    """The per-run metric record before the first step: zeros, no peak seen yet, no band crossing yet."""
+    for k in range(O_N):
+        out[k] = 0.0
+    out[O_YMAX] = -np.inf
+    out[O_YMIN] = -np.inf
+    out[O_TOUT] = -1.0
+    for i in range(n):
+        xabs[i] = 0.0
+
+
+@jit_inline
 def watch(H, t, w, band, r_final, bound, xabs, out):
     """Monitors at one point (t, w): y peak/trough, last time outside the band, |e| max, |x_i| max; returns
     the failure code (0 ok, NONFINITE, BOUND) of the plant state."""
@@ -530,13 +542,7 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
     Us = np.zeros((16, nu))
     F = np.zeros((7, m))
     uh = np.zeros(nu)
-    for k in range(O_N):
-        out[k] = 0.0
-    out[O_YMAX] = -np.inf
-    out[O_YMIN] = -np.inf
-    out[O_TOUT] = -1.0
-    for i in range(n):
-        xabs[i] = 0.0
+    reset_outputs(out, xabs, n)
     status = OK
     t = 0.0
     nfev = nstep = nrej = 0
