@@ -46,6 +46,7 @@ def test_family_plants_interpolate_the_monic_coefficients():
     for key in ("num", "den"):
         x = np.asarray(getattr(a, key)) / a.den[0]
         y = np.asarray(getattr(b, key)) / b.den[0]
+        # the same expression, evaluated in another order at most: a few ulps (1e-15 is 4.5 ulps)
         np.testing.assert_allclose(getattr(p, key), x + 0.33 * (y - x), rtol=1e-15, atol=0)
     # at d = 1 the monic plant is the condition itself: the same closed loop to rounding
     one = load_experiment(SPEC, ["train.family=[{base: approach, toward: subsonic, d: [1]}]",
@@ -54,7 +55,9 @@ def test_family_plants_interpolate_the_monic_coefficients():
     ref = compile_f4(one, conditions=["subsonic"])
     y1 = simulate(case, PidController(5.8, 0.47, 2.85, pid_config(case)), 1).y
     y0 = simulate(ref, PidController(5.8, 0.47, 2.85, pid_config(ref)), 1).y
-    np.testing.assert_allclose(y1, y0, rtol=0, atol=1e-9)
+    # the d = 1 plant is the subsonic one up to the rounding of its normalisation by den[0] (<= 1 ulp per
+    # coefficient); over the 5000 ZOH steps of |y| ~ 1 that is at most ~5000 ulps (1.1e-12); measured 2.2e-16
+    np.testing.assert_allclose(y1, y0, rtol=0, atol=2e-12)
     # the interpolated plant's DC gain, from python-control on the printed coefficients
     assert ct.dcgain(ct.tf(p.num, p.den)) == pytest.approx(np.polyval(p.num, 0) / np.polyval(p.den, 0))
 
