@@ -20,18 +20,16 @@ from __future__ import annotations
 import abc
 
 import math
-import time
-from dataclasses import astuple
 from typing import Any, Mapping
 
 import numpy as np
 
-from gfstool.errors import GfsError, SimulationError, SpecError
+from gfstool.errors import GfsError, SpecError
 from gfstool.ga import constraints as cons
 from gfstool.ga import polish as pol
-from gfstool.ga.optimizer import HistoryRow, Optimizer, Repair, StoredOptimizer, history_from_rows, history_row
+from gfstool.ga.optimizer import (HistoryRow, Optimizer, Repair, StoredOptimizer, apply_repair,  # noqa: F401
+                                  check_space, history_row, seed_sequence, told)
 from gfstool.ga.space import GeneSpace
-from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
 
 STATE_FORMAT = "gfstool.optimizer.state/1"
@@ -61,32 +59,16 @@ class BatchOptimizer(StoredOptimizer):
     def __init__(self, space: GeneSpace, spec: GaSpec | None = None, repair: Repair | None = None,
                  initial: np.ndarray | None = None, seed: int | np.random.SeedSequence | None = None) -> None:
         self._setup(space, spec if spec is not None else GaSpec(), repair)
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
-            self.spec.seed if seed is None else int(seed))
-        self._rng = np.random.default_rng(ss)
+        self._rng = np.random.default_rng(seed_sequence(seed, self.spec.seed))
         init = None
         if initial is not None:
             init = self.space.check(initial, "initial genome")
-        self._gen = 0
-        self._best_x: np.ndarray | None = None
-        self._best_cost = math.inf
-        self._best_viol = math.inf
-        self._polish: dict[str, Any] | None = None
-        self._polish_start: int | None = None
-        self._history: list[HistoryRow] = []
-        self._evaluations = 0
-        self._stall = 0
-        self._done = False
-        self._elapsed0 = 0.0
-        self._t0 = time.perf_counter()
+        self._fresh()
         self._start(init)
         self._set_batch(self._cut(self._propose()))
 
     def _setup(self, space: GeneSpace, spec: GaSpec, repair: Repair | None) -> None:
-        if not isinstance(space, GeneSpace):
-            raise SpecError(f"space must be a GeneSpace, got {type(space).__name__}")
-        if space.size == 0:
-            raise SpecError("the gene space has no genes")
+        check_space(space)
         self.space, self.spec, self.repair = space, spec, repair
         self._mode = spec.constraints
         budget = spec.budget()
@@ -129,13 +111,7 @@ class BatchOptimizer(StoredOptimizer):
 
     def _repair(self, X: np.ndarray) -> np.ndarray:
         """The problem's repair of a batch inside the bounds, checked (as the GA's)."""
-        X = self.space.check(X, "proposed genome")
-        if self.repair is None or X.shape[0] == 0:
-            return X
-        out = np.asarray(self.repair(X.copy()), dtype=float)
-        if out.shape != X.shape:
-            raise GfsError(f"repair returned shape {out.shape} for input of shape {X.shape}")
-        return self.space.check(out, "repaired genome")
+        return apply_repair(self.repair, self.space, self.space.check(X, "proposed genome"))
 
     def _cut(self, X: np.ndarray) -> np.ndarray:
         return X[: max(self._main_budget - self._evaluations, 0)]
@@ -163,13 +139,7 @@ class BatchOptimizer(StoredOptimizer):
         if self._done:
             raise GfsError(f"the {self.name} optimizer has finished; nothing to tell")
         n = self._X.shape[0]
-        c = np.asarray(costs, dtype=float).reshape(-1) if np.ndim(costs) else np.asarray([costs], float)
-        if c.size != n:
-            raise SimulationError(f"tell() expected {n} costs (one per row of ask()), got shape {np.shape(costs)}")
-        if violations is not None and np.size(violations) != n:
-            raise SimulationError(f"tell() expected {n} violations, got shape {np.shape(violations)}")
-        c, v = cons.clean(c, violations)
-        c, _ = cons.apply_mode(c, v, self._mode)
+        c, v = told(costs, violations, n, self._mode)
         kv = self._key(v)
         self._cost, self._viol = c, v
         self._evaluations += n
@@ -236,49 +206,24 @@ class BatchOptimizer(StoredOptimizer):
 
     # -------------------------------------------------------------------------------- state
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "format": STATE_FORMAT, "optimizer": self.name,
-            "space": self.space.to_dict(), "spec": self.spec.model_dump(mode="json"),
-            "batch": self._X.copy(), "costs": self._cost.copy(), "violations": self._viol.copy(),
-            "pending": bool(self._pending), "generation": self._gen,
-            "best_x": None if self._best_x is None else self._best_x.copy(),
-            "best_cost": self._best_cost, "best_violation": self._best_viol,
-            "polish": None if self._polish is None else dict(self._polish), "polish_start": self._polish_start,
-            "history": [list(astuple(h)) for h in self._history],
-            "evaluations": self._evaluations, "stall": self._stall, "done": self._done,
-            "elapsed_s": self.elapsed_s, "rng": self._rng.bit_generator.state, "algo": self._algo_state(),
-        }
+        return {"format": STATE_FORMAT, "optimizer": self.name, "space": self.space.to_dict(),
+                "spec": self.spec.model_dump(mode="json"), "batch": self._X.copy(), "costs": self._cost.copy(),
+                "violations": self._viol.copy(), "pending": bool(self._pending), **self._common_state(),
+                "rng": self._rng.bit_generator.state, "algo": self._algo_state()}
+
+    def _load_batch(self, state: Mapping[str, Any]) -> None:
+        self._X = np.array(state["batch"], dtype=float).reshape(-1, self.space.size)
+        self._cost = np.array(state["costs"], dtype=float).reshape(-1)
+        self._viol = np.array(state["violations"], dtype=float).reshape(-1)
+        self._pending = bool(state["pending"])
+        self._load_algo(state["algo"])
 
     @classmethod
     def from_state_dict(cls, state: Mapping[str, Any], repair: Repair | None = None) -> "BatchOptimizer":
         if (not isinstance(state, Mapping) or state.get("format") != STATE_FORMAT
                 or state.get("optimizer") != cls.name):
             raise SpecError(f"not a {cls.name} optimizer state (expected format {STATE_FORMAT!r})")
-        try:
-            self = cls.__new__(cls)
-            self._setup(GeneSpace.from_dict(state["space"]), validate(GaSpec, state["spec"]), repair)
-            rng_state = dict(state["rng"])
-            self._rng = np.random.Generator(getattr(np.random, rng_state["bit_generator"])())
-            self._rng.bit_generator.state = rng_state
-            self._X = np.array(state["batch"], dtype=float).reshape(-1, self.space.size)
-            self._cost = np.array(state["costs"], dtype=float).reshape(-1)
-            self._viol = np.array(state["violations"], dtype=float).reshape(-1)
-            self._pending = bool(state["pending"])
-            self._gen = int(state["generation"])
-            self._best_x = None if state["best_x"] is None else np.array(state["best_x"], dtype=float)
-            self._best_cost = float(state["best_cost"])
-            self._best_viol = float(state["best_violation"])
-            self._polish = None if state["polish"] is None else dict(state["polish"])
-            self._polish_start = None if state["polish_start"] is None else int(state["polish_start"])
-            self._history = history_from_rows(state["history"])
-            self._evaluations = int(state["evaluations"])
-            self._stall = int(state["stall"])
-            self._done = bool(state["done"])
-            self._elapsed0 = float(state["elapsed_s"])
-            self._t0 = time.perf_counter()
-            self._load_algo(state["algo"])
-        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
-            raise SpecError(f"invalid {cls.name} optimizer state: {type(exc).__name__}: {exc}") from None
+        self = cls._restore(state, repair, f"{cls.name} optimizer", cls._load_batch)
         if not (self._X.shape[0] == self._cost.size == self._viol.size):
             raise SpecError(f"invalid {cls.name} optimizer state: batch, costs and violations disagree in length")
         return self

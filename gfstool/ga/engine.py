@@ -31,21 +31,18 @@ generation. See docs/ga.md for the pseudocode and every choice made where the th
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import astuple
 from typing import Any, Mapping
 
 import numpy as np
 
-from gfstool.errors import GfsError, SimulationError, SpecError
+from gfstool.errors import GfsError, SpecError
 from gfstool.ga import constraints as cons
 from gfstool.ga import operators as op
 from gfstool.ga import polish as pol
 # HISTORY_FIELDS and HistoryRow are imported from here too (their home before the Optimizer protocol)
 from gfstool.ga.optimizer import (HISTORY_FIELDS, HistoryRow, Optimizer, Repair, StoredOptimizer,  # noqa: F401
-                                  history_from_rows)
+                                  apply_repair, check_space, fit_initial, seed_sequence, told)
 from gfstool.ga.space import GeneSpace
-from gfstool.spec.base import validate
 from gfstool.spec.ga import BlxAlphaSpec, GaSpec, TournamentSpec
 
 STATE_FORMAT = "gfstool.ga.state/1"
@@ -71,39 +68,20 @@ class GeneticAlgorithm(StoredOptimizer):
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
         self._setup(space, spec if spec is not None else GaSpec(), repair)
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
-            self.spec.seed if seed is None else int(seed)
-        )
-        self._rng = np.random.default_rng(ss)
+        self._rng = np.random.default_rng(seed_sequence(seed, self.spec.seed))
         P = self.spec.population
         X = self.space.sample(self._rng, P)
         if initial is not None:
-            init = self.space.check(initial, "initial genome")
-            if init.shape[0] > P:
-                raise SpecError(f"{init.shape[0]} initial genomes do not fit in a population of {P}")
+            init = fit_initial(self.space, initial, P)
             X[: init.shape[0]] = init
         self._pop = self._repair(X)
         self._cost = np.full(P, np.nan)
         self._viol = np.zeros(P)
         self._pending = np.ones(P, bool)
-        self._gen = 0
-        self._best_x: np.ndarray | None = None
-        self._best_cost = math.inf
-        self._best_viol = math.inf
-        self._polish: dict[str, Any] | None = None
-        self._polish_start: int | None = None
-        self._history: list[HistoryRow] = []
-        self._evaluations = 0
-        self._stall = 0
-        self._done = False
-        self._elapsed0 = 0.0
-        self._t0 = time.perf_counter()
+        self._fresh()
 
     def _setup(self, space: GeneSpace, spec: GaSpec, repair: Repair | None) -> None:
-        if not isinstance(space, GeneSpace):
-            raise SpecError(f"space must be a GeneSpace, got {type(space).__name__}")
-        if space.size == 0:
-            raise SpecError("the gene space has no genes")
+        check_space(space)
         self.space = space
         self.spec = spec
         self.repair = repair
@@ -129,14 +107,8 @@ class GeneticAlgorithm(StoredOptimizer):
         costs become +inf (a failed evaluation): such an individual is never the best."""
         if self._done:
             raise GfsError("the genetic algorithm has finished; nothing to tell")
-        c = np.asarray(costs, dtype=float).reshape(-1) if np.ndim(costs) else np.asarray([costs], float)
         n = int(self._pending.sum())
-        if c.size != n:
-            raise SimulationError(f"tell() expected {n} costs (one per row of ask()), got shape {np.shape(costs)}")
-        if violations is not None and np.size(violations) != n:
-            raise SimulationError(f"tell() expected {n} violations, got shape {np.shape(violations)}")
-        c, v = cons.clean(c, violations)
-        c, _ = cons.apply_mode(c, v, self._mode)
+        c, v = told(costs, violations, n, self._mode)
         self._cost[self._pending] = c
         self._viol[self._pending] = v
         self._pending[:] = False
@@ -206,12 +178,7 @@ class GeneticAlgorithm(StoredOptimizer):
 
     # ------------------------------------------------------------------------------------------ breeding
     def _repair(self, X: np.ndarray) -> np.ndarray:
-        if self.repair is None or X.shape[0] == 0:
-            return X
-        out = np.asarray(self.repair(X.copy()), dtype=float)
-        if out.shape != X.shape:
-            raise GfsError(f"repair returned shape {out.shape} for input of shape {X.shape}")
-        return self.space.check(out, "repaired genome")
+        return apply_repair(self.repair, self.space, X)
 
     def _select(self, n: int, exclude: np.ndarray) -> np.ndarray:
         sel = self.spec.selection
@@ -310,59 +277,23 @@ class GeneticAlgorithm(StoredOptimizer):
     def state_dict(self) -> dict[str, Any]:
         """Complete state as plain data and numpy arrays (see ``gfstool.ga.checkpoint`` to save it).
         ``from_state_dict`` of it continues bit-identically to the uninterrupted run."""
-        return {
-            "format": STATE_FORMAT,
-            "space": self.space.to_dict(),
-            "spec": self.spec.model_dump(mode="json"),
-            "population": self._pop.copy(),
-            "costs": self._cost.copy(),
-            "violations": self._viol.copy(),
-            "best_violation": self._best_viol,
-            "polish": None if self._polish is None else dict(self._polish),
-            "polish_start": self._polish_start,
-            "pending": self._pending.copy(),
-            "generation": self._gen,
-            "best_x": None if self._best_x is None else self._best_x.copy(),
-            "best_cost": self._best_cost,
-            "history": [list(astuple(h)) for h in self._history],
-            "evaluations": self._evaluations,
-            "stall": self._stall,
-            "done": self._done,
-            "elapsed_s": self.elapsed_s,
-            "rng": self._rng.bit_generator.state,
-        }
+        return {"format": STATE_FORMAT, "space": self.space.to_dict(), "spec": self.spec.model_dump(mode="json"),
+                "population": self._pop.copy(), "costs": self._cost.copy(), "violations": self._viol.copy(),
+                "pending": self._pending.copy(), **self._common_state(), "rng": self._rng.bit_generator.state}
+
+    def _load_arrays(self, state: Mapping[str, Any]) -> None:
+        self._pop = np.array(state["population"], dtype=float).reshape(-1, self.space.size)
+        self._cost = np.array(state["costs"], dtype=float).reshape(-1)
+        # states written before constraints and polish existed have neither
+        self._viol = np.array(state.get("violations", np.zeros(self._cost.size)), dtype=float).reshape(-1)
+        self._pending = np.array(state["pending"], dtype=bool).reshape(-1)
 
     @classmethod
     def from_state_dict(cls, state: Mapping[str, Any], repair: Repair | None = None) -> "GeneticAlgorithm":
         """Engine restored from ``state_dict()`` output; ``repair`` must be the same function as before."""
         if not isinstance(state, Mapping) or state.get("format") != STATE_FORMAT:
             raise SpecError(f"not a GA state (expected format {STATE_FORMAT!r})")
-        try:
-            self = cls.__new__(cls)
-            self._setup(GeneSpace.from_dict(state["space"]), validate(GaSpec, state["spec"]), repair)
-            rng_state = dict(state["rng"])
-            self._rng = np.random.Generator(getattr(np.random, rng_state["bit_generator"])())
-            self._rng.bit_generator.state = rng_state
-            self._pop = np.array(state["population"], dtype=float).reshape(-1, self.space.size)
-            self._cost = np.array(state["costs"], dtype=float).reshape(-1)
-            # states written before constraints and polish existed have neither
-            self._viol = np.array(state.get("violations", np.zeros(self._cost.size)), dtype=float).reshape(-1)
-            self._polish = None if state.get("polish") is None else dict(state["polish"])
-            self._polish_start = None if state.get("polish_start") is None else int(state["polish_start"])
-            self._pending = np.array(state["pending"], dtype=bool).reshape(-1)
-            self._gen = int(state["generation"])
-            self._best_x = None if state["best_x"] is None else np.array(state["best_x"], dtype=float)
-            self._best_cost = float(state["best_cost"])
-            bv = state.get("best_violation")
-            self._best_viol = (0.0 if self._best_x is not None else math.inf) if bv is None else float(bv)
-            self._history = history_from_rows(state["history"])
-            self._evaluations = int(state["evaluations"])
-            self._stall = int(state["stall"])
-            self._done = bool(state["done"])
-            self._elapsed0 = float(state["elapsed_s"])
-            self._t0 = time.perf_counter()
-        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
-            raise SpecError(f"invalid GA state: {type(exc).__name__}: {exc}") from None
+        self = cls._restore(state, repair, "GA", cls._load_arrays)
         if not (self._pop.shape[0] == self._cost.size == self._pending.size == self._viol.size):
             raise SpecError("invalid GA state: population, costs and pending disagree in length")
         return self

@@ -45,7 +45,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from gfstool.errors import GfsError, SimulationError, SpecError
-from gfstool.ga.optimizer import Repair, StoredOptimizer
+from gfstool.ga.optimizer import Repair, StoredOptimizer, apply_repair, check_space, fit_initial, seed_sequence
 from gfstool.ga.space import GeneSpace
 from gfstool.optional import require
 from gfstool.pareto import Front, front_order, nondominated, pick
@@ -80,15 +80,11 @@ class Nsga2(StoredOptimizer):
                  constraints: Sequence[str] = (), repair: Repair | None = None, initial: np.ndarray | None = None,
                  seed: int | np.random.SeedSequence | None = None, pick: str | Pick = "knee") -> None:
         self._setup(space, spec if spec is not None else GaSpec(), objectives, constraints, repair, pick)
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
-            self.spec.seed if seed is None else int(seed))
-        s_init, s_alg = ss.spawn(2)
+        s_init, s_alg = seed_sequence(seed, self.spec.seed).spawn(2)
         P = self.spec.population
         X0 = self.space.sample(np.random.default_rng(s_init), P)
         if initial is not None:
-            init = self.space.check(initial, "initial genome")
-            if init.shape[0] > P:
-                raise SpecError(f"{init.shape[0]} initial genomes do not fit in a population of {P}")
+            init = fit_initial(self.space, initial, P)
             X0[: init.shape[0]] = init
         X0 = self._repair(X0)
         from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -110,10 +106,7 @@ class Nsga2(StoredOptimizer):
 
     def _setup(self, space, spec, objectives, constraints, repair, pick_rule) -> None:
         _pymoo()
-        if not isinstance(space, GeneSpace):
-            raise SpecError(f"space must be a GeneSpace, got {type(space).__name__}")
-        if space.size == 0:
-            raise SpecError("the gene space has no genes")
+        check_space(space)
         self.objectives = tuple(str(o) for o in objectives)
         if len(self.objectives) < 2:
             raise SpecError(f"NSGA-II needs at least 2 objectives, got {len(self.objectives)}")
@@ -144,12 +137,7 @@ class Nsga2(StoredOptimizer):
     def _repair(self, X: np.ndarray) -> np.ndarray:
         X = np.clip(np.asarray(X, dtype=float), self.space.lower, self.space.upper)
         X[:, self.space.integer] = np.round(X[:, self.space.integer])
-        if self.repair is None or X.shape[0] == 0:
-            return X
-        out = np.asarray(self.repair(X.copy()), dtype=float)
-        if out.shape != X.shape:
-            raise GfsError(f"repair returned shape {out.shape} for input of shape {X.shape}")
-        return self.space.check(out, "repaired genome")
+        return apply_repair(self.repair, self.space, X)
 
     # ------------------------------------------------------------------------------------------ ask / tell
     def ask(self) -> np.ndarray:
