@@ -37,13 +37,17 @@ def _float(v: float) -> Any:
     return {"__float__": "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")}
 
 
+#: types that ``to_jsonable`` returns unchanged (a float only when finite)
+_PLAIN = frozenset((int, float, str, bool, type(None)))
+
+
 def to_jsonable(obj: Any) -> Any:
     """Plain JSON data for ``obj`` (nested dicts/lists/tuples of scalars, numpy arrays and scalars)."""
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind not in "biuf":
             raise TypeError(f"cannot checkpoint arrays of dtype {obj.dtype}")
         data = obj.ravel().tolist()
-        if obj.dtype.kind == "f":
+        if obj.dtype.kind == "f" and not np.isfinite(obj).all():  # finite floats stay as they are
             data = [_float(v) for v in data]
         return {"__ndarray__": obj.dtype.str, "shape": list(obj.shape), "data": data}
     if isinstance(obj, (bool, np.bool_)):
@@ -57,6 +61,8 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
+        if all(type(v) in _PLAIN for v in obj):  # a row of plain scalars (history rows): no call per value
+            return [v if type(v) is not float or math.isfinite(v) else _float(v) for v in obj]
         return [to_jsonable(v) for v in obj]
     raise TypeError(f"cannot checkpoint a value of type {type(obj).__name__}")
 
