@@ -63,8 +63,21 @@ def history_csv(ga: Optimizer) -> str:
     return buf.getvalue()
 
 
+def phase_counts(ga: Optimizer) -> tuple[int, int]:
+    """(generations, polish steps) of a run: the generations bred after generation 0 in the optimizer's main
+    phase (``ga.termination.generations`` for a whole run without a polish step), and the polish iterations
+    evaluated after it (each one history row, ``gfstool.ga.polish``), 0 without a polish."""
+    start = ga.polish_start
+    if start is None:
+        return ga.generation, 0
+    return start - 1, len(ga.history) - start
+
+
 @dataclass
 class TuneResult:
+    """``generations``: the main phase's bred generations and ``polish_steps`` the polish iterations after it
+    (``phase_counts``); ``len(ga.history)`` = generations + 1 + polish_steps for a finished run."""
+
     out: str
     best_cost: float
     best_metrics: dict[str, Any]
@@ -83,6 +96,7 @@ class TuneResult:
     #: the case's after-tune report of the best individual (``Case.after_tune``); None when the case has none,
     #: no individual has a finite cost, or the tune was run with ``after_tune=False``
     report: Report | None = None
+    polish_steps: int = 0
 
     def summary(self) -> dict[str, Any]:
         ex = {"executor": self.executor.get("kind"), "workers": self.executor.get("workers")}
@@ -90,7 +104,7 @@ class TuneResult:
             ex["scheduler"] = self.executor["scheduler"]
         mem = {k: self.memory.get(k) for k in ("peak_rss_mb", "memory_budget_mb", "max_rows")}
         return jsonable({"best_cost": self.best_cost, "generations": self.generations,
-                         "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
+                         "polish_steps": self.polish_steps, "evaluations": self.evaluations, "wall_s": round(self.wall_s, 3), "out": self.out,
                          "status": self.status, **ex, **mem, "failures": self.failures, "metrics": self.best_metrics,
                          "prune_candidates": self.prune_candidates,
                          **({"report": self.report.data} if self.report is not None else {})})
@@ -406,9 +420,10 @@ class Tune:
                     self.info["heldout"] = report.data["heldout"]
                     info["heldout"] = jsonable(report.data["heldout"])
                 rd.write_info(info)
-        return TuneResult(self.out, ga.best_cost, metrics, ga.generation, ga.evaluations, float(self.wall_s),
+        generations, polish_steps = phase_counts(ga)
+        return TuneResult(self.out, ga.best_cost, metrics, generations, ga.evaluations, float(self.wall_s),
                           status, ga, self.case, self.problem, ex.describe(), dict(self.memory), prune,
-                          total_failures(self.failures), report)
+                          total_failures(self.failures), report, polish_steps)
 
     def close(self) -> None:
         """Stop the executor, then release the lock (so no worker still runs when another process may resume)."""
@@ -481,5 +496,5 @@ def default_out(exp: Experiment) -> tuple[str, str | None]:
     return fresh_dir(Path("runs") / f"{exp.name}-seed{seed}")
 
 
-__all__ = ["run_tune", "prepare_tune", "Tune", "TuneResult", "default_out_dir", "default_out", "resume_command",
+__all__ = ["run_tune", "prepare_tune", "Tune", "TuneResult", "phase_counts", "default_out_dir", "default_out", "resume_command",
            "executor_settings"]

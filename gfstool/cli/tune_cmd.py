@@ -169,7 +169,7 @@ def register(app: typer.Typer) -> None:
             from gfstool.errors import SimulationError
 
             why = ", ".join(f"{reason} {n}" for reason, n in result.failures.items())
-            raise SimulationError(f"{out_dir}: every individual failed ({why}) in {result.generations + 1} "
+            raise SimulationError(f"{out_dir}: every individual failed ({why}) in {len(result.ga.history)} "
                                   f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
                                   f"generation are in {out_dir}/history.csv (column failed)")
         summary = result.summary()  # with the case's after-tune report under "report" (TuneResult.report)
@@ -180,9 +180,10 @@ def register(app: typer.Typer) -> None:
         if isinstance(result.ga, Nsga2):  # the picked front member's objectives
             bc = ", ".join(f"{o} {_fmt(float(v))}" for o, v in zip(result.ga.objectives, bc))
         rows = {**summary, "best_cost": bc}
-        cells = [[k, _fmt(rows[k])] for k in ("best_cost", "generations", "evaluations", "wall_s", "executor",
-                                              "workers", "scheduler", "peak_rss_mb", "memory_budget_mb", "max_rows")
-                 if rows.get(k) is not None]
+        cells = [[k.replace("_", " ") if k == "polish_steps" else k, _fmt(rows[k])]
+                 for k in ("best_cost", "generations", "polish_steps", "evaluations", "wall_s", "executor",
+                           "workers", "scheduler", "peak_rss_mb", "memory_budget_mb", "max_rows")
+                 if rows.get(k) is not None and (k != "polish_steps" or rows[k])]
         n_failed = sum(result.failures.values())
         cells.append(["failed evaluations", f"{n_failed}" + (" (" + ", ".join(
             f"{reason} {n}" for reason, n in result.failures.items()) + ")" if n_failed else "")])
