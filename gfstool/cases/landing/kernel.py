@@ -6,9 +6,9 @@ loop (vehicle, pad, IMU, camera moments, AprilTag, filter, mission, PID/FLC) com
 the cores with ``prange``; runs never interact, so the result does not depend on the batch or the thread count.
 
 What travels into the kernel (named tuples; numba passes them as records, fields by name): ``KernelSettings``
-(every model constant and the run's rates and flags, built by ``kernel_settings``), ``KernelDraws`` (the
-scenarios' random draws), ``KernelControl`` (PID gains, FLC parameter rows, output limits), the FLC's
-``FastFis`` structure, and ``KernelOutputs`` (the preallocated results).
+(every model constant and the run's rates and flags, built by ``kernel_settings``), ``KernelDraws`` and
+``sim.SensorDraws`` (the scenarios' random draws), ``KernelControl`` (PID gains, FLC parameter rows, output
+limits), the FLC's ``FastFis`` structure, and ``KernelOutputs`` (the preallocated results).
 
 Equivalences with the numpy path (checked by tests/test_landing_fast.py):
 - the filter's 6x6 covariance is block-diagonal per axis (diagonal initial covariance, per-axis process noise,
@@ -113,7 +113,8 @@ class KernelSettings(NamedTuple):
 
 
 class KernelDraws(NamedTuple):
-    """The S scenarios' random draws (``sim.Draws``, contiguous float64 / bool)."""
+    """The S scenarios' start, GPS error and pad motion draws (``sim.Draws``, contiguous float64); their wind
+    and sensor noise travel beside them as ``sim.SensorDraws`` (a tuple in a tuple cannot enter a prange)."""
 
     p0: np.ndarray  # (S, 3)
     psi0: np.ndarray  # (S,)
@@ -121,12 +122,6 @@ class KernelDraws(NamedTuple):
     speed: np.ndarray  # (S,) pad speed
     head0: np.ndarray  # (S,) pad heading at t = 0
     yaw_rates: np.ndarray  # (S, n_seg)
-    wind: np.ndarray  # (S, T, 3)
-    imu_noise: np.ndarray  # (S, T, 9)
-    imu_bias: np.ndarray  # (S, 3)
-    cam_noise: np.ndarray  # (S, F, 3)
-    cam_drop: np.ndarray  # (S, F) bool
-    tag_noise: np.ndarray  # (S, F, 4)
 
 
 class KernelControl(NamedTuple):
@@ -321,6 +316,13 @@ def _wp(st, p, tx, ty, tz, out):
     out[0], out[1], out[2] = v0 * s, v1 * s, _clip(v2, -1.0, 1.0)
 
 
+@nb.njit(cache=True, inline="always")
+def _touchdown(r0, r1, radius):
+    """A touchdown (r0, r1) m from the pad centre: (offset m, success, landed, done, mode LANDED)."""
+    offset = math.hypot(r0, r1)
+    return offset, offset <= radius, True, True, LANDED
+
+
 @nb.njit(cache=True, inline="always")  # into _run: no call level per control step (issue 11)
 def _flc(fs, ip, cons, tab, sc, e, de, u, x, y, work):
     """The four table-4.1 FLCs (x, y, z, yaw) of one individual through ``gfstool.fis.fast.fis_eval_table``:
@@ -335,15 +337,14 @@ def _flc(fs, ip, cons, tab, sc, e, de, u, x, y, work):
 
 
 @nb.njit(cache=True)
-def _run(n, S, st, dr, ctl, fis, out):
+def _run(n, S, st, dr, sn, ctl, fis, out):
     """Run n = q S + s: individual q (its FLC parameters, or the PID) on scenario s."""
     s = n % S
     q = n // S
     T, ce, ke, est_filter, is_fuzzy, record = st.T, st.camera_every, st.control_every, st.est_filter, st.fuzzy, \
         st.record
     p0, psi0, gps, speed, head0, yaw_rates = dr.p0, dr.psi0, dr.gps, dr.speed, dr.head0, dr.yaw_rates
-    wind, imu_noise, imu_bias, cam_noise, cam_drop, tag_noise = (dr.wind, dr.imu_noise, dr.imu_bias, dr.cam_noise,
-                                                                 dr.cam_drop, dr.tag_noise)
+    wind, imu_noise, imu_bias, cam_noise, cam_drop, tag_noise = sn
     gains = ctl.gains
     out_f, out_i, mode_log, rec, rec_b = out.out_f, out.out_i, out.mode_log, out.rec, out.rec_b
     # the FLC: this thread's own copies (shared arrays would share reference counts, see fis.fast.private_copy)
@@ -600,13 +601,8 @@ def _run(n, S, st, dr, ctl, fis, out):
                     drop = (vz + math.sqrt(vz * vz + 2 * GRAVITY * h_gear)) / GRAVITY
                     r0 = p[0] - pc[0] + (v[0] - pv[0]) * drop
                     r1 = p[1] - pc[1] + (v[1] - pv[1]) * drop
-                    offset = math.hypot(r0, r1)
-                    t_land = t + drop
-                    landed = True
-                    success = offset <= radius
-                    done = True
-                    mode = LANDED
-                    t_enter = t
+                    offset, success, landed, done, mode = _touchdown(r0, r1, radius)
+                    t_land, t_enter = t + drop, t
             lost_now = flying and (t - last_meas > st.loss_gap)
             if lost_now and not was_lost:
                 losses += 1
@@ -688,14 +684,8 @@ def _run(n, S, st, dr, ctl, fis, out):
         pc[1] += spd * math.sin(h_mid) * dt
         pv[0], pv[1] = spd * math.cos(hd), spd * math.sin(hd)
         if mode == LAND and not done and p[2] - st.gear - pc[2] <= 0.0:
-            r0, r1 = p[0] - pc[0], p[1] - pc[1]
-            offset = math.hypot(r0, r1)
-            t_land = t + dt
-            landed = True
-            success = offset <= radius
-            done = True
-            mode = LANDED
-            t_enter = t + dt
+            offset, success, landed, done, mode = _touchdown(p[0] - pc[0], p[1] - pc[1], radius)
+            t_land, t_enter = t + dt, t + dt
     if not done:
         mode = FAILED
         mode_log[kc - 1, n] = FAILED
@@ -713,8 +703,9 @@ def _run(n, S, st, dr, ctl, fis, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def run_batch(N, S, st, dr, ctl, fis, out):
-    """All N = P S runs, one per prange iteration: ``st`` ``KernelSettings``, ``dr`` ``KernelDraws``, ``ctl``
+def run_batch(N, S, st, dr, sn, ctl, fis, out):
+    """All N = P S runs, one per prange iteration: ``st`` ``KernelSettings``, ``dr`` ``KernelDraws``, ``sn``
+    ``sim.SensorDraws``, ``ctl``
     ``KernelControl``, ``fis`` the FLC axis FIS's ``FastFis``, ``out`` ``KernelOutputs`` (filled)."""
     for n in nb.prange(N):
-        _run(n, S, st, dr, ctl, fis, out)
+        _run(n, S, st, dr, sn, ctl, fis, out)

@@ -87,6 +87,18 @@ class LandingConfig:
     loss_gap: float = 0.2         # s without any measurement in APPROACH/LAND counts as one track loss
 
 
+class SensorDraws(NamedTuple):
+    """Per-scenario wind and sensor noise (leading axis S; T physics steps, F camera frames); the fused kernel
+    takes the same tuple (arrays made contiguous) beside ``kernel.KernelDraws``."""
+
+    wind: np.ndarray        # (S, T, 3)
+    imu_noise: np.ndarray   # (S, T, 9)
+    imu_bias: np.ndarray    # (S, 3)
+    cam_noise: np.ndarray   # (S, F, 3)
+    cam_drop: np.ndarray    # (S, F) bool
+    tag_noise: np.ndarray   # (S, F, 4)
+
+
 class Draws(NamedTuple):
     """Per-scenario random draws (leading axis S)."""
 
@@ -94,12 +106,7 @@ class Draws(NamedTuple):
     psi0: np.ndarray        # (S,)
     gps: np.ndarray         # (S, 2) reported rover position error
     motion: plat.PadMotion
-    wind: np.ndarray        # (S, T, 3)
-    imu_noise: np.ndarray   # (S, T, 9)
-    imu_bias: np.ndarray    # (S, 3)
-    cam_noise: np.ndarray   # (S, F, 3)
-    cam_drop: np.ndarray    # (S, F) bool
-    tag_noise: np.ndarray   # (S, F, 4)
+    sensors: SensorDraws
     moving: np.ndarray      # (S,) bool: pad moves (PID uses its moving-pad gains)
 
 
@@ -111,7 +118,7 @@ def draw_scenarios(cfg: LandingConfig, scenarios: Sequence[tuple[str, int]]) -> 
     """Draw the random realisation of each ``(kind, seed)`` scenario."""
     T = n_ticks(cfg)
     nf = T // cfg.camera_every + 1
-    out: dict[str, list] = {k: [] for k in Draws._fields}
+    out: dict[str, list] = {k: [] for k in Draws._fields + SensorDraws._fields}
     motions = []
     for kind, seed in scenarios:
         if kind not in cfg.scenarios:
@@ -133,8 +140,9 @@ def draw_scenarios(cfg: LandingConfig, scenarios: Sequence[tuple[str, int]]) -> 
         out["cam_drop"].append(r_sens.random(nf) < cfg.camera.dropout)
         out["tag_noise"].append(r_sens.standard_normal((nf, 4)))
         out["moving"].append(sp.motion.kind != "static")
-    arrays = {k: np.array(v) for k, v in out.items() if k != "motion"}
-    return Draws(motion=plat.stack_motions(motions), **arrays)
+    arrays = {k: np.array(v) for k, v in out.items() if k not in ("motion", "sensors")}
+    sensors = SensorDraws(*(arrays.pop(k) for k in SensorDraws._fields))
+    return Draws(motion=plat.stack_motions(motions), sensors=sensors, **arrays)
 
 
 @dataclass
@@ -215,7 +223,7 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
     fs = kf.initial_filter(N)
     ms = msm.initial_mission(N)
     F, Gu, Q = kf.transition(dt, cfg.filter.accel_psd)
-    bias = dr.imu_bias[si]
+    bias = dr.sensors.imu_bias[si]
     gps = dr.gps[si]
     acc_true = np.zeros((N, 3))
     att_prev = np.stack([x.roll, x.pitch, x.psi], axis=1)
@@ -268,15 +276,15 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
     for k in range(T):
         t = k * dt
         att = np.stack([x.roll, x.pitch, x.psi], axis=1)
-        imu = cam.imu_measure(cfg.imu, att, att_prev, acc_true, bias, dr.imu_noise[si, k], dt)
+        imu = cam.imu_measure(cfg.imu, att, att_prev, acc_true, bias, dr.sensors.imu_noise[si, k], dt)
         if k > 0:
             fs = kf.predict(fs, F, Gu, Q, imu.accel)
         if k % ce == 0:
             j = k // ce
             M = cam_to_world(x.roll, x.pitch, x.psi)
-            vis = cam.vision_measure(cp, 2 * pp.radius, pp.radius, x.p, M, imu.att, pad.p, dr.cam_noise[si, j],
-                                     dr.cam_drop[si, j], cfg.imu.att_noise)
-            tag = cam.tag_measure(cp, pp.tag_size, x.p, M, att, imu.att, pad.p, pad.heading, dr.tag_noise[si, j])
+            vis = cam.vision_measure(cp, 2 * pp.radius, pp.radius, x.p, M, imu.att, pad.p, dr.sensors.cam_noise[si, j],
+                                     dr.sensors.cam_drop[si, j], cfg.imu.att_noise)
+            tag = cam.tag_measure(cp, pp.tag_size, x.p, M, att, imu.att, pad.p, pad.heading, dr.sensors.tag_noise[si, j])
             vis_ok, tag_ok = vis.valid & ~done, tag.valid & ~done
             vis_r, tag_r = vis.r, tag.r
             fs = kf.update(fs, tag.r, tag.sigma, tag_ok, cfg.filter)
@@ -379,7 +387,7 @@ def simulate(cfg: LandingConfig, controller: str, scenarios: Sequence[tuple[str,
 
         att_prev = att
         v_old = x.v
-        x = veh.step(vp, x, v_sp, r_sp, dr.wind[si, k], dt, active=~done)
+        x = veh.step(vp, x, v_sp, r_sp, dr.sensors.wind[si, k], dt, active=~done)
         acc_true = (x.v - v_old) / dt
         pad = plat.step_pad(pad, motion, t, dt)
         contact = (ms.mode == msm.LAND) & ~done & (x.p[:, 2] - cfg.gear - pad.p[:, 2] <= 0.0)
@@ -428,8 +436,8 @@ def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Dra
                                    np.zeros((1, 4, 10, 4)), np.zeros((1, 4, 5, 4)), c(fis.cons, dtype=np.int64))
     draws = kernel.KernelDraws(c(dr.p0, dtype=float), c(dr.psi0, dtype=float), c(dr.gps, dtype=float),
                                c(dr.motion.speed, dtype=float), c(dr.motion.heading0, dtype=float),
-                               c(dr.motion.yaw_rates, dtype=float), c(dr.wind), c(dr.imu_noise), c(dr.imu_bias),
-                               c(dr.cam_noise), c(dr.cam_drop), c(dr.tag_noise))
+                               c(dr.motion.yaw_rates, dtype=float))
+    sensors = SensorDraws(*(c(a) for a in dr.sensors))
     if record:
         rec = np.full((9, n_ctrl, N, 3), np.nan)
         rec_b = np.zeros((2, n_ctrl, N), dtype=np.bool_)
@@ -438,7 +446,7 @@ def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Dra
         rec_b = np.zeros((2, 1, 1), dtype=np.bool_)
     out = kernel.KernelOutputs(np.zeros((N, 3)), np.zeros((N, 6), dtype=np.int64),
                                np.zeros((n_ctrl, N), dtype=np.int8), rec, rec_b)
-    kernel.run_batch(N, S, st, draws, ctl, fast_structure(fis), out)
+    kernel.run_batch(N, S, st, draws, sensors, ctl, fast_structure(fis), out)
     out_f, out_i, mode_log = out.out_f, out.out_i, out.mode_log
     kc = int(out_i[:, 5].max())
     shape = (P, S)
