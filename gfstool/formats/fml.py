@@ -15,7 +15,6 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 from typing import Any
-from xml.sax.saxutils import escape, quoteattr
 
 from gfstool.errors import ExportError, ParseError
 from gfstool.fis import registry as REG
@@ -66,6 +65,10 @@ def to_string(spec: FisSpec) -> str:
     meta = meta_items(spec, carried, defaults_carried=True)
     written, name_items = export_names(spec, writable)
     meta += name_items
+    # imported here: xml.sax.saxutils pulls in urllib.request, http.client and ssl (~28 ms), which every
+    # process that imports the formats registry (a tune writing best.fis) would pay without writing FML
+    from xml.sax.saxutils import escape, quoteattr
+
     w = {k: quoteattr(v) for k, v in written.items()}  # attribute values, quotes included
     x = {k: escape(v) for k, v in written.items()}  # element text
     out = ['<?xml version="1.0" encoding="UTF-8"?>']
