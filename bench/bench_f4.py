@@ -9,7 +9,9 @@ fast path (the numpy tune is extrapolated from --numpy-generations whole generat
 --full-numpy). Numba compilation is warmed up first and reported separately. With ``--ref COMMIT`` the fused
 kernel's generation (best of ``--best``) and the fast tune are measured on this tree and on that commit side
 by side, a fresh process per tree and repetition (``bench/reftree.py``), with the ratio this / ref; those
-figures are process CPU time (the machine is shared) with ``--threads`` numba threads (default 1).
+figures are process CPU time (the machine is shared) with ``--threads`` numba threads (default 1). The tune is
+the thesis's problem on both trees (approach only, thesis GA: ``--set ga.thesis=true`` here), split into its
+evaluations and the runner's own work, and run twice per process (the second without first-use imports).
 """
 
 from __future__ import annotations
@@ -46,14 +48,46 @@ def _child(a) -> None:
     with tempfile.TemporaryDirectory() as d:
         # the tune loop only: run_tune's after-tune report (a commit before issue 11 had none in run_tune)
         extra = {"after_tune": False} if "after_tune" in inspect.signature(run_tune).parameters else {}
+        sets = ["settings.engine=fast", "ga.thesis=true"]
         try:  # the thesis's one-plant problem (trees before the shipped training family know no ga.thesis)
-            exp = load_experiment(str(default_spec_path()), ["settings.engine=fast", "ga.thesis=true"])
+            exp = load_experiment(str(default_spec_path()), sets)
         except Exception:
-            exp = load_experiment(str(default_spec_path()), ["settings.engine=fast"])
+            sets = ["settings.engine=fast"]
+            exp = load_experiment(str(default_spec_path()), sets)
+        spent = _time_evaluations()
         t = time.process_time()
         r = run_tune(exp, f"{d}/fast", seed=a.seed, generations=a.generations, population=a.population, **extra)
         tune_cpu = time.process_time() - t
-    print(json.dumps({"fast generation cpu s": min(gen), "fast tune cpu s": tune_cpu, "best cost": r.best_cost}))
+        first_eval = spent[0]
+        # the same tune again in this process: without the modules the first one imported on first use (the
+        # formats registry for best.fis, ...), i.e. the runner's own work per tune
+        exp = load_experiment(str(default_spec_path()), sets)
+        spent[0] = 0.0
+        t = time.process_time()
+        run_tune(exp, f"{d}/again", seed=a.seed, generations=a.generations, population=a.population, **extra)
+        again_cpu = time.process_time() - t
+    print(json.dumps({"fast generation cpu s": min(gen), "fast tune cpu s": tune_cpu,
+                      "tune evaluations cpu s": first_eval, "tune runner cpu s": tune_cpu - first_eval,
+                      "tune again cpu s": again_cpu, "tune again runner cpu s": again_cpu - spent[0],
+                      "best cost": r.best_cost}))
+
+
+def _time_evaluations() -> list[float]:
+    """[CPU s]: the process CPU the tune's executors spend in ``map_chunks`` (the population's evaluations),
+    accumulated from now on, so that the tune's CPU splits into evaluations and the runner's own work
+    (ask/tell, checkpoint, history, best.fis, run.json, the last best's metrics)."""
+    from gfstool.ga import executor
+
+    spent = [0.0]
+    for cls in {c for c in vars(executor).values() if isinstance(c, type) and hasattr(c, "map_chunks")}:
+        def timed(self, *args, _inner=cls.map_chunks, **kw):
+            t = time.process_time()
+            try:
+                return _inner(self, *args, **kw)
+            finally:
+                spent[0] += time.process_time() - t
+        cls.map_chunks = timed
+    return spent
 
 
 def main() -> None:
