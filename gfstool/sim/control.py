@@ -17,8 +17,7 @@ from gfstool.fis.fast import fis_eval
 #: and a Tableau: about a tenth of the cold compile, docs/benchmarks.md "Cold compile")
 jit = nb.njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 #: inlined where called: the controller and the closed-loop derivative run in every stage (inlined, numba can
-#: drop the reference counting of the controller's arrays and pass nothing by value); and the levels between
-#: the kernel entry and the integrator (see gfstool.sim.batch)
+#: drop the reference counting of the controller's arrays and pass nothing by value)
 jit_inline = nb.njit(error_model="numpy", inline="always")
 
 

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from gfstool.sim.control import closed_loop, control, derivative, jit, jit_inline
+from gfstool.fis.fast import WORK
+from gfstool.sim.control import closed_loop, control, derivative, jit
 from gfstool.sim.hold import exact_hold
 from gfstool.sim.monitors import at_rest, record_row, step_monitors
 from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
 from gfstool.sim.settings import (M_RK4, M_RK45, M_ZOH, R_EVENTS, R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T,
-                                  R_TOUT, R_TSTOP, ST_BREACH, ST_MAX_STEPS, ST_OK, ST_REST, ST_TAIL, TAIL_EVERY)
+                                  R_TOUT, R_TSTOP, ST_BREACH, ST_MAX_STEPS, ST_OK, ST_REST, ST_TAIL, TAIL_EVERY,
+                                  Controller)
 from gfstool.sim.stepping import adaptive_step, add_effort, initial_step, rk4_step
 from gfstool.sim.tail import tail
 
@@ -73,11 +75,19 @@ def _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effor
         yfin[i] = y[i]
 
 
-@jit_inline  # into the kernel entry, see gfstool.sim.batch
-def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, rec, amat):
-    """One closed-loop simulation from x0 (n,) over [0, st.t_end] (``Settings`` st, ``Tableau`` tab, plant
-    params pp, state matrix amat (n, n) for the exact hold). Fills res (R_N,), ymax, yfin (n,), effort (n_u,)
-    and up to rec.shape[0] rows (t, y, u) of rec; returns the number of rows recorded."""
+@jit  # the kernel entry's body (gfstool.sim.phases.entry_for), not called from compiled code
+def simulate_one(rhs, p, job, tab, st, out):
+    """Closed-loop simulation p of the ``Batch`` job from job.x0[p] over [0, st.t_end] (``Settings`` st,
+    ``Tableau`` tab, plant params job.pp[p], state matrix job.amat[p] (n, n) for the exact hold) into row p of
+    the ``Outputs`` out: res (R_N,), ymax, yfin (n,), effort (n_u,) and up to rec.shape[1] rows (t, y, u) of
+    rec, their count in nrec. The views and the controller's scratch taken here are private to the calling
+    thread (no reference-count traffic between threads on shared arrays)."""
+    s = job.fis
+    ctl = Controller(s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
+                     job.u_def, np.empty(job.in_idx.shape[0]), np.empty(job.out_idx.shape[0]),
+                     np.empty(s.ints[WORK]))
+    pp, x0, amat, stop_idx = job.pp[p], job.x0[p], job.amat[p], job.stop_idx
+    res, ymax, yfin, effort, rec = out.res[p], out.ymax[p], out.yfin[p], out.effort[p], out.rec[p]
     n = x0.shape[0]
     nu = effort.shape[0]
     method = st.method
@@ -194,4 +204,4 @@ def simulate_one(rhs, ctl, pp, x0, tab, st, stop_idx, res, ymax, yfin, effort, r
                 status = ST_REST
                 break
     _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effort)
-    return nrec
+    out.nrec[p] = nrec

@@ -3,9 +3,8 @@
 The kernels, by concern: ``settings`` (what travels in: named tuples, status and result layout), ``control``
 (controller block and closed-loop derivative), ``stepping`` (Runge-Kutta steps), ``dense`` (dense output and
 the searches on it), ``monitors`` (maxima, band settling, recorded rows), ``expm`` (the matrix-exponential step),
-``hold`` (exact hold), ``tail`` (linear tail), ``driver`` (one simulation) and ``batch`` (one individual of a
-batch). ``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it
-is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
+``hold`` (exact hold), ``tail`` (linear tail) and ``driver`` (simulation p of a batch, the entry's body).
+``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
 (``kernel_is_cached``). There is one entry per set of integrator phases (``gfstool.sim.phases``): a run
 compiles only the phases its settings can take (a dop853 spec with exact hold and tail never compiles the RK4
@@ -38,7 +37,7 @@ TEMPLATE = Path(__file__).with_name("templates") / "batch_kernel.py.tmpl"
 KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.compiled", "gfstool.fis.membership", "gfstool.sim.settings",
                   "gfstool.sim.rk", "gfstool.sim.control", "gfstool.sim.stepping", "gfstool.sim.dense", "gfstool.sim.monitors",
                   "gfstool.sim.expm", "gfstool.sim.hold", "gfstool.sim.tail", "gfstool.sim.driver",
-                  "gfstool.sim.batch", "gfstool.sim.phases", "gfstool.plants.ode")
+                  "gfstool.sim.phases", "gfstool.plants.ode")
 
 _MODULE: dict = {}
 #: the phases and FIS paths of the last batch run (what ``batch_kernel()`` without arguments returns)

@@ -5,11 +5,15 @@ cache. There is one kernel per set of integrator phases (``gfstool.sim.phases``)
 other phases (rk4 instead of dop853, or the exact hold switched on) compiles its own kernel once too, and the
 notice names the phases. ``compiling(where, what)`` wraps that first call: it tells the reporter installed by
 the CLI (``show_compile_notice(console)``: a spinner with the elapsed time on stderr) and adds the interval to
-``compile_seconds()``, which rates such as tune's evaluations per second leave out.
+``compile_seconds()``, which rates such as tune's evaluations per second leave out. Python's cyclic garbage
+collector is off while it runs: numba's compiler builds and copies millions of small IR objects, and every
+collection traverses them all (about 4 s of a 30 s cold compile, docs/benchmarks.md "Cold compile"); what the
+compile left is collected once at its end.
 """
 
 from __future__ import annotations
 
+import gc
 import time
 from contextlib import contextmanager, nullcontext
 from typing import Callable, ContextManager, Iterator
@@ -31,13 +35,20 @@ def set_reporter(reporter: Callable[[str], ContextManager] | None) -> None:
 @contextmanager
 def compiling(where: str, what: str = "") -> Iterator[None]:
     """Around a call that compiles: report it (``what``: which kernel, appended to the message) and count its
-    wall time in ``compile_seconds``."""
+    wall time in ``compile_seconds``; the garbage collector is off meanwhile (see the module)."""
     reporter = _state["reporter"]
     message = MESSAGE.format(where=where) + (f": {what}" if what else "")
     t0 = time.perf_counter()
+    was_enabled = gc.isenabled()
     try:
         with (reporter(message) if reporter is not None else nullcontext()):
-            yield
+            gc.disable()
+            try:
+                yield
+            finally:
+                if was_enabled:
+                    gc.enable()
+                gc.collect()
     finally:
         _state["seconds"] += time.perf_counter() - t0
 

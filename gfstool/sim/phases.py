@@ -6,13 +6,13 @@ its initial step), the classic RK4 step, the exact hold and the linear tail. ``p
 run's ``Settings`` can reach. A FIS path is the evaluator ``gfstool.fis.fast.fis_eval`` takes for a FIS
 structure (shared by every individual of a batch): general (registry MF types and operators, per-output
 engines, chains, hedges), classic Sugeno/wtaver, classic Mamdani on its grid or by the exact centroid;
-``fis_paths(ints)`` is the one of a ``FastFis``. ``run_individual_for(phases, fis)`` is
-``gfstool.sim.batch.run_individual`` with, for every phase and every FIS function outside the sets, a stub of
+``fis_paths(ints)`` is the one of a ``FastFis``. ``driver_for(phases, fis)`` is
+``gfstool.sim.driver.simulate_one`` with, for every phase and every FIS function outside the sets, a stub of
 the same signature and return type swapped in by ``rebind``: every numba function on the way from the entry
 to a stubbed one is copied with globals naming the copies below it (the sources are not touched: numba reads a
 function's globals when it compiles or inlines it). The generated kernel entry
-(``templates/batch_kernel.py.tmpl``) calls the one of its ``PHASES`` and ``FIS_PATHS``, so a stubbed function
-and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step nor the general,
+(``templates/batch_kernel.py.tmpl``) is the one of its ``PHASES`` and ``FIS_PATHS`` (``entry_for``), so a
+stubbed function and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step nor the general,
 Sugeno/wtaver and grid FIS evaluators).
 
 The stubs are unreachable: the driver takes a phase only under the conditions ``phases_of`` tests, and
@@ -31,7 +31,7 @@ from numba.core.dispatcher import Dispatcher
 
 from gfstool.fis import compiled as FC
 from gfstool.fis import fast as F
-from gfstool.sim import batch, driver
+from gfstool.sim import driver
 from gfstool.sim.control import jit
 from gfstool.sim.settings import M_RK4, M_ZOH, ST_SMALL_STEP
 
@@ -235,15 +235,28 @@ def _phase_stubs(phases: int) -> dict:
 
 
 def driver_for(phases: int, fis: int = FIS_ALL):
-    """``simulate_one`` with the phases outside ``phases`` and the FIS paths outside ``fis`` stubbed
-    (``simulate_one`` itself for PH_ALL, FIS_ALL)."""
-    return rebind(driver.simulate_one, {**_phase_stubs(phases), **fis_stubs(fis)})
-
-
-def run_individual_for(phases: int, fis: int = FIS_ALL):
-    """``gfstool.sim.batch.run_individual`` on ``driver_for(phases, fis)`` (one per set, kept)."""
+    """``gfstool.sim.driver.simulate_one`` with the phases outside ``phases`` and the FIS paths outside ``fis``
+    stubbed (``simulate_one`` itself for PH_ALL, FIS_ALL; one per set, kept)."""
     key = (phases, fis)
     got = _RUN.get(key)
     if got is None:
-        got = _RUN[key] = rebind(batch.run_individual, {**_phase_stubs(phases), **fis_stubs(fis)})
+        got = _RUN[key] = rebind(driver.simulate_one, {**_phase_stubs(phases), **fis_stubs(fis)})
     return got
+
+
+def entry_for(phases: int, fis: int, filename: str | None, module: str, cache: bool):
+    """The batch kernel entry ``simulate_individual(rhs, p, job, tab, st, out)`` of a generated module:
+    ``driver_for(phases, fis)`` compiled as a function of that module itself (its code object renamed and
+    pointed at ``filename``, so that numba caches it beside the generated file, named and stamped by it), not
+    inlined into a wrapper there: numba's IR inlining deep-copies the callee's blocks, each with the whole
+    scope, about 1.2 s CPU for the driver at every inlining level (docs/benchmarks.md, "Cold compile")."""
+    py = driver_for(phases, fis).py_func
+    names = {"co_name": "simulate_individual"}
+    if hasattr(py.__code__, "co_qualname"):
+        names["co_qualname"] = "simulate_individual"
+    if filename:
+        names["co_filename"] = filename
+    f = types.FunctionType(py.__code__.replace(**names), py.__globals__, "simulate_individual", py.__defaults__,
+                           py.__closure__)
+    f.__qualname__, f.__module__, f.__doc__ = "simulate_individual", module, py.__doc__
+    return nb.njit(nogil=True, error_model="numpy", cache=cache)(f)
