@@ -87,9 +87,13 @@ def hermite(F, y0, y1, f0, f1, h):
 
 
 @jit
-def dop853_extras(rhs, ctl, pp, tab, t, y, h, K, U, ns, ytmp, hold, uh, F):
-    """DOP853's three extra stages (K[ns + 1..15], K (16, n)) and the 7th-order rows 3..6 of F (rows 0..2 are the
-    Hermite ones, set by the caller). Three evaluations."""
+def dense_output(rhs, ctl, pp, tab, dop, t, y, ynew, h, K, U, ns, ytmp, hold, uh, F):
+    """F (7, n) of the accepted step (t, y) -> (t + h, ynew): the cubic Hermite rows, and with ``dop`` DOP853's
+    three extra stages (K[ns + 1..15], K (16, n)) and its 7th-order rows 3..6. Returns the evaluations spent
+    (3 with ``dop``, else 0)."""
+    hermite(F, y, ynew, K[0], K[ns], h)
+    if not dop:
+        return 0
     stages(rhs, ctl, pp, t, y, h, tab.A, tab.C, K, U, ns + 1, K.shape[0], ytmp, hold, uh)
     D = tab.D
     for k in range(y.shape[0]):
@@ -98,3 +102,4 @@ def dop853_extras(rhs, ctl, pp, tab, t, y, h, K, U, ns, ytmp, hold, uh, F):
             for j in range(16):
                 acc += D[r, j] * K[j, k]
             F[3 + r, k] = h * acc
+    return 3

@@ -2,6 +2,8 @@
 
 Both solve an affine system x' = M x + f0 from a point, written as the augmented generator
 ``Mu = [[M, f0], [0, 0]]`` ((n+1, n+1), per unit time) acting on z = [x - x(0), 1]: z(s) = exp(s Mu) z(0).
+``affine_start`` sets that up for a sample interval, ``propagate`` takes a sample, ``affine`` is the model's
+derivative f0 + M z; ``gfstool.sim.ode_exact`` uses ``expm`` and ``affine`` too.
 """
 
 from __future__ import annotations
@@ -79,6 +81,30 @@ def expm(Mu, s):
             for j in range(m):
                 X[i, j] = T[i, j]
     return X
+
+
+@jit
+def affine_start(M, f0, dt):
+    """The exact solution of x' = M x + f0 (M (n, n)) from a point, for samples of dt: (Mu, E = exp(dt Mu),
+    z = [0, ..., 0, 1] (n+1,) the state at the point, zn (n+1,) zeros for the next sample)."""
+    n = M.shape[0]
+    Mu = augmented(M, f0)
+    E = expm(Mu, dt)
+    z = np.zeros(n + 1)
+    z[n] = 1.0
+    zn = np.zeros(n + 1)
+    return Mu, E, z, zn
+
+
+@jit
+def affine(M, z, v, out):
+    """out = v + M z (M (n, n), the first n entries of z)."""
+    n = out.shape[0]
+    for i in range(n):
+        acc = v[i]
+        for j in range(n):
+            acc += M[i, j] * z[j]
+        out[i] = acc
 
 
 @jit

@@ -15,7 +15,7 @@ import numpy as np
 from gfstool.fis.fast import CLIP
 from gfstool.fis.membership import TRAP, TRI
 from gfstool.sim.control import jit
-from gfstool.sim.expm import augmented, expm, expm_step, inf_norm, propagate
+from gfstool.sim.expm import affine, affine_start, expm_step, inf_norm, propagate
 from gfstool.sim.monitors import record_row
 from gfstool.sim.settings import HOLD_DT_NORM, HOLD_MAX_DT
 
@@ -70,18 +70,10 @@ def flat(ctl, y, lo, hi):
 @jit
 def _derivatives(A, f0, zn, y, dx, ddx, x):
     """At the sample y + zn: x, dx = f0 + A zn and ddx = A dx."""
-    n = y.shape[0]
-    for i in range(n):
-        a = f0[i]
-        for j in range(n):
-            a += A[i, j] * zn[j]
-        dx[i] = a
+    affine(A, zn, f0, dx)
+    for i in range(y.shape[0]):
         x[i] = y[i] + zn[i]
-    for i in range(n):
-        a = 0.0
-        for j in range(n):
-            a += A[i, j] * dx[j]
-        ddx[i] = a
+    propagate(A, dx, ddx)
 
 
 @jit
@@ -126,11 +118,7 @@ def exact_hold(ctl, A, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_
     if t + dt > t_end:
         return 0, t, nrec
     m = n + 1
-    Mu = augmented(A, f0)
-    E = expm(Mu, dt)
-    z = np.zeros(m)
-    z[n] = 1.0
-    zn = np.zeros(m)
+    Mu, E, z, zn = affine_start(A, f0, dt)
     dx = np.empty(n)
     ddx = np.empty(n)
     x = np.empty(n)

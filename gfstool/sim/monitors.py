@@ -7,7 +7,7 @@ bisection), and the recorded rows (t, x, u) for plots.
 from __future__ import annotations
 
 from gfstool.sim.control import jit
-from gfstool.sim.dense import crossing, dop853_extras, hermite, max_on_step
+from gfstool.sim.dense import crossing, dense_output, max_on_step
 from gfstool.sim.settings import M_DOP853, M_ZOH
 
 
@@ -48,10 +48,7 @@ def step_monitors(rhs, ctl, pp, st, tab, ns, t, t_new, h, y, ynew, K, U, F, ytmp
         top = max(y[i], ynew[i])
         if f0i > 0.0 and f1i < 0.0 and top + 0.25 * h * (f0i - f1i) > ymax[i]:
             if not have_dense:
-                hermite(F, y, ynew, K[0], K[ns], h)
-                if dop:
-                    dop853_extras(rhs, ctl, pp, tab, t, y, h, K, U, ns, ytmp, hold, uh, F)
-                    nfev += 3
+                nfev += dense_output(rhs, ctl, pp, tab, dop, t, y, ynew, h, K, U, ns, ytmp, hold, uh, F)
                 have_dense = True
             top = max(top, max_on_step(F, y, i))
         if top > ymax[i]:
@@ -64,10 +61,7 @@ def step_monitors(rhs, ctl, pp, st, tab, ns, t, t_new, h, y, ynew, K, U, F, ytmp
             t_out = t_new
         elif out0:
             if not have_dense:
-                hermite(F, y, ynew, K[0], K[ns], h)
-                if dop:
-                    dop853_extras(rhs, ctl, pp, tab, t, y, h, K, U, ns, ytmp, hold, uh, F)
-                    nfev += 3
+                nfev += dense_output(rhs, ctl, pp, tab, dop, t, y, ynew, h, K, U, ns, ytmp, hold, uh, F)
                 have_dense = True
             t_out = t + h * crossing(F, y, track, st.target, st.band)
     return t_out, nfev, have_dense

@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from gfstool.sim.expm import affine as _affine  # out = v + A x
 from gfstool.sim.expm import expm
 from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
     O_TOUT, O_YMAX, O_YMIN, OK, record, reset_outputs, sample_inline, signals, watch
@@ -218,16 +219,6 @@ def state_extremes(kx, h, Qx, x, f, fn, t0, bound, xabs, Xp):
             if v > bound[i]:
                 return BOUND, t0 + s
     return OK, 0.0
-
-
-@jit_inline
-def _affine(A, x, v, out):
-    n = x.shape[0]
-    for i in range(n):
-        acc = v[i]
-        for j in range(n):
-            acc += A[i, j] * x[j]
-        out[i] = acc
 
 
 @nb.njit(nogil=True, error_model="numpy", cache=True)

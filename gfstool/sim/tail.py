@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from gfstool.sim.control import closed_loop, jit
-from gfstool.sim.expm import augmented, expm, expm_step, inf_norm, propagate
+from gfstool.sim.expm import affine_start, expm, expm_step, inf_norm, propagate
 from gfstool.sim.settings import TAIL_CHECK, TAIL_DECAY, TAIL_MAX_SAMPLES
 
 
@@ -66,11 +66,7 @@ def tail(rhs, ctl, pp, t, y, f0, u0, t_end, track, target, band, stop_idx, stop_
         return 0, t, -1.0, nfev
     dt = min(0.05, 8.0 / max(nrm, 1e-300), tau)
     m = n + 1
-    Mu = augmented(J, f0)
-    E = expm(Mu, dt)
-    z = np.zeros(m)
-    z[n] = 1.0
-    zn = np.zeros(m)
+    Mu, E, z, zn = affine_start(J, f0, dt)
     ym = ymax.copy()
     eff = np.zeros(nu)
     ua = np.empty(nu)
