@@ -56,7 +56,7 @@ def test_expm_step_matches_scipy(seed):
 
 def test_templates_render_to_python():
     src = kn.kernel_source()
-    assert "$" not in src and "def simulate_individual(" in src
+    assert "$" not in src and "simulate_individual = entry_for(PHASES, FIS_PATHS, " in src
     compile(src, "batch_kernel", "exec")  # valid Python
     text = RHS_TEMPLATE.read_text()
     assert "$rhs_source" in text and "rhs_cfunc" in text
