@@ -195,7 +195,8 @@ def _summary(rows: dict[str, list[tuple[float, float, float]]]) -> None:
     tree's medians over the reference's."""
     print(f"compile = cold - warm, over {len(next(iter(rows.values())))} repetitions; load average now "
           f"{os.getloadavg()[0]:.1f}")
-    print(f"{'tree':>16} {'compile cpu min/median/max':>27} {'compile wall median':>20} {'warm cpu min/median/max':>24}")
+    print(f"{'tree':>16} {'compile cpu min/median/max':>27} {'compile wall median':>20} "
+          f"{'warm cpu min/median/max':>24}")
     med = {}
     for name, vals in rows.items():
         walls, cpus, warms = ([v[i] for v in vals] for i in range(3))

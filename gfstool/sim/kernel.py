@@ -4,7 +4,8 @@ The kernels, by concern: ``settings`` (what travels in: named tuples, status and
 (controller block and closed-loop derivative), ``stepping`` (Runge-Kutta steps), ``dense`` (dense output and
 the searches on it), ``monitors`` (maxima, band settling, recorded rows), ``expm`` (the matrix-exponential step),
 ``hold`` (exact hold), ``tail`` (linear tail) and ``driver`` (simulation p of a batch, the entry's body).
-``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it is written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
+``templates/batch_kernel.py.tmpl`` is the entry ``simulate_individual(rhs, p, job, tab, st, out)``; it is
+written into the kernel cache (``gfstool.plants.ode.cache_dir``) and imported from there, so that numba
 caches the whole compiled kernel on disk and a later process loads it instead of compiling
 (``kernel_is_cached``). There is one entry per set of integrator phases (``gfstool.sim.phases``): a run
 compiles only the phases its settings can take (a dop853 spec with exact hold and tail never compiles the RK4

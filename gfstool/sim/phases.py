@@ -12,8 +12,8 @@ the same signature and return type swapped in by ``rebind``: every numba functio
 to a stubbed one is copied with globals naming the copies below it (the sources are not touched: numba reads a
 function's globals when it compiles or inlines it). The generated kernel entry
 (``templates/batch_kernel.py.tmpl``) is the one of its ``PHASES`` and ``FIS_PATHS`` (``entry_for``), so a
-stubbed function and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step nor the general,
-Sugeno/wtaver and grid FIS evaluators).
+stubbed function and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step
+nor the general, Sugeno/wtaver and grid FIS evaluators).
 
 The stubs are unreachable: the driver takes a phase only under the conditions ``phases_of`` tests, and
 ``fis_eval`` a path only under those of ``fis_paths`` (kept side by side here); a FIS stub returns NaN, so that
