@@ -6,6 +6,7 @@
 #   gfstool tune specs/cart.yaml --set ga.thesis=true # the thesis's 20 x 50 GA
 #   gfstool simulate specs/cart.yaml --set plant.params.m1=4 --set plant.params.m2=16
 #   python scripts/table_2_4.py                       # table 2.4 (four mass cases)
+#   gfstool simulate specs/cart.yaml --set validation=null   # without the held-out plants
 #
 # Every number of the plant is a param, so `--set plant.params.m1=4` reaches the dynamics, the horizon, the wall
 # and the rigid-body limit alike. See docs/cart.md.
@@ -120,3 +121,21 @@ ga:
   seed: 5
   constraints: feasibility
   polish: {method: valley, fraction: 0.8}
+
+# Held-out plants (issue 13 item 5; docs/cart.md "Held-out plants"): the optimizer trains on the nominal plant
+# above alone (the thesis's training set and cost, unchanged); after the tune, and in simulate, the FIS runs
+# once on each of these plants (the trained plant with the params given) and the report shows J, t_f and the
+# breach per plant and the mean / worst / CVaR over them. They are the uncertainties of the ACC benchmark the
+# thesis's problem extends (section 2.1: "robust to uncertain masses and spring constants"): the spring
+# constant over the benchmark's range 0.5-2 x nominal and at +-20 %, each cart's mass at +-10 %.
+validation:
+  alpha: 0.25          # CVaR: the mean of the worst 25 % (2 of the 8 plants)
+  scenarios:
+    K_half: {params: {K: 125.0}}
+    K_low: {params: {K: 200.0}}
+    K_high: {params: {K: 300.0}}
+    K_double: {params: {K: 500.0}}
+    m1_light: {params: {m1: 0.9}}
+    m1_heavy: {params: {m1: 1.1}}
+    m2_light: {params: {m2: 1.8}}
+    m2_heavy: {params: {m2: 2.2}}

@@ -1,10 +1,12 @@
 """The two-cart experiment spec (``specs/cart.yaml``): ``CartSpec`` (the whole file) and its sections,
-``CartModelSpec`` (``plant``, ``sim``, ``cart``: what ``CartModel`` compiles) and ``CartCostSpec`` (``cart:``,
-the metric and the cost J of eq 2.4). Every name the cost uses is checked against the plant (``check_cart_names``).
+``CartModelSpec`` (``plant``, ``sim``, ``cart``: what ``CartModel`` compiles), ``CartCostSpec`` (``cart:``,
+the metric and the cost J of eq 2.4) and ``CartValidationSpec`` (``validation:``, the held-out plants). Every
+name the cost uses is checked against the plant (``check_cart_names``), the held-out set too (``check_validation``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, Literal, Optional
 
 from pydantic import Field, model_validator
@@ -64,6 +66,47 @@ def check_cart_names(plant: PlantSpec, cart: CartCostSpec) -> None:
                                                          f"{did_you_mean(name, states)}; states are {states}")
 
 
+class CartScenarioSpec(StrictModel):
+    """One held-out plant: plant params that differ from the trained plant's (the others stay as trained)."""
+
+    params: dict[str, float] = Field(min_length=1)
+
+
+class CartValidationSpec(StrictModel):
+    """Held-out plants (issue 13 item 5): never seen by the optimizer (it trains on ``plant:`` alone, the thesis's
+    nominal plant), simulated once after the tune and reported per scenario (J, t_f, breach) and as the mean,
+    worst and CVaR of the worst ``alpha`` share (``gfstool.metrics.aggregate.summarize``). Each scenario's
+    ``params`` override the trained plant's; no scenario may be the trained plant itself, nor repeat another."""
+
+    scenarios: dict[str, CartScenarioSpec] = Field(min_length=1)
+    alpha: float = Field(default=0.2, gt=0, le=1)
+
+
+def check_validation(plant: PlantSpec, validation: CartValidationSpec) -> None:
+    """The held-out set names plant params, with finite values, and is disjoint from the training plant
+    (``plant.params``) and free of repeats; else a ``field_error`` at the bad entry (closest param name)."""
+    params = list(plant.params)
+    trained = {k: float(v) for k, v in plant.params.items()}
+    seen: dict[tuple, str] = {}
+    for s, sc in validation.scenarios.items():
+        for p, v in sc.params.items():
+            loc = ("validation", "scenarios", s, "params", p)
+            if p not in params:
+                raise field_error(loc, f"{p!r} is not a plant param{did_you_mean(p, params)}; params are {params}")
+            if not math.isfinite(v):
+                raise field_error(loc, f"must be a finite number, got {v}")
+        full = {**trained, **{k: float(v) for k, v in sc.params.items()}}
+        if full == trained:
+            raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is the trained plant itself "
+                              "(every param as in plant.params): the held-out set must be disjoint from the "
+                              "training set")
+        key = tuple(sorted(full.items()))
+        if key in seen:
+            raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is the held-out scenario "
+                              f"{seen[key]!r} again (the same plant params)")
+        seen[key] = s
+
+
 class CartModelSpec(StrictModel):
     plant: PlantSpec
     sim: SimSpec = Field(default_factory=SimSpec)
@@ -86,10 +129,13 @@ class CartSpec(StrictModel):
     fis: FisSpec
     genome: Optional[GenomeSpec] = None
     ga: Optional[dict[str, Any]] = None
+    validation: Optional[CartValidationSpec] = None
 
     @model_validator(mode="after")
     def _names(self) -> "CartSpec":
         check_cart_names(self.plant, self.cart)
+        if self.validation is not None:
+            check_validation(self.plant, self.validation)
         return self
 
     def cart_model(self) -> "CartModel":
@@ -98,4 +144,5 @@ class CartSpec(StrictModel):
         return CartModel.from_spec(CartModelSpec(plant=self.plant, sim=self.sim, cart=self.cart))
 
 
-__all__ = ["CartCostSpec", "CartModelSpec", "CartSpec", "check_cart_names"]
+__all__ = ["CartCostSpec", "CartModelSpec", "CartScenarioSpec", "CartSpec", "CartValidationSpec", "check_cart_names",
+           "check_validation"]

@@ -7,7 +7,9 @@ hand-tuned ``fis``; the 7-gene ``genome``; the thesis's ``ga``).
   (``evaluate_cart``); cost J (eq 2.4 made safe, ``|L - x2(500)|``) and the breach depth as a constraint
   (the thesis's breach = +inf is ``ga.constraints: death``).
 - ``simulate(fis)``: the metrics beside tables 2.2 / 2.3 (nominal masses) or table 2.4 (its mass cases).
-- ``after_tune``: the tuned FIS beside the hand-tuned one and table 2.3, and the issue's target J <= 0.3231.
+- ``after_tune``: the tuned FIS beside the hand-tuned one and table 2.3, and the issue's target J <= 0.3231;
+  with ``validation:``, both on the held-out plants (``heldout``: ``gfstool.cases.cart.heldout``), as
+  ``simulate`` reports the simulated FIS there.
 - ``plot``: figs 2.5-2.10 and the control surface (``gfstool.cases.cart.plots``).
 
 best.fis carries the genes and the plant params in its header, so ``gfstool simulate --fis best.fis`` of a
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from gfstool.cases.base import FORMATS, Case, GenomeProblem, Report, Targets, with_failures, with_violations
+from gfstool.cases.cart.heldout import heldout_note, heldout_report, heldout_table
 from gfstool.cases.cart.model import CartModel, cart_trajectory, evaluate_cart, rigid_body_limit
 from gfstool.cases.cart.spec import CartSpec
 from gfstool.errors import SpecError
@@ -169,7 +172,22 @@ class CartStudy(Case):
         data: dict[str, Any] = {"fis": which, **m,
                                 "params": {n: case.plant.param(n) for n in case.plant.param_names},
                                 "sim": {"method": case.sim.method, "rtol": case.sim.rtol, "atol": case.sim.atol}}
-        return Report(data, [self._table(m, case, fis is None, which)], notes + self._notes(m, case))
+        tables, notes = [self._table(m, case, fis is None, which)], notes + self._notes(m, case)
+        ho = self.heldout({"hand" if fis is None else "fis": fis if fis is not None else self.spec.fis}, case)
+        if ho is not None:
+            data["heldout"] = ho
+            tables.append(heldout_table(ho))
+            notes.append(heldout_note(ho))
+        return Report(data, tables, notes)
+
+    def heldout(self, fiss: dict[str, FisSpec], case: CartModel | None = None) -> dict[str, Any] | None:
+        """The FISs ``fiss`` (label -> spec) on the held-out plants of ``validation:`` (each the plant of ``case``,
+        default the trained one, with the scenario's params); None without ``validation:``."""
+        v = self.spec.validation
+        if v is None:
+            return None
+        scenarios = {s: dict(sc.params) for s, sc in v.scenarios.items()}
+        return heldout_report(fiss, case or self.case, scenarios, v.alpha)
 
     def _table(self, m: dict[str, Any], case: CartModel, hand: bool, which: str):
         def f(v, fmt):
@@ -220,7 +238,22 @@ class CartStudy(Case):
             return {"met": None, "checks": []}
         J = self.run(best)["J"]
         met = J is not None and J <= TARGET_J
-        return {"met": met, "checks": [{"what": f"J <= {TARGET_J}", "value": J, "met": met}]}
+        checks: list[dict[str, Any]] = [{"what": f"J <= {TARGET_J}", "value": J, "met": met}]
+        ho = self.heldout({"tuned": best})
+        if ho is not None:  # listed beside the target (kind held-out), not counted in met
+            for s, d in ho["scenarios"].items():
+                r = d["tuned"]
+                checks.append({"what": f"held-out {s} ({', '.join(f'{k} = {v:g}' for k, v in d['params'].items())}):"
+                               " no breach", "kind": "held-out", "value": jsonable(r["J"]),
+                               "t_f": jsonable(r["t_f"]), "past_wall_mm": jsonable(r["past_wall_mm"]),
+                               "met": r["feasible"]})
+            a = ho["tuned"]
+            checks.append({"what": f"held-out J mean / worst / CVaR{ho['alpha']:g}", "kind": "held-out",
+                           "value": " / ".join("inf" if not np.isfinite(a["J"][k]) else f"{a['J'][k]:.7f}"
+                                               for k in ("mean", "worst", "cvar")),
+                           **{k: jsonable(a["J"][k]) for k in ("mean", "worst", "cvar")},
+                           "feasible": f"{a['feasible']} of {a['scenarios']}", "met": None})
+        return {"met": met, "checks": checks}
 
     def after_tune(self, best: FisSpec, x: np.ndarray) -> Report:
         tuned = self.run(best)
@@ -242,7 +275,13 @@ class CartStudy(Case):
             met = tuned["J"] is not None and tuned["J"] <= TARGET_J
             notes.append(f"target J <= {TARGET_J}: {'met' if met else 'NOT met'} ({tuned['J']})")
         data = {"tuned": tuned, "hand": hand, "genes": [float(v) for v in x]}
-        return Report(data, [("two-cart system: GA-tuned vs hand-tuned (tables 2.2, 2.3)", cols, rows)], notes)
+        tables = [("two-cart system: GA-tuned vs hand-tuned (tables 2.2, 2.3)", cols, rows)]
+        ho = self.heldout({"tuned": best, "hand": self.spec.fis})
+        if ho is not None:
+            data["heldout"] = ho
+            tables.append(heldout_table(ho))
+            notes.append(heldout_note(ho))
+        return Report(data, tables, notes)
 
     def figure_runs(self, fis: FisSpec | None = None
                     ) -> tuple[dict[str, FisSpec], dict[str, dict[str, np.ndarray]]]:
