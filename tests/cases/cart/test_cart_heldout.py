@@ -200,3 +200,17 @@ def test_seed_study_targets_list_the_heldout_plants_without_counting_them(case):
         assert c["what"].startswith(f"held-out {s} (") and c["met"] == d["tuned"]["feasible"]
         assert c["value"] == (None if d["tuned"]["breach"] else d["tuned"]["J"])
     assert held[-1]["feasible"] == f"{ho['tuned']['feasible']} of 8" and held[-1]["met"] is None
+
+
+def test_tune_writes_the_heldout_report_into_run_json_and_the_summary(tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["tune", str(SPEC), "-o", str(out), "--generations", "1", "--population", "4",
+                            "--set", "plant.params.horizon=60", "--set", "ga.thesis=true", "--json"])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    info = json.loads((out / "run.json").read_text())
+    assert info["heldout"] == summary["report"]["heldout"] == info["after_tune"]["heldout"]
+    ho = info["heldout"]
+    assert ho["trained_params"]["horizon"] == 60.0 and list(ho["scenarios"])[0] == "K_half"
+    assert set(ho["tuned"]) == set(ho["hand"]) == {"J", "gap_pct", "past_wall_mm", "feasible", "scenarios"}
+    assert set(ho["tuned"]["J"]) >= {"mean", "worst", "cvar"}
