@@ -127,7 +127,8 @@ ga:
 # once on each of these plants (the trained plant with the params given) and the report shows J, t_f and the
 # breach per plant and the mean / worst / CVaR over them. They are the uncertainties of the ACC benchmark the
 # thesis's problem extends (section 2.1: "robust to uncertain masses and spring constants"): the spring
-# constant over the benchmark's range 0.5-2 x nominal and at +-20 %, each cart's mass at +-10 %.
+# constant over the benchmark's range (Wie and Bernstein, ACC 1990/1992: 0.5 <= k <= 2 x nominal) and at +-20 %,
+# each cart's mass at +-10 %.
 validation:
   alpha: 0.25          # CVaR: the mean of the worst 25 % (2 of the 8 plants)
   scenarios:
