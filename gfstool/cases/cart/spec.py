@@ -99,7 +99,8 @@ def check_validation(plant: PlantSpec, validation: CartValidationSpec) -> None:
         if full == trained:
             raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is the trained plant itself "
                               "(every param as in plant.params): the held-out set must be disjoint from the "
-                              "training set")
+                              "training set; change that scenario's params, or drop the held-out set with "
+                              "--set validation=null")
         key = tuple(sorted(full.items()))
         if key in seen:
             raise field_error(("validation", "scenarios", s), f"held-out scenario {s!r} is the held-out scenario "

@@ -67,6 +67,7 @@ def test_a_set_that_makes_the_training_plant_a_heldout_one_is_a_one_line_error()
     r = runner.invoke(app, ["simulate", str(SPEC), "--set", "plant.params.K=500"])
     assert r.exit_code != 0 and "Traceback" not in r.output
     assert "validation.scenarios.K_double: held-out scenario 'K_double' is the trained plant itself" in r.output
+    assert "--set validation=null" in r.output   # the way out is named
     r = runner.invoke(app, ["simulate", str(SPEC), "--set", "validation.scenarios.K_half.params.KK=100"])
     assert r.exit_code != 0 and "did you mean 'K'" in r.output and "Traceback" not in r.output
     assert "--set validation.scenarios.K_half.params.KK=100" in r.output
