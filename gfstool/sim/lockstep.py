@@ -57,8 +57,9 @@ class LockstepResult:
     U: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
 
-def n_steps_of(t_end: float, dt: float, what: str = "sim.horizon", unit: str = "sim.dt") -> int:
-    """The number of fixed steps: ``t_end / dt`` must be (within 1e-9) a whole number."""
+def n_steps_of(t_end: float, dt: float, what: str = "sim.t_end", unit: str = "sim.dt") -> int:
+    """The number of fixed steps: ``t_end / dt`` must be (within 1e-9) a whole number (``what`` and ``unit``
+    name the two in the error; ``sim.t_end`` is the field ``horizon`` aliases). Also the compiled engine's."""
     if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(dt) and dt > 0):
         raise SimulationError(f"{what} = {t_end} and {unit} = {dt} must be positive and finite")
     k = int(round(t_end / dt))
