@@ -15,11 +15,13 @@ energy_j = int u_j^2 (summed: effort, energy); max_abs_i = max |x_i|.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from gfstool.errors import SimulationError
 from gfstool.fis.compiled import CompiledFis, FisParams, compile_fis
@@ -27,6 +29,7 @@ from gfstool.fis.fast import RES, WORK, fast_params, fast_structure, output_tabl
 from gfstool.sim import kernel as kn
 from gfstool.sim import ode_exact as oe
 from gfstool.sim import ode_kernel as ok
+from gfstool.sim.lockstep import n_steps_of
 from gfstool.sim.rk import TABLEAU
 from gfstool.sim.settings import METHODS
 
@@ -69,16 +72,6 @@ def control_period(sim: Any) -> float | None:
     if sim.control_dt is not None:
         return float(sim.control_dt)
     return float(sim.dt) if sim.method == "zoh" else None
-
-
-def n_steps_of(t_end: float, dt: float, what: str = "sim.t_end", unit: str = "sim.dt") -> int:
-    """The number of fixed steps: ``t_end / dt`` must be (within 1e-9) a whole number."""
-    if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(dt) and dt > 0):
-        raise SimulationError(f"{what} = {t_end} and {unit} = {dt} must be positive and finite")
-    k = int(round(t_end / dt))
-    if k < 1 or abs(k * dt - t_end) > 1e-9 * max(t_end, dt):
-        raise SimulationError(f"{what} = {t_end:g} is not a whole number of {unit} = {dt:g} steps")
-    return k
 
 
 def record_times(sim: Any, t_end: float, record: int) -> tuple[float, np.ndarray]:
@@ -241,7 +234,7 @@ class OdeEngine:
             for p, tab in enumerate(tabs):
                 output_table(s_fis, op[p], tab)
         bundles = []
-        for q in range(N):
+        for q in range(N if sim.method != "exact" else 0):  # the exact hold builds its tuples in the kernel
             p = pidx[q]
             H = ok.Hot(mod.measure, plant_fn, PC[q], np.zeros(2 + 2 * nch), n, self.n_z)
             C = ok.Cold(mod.observe, mod.outputs, s_fis, ip[p], op[p], cons[p], u_lo[q], u_hi[q], self.ch_i.copy(),
@@ -254,12 +247,18 @@ class OdeEngine:
         bounds = np.ascontiguousarray(np.broadcast_to(bounds, (N, n)), dtype=float)
 
         if sim.method == "exact":
-            exact = self.exact_tables
+            Ts = tuple(self.exact_tables)
+            TAB = np.ascontiguousarray(np.stack(tabs))
+            dims = np.array([n, self.n_z, n_in, n_out, no_ye + 1 + 3 * nch, nu, s_fis.ints[WORK]], dtype=np.int64)
+            wiring = (mod.measure, plant_fn, mod.observe, mod.outputs)
 
-            def one(q: int) -> None:
-                NREC[q] = oe.simulate_exact(bundles[q][1], bundles[q][2], st, exact[q % S], W0[q], ZD[q], G[q],
-                                            band[q], r_final[q], bounds[q], OUT[q], XABS[q], WFIN[q], REC[q])
-            _run_all(one, N, oe.simulate_exact)
+            def chunk(q0: int, q1: int) -> None:
+                with warnings.catch_warnings():  # numba's note on the cfuncs in ``wiring``: they are typed as such
+                    warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+                    oe.simulate_exact_batch(q0, q1, S, wiring, s_fis, ip, op, cons, TAB, pidx, PC, u_lo, u_hi,
+                                            self.ch_i, self.ch_f, self.zidx, dims, st, Ts, W0, ZD, G, band,
+                                            r_final, bounds, OUT, XABS, WFIN, REC, NREC)
+            _run_chunks(chunk, N, oe.simulate_exact_batch)
         else:
             def one(q: int) -> None:
                 NREC[q] = ok.simulate_ode(*bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
@@ -325,6 +324,27 @@ def _run_all(one, N: int, kernel) -> None:
             one(q)
         return
     for _ in kn._pool(k).map(one, range(first, N)):
+        pass
+
+
+def _run_chunks(chunk, N: int, kernel) -> None:
+    """chunk(q0, q1) over [0, N) in one contiguous range per thread of the engine's pool (the first
+    simulation alone when ``kernel`` may compile)."""
+    from gfstool.sim.notice import compiling
+
+    if N == 0:
+        return
+    first = 0
+    if not _kernel_cached(kernel):
+        with compiling(kn.cache_location()):
+            chunk(0, 1)
+        first = 1
+    k = min(kn.threads(), N - first)
+    if k <= 1:
+        chunk(first, N)
+        return
+    edges = np.linspace(first, N, k + 1).round().astype(int)
+    for _ in kn._pool(k).map(lambda j: chunk(int(edges[j]), int(edges[j + 1])), range(k)):
         pass
 
 

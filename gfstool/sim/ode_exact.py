@@ -27,7 +27,7 @@ import numpy as np
 
 from gfstool.sim.expm import expm
 from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
-    O_TOUT, O_YMAX, O_YMIN, OK, record, reset_outputs, sample_inline, signals, watch
+    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, sample_inline, signals, watch
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
 DEGREE, H_NORM, CHECKS = 20, 1.0, 8
@@ -222,10 +222,10 @@ def state_extremes(kx, h, Qx, x, f, fn, t0, bound, xabs, Xp):
 
 @jit_inline
 def _affine(A, x, v, out):
-    n = x.shape[0]
-    for i in range(n):
+    """out = v + A x (A (m, k), x (k,), v and out (m,)), summed from v[i] in column order."""
+    for i in range(A.shape[0]):
         acc = v[i]
-        for j in range(n):
+        for j in range(A.shape[1]):
             acc += A[i, j] * x[j]
         out[i] = acc
 
@@ -248,6 +248,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     Y = np.empty(K + 1)
     Xp = np.empty(K + 1)
     qy = np.zeros(K + 1)
+    zero = np.zeros(max(K + 1, n))
     Qx = np.zeros((K + 1, n))
     crit = np.empty(CHECKS + 2)
     q = np.zeros(3)
@@ -273,21 +274,10 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         if status != OK:
             break
         t_s = ks * st.ctl_dt
-        for i in range(n):  # v = B u + c, g = Gam v, the input's part of the polynomials
-            acc = T.c[i]
-            for j in range(nu):
-                acc += T.B[i, j] * uh[j]
-            v[i] = acc
-        for i in range(n):
-            acc = 0.0
-            for j in range(n):
-                acc += T.gam[i, j] * v[j]
-            g[i] = acc
-        for k in range(K + 1):
-            acc = 0.0
-            for j in range(n):
-                acc += T.ly[k, j] * v[j]
-            qy[k] = acc
+        _affine(T.B, uh, T.c, v)  # v = B u + c, g = Gam v, the input's part of the polynomials
+        _affine(T.gam, v, zero, g)
+        _affine(T.ly, v, zero, qy)
+        for k in range(K + 1):  # Qx[k] = lx[k] v
             for i in range(n):
                 acc = 0.0
                 for j in range(n):
@@ -298,18 +288,10 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
             t0 = t_s + j * h
             H.measure(t0 + 0.5 * h, x, H.pc, H.m, H.m)  # r inside the sub-step, y at its start
             r = H.m[0]
+            _affine(T.ky, x, qy, Y)
             Y[0] = H.m[1]
-            for k in range(1, K + 1):
-                acc = qy[k]
-                for i in range(n):
-                    acc += T.ky[k, i] * x[i]
-                Y[k] = acc
             interval(Y, h, t0, r, band, r_final, T.hp, T.inv, crit, out, q)
-            for i in range(n):
-                acc = g[i]
-                for l in range(n):
-                    acc += T.phi[i, l] * x[l]
-                xn[i] = acc
+            _affine(T.phi, x, g, xn)
             _affine(T.A, xn, v, fn)
             code, tb = state_extremes(T.kx, h, Qx, x, f, fn, t0, bound, xabs, Xp)
             t = t_s + (j + 1) * h if j + 1 < T.M else (ks + 1) * st.ctl_dt
@@ -353,3 +335,25 @@ def from_signals(H, C, x, e0, m0, zd):
     signals(H, C, 0.0, x.copy(), e0, m0)
     for k in range(e0.shape[0]):
         zd[k, 1] = m0[k]
+
+
+@nb.njit(nogil=True, error_model="numpy", cache=True)
+def simulate_exact_batch(q0, q1, S, wiring, fis, IP, OP, CONS, TAB, pidx, PC, U_LO, U_HI, ch_i, ch_f, zidx, dims, st,
+                         Ts, W0, ZD, G, band, r_final, bound, OUT, XABS, WFIN, REC, NREC):
+    """``simulate_exact`` for the simulations q0 <= q < q1 of a batch in one call (no Python call, no argument
+    typing per simulation): simulation q is individual pidx[q] (rows of IP, OP, CONS, TAB: its FIS parameters
+    and output table) in scenario q % S (its exact hold Ts[q % S]); PC, U_LO, U_HI, W0, ZD, G, band, r_final,
+    bound and the outputs OUT, XABS, WFIN, REC, NREC have one row per simulation. ``wiring`` = (measure,
+    plant, observe, outputs); dims = (n, n_z, n_in, n_out, n_ye, n_u, n_work); the channel tables ch_i, ch_f,
+    zidx are shared (read only)."""
+    measure, plant, observe, outputs = wiring
+    n, n_z, n_in, n_out, n_ye, nu, n_work = dims[0], dims[1], dims[2], dims[3], dims[4], dims[5], dims[6]
+    nch = ch_i.shape[0]
+    for q in range(q0, q1):
+        p = pidx[q]
+        H = Hot(measure, plant, PC[q], np.zeros(2 + 2 * nch), n, n_z)
+        C = Cold(observe, outputs, fis, IP[p], OP[p], CONS[p], U_LO[q], U_HI[q], ch_i, ch_f, zidx,
+                 np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out), np.zeros(n_ye), np.zeros(nu),
+                 np.zeros(n_work), TAB[p])
+        NREC[q] = simulate_exact(H, C, st, Ts[q % S], W0[q], ZD[q], G[q], band[q], r_final[q], bound[q], OUT[q],
+                                 XABS[q], WFIN[q], REC[q])
