@@ -2,6 +2,15 @@
 compiled engine (gfstool.sim.ode_engine), side by side in one run, on ``examples/dc_motor.yaml``.
 
     python bench/bench_ode.py [--repeat 3] [--no-tune]
+    python bench/bench_ode.py --ref 5a02cb4 [--repeat 3]
+
+With ``--ref COMMIT``: ``gfstool tune examples/dc_motor.yaml`` (seed 1, 20 x 20, the tune loop of run_tune
+without the after-tune report, kernels compiled or loaded by a one-generation tune first) in a fresh process
+per tree and repetition, the trees interleaved (``bench/reftree.py``), process CPU time with one numba
+thread: on the reference tree as it ships (5a02cb4: the numpy RK4 loop), on this tree as it ships and with
+``--set sim.method=rk4`` / ``exact``; per key the min / median / max over the repetitions of the ratio
+ref / this (each repetition's pair ran back to back), and the best J of each tuned controller against the
+solve_ivp reference below.
 
 - population evaluation: 20 random genomes x 2 scenarios (one GA generation), best of ``--repeat``, for the
   numpy RK4 loop and the compiled engine with rk4 (the example's own sim: section), dop853
@@ -20,6 +29,11 @@ from __future__ import annotations
 
 import argparse
 import copy
+import inspect
+import json
+import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -30,16 +44,22 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+#: a --child process runs on the tree its PYTHONPATH names (this one or the reference), its own example
+CHILD = "--child" in sys.argv
+if not CHILD:
+    sys.path.insert(0, str(REPO))
+sys.path.insert(1, str(Path(__file__).resolve().parent))
 
-from gfstool.cases.ode import study as ode_case  # noqa: E402
-from gfstool.cases.ode.model import OdeLoop  # noqa: E402
-from gfstool.cases.ode.study import OdeProblem, load_case  # noqa: E402
 from gfstool.experiment import load_experiment  # noqa: E402
-from gfstool.fis import evaluate  # noqa: E402
-from gfstool.fis.compiled import compile_fis  # noqa: E402
 
-SPEC = REPO / "examples" / "dc_motor.yaml"
+if not CHILD:
+    from gfstool.cases.ode import study as ode_case  # noqa: E402
+    from gfstool.cases.ode.model import OdeLoop  # noqa: E402
+    from gfstool.cases.ode.study import OdeProblem, load_case  # noqa: E402
+    from gfstool.fis import evaluate  # noqa: E402
+    from gfstool.fis.compiled import compile_fis  # noqa: E402
+
+SPEC = (Path.cwd() if CHILD else REPO) / "examples" / "dc_motor.yaml"
 
 
 def _timed(fn, repeat):
@@ -137,11 +157,85 @@ def _engine_cost(spec, engine, fis_spec, scales):
     return float(run.cost[0]), per
 
 
+def _child_tune() -> None:
+    """One process of ``--ref``: the tune's CPU time and best genome as shipped and per method this tree has
+    (one JSON line; run on either tree, so only APIs 5a02cb4 already had)."""
+    from gfstool.tune import run_tune
+
+    extra = {"after_tune": False} if "after_tune" in inspect.signature(run_tune).parameters else {}
+    import importlib.util
+
+    out = {}
+    shipped = load_experiment(str(SPEC)).data["sim"].get("method")
+    engine = importlib.util.find_spec("gfstool.sim.ode_engine") is not None  # the reference tree has none
+    for key, sets in (("shipped", []), ("rk4", ["sim.method=rk4"]), ("exact", ["sim.method=exact"])):
+        if key != "shipped" and (not engine or key == shipped):
+            continue
+        exp = load_experiment(str(SPEC), sets)
+        with tempfile.TemporaryDirectory() as d:
+            run_tune(exp, f"{d}/warm", generations=1, **extra)  # compile or load the kernels
+            c0 = time.process_time()
+            res = run_tune(load_experiment(str(SPEC), sets), f"{d}/run", **extra)
+            method = exp.data["sim"].get("method") if key == "shipped" else key
+            out[key] = {"method": method, "cpu": time.process_time() - c0, "best": float(res.best_cost),
+                        "x": [float(v) for v in res.ga.best_x], "evaluations": int(res.evaluations)}
+    print(json.dumps(out))
+
+
+def _side_by_side(ref: str, repeat: int) -> None:
+    """--ref: the trees interleaved, ratios per repetition (see the module docstring)."""
+    from reftree import _child
+
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    with tempfile.TemporaryDirectory(prefix="gfs-bench-ref-") as tmp:
+        ref_tree = Path(tmp) / "ref"
+        ref_tree.mkdir()
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", ref], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
+        print(f"bench_ode.py --ref {ref}: {repeat} repetitions per tree, interleaved; load average "
+              f"{os.getloadavg()[0]:.1f}", flush=True)
+        rows = []
+        for rep in range(repeat):
+            got = {}
+            for name, tree in (("ref", ref_tree), ("this", REPO)):
+                got[name] = _child(Path(__file__).resolve(), tree, ["--child"], Path(tmp) / f"cache-{name}")
+                print(f"  {rep + 1} {name}: " + ", ".join(f"{k} {v['cpu']:.3f} s CPU (J {v['best']:.7f})"
+                                                         for k, v in got[name].items()), flush=True)
+            rows.append(got)
+    base = [r["ref"]["shipped"]["cpu"] for r in rows]
+    print(f"tune CPU s, median over {repeat}; ratio ref {ref} as shipped / this: min / median / max")
+    print(f"  ref {ref} as shipped: {statistics.median(base):.3f} s")
+    prob = OdeProblem(_spec("rk4"))
+    for key in rows[0]["this"]:
+        cpu = [r["this"][key]["cpu"] for r in rows]
+        ratio = sorted(b / c for b, c in zip(base, cpu))
+        key = f"{key} ({rows[0]['this'][key]['method']})"
+        print(f"  this tree, {key:16s}: {statistics.median(cpu):.3f} s   ratio {ratio[0]:.2f} / "
+              f"{statistics.median(ratio):.2f} / {ratio[-1]:.2f}")
+    print("accuracy: best J of each tune (repetition 1) and the same controller on the solve_ivp reference")
+    for tree, key in [("ref", "shipped")] + [("this", k) for k in rows[0]["this"]]:
+        got = rows[0][tree][key]
+        x = np.asarray(got["x"])
+        scales = {k: float(v[0]) for k, v in prob.genome.scales(x[None]).items()}
+        j_ref, _ = reference_cost(_spec("rk4"), prob.to_fis_spec(x), scales)
+        print(f"  {tree} {key:8s} best J {got['best']:.10f}   reference {j_ref:.10f}   |J - J_ref| "
+              f"{abs(got['best'] - j_ref):.2e}   {got['evaluations']} evaluations")
+    print(f"load average now {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-tune", action="store_true")
+    ap.add_argument("--ref", help="also time the tune on this commit, side by side (process CPU)")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        _child_tune()
+        return
+    if args.ref:
+        _side_by_side(args.ref, args.repeat)
+        return
     paths = [("numpy loop, rk4 dt 0.1 ms", "numpy", "rk4"), ("compiled, rk4 dt 0.1 ms", "compiled", "rk4"),
              ("compiled, dop853 1e-10", "compiled", "dop853"), ("compiled, exact hold", "compiled", "exact")]
     prob = OdeProblem(_spec("rk4"))
