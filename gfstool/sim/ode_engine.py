@@ -154,6 +154,11 @@ class OdeEngine:
 
         loop = self.loop
         models = [affine_model(loop.plant, loop.spec.cost.output, row) for row in loop.PS]
+        for name, mdl in zip(loop.scenarios, models):
+            if not all(np.isfinite(a).all() for a in (mdl.A, mdl.B, mdl.c, mdl.cy)):
+                raise SimulationError(f"sim.method exact: the plant's derivatives are not finite in scenario "
+                                      f"{name!r} (a division by zero?); an integrator (sim.method rk4 or dop853) "
+                                      "reports where the state fails")
         M = oe.substeps([mdl.A for mdl in models], loop.period)
         return [oe.tables(mdl.A, mdl.B, mdl.c, mdl.cy, loop.period, M) for mdl in models]
 
