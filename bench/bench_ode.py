@@ -13,7 +13,7 @@ ref / this (each repetition's pair ran back to back), and the best J of each tun
 solve_ivp reference below.
 
 - population evaluation: 20 random genomes x 2 scenarios (one GA generation), best of ``--repeat``, for the
-  numpy RK4 loop and the compiled engine with rk4 (the example's own sim: section), dop853
+  numpy RK4 loop and the compiled engine with rk4 (the example's method before it shipped exact), dop853
   (``--set sim.method=dop853``, rtol = atol = 1e-10, the 1 kHz sampled controller unchanged) and the exact
   zero-order hold (``--set sim.method=exact``, gfstool.sim.ode_exact);
 - the tune: ``gfstool tune examples/dc_motor.yaml`` in-process (seed 1, 20 x 20), kernels compiled or loaded
@@ -74,8 +74,6 @@ def _timed(fn, repeat):
 
 def _spec(method: str):
     case = load_case(load_experiment(str(SPEC)))
-    if method == "rk4":
-        return case.spec
     return case.spec.model_copy(update={"sim": case.spec.sim.model_copy(update={"method": method})})
 
 
@@ -84,9 +82,8 @@ def _tune(engine: str, method: str):
     from gfstool.tune import run_tune
 
     exp = load_experiment(str(SPEC))
-    if method != "rk4":
-        exp.data = copy.deepcopy(exp.data)
-        exp.data["sim"]["method"] = method
+    exp.data = copy.deepcopy(exp.data)
+    exp.data["sim"]["method"] = method
     OdeProblem.loop = ode_case.cached_property(lambda self: OdeLoop(self.spec, engine=engine))
     OdeProblem.loop.__set_name__(OdeProblem, "loop")
     with tempfile.TemporaryDirectory() as d:

@@ -42,9 +42,11 @@ controller:
 
 reference: {step: 1.0, at: 0.0}  # rad
 
+# exact: the plant is linear and the FIS sampled, so between samples the motor is solved in closed form
+# (docs/ode_case.md, "method: exact"): the hand-written FIS's J is 7e-9 from solve_ivp at 1e-12, rk4's (0.1 ms) 3e-5
 sim:
-  method: rk4
-  dt: 1.0e-4                      # s (the plant; 5 steps per electrical time constant)
+  method: exact
+  dt: 1.0e-4                      # s: the fixed step of --set sim.method=rk4 (5 steps per L/R); exact needs none
   horizon: 0.4                    # s
   control_dt: 1.0e-3              # s: the FIS runs at 1 kHz, zero-order hold
 

@@ -55,7 +55,8 @@ def test_cli_eval_csv_names_the_row_of_a_non_finite_value(repo, tmp_path, cell):
 
 # ------------------------------------------------------------------------------- case: ode (lockstep)
 def _ode(repo, *overrides):
-    exp = load_experiment(str(repo / "examples/dc_motor.yaml"), list(overrides))
+    # an integrator (the example ships the exact hold, which needs the plant affine and finite)
+    exp = load_experiment(str(repo / "examples/dc_motor.yaml"), ["sim.method=rk4", *overrides])
     case = exp.load_case()
     return case, case.problem()
 
@@ -91,7 +92,8 @@ def test_ode_faulty_individuals_cost_inf_and_are_never_the_best(repo):
 
 def test_ode_tune_where_every_individual_fails_ends_with_one_line(repo, tmp_path):
     out = tmp_path / "run"
-    r = runner.invoke(app, ["tune", str(repo / "examples/dc_motor.yaml"), "--set", DIV0, "--set", "sim.horizon=0.01",
+    r = runner.invoke(app, ["tune", str(repo / "examples/dc_motor.yaml"), "--set", "sim.method=rk4", "--set", DIV0,
+                            "--set", "sim.horizon=0.01",
                             "--generations", "1", "--population", "4", "-o", str(out)])
     assert r.exit_code == 1, r.output
     err = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]

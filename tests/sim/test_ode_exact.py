@@ -147,13 +147,13 @@ def test_a_bound_ends_the_run_as_it_does_on_dop853(repo, tmp_path):
     assert run.loop.t_fail[1] == pytest.approx(dop.loop.t_fail[1], abs=2e-4)
 
 
-def test_the_example_runs_exact_one_set_away(repo):
-    exp = load_experiment(str(repo / DC), ["sim.method=exact"])
-    case = exp.load_case()
-    assert case.spec.sim.method == "exact"
-    assert load_experiment(str(repo / DC)).load_case().spec.sim.method == "rk4"  # as shipped: the pinned numbers
+def test_the_example_ships_exact_and_runs_rk4_one_set_away(repo):
+    case = load_experiment(str(repo / DC)).load_case()
+    assert case.spec.sim.method == "exact"  # as shipped
     rep = case.simulate()
     assert "exact hold" in " ".join(rep.notes)
+    rk4 = load_experiment(str(repo / DC), ["sim.method=rk4"]).load_case()
+    assert rk4.spec.sim.method == "rk4" and rk4.spec.sim.dt == 1e-4
 
 
 @pytest.mark.parametrize("edit, words", [
@@ -170,6 +170,20 @@ def test_exact_refuses_what_it_cannot_hold(repo, tmp_path, edit, words):
     edit(data)
     with pytest.raises(SpecError, match=words.replace("(", r"\(")):
         _loop(tmp_path, data)
+
+
+def test_a_non_finite_plant_is_one_line_naming_the_scenario(repo):
+    """omega' = x / (J - J) is affine in its structure but infinite: no exponential of it (was a ValueError
+    from the sub-step count); an integrator reports the failing state instead (tests/sim/test_numerical_faults)."""
+    from typer.testing import CliRunner
+
+    from gfstool.cli.main import app
+
+    r = CliRunner().invoke(app, ["simulate", str(repo / DC), "--set",
+                                 "plant.derivatives.omega=(K * i - b * omega - T_load) / (J - J)"])
+    assert r.exit_code != 0 and "Traceback" not in r.output
+    err = [ln for ln in r.output.splitlines() if ln.startswith("error:")]
+    assert len(err) == 1 and "not finite in scenario 'nominal'" in err[0] and "rk4" in err[0], r.output
 
 
 @pytest.mark.parametrize("example", ["dc_motor_pid", "dc_motor_fuzzy_pid"])

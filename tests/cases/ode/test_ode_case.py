@@ -24,7 +24,8 @@ from gfstool.spec.base import validate
 from gfstool.spec.fis import FisSpec
 
 DC = "examples/dc_motor.yaml"
-HAND_COST = 1.0563850  # examples/dc_motor.yaml, hand-written FIS, scales 1 (examples/README.md)
+HAND_COST = 1.0564144  # examples/dc_motor.yaml (exact hold), hand-written FIS, scales 1 (examples/README.md);
+#   rk4 at dt 0.1 ms gave 1.0563850, 2.9e-5 off the solve_ivp reference (tests/sim/test_ode_exact.py)
 
 
 @pytest.fixture
@@ -107,9 +108,11 @@ def test_missing_wiring_is_named(tmp_path, dc):
 
 def test_steps_must_divide_the_horizon(dc):
     with pytest.raises(SpecError, match=r"sim\.t_end = 0\.40005 is not a whole number of sim\.dt"):
-        _case(dc, "sim.horizon=0.40005")
+        _case(dc, "sim.method=rk4", "sim.horizon=0.40005")
     with pytest.raises(SpecError, match=r"sim\.control_dt = 0\.00015 is not a whole number of sim\.dt"):
-        _case(dc, "sim.control_dt=0.00015")
+        _case(dc, "sim.method=rk4", "sim.control_dt=0.00015")
+    with pytest.raises(SpecError, match=r"sim\.t_end = 0\.40005 is not a whole number of sim\.control_dt"):
+        _case(dc, "sim.horizon=0.40005")  # as shipped (exact): the horizon is a whole number of samples
 
 
 def test_genome_errors_name_the_term(tmp_path, dc):
@@ -322,6 +325,7 @@ def test_scenarios_differ_per_param_and_reference(tmp_path, dc):
 
 def test_python_plant_matches_the_ode_plant(tmp_path, dc):
     data = _raw(dc)
+    data["sim"]["method"] = "rk4"  # a python plant has no expressions to prove affine: no exact hold
     py = copy.deepcopy(data)
     py["plant"] = {k: v for k, v in data["plant"].items() if k != "derivatives"}
     py["plant"]["type"] = "python"
@@ -384,7 +388,7 @@ def test_simulate_json_shape(dc):
                   "failed", "cost"):
             assert k in sc, k
     assert data["terms"] == {"iae": 10.0, "overshoot": 1.0, "settling_time": 1.0, "effort": 0.001}
-    assert data["sim"] == {"method": "rk4", "dt": 1e-4, "horizon": 0.4, "control_dt": 1e-3}
+    assert data["sim"] == {"method": "exact", "dt": 1e-4, "horizon": 0.4, "control_dt": 1e-3}
 
 
 def test_simulate_table_and_cli_errors(dc):
@@ -432,9 +436,10 @@ def test_cart_pole_example_simulates(repo):
 
 @pytest.mark.slow
 def test_dc_motor_full_tune_reproduces_the_readme(tmp_path, dc):
-    """examples/README.md: seed 1, 20 x 20 -> 0.336829 (about 10 s)."""
+    """examples/README.md: seed 1, 20 x 20 -> 0.336897 (the exact hold; rk4 at 0.1 ms found the same
+    individual at 0.3368288, its J 6.8e-5 off the solve_ivp reference 0.3368969: docs/benchmarks.md)."""
     from gfstool.tune import run_tune
 
     res = run_tune(load_experiment(dc), str(tmp_path / "dc"))
-    assert res.best_cost == pytest.approx(0.3368288, rel=1e-6)
+    assert res.best_cost == pytest.approx(0.3368969, rel=1e-6)
     assert res.evaluations == 360
