@@ -101,6 +101,8 @@ def channel_names(ctl: ControllerSpec, taken: set[str]) -> dict[str, tuple[str, 
 
 
 def _expr(text: Number, names: list[str], loc: tuple):
+    """The compiled expression ``text`` of ``names`` (None for a number); a bad one is a SpecError at ``loc``
+    (also the spec module's)."""
     if isinstance(text, (int, float)):
         return None
     try:

@@ -30,9 +30,7 @@ from typing import Any, Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
-from gfstool.cases.ode.control import ControllerSpec, check_controller
-from gfstool.errors import SpecError
-from gfstool.expr import Expr, compile_expr
+from gfstool.cases.ode.control import ControllerSpec, _expr, check_controller
 from gfstool.plants.ode import OdePlantSpec, PlantSpec
 from gfstool.sim.closed_loop import SimSpec
 from gfstool.sim.ode_engine import BASE_METRICS
@@ -90,15 +88,6 @@ class ValidationSpec(StrictModel):
 def metric_names(plant: OdePlantSpec | Any) -> list[str]:
     return (list(BASE_METRICS) + [f"{k}.{u}" for k in ("effort", "energy") for u in plant.inputs]
             + [f"max_abs.{x}" for x in plant.states])
-
-
-def _expr(text: Number, names: list[str], loc: tuple) -> Expr | None:
-    if isinstance(text, (int, float)):
-        return None
-    try:
-        return compile_expr(str(text), names)
-    except SpecError as exc:
-        raise field_error(loc, str(exc)) from None
 
 
 class OdeSpec(StrictModel):
