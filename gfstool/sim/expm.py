@@ -98,11 +98,10 @@ def affine_start(M, f0, dt):
 
 @jit
 def affine(M, z, v, out):
-    """out = v + M z (M (n, n), the first n entries of z)."""
-    n = out.shape[0]
-    for i in range(n):
+    """out = v + M z (M (m, k), the first k entries of z; v and out (m,)), summed from v[i] in column order."""
+    for i in range(M.shape[0]):
         acc = v[i]
-        for j in range(n):
+        for j in range(M.shape[1]):
             acc += M[i, j] * z[j]
         out[i] = acc
 
