@@ -24,6 +24,7 @@ from gfstool.fis import mf_linear as L
 from gfstool.fis import mf_smooth as S
 from gfstool.fis._jit import jit as _jit
 from gfstool.fis.compiled import CompiledFis, FisParams
+from gfstool.fis.evaluate import as_points
 from gfstool.fis.hedges import nb_chain
 from gfstool.fis.membership import CONSTANT, GAUSS, GBELL, SIGMOID, TRAP, TRI
 from gfstool.fis.mf_linear import trap_mu
@@ -247,65 +248,60 @@ def _probor_step(acc, m):
     return acc + math.log1p(-min(m, 1.0))
 
 
+#: the rule tables of a FIS without hedges and chained outputs, for ``_firing``'s classic callers (which take
+#: the structure's arrays one by one and have neither): never read, as no clause carries a hedge and every
+#: rule is of level 0
+_NO_LEVEL = np.zeros(0, dtype=np.int64)
+_NO_HEDGE = np.zeros((0, 0, 0), dtype=np.int64)
+
+
+@_jit_in
+def _clipped(clip, xv, lo, hi):
+    """An input value, clipped to its variable's range [lo, hi] when the FIS clips (scalars: an inlined helper
+    that takes arrays costs their reference counts at every call in a loop)."""
+    if clip:
+        return min(max(xv, lo), hi)
+    return xv
+
+
 @_jit_in
 def _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w):
-    """mu of every input MF into work[o_mu:], rule strengths (weight included) into work[o_w:]."""
-    n_in = ints[N_IN]
-    Mi = in_type.shape[0]
-    for j in range(Mi):
+    """A classic FIS (``mf_mu``'s five types): mu of every input MF into work[o_mu:], rule strengths (weight
+    included) into work[o_w:] (``_strengths``)."""
+    for j in range(in_type.shape[0]):
         v = in_var[j]
-        xv = x[v]
-        if ints[CLIP]:
-            xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
-        work[o_mu + j] = mf_mu(in_type[j], ip, j, xv)
-    and_prod = ints[AND_OP] == C.AND_PROD
-    or_prob = ints[OR_OP] == C.OR_PROBOR
-    R = ante.shape[0]
-    for r in range(R):
-        is_or = conn[r] == 1
-        acc = 0.0 if is_or else 1.0
-        for i in range(n_in):
-            a = ante[r, i]
-            if a < 0:
-                continue
-            m = work[o_mu + in_start[i] + a]
-            if neg[r, i]:
-                m = 1.0 - m
-            if is_or:
-                if or_prob:
-                    acc = _probor_step(acc, m)
-                else:
-                    acc = max(acc, m)
-            elif and_prod:
-                acc = acc * m
-            else:
-                acc = min(acc, m)
-        if is_or and or_prob:
-            acc = -math.expm1(acc)
-        work[o_w + r] = acc * weight[r]
+        work[o_mu + j] = mf_mu(in_type[j], ip, j, _clipped(ints[CLIP], x[v], in_range[v, 0], in_range[v, 1]))
+    _strengths(ints, in_start, ante, neg, conn, weight, work, o_mu, o_w, _NO_LEVEL, _NO_HEDGE, False)
 
 
 @_jit
-def _firing_any(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, o_mu, o_w, level,
-            chained_from):
-    """``_firing`` for any registry MF type and operator, and chained outputs (rules of level > 0 are left
-    unweighted for ``_chain``)."""
+def _firing_any(s, ip, x, work, o_mu, o_w):
+    """``_firing`` for any registry MF type, operator, hedge and chained outputs."""
+    for j in range(s.in_type.shape[0]):
+        v = s.in_var[j]
+        work[o_mu + j] = mf_any(s.in_type[j], ip, j, _clipped(s.ints[CLIP], x[v], s.in_range[v, 0], s.in_range[v, 1]))
+    _strengths(s.ints, s.in_start, s.ante, s.neg, s.conn, s.weight, work, o_mu, o_w, s.rule_level, s.hedge,
+               True)
+
+
+@_jit_in
+def _strengths(ints, in_start, ante, neg, conn, weight, work, o_mu, o_w, level, hedge, general):
+    """Rule strengths into work[o_w:] from the input MFs' degrees in work[o_mu:]: each clause's degree
+    (complemented when negated, then its hedge chain ``hedge (R, n_in, H)``) folded by the AND t-norm or
+    the OR s-norm (probor in log space, ``_probor_step``), times the rule's weight; rules of ``level`` > 0
+    (chained outputs) are left unweighted for ``_chain``. The one rule-firing fold of every evaluator path.
+    ``general`` (a constant at each call site) False: a classic FIS (min/prod, max/probor, no hedges or
+    chains); the further norms and the hedges are then compiled out of the inlined loop."""
     n_in = ints[N_IN]
-    Mi = in_type.shape[0]
-    for j in range(Mi):
-        v = in_var[j]
-        xv = x[v]
-        if ints[CLIP]:
-            xv = min(max(xv, in_range[v, 0]), in_range[v, 1])
-        work[o_mu + j] = mf_any(in_type[j], ip, j, xv)
     and_op = ints[AND_OP]
     or_op = ints[OR_OP]
+    chained = general and ints[LEVELS] > 1
+    hedged = general and hedge.shape[2] > 0
     and_prod = and_op == C.AND_PROD
     or_prob = or_op == C.OR_PROBOR
-    and_other = and_op > C.AND_PROD  # the registry's further t-norms / s-norms: folded pairwise
-    or_other = or_op > C.OR_PROBOR
-    R = ante.shape[0]
-    for r in range(R):
+    and_other = general and and_op > C.AND_PROD
+    or_other = general and or_op > C.OR_PROBOR
+    for r in range(ante.shape[0]):
         is_or = conn[r] == 1
         acc = 0.0 if is_or else 1.0
         for i in range(n_in):
@@ -315,10 +311,12 @@ def _firing_any(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_ran
             m = work[o_mu + in_start[i] + a]
             if neg[r, i]:
                 m = 1.0 - m
+            if hedged:
+                m = nb_chain(hedge, r, i, m)
             if is_or:
                 if or_prob:
                     acc = _probor_step(acc, m)
-                elif or_other:
+                elif or_other:  # the registry's further s-norms, folded pairwise
                     acc = nb_snorm(or_op, acc, m)
                 else:
                     acc = max(acc, m)
@@ -330,12 +328,12 @@ def _firing_any(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_ran
                 acc = min(acc, m)
         if is_or and or_prob:
             acc = -math.expm1(acc)
-        work[o_w + r] = acc * weight[r] if chained_from < 0 or level[r] == 0 else acc
+        work[o_w + r] = acc if chained and level[r] != 0 else acc * weight[r]
 
 
 @_jit
 def _chain(s, cons, work, o_w):
-    """Rules that read outputs, level by level (see ``evaluate._chain``): ``_firing`` left their input part
+    """Rules that read outputs, level by level (see ``evaluate._chain``): ``_strengths`` left their input part
     unweighted; the clause ``o is k`` is term k's activation, the lower-level rules' (weighted) strengths
     folded with o's aggregation s-norm."""
     ints = s.ints
@@ -367,41 +365,6 @@ def _chain(s, cons, work, o_w):
                 else:
                     acc = nb_tnorm(and_op, acc, m)
             work[o_w + r] = acc * s.weight[r]
-
-
-@_jit
-def _firing_hedged(s, ip, x, work, o_mu, o_w):
-    """``_firing_any`` with each clause's hedge chain (``s.hedge``) applied to its degree; a FIS with hedges
-    takes this path only, so the unhedged kernels stay as they were."""
-    ints = s.ints
-    n_in = ints[N_IN]
-    for j in range(s.in_type.shape[0]):
-        v = s.in_var[j]
-        xv = x[v]
-        if ints[CLIP]:
-            xv = min(max(xv, s.in_range[v, 0]), s.in_range[v, 1])
-        work[o_mu + j] = mf_any(s.in_type[j], ip, j, xv)
-    and_op = ints[AND_OP]
-    or_op = ints[OR_OP]
-    chained = ints[LEVELS] > 1
-    for r in range(s.ante.shape[0]):
-        is_or = s.conn[r] == 1
-        acc = 0.0 if is_or else 1.0
-        for i in range(n_in):
-            a = s.ante[r, i]
-            if a < 0:
-                continue
-            m = work[o_mu + s.in_start[i] + a]
-            if s.neg[r, i]:
-                m = 1.0 - m
-            m = nb_chain(s.hedge, r, i, m)
-            if is_or:
-                acc = _probor_step(acc, m) if or_op == C.OR_PROBOR else nb_snorm(or_op, acc, m)
-            else:
-                acc = nb_tnorm(and_op, acc, m)
-        if is_or and or_op == C.OR_PROBOR:
-            acc = -math.expm1(acc)
-        work[o_w + r] = acc * s.weight[r] if not chained or s.rule_level[r] == 0 else acc
 
 
 @_jit
@@ -471,18 +434,10 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
         if h <= 0.0:
             continue
         a, b, c, d = _corners(out_type[s0 + k], op, s0 + k)
-        if lo < a < hi:
-            work[o_c + n] = a
-            n += 1
-        if lo < b < hi:
-            work[o_c + n] = b
-            n += 1
-        if lo < c < hi:
-            work[o_c + n] = c
-            n += 1
-        if lo < d < hi:
-            work[o_c + n] = d
-            n += 1
+        for z in (a, b, c, d):
+            if lo < z < hi:
+                work[o_c + n] = z
+                n += 1
         sc = h if imp_prod else 1.0
         if b > a:
             m = sc / (b - a)
@@ -558,49 +513,12 @@ def _activations(R, K, cons, o, work, o_w, o_act, agg):
 def _grid_any(ints, out_type, grid, op, cons, o, work, o_w, o_act, o_g, o_muk, s0, K, R, agg, imp):
     """The aggregated set of output o on its grid into work[o_g:], for any registry MF type, t-norm
     implication and s-norm aggregation (the classic grid loop stays in ``_mamdani_out``, see ``mf_any``)."""
-    imp_prod = imp == C.IMP_PROD
-    imp_other = imp > C.IMP_PROD
-    general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp_prod))
-    N = ints[RES]
-    for n in range(N):
+    general = not (agg == C.AGG_MAX or (agg == C.AGG_SUM and imp == C.IMP_PROD))
+    for n in range(ints[RES]):
         yn = grid[o, n]
         for k in range(K):
             work[o_muk + k] = mf_any(out_type[s0 + k], op, s0 + k, yn)
-        v = 0.0
-        if not general:
-            for k in range(K):
-                a = work[o_act + k]
-                mk = work[o_muk + k]
-                if imp_other:
-                    cl = nb_tnorm(imp, a, mk)
-                else:
-                    cl = a * mk if imp_prod else min(a, mk)
-                if agg == C.AGG_MAX:
-                    if cl > v:
-                        v = cl
-                else:
-                    v += cl
-        else:
-            sn = AGG_SNORM[agg]
-            for r in range(R):
-                k = cons[r, o]
-                if k < 0:
-                    continue
-                wr = work[o_w + r]
-                mk = work[o_muk + k]
-                if imp_other:
-                    im = nb_tnorm(imp, wr, mk)
-                else:
-                    im = wr * mk if imp_prod else min(wr, mk)
-                if agg == C.AGG_SUM:
-                    v += im
-                elif agg == C.AGG_PROBOR:
-                    v = _probor_step(v, im)
-                else:
-                    v = nb_snorm(sn, v, im)
-            if agg == C.AGG_PROBOR:
-                v = -math.expm1(v)
-        work[o_g + n] = v
+        work[o_g + n] = _grid_value(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp, general, True)
 
 
 @_jit_in
@@ -629,7 +547,6 @@ def _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, 
     R = ints[N_RULES]
     imp = ints[IMP_OP]
     imp_prod = imp == C.IMP_PROD
-    imp_other = imp > C.IMP_PROD
     if defz == C.WTAVER:
         return _wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg)
     # per-term activation: max (or sum) over the rules whose consequent is that term
@@ -673,36 +590,56 @@ def _grid_set_max(out_type, grid, op, o, work, o_act, o_g, s0, K, N, imp_prod):
             work[o_g + n] = cl if cl > g else g  # an unconditional store (a select): vectorisable
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")  # inlined into the grid loops (a call per point was 8x)
-def _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
-    """The aggregated set of output o at one grid point, the K terms' memberships there in work[o_muk:]
-    (classic implication min/prod and aggregation max/sum/probor)."""
+@_jit_in
+def _implication(imp, a, mk, any_op):
+    """imp(a, mk): the implication t-norm of activation a and membership mk; ``any_op`` False (a constant):
+    min or prod only."""
+    if imp == C.IMP_PROD:
+        return a * mk
+    if any_op and imp != C.IMP_MIN:
+        return nb_tnorm(imp, a, mk)
+    return min(a, mk)
+
+
+@_jit_in
+def _grid_value(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp, general, any_op):
+    """The aggregated set of output o at one grid point, the K terms' memberships there in work[o_muk:]:
+    max or sum of imp(a_k, mu_k) over the terms (``general`` False: max aggregation, or sum with the prod
+    implication), else the s-norm of imp(w_r, mu_k) over the rules (probor in log space). ``any_op`` False
+    (a constant): the classic operators only (implication min/prod, aggregation max/sum/probor), the
+    registry's further norms compiled out."""
     v = 0.0
     if not general:
         for k in range(K):
-            a = work[o_act + k]
-            mk = work[o_muk + k]
-            cl = a * mk if imp_prod else min(a, mk)
+            cl = _implication(imp, work[o_act + k], work[o_muk + k], any_op)
             if agg == C.AGG_MAX:
                 if cl > v:
                     v = cl
             else:
                 v += cl
     else:
+        sn = AGG_SNORM[agg]
         for r in range(R):
             k = cons[r, o]
             if k < 0:
                 continue
-            wr = work[o_w + r]
-            mk = work[o_muk + k]
-            im = wr * mk if imp_prod else min(wr, mk)
+            im = _implication(imp, work[o_w + r], work[o_muk + k], any_op)
             if agg == C.AGG_SUM:
                 v += im
-            else:
+            elif not any_op or agg == C.AGG_PROBOR:
                 v = _probor_step(v, im)
-        if agg != C.AGG_SUM:
+            else:
+                v = nb_snorm(sn, v, im)
+        if agg == C.AGG_PROBOR:
             v = -math.expm1(v)
     return v
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")  # inlined into the grid loops (a call per point was 8x)
+def _grid_point(cons, o, work, o_w, o_act, o_muk, K, R, agg, imp_prod, general):
+    """``_grid_value`` of a classic FIS (implication prod when ``imp_prod``, else min)."""
+    return _grid_value(cons, o, work, o_w, o_act, o_muk, K, R, agg, C.IMP_PROD if imp_prod else C.IMP_MIN, general,
+                       False)
 
 
 @_jit_in
@@ -876,28 +813,32 @@ def classic_ok(compiled: CompiledFis) -> bool:
 
 
 @_jit_in
+def _offsets(Mi, R, kmax, N):
+    """Where each part of ``work`` starts: (o_w rule strengths (R), o_act activations (kmax), o_g the set on
+    the grid (N), o_muk memberships at a point (kmax), o_lm, o_lk the exact centroid's lines (2 kmax each),
+    o_c its candidate points); the Mi input degrees come first. Scalars in: an inlined helper that takes an
+    array costs its reference count."""
+    o_act = Mi + R
+    o_g = o_act + kmax
+    o_muk = o_g + N
+    o_lm = o_muk + kmax
+    o_lk = o_lm + 2 * kmax
+    return Mi, o_act, o_g, o_muk, o_lm, o_lk, o_lk + 2 * kmax
+
+
+@_jit_in
 def _eval_grid(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, out_type, out_start, out_range,
                grid, default, ip, op, cons, x, y, work):
     """``fis_eval`` of a classic Mamdani FIS defuzzified on its grid or by the exact centroid (the structure's
     arrays it reads passed one by one: cheaper than the tuple)."""
-    kmax = ints[KMAX]
-    o_w = in_type.shape[0]
-    o_act = o_w + ints[N_RULES]
-    o_g = o_act + kmax
-    o_muk = o_g + ints[RES]
-    o_lm = o_muk + kmax
-    o_lk = o_lm + 2 * kmax
-    o_c = o_lk + 2 * kmax
+    o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c = _offsets(in_type.shape[0], ints[N_RULES], ints[KMAX], ints[RES])
     _firing(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_range, ip, x, work, 0, o_w)
     n_empty = 0
     for o in range(ints[N_OUT]):
         v, empty = _mamdani_out(ints, out_type, out_start, out_range, grid, op, cons, o, work, o_w, o_act, o_g,
                                 o_muk, o_lm, o_lk, o_c, ints[AGG_OP], ints[DEFUZZ])
-        if empty:
-            y[o] = default[o]
-            n_empty += 1
-        else:
-            y[o] = v
+        y[o] = default[o] if empty else v
+        n_empty += empty
     return n_empty
 
 
@@ -917,11 +858,8 @@ def _eval_classic(ints, in_type, in_var, in_start, ante, neg, conn, weight, in_r
             v, empty = _sugeno_out(ints, out_type, out_start, in_range, op, cons, o, work, o_w, x)
         else:
             v, empty = _wtaver_out(out_type, out_start, op, cons, o, work, o_w, o_act, R, agg)
-        if empty:
-            y[o] = default[o]
-            n_empty += 1
-        else:
-            y[o] = v
+        y[o] = default[o] if empty else v
+        n_empty += empty
     return n_empty
 
 
@@ -930,45 +868,17 @@ def _eval_general(s, ip, op, cons, x, y, work):
     """``fis_eval`` of any FIS the kernel takes (registry MF types and operators, per-output engines, chained
     outputs, hedges)."""
     ints = s.ints
-    kmax = ints[KMAX]
-    o_w = s.in_type.shape[0]
-    o_act = o_w + ints[N_RULES]
-    o_g = o_act + kmax
-    o_muk = o_g + ints[RES]
-    o_lm = o_muk + kmax
-    o_lk = o_lm + 2 * kmax
-    o_c = o_lk + 2 * kmax
-    if ints[HEDGED]:
-        _firing_hedged(s, ip, x, work, 0, o_w)
-    elif ints[EXTRA]:
-        _firing_any(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x,
-                    work, 0, o_w, s.rule_level, 0 if ints[LEVELS] > 1 else -1)
-    else:
-        _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work,
-                0, o_w)
+    o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c = _offsets(s.in_type.shape[0], ints[N_RULES], ints[KMAX], ints[RES])
+    _firing_any(s, ip, x, work, 0, o_w)
     if ints[LEVELS] > 1:
         _chain(s, cons, work, o_w)
     n_empty = 0
-    uniform = ints[UNIFORM] != 0
     for o in range(ints[N_OUT]):
-        if ints[HEDGED]:
-            v, empty = _hedged_out(s, ip, op, cons, x, work, o, o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c)
-        elif uniform and ints[SUGENO]:
-            v, empty = _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, o_w, x)
-        elif uniform:
-            v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
-                                    o_act, o_g, o_muk, o_lm, o_lk, o_c, ints[AGG_OP], ints[DEFUZZ])
-        elif s.out_kind[o] == C.KIND_MAMDANI:
-            v, empty = _mamdani_out(ints, s.out_type, s.out_start, s.out_range, s.grid, op, cons, o, work, o_w,
-                                    o_act, o_g, o_muk, o_lm, o_lk, o_c, s.out_agg[o], s.out_defuzz[o])
-        else:
-            v, empty = _weighted_out(ints, s.out_kind[o], s.out_type, s.out_start, s.in_range, s.out_range, op, cons,
-                                     o, work, o_w, o_act, x, s.out_agg[o], s.out_defuzz[o])
-        if empty:
-            y[o] = s.default[o]
-            n_empty += 1
-        else:
-            y[o] = v
+        # the strengths as output o sees them: with the hedges on the rules' conclusions about o
+        ow = _conclusion_strengths(s, o, work, o_w, ints[WORK] - ints[N_RULES]) if ints[HEDGED] else o_w
+        v, empty = _any_out(s, op, cons, x, work, o, ow, o_act, o_g, o_muk, o_lm, o_lk, o_c)
+        y[o] = s.default[o] if empty else v
+        n_empty += empty
     return n_empty
 
 
@@ -1064,11 +974,7 @@ def fis_eval_table(s, ip, cons, tab, x, y, work):
     many times (the grid is most of a Mamdani evaluation's cost). Returns the number of outputs no rule fired.
     Inlined into its caller (no call level that takes the structure tuple, issue 11)."""
     ints = s.ints
-    kmax = ints[KMAX]
-    o_w = s.in_type.shape[0]
-    o_act = o_w + ints[N_RULES]
-    o_g = o_act + kmax
-    o_muk = o_g + ints[RES]
+    o_w, o_act, o_g, o_muk = _offsets(s.in_type.shape[0], ints[N_RULES], ints[KMAX], ints[RES])[:4]
     _firing(ints, s.in_type, s.in_var, s.in_start, s.ante, s.neg, s.conn, s.weight, s.in_range, ip, x, work, 0, o_w)
     R = ints[N_RULES]
     N = ints[RES]
@@ -1091,19 +997,16 @@ def fis_eval_table(s, ip, cons, tab, x, y, work):
             _table_set(tab, s0, K, N, work, o_act, o_g, agg == C.AGG_MAX, imp_prod)
         if general or not (agg == C.AGG_MAX and ints[DEFUZZ] == C.CENTROID):
             v, empty = _grid_defuzz(s.grid, o, N, work, o_g, ints[DEFUZZ])
-        if empty:
-            y[o] = s.default[o]
-            n_empty += 1
-        else:
-            y[o] = v
+        y[o] = s.default[o] if empty else v
+        n_empty += empty
     return n_empty
 
 
-@_jit
-def _hedged_out(s, ip, op, cons, x, work, o, o_w, o_act, o_g, o_muk, o_lm, o_lk, o_c):
-    """Output o of a FIS with hedges: the outputs' kernels on the strengths as o sees them."""
+@_jit_in
+def _any_out(s, op, cons, x, work, o, ow, o_act, o_g, o_muk, o_lm, o_lk, o_c):
+    """Output o of any FIS the kernel takes, from the rule strengths in work[ow:]: the output kernel of its
+    engine (the FIS's own when every output has it, else the output's). Returns (value, no rule fired)."""
     ints = s.ints
-    ow = _conclusion_strengths(s, o, work, o_w, ints[WORK] - ints[N_RULES])
     if ints[UNIFORM] and ints[SUGENO]:
         return _sugeno_out(ints, s.out_type, s.out_start, s.in_range, op, cons, o, work, ow, x)
     if ints[UNIFORM]:
@@ -1178,12 +1081,7 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     is returned), or ``(1, B, n_in)`` broadcast to every individual.
     """
     c = compiled
-    x = np.asarray(x, dtype=float)
-    squeeze = x.ndim == 2
-    if squeeze:
-        x = x[None]
-    if x.ndim != 3 or x.shape[-1] != c.n_in:
-        raise ValueError(f"x must be (P, B, {c.n_in}), got {x.shape}")
+    x, squeeze = as_points(c, x)
     if params is None:
         params = c.params(x.shape[0])
     P = params.size
