@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import sys
 import traceback
 from typing import Any, Callable, TypeVar
@@ -134,6 +135,14 @@ class _CleanHelp:
 class CleanCommand(_CleanHelp, typer.core.TyperCommand):
     """A subcommand whose help reads ``--seed N``, ``--force`` and ``FIS [VALUES]...`` (typer's defaults
     print ``<int>``, ``<bool>`` and ``{fis}``), and which takes the global ``--debug`` after its name too."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if self.help and not self.short_help:
+            # the top-level command list shows the first paragraph; typer's rich mode keeps its source line
+            # breaks there, so it is given joined (the command's own --help reflows it already)
+            first = inspect.cleandoc(self.help).partition("\f")[0].split("\n\n")[0]
+            self.short_help = " ".join(first.split())
 
     def collect_usage_pieces(self, ctx: Any) -> list[str]:
         pieces = [self.options_metavar] if self.options_metavar else []

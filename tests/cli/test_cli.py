@@ -132,12 +132,52 @@ def test_schema_is_json_schema_with_fis_fields():
 
 # ---------------------------------------------------------------------------------- help and registration
 @pytest.mark.parametrize("command", [[], ["tune"], ["simulate"], ["eval"], ["export"], ["import"], ["plot"],
-                                     ["validate"], ["show"], ["schema"]])
+                                     ["validate"], ["show"], ["schema"], ["explain"], ["check"], ["report"]])
 def test_help_shows_clean_metavars(command):
     r = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
     assert r.exit_code == 0, r.output
     for bad in ("<bool>", "<int>", "<str>", "<float>", "<list", "{"):
         assert bad not in r.output, (bad, r.output)
+
+
+def _first_paragraph(command) -> str:
+    import inspect
+
+    return " ".join(inspect.cleandoc(command.callback.__doc__ or "").split("\n\n")[0].split())
+
+
+def test_every_command_is_listed_and_its_help_reflows():
+    """Each command's first paragraph reads as one line in a wide ``gfstool --help`` and in its own ``--help``
+    (typer's rich command list kept the docstring's source line breaks: ``check``, ``report``), and wraps
+    at the terminal's width in a narrow one (no line of the list is cut short)."""
+    import typer
+
+    group = typer.main.get_command(app)
+    wide = runner.invoke(app, ["--help"], env={"COLUMNS": "250"}).output
+    assert set(group.commands) >= {"validate", "eval", "show", "export", "import", "schema", "tune", "simulate",
+                                   "plot", "explain", "check", "report"}
+    for name, command in group.commands.items():
+        first = _first_paragraph(command)
+        assert first and f"│ {name:<8}  {first}" in wide, (name, first)
+        own = runner.invoke(app, [name, "--help"], env={"COLUMNS": "250"}).output
+        assert first in " ".join(line.strip() for line in own.splitlines()), name
+    narrow = runner.invoke(app, ["--help"], env={"COLUMNS": "80"}).output
+    rows = [ln for ln in narrow.splitlines() if ln.startswith("│ ") and "Commands" not in ln]
+    for line, nxt in zip(rows, rows[1:]):
+        if nxt.startswith("│" + " " * 11) and nxt.strip("│ "):  # a continued help text
+            text = line.rstrip("│ ")
+            assert len(text) > 80 - 2 - len(nxt.strip("│ ").split()[0]) - 2, (line, nxt)
+
+
+def test_every_command_has_a_readme_row(repo):
+    """The README's command table names every registered command (``gfstool import`` was missing, issue 16),
+    and docs/formats.md shows ``import``."""
+    import typer
+
+    readme = (repo / "README.md").read_text()
+    for name in typer.main.get_command(app).commands:
+        assert f"| `gfstool {name}" in readme, name
+    assert "gfstool import " in (repo / "docs" / "formats.md").read_text()
 
 
 def test_help_usage_and_option_metavars():
