@@ -10,7 +10,9 @@ import sys
 import warnings
 from typing import Any, Sequence
 
+from rich.console import Group
 from rich.table import Table
+from rich.text import Text
 
 from gfstool.cases.base import Report
 from gfstool.cli.common import out_console
@@ -23,14 +25,17 @@ def cell(v: Any) -> str:
     return "-" if v is None else str(v)
 
 
-def table(title: str, cols: Sequence[str], rows: Sequence[Sequence[str]], caption: str | None = None) -> Table:
-    """A rich table of already formatted cells: the first column (and any column named like it) left-aligned."""
-    t = Table(title=title, caption=caption)
+def table(title: str, cols: Sequence[str], rows: Sequence[Sequence[str]],
+          caption: str | None = None) -> Table | Group:
+    """A rich table of already formatted cells: the first column (and any column named like it) left-aligned.
+    ``caption``: a paragraph under the table, wrapped at the terminal's width (rich's own caption wraps at the
+    table's, a narrow column for a two-column table)."""
+    t = Table(title=title)
     for c in cols:
         t.add_column(c, justify="right" if c not in cols[:1] else "left")
     for r in rows:
         t.add_row(*r)
-    return t
+    return t if caption is None else Group(t, Text(caption, style="table.caption"))
 
 
 def print_report(report: Report) -> None:
