@@ -169,8 +169,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-TOY_CLI = ("import sys; from gfstool.experiment import CASES; CASES['toy'] = 'toycase'; "
-           "from gfstool.cli.main import run; sys.argv = ['gfstool'] + sys.argv[1:]; run()")
+# the toy CLI of tests/runproc.py: it restores SIGINT, which a suite started as a shell's background job
+# (nohup, `&`) passes on ignored, so the Ctrl-C test below failed there (exit 0 after all 50 generations)
+from runproc import TOY_CLI  # noqa: E402
 
 
 def _cli(*args, timeout=120, **env):
