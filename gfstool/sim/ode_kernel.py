@@ -33,7 +33,7 @@ from gfstool.sim.dense import dense_eval, hermite
 from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER, RK45_STAGES, \
     SAFETY
 from gfstool.sim.settings import M_RK45
-from gfstool.sim.stepping import error_norm
+from gfstool.sim.stepping import error_norm, initial_finish, initial_guess
 
 jit = nb.njit(error_model="numpy", cache=True)
 #: inlined where called (the closed-loop derivative runs in every stage); every array of a tuple that crosses a
@@ -471,32 +471,13 @@ def adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_ste
 
 @jit
 def first_step(D, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
-    """scipy's select_initial_step (gfstool.sim.stepping.initial_step) on loop_rhs."""
-    m = w.shape[0]
+    """scipy's select_initial_step (gfstool.sim.stepping's halves) on loop_rhs."""
     length = abs(t_bound - t)
     if length == 0.0:
         return 0.0
-    d0 = d1 = 0.0
-    for i in range(m):
-        sc = atol + abs(w[i]) * rtol
-        d0 += (w[i] / sc) ** 2
-        d1 += (f0[i] / sc) ** 2
-    d0 = math.sqrt(d0 / m)
-    d1 = math.sqrt(d1 / m)
-    h0 = min(1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1, length)
-    for i in range(m):
-        w1[i] = w[i] + h0 * f0[i]
+    h0, d1 = initial_guess(w, f0, length, rtol, atol, w1)
     loop_rhs(t + h0, w1, u, D, f1)
-    d2 = 0.0
-    for i in range(m):
-        sc = atol + abs(w[i]) * rtol
-        d2 += ((f1[i] - f0[i]) / sc) ** 2
-    d2 = math.sqrt(d2 / m) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
-    return min(100 * h0, h1, length, max_step)
+    return initial_finish(w, f0, f1, h0, d1, length, max_step, order, rtol, atol)
 
 
 @jit

@@ -18,12 +18,10 @@ from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_OK, ST_SMALL_STEP
 
 
 @jit
-def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
-    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4). One extra evaluation."""
+def initial_guess(y0, f0, length, rtol, atol, y1):
+    """The first half of scipy's select_initial_step: (h0, d1), and y1 = y0 + h0 f0 where the trial derivative
+    is to be evaluated (y0, f0, y1 (n,); length = |t_bound - t0| > 0)."""
     n = y0.shape[0]
-    length = abs(t_bound - t0)
-    if length == 0.0:
-        return 0.0
     d0 = 0.0
     d1 = 0.0
     for i in range(n):
@@ -36,7 +34,13 @@ def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol,
     h0 = min(h0, length)
     for i in range(n):
         y1[i] = y0[i] + h0 * f0[i]
-    derivative(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
+    return h0, d1
+
+
+@jit
+def initial_finish(y0, f0, f1, h0, d1, length, max_step, order, rtol, atol):
+    """The second half: the step from the derivative f1 at y0 + h0 f0 (initial_guess)."""
+    n = y0.shape[0]
     d2 = 0.0
     for i in range(n):
         sc = atol + abs(y0[i]) * rtol
@@ -47,6 +51,17 @@ def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol,
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
     return min(100 * h0, h1, length, max_step)
+
+
+@jit
+def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
+    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4). One extra evaluation."""
+    length = abs(t_bound - t0)
+    if length == 0.0:
+        return 0.0
+    h0, d1 = initial_guess(y0, f0, length, rtol, atol, y1)
+    derivative(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
+    return initial_finish(y0, f0, f1, h0, d1, length, max_step, order, rtol, atol)
 
 
 @jit
