@@ -30,7 +30,6 @@ import os
 import re
 import string
 import sys
-import tempfile
 import types
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -42,6 +41,7 @@ from pydantic import Field, field_validator, model_validator
 
 from gfstool.errors import SimulationError, SpecError
 from gfstool.expr import compile_expr, to_python_source
+from gfstool.files import atomic_write_text
 from gfstool.spec.base import StrictModel, field_error
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -270,11 +270,7 @@ def generated_module(kind: str, source: str, key_extra: str = ""):
     path = d / f"{name}.py"
     try:
         if not path.exists():
-            d.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".py", dir=d)
-            with os.fdopen(fd, "w") as fh:
-                fh.write(source)
-            os.replace(tmp, path)
+            atomic_write_text(path, source)  # the umask's mode (mkstemp's 0600 kept other users out of a shared cache)
         spec = importlib.util.spec_from_file_location(name, path)
         mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
         sys.modules[name] = mod
