@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
 import sys
 import traceback
 from typing import Any, Callable, TypeVar
@@ -12,7 +13,7 @@ import typer
 import typer.core
 from rich.console import Console
 
-from gfstool.errors import GfsError
+from gfstool.errors import GfsError, SpecError
 from gfstool.files import atomic_write_text, read_text  # noqa: F401 - re-exported for the commands
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -161,3 +162,25 @@ class App(typer.Typer):
 
     def command(self, *args: Any, cls: Any = None, **kwargs: Any) -> Any:
         return super().command(*args, cls=cls or CleanCommand, **kwargs)
+
+
+def point_values(fis: str, values: list[str] | None, names: list[str], options: list[str]) -> list[float]:
+    """The input values of ``eval`` / ``explain`` (negative numbers pass as values, so a mistyped option lands
+    here: it is named with the closest of ``options``); a SpecError names what is wrong."""
+    from gfstool.spec.wording import did_you_mean
+
+    for v in values or []:
+        if v.startswith("-"):
+            try:
+                float(v)
+            except ValueError:
+                raise SpecError(f"no such option: {v}{did_you_mean(v, options)}") from None
+    if not values or len(values) != len(names):
+        raise SpecError(f"{fis}: expected {len(names)} input value(s) ({', '.join(names)}), got {len(values or [])}")
+    try:
+        x = [float(v) for v in values]
+    except ValueError:
+        raise SpecError(f"input values must be numbers, got {values}") from None
+    if not all(math.isfinite(v) for v in x):
+        raise SpecError("input values must be finite numbers")
+    return x

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, List, Optional
 import numpy as np
 import typer
 
-from gfstool.cli.common import handle_errors
+from gfstool.cli.common import handle_errors, point_values
 from gfstool.errors import SpecError
 
 if TYPE_CHECKING:
@@ -48,7 +48,7 @@ def write_output(fmt: str, names: list[str], outs: list[str], pts: Points, y: np
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("eval")
+    @app.command("eval", context_settings={"ignore_unknown_options": True})  # negative values: eval FIS -0.2
     @handle_errors
     def eval_cmd(
         fis: str = typer.Argument(..., help="FIS file (.fis, spec YAML, or an interchange format)."),
@@ -73,15 +73,7 @@ def register(app: typer.Typer) -> None:
         if csv_path:
             _, pts = read_points(csv_path, len(names), names, [v.label or v.name for v in spec.inputs])
         else:
-            if not values or len(values) != len(names):
-                raise SpecError(f"{fis}: expected {len(names)} input value(s) ({', '.join(names)}), "
-                                f"got {len(values or [])}")
-            try:
-                x = np.array([[float(v) for v in values]])
-            except ValueError:
-                raise SpecError(f"input values must be numbers, got {values}") from None
-            if not np.all(np.isfinite(x)):
-                raise SpecError("input values must be finite numbers")
+            x = np.array([point_values(fis, values, names, ["--csv", "--format", "--json", "--help"])])
             from gfstool.formats.points import Points
 
             pts = Points.from_values(x)

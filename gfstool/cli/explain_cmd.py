@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from gfstool.cli.common import handle_errors, out_console
+from gfstool.cli.common import handle_errors, out_console, point_values
 from gfstool.errors import SpecError
 
 
@@ -96,14 +96,7 @@ def register(app: typer.Typer) -> None:
         names = [v.name for v in spec.inputs]
         if as_csv and as_json:
             raise SpecError("give --csv or --json, not both")
-        if not values or len(values) != len(names):
-            raise SpecError(f"{fis}: expected {len(names)} input value(s) ({', '.join(names)}), got {len(values or [])}")
-        try:
-            x = np.array([float(v) for v in values])
-        except ValueError:
-            raise SpecError(f"input values must be numbers, got {values}") from None
-        if not np.all(np.isfinite(x)):
-            raise SpecError("input values must be finite numbers")
+        x = np.array(point_values(fis, values, names, ["--csv", "--json", "--plot", "--help"]))
         e = explain(spec, x)
         if plot:
             from pathlib import Path

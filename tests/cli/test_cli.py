@@ -47,6 +47,19 @@ def test_eval_point_csv_and_json(repo):
     assert doc["rows"][0]["F"] == pytest.approx(1.0, abs=1e-12) and doc["no_rule_fired"] == 0
 
 
+def test_eval_and_explain_take_negative_values_and_name_a_mistyped_option(repo):
+    fis = repo / "examples/dc_motor.yaml"
+    r = run("eval", fis, 0.3, -0.2, "--json")   # no "--" needed before a negative number
+    assert r.exit_code == 0, r.output
+    before = run("eval", "--json", fis, "--", 0.3, -0.2)   # the form that was needed before
+    assert before.exit_code == 0 and json.loads(r.stdout) == json.loads(before.stdout)
+    assert run("explain", fis, -0.3, -0.2).exit_code == 0
+    for command in ("eval", "explain"):
+        r = run(command, fis, 0.3, -0.2, "--jsn")
+        assert r.exit_code == 2 and "Traceback" not in r.output
+        assert "no such option: --jsn (did you mean '--json'?)" in r.output
+
+
 def test_eval_csv_file_with_and_without_header(repo, tmp_path):
     pts = tmp_path / "p.csv"
     pts.write_text("x2,v2\n0,0\n100,0\n")
