@@ -153,8 +153,32 @@ class CleanCommand(_CleanHelp, typer.core.TyperCommand):
         return super().parse_args(ctx, _take_debug(list(args)))
 
 
+#: click's exception classes as typer uses them (typer >= 0.2x vendors its own click): found by name in the MRO
+#: of typer's public BadParameter, so they are right with either click
+_CLICK_CLASSES = {c.__name__: c for c in typer.BadParameter.__mro__}
+_USAGE_ERROR, _CLICK_EXCEPTION = _CLICK_CLASSES["UsageError"], _CLICK_CLASSES["ClickException"]
+
+
 class CleanGroup(_CleanHelp, typer.core.TyperGroup):
-    """The top-level group, with the same clean option help as ``CleanCommand``."""
+    """The top-level group, with the same clean option help as ``CleanCommand``; a usage error (unknown option,
+    missing argument, bad option value) is one ``error:`` line like every other error, exit code 2."""
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            rc = super().main(*args, standalone_mode=False, **kwargs)
+        except _USAGE_ERROR as exc:
+            path = exc.ctx.command_path if exc.ctx is not None else "gfstool"
+            error_line(f"{path}: {exc.format_message()} (see '{path} --help')")
+            sys.exit(exc.exit_code)
+        except _CLICK_EXCEPTION as exc:
+            error_line(exc.format_message())
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            error_line("interrupted")
+            sys.exit(130)
+        sys.exit(rc if isinstance(rc, int) else 0)
 
 
 class App(typer.Typer):

@@ -242,3 +242,19 @@ def test_enum_like_options_suggest_the_closest_name(repo, tmp_path, args, messag
     bad.write_text((repo / "specs/cart.yaml").read_text().replace("case: cart", "case: kart"))
     r = run(*[str(repo / a) if a.startswith("specs/") else a.format(bad_case=bad) for a in args])
     assert r.exit_code == 2 and r.output.startswith("error: ") and message in r.output, r.output
+
+
+@pytest.mark.parametrize("args, words", [
+    (["simulate", "specs/cart.yaml", "--jsn"], "No such option: --jsn (Possible options: --fis, --json, --set)"),
+    (["simulat", "specs/cart.yaml"], "No such command 'simulat'. Did you mean 'simulate'?"),
+    (["tune", "specs/cart.yaml", "--generations", "x"], "Invalid value for '--generations'"),
+    (["eval"], "Missing argument 'FIS'"),
+])
+def test_usage_errors_are_one_error_line_with_exit_2(repo, args, words):
+    """click's usage errors (typer draws them in a box after a usage block) come out as every other error: one
+    `error:` line naming the command, the closest name where there is one, exit code 2."""
+    p = subprocess.run([sys.executable, "-m", "gfstool", *args], capture_output=True, text=True, cwd=repo)
+    assert p.returncode == 2 and p.stdout == ""
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and words in lines[0], p.stderr
+    assert "--help'" in lines[0]
