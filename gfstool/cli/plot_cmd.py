@@ -7,7 +7,7 @@ from typing import List, Optional
 
 import typer
 
-from gfstool.cli.common import handle_errors
+from gfstool.cli.common import console, handle_errors
 from gfstool.errors import SpecError
 
 
@@ -63,6 +63,8 @@ def register(app: typer.Typer) -> None:
         if mark and run_dir is None:
             raise SpecError("--mark needs a run directory of an NSGA-II run (pareto.csv) as the target")
         case = exp.load_case()
+        # the figures simulate the closed loop again (a cart run: ~10-40 s): say so before the wait
+        console.print(f"simulating and drawing the figures into {out_dir} ...")
         paths = case.plot(out_dir, fis=fis_spec, run_dir=run_dir, formats=tuple(fmt))
         from gfstool.coverage import case_trace_figures
 

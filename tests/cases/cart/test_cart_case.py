@@ -137,6 +137,7 @@ def test_golden_short_tune(tmp_path):
     # and plots: a run directory
     r = runner.invoke(app, ["plot", str(out), "--format", "png"])
     assert r.exit_code == 0, r.output
+    assert "simulating and drawing the figures into" in r.stderr   # said before the wait, not on stdout
     names = {Path(p).stem for p in r.stdout.split()}
     assert {"cart_force", "cart_positions", "cart_history_best", "cart_history_mean", "cart_partitions",
             "cart_surface_hand", "cart_surface_tuned"} <= names
