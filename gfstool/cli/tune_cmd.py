@@ -27,12 +27,12 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
     from gfstool.sim.notice import compile_seconds
 
     progress = Progress(
-        TextColumn("[bold]gen {task.fields[gen]}"), BarColumn(),
+        TextColumn("[bold]{task.fields[step]}"), BarColumn(),
         TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]} eval/s"),
         TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
         disable=not console.is_terminal,
     )
-    task = progress.add_task("tune", total=1.0, gen=0, best="-", mean="-", rate="-")
+    task = progress.add_task("tune", total=1.0, step="gen   0", best="-", mean="-", rate="-")
 
     def on_generation(ga) -> None:
         h = ga.history[-1]
@@ -43,9 +43,12 @@ def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
         else:
             # the mean is over the generation's feasible, finite costs: '-' when it has none (a polish step)
             best, mean = _fmt(h.best), (_fmt(h.mean) if math.isfinite(h.mean) else "-")
-        progress.update(task, completed=ga.progress, gen=h.generation, best=best, mean=mean, rate=f"{rate:.0f}")
+        start = getattr(ga, "polish_start", None)  # polish iterations are counted apart (phase_counts)
+        step = f"gen {h.generation:3d}" if start is None or h.generation < start else \
+            f"polish {h.generation - start + 1:3d}"
+        progress.update(task, completed=ga.progress, step=step, best=best, mean=mean, rate=f"{rate:.0f}")
         if not console.is_terminal and not as_json:
-            console.print(f"gen {h.generation:3d}  best {best}  mean {mean}  evals {h.evaluations}")
+            console.print(f"{step}  best {best}  mean {mean}  evals {h.evaluations}")
 
     return progress, on_generation
 

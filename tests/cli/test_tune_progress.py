@@ -14,9 +14,28 @@ def test_polish_generation_without_a_feasible_point_prints_no_nan(tmp_path):
                     "  constraints: feasibility\n  polish: {method: valley, fraction: 0.5}\n")
     r = CliRunner().invoke(app, ["tune", str(spec), "--out", str(tmp_path / "run")])
     assert r.exit_code == 0, r.output
-    lines = [ln for ln in r.output.splitlines() if ln.startswith("gen ")]
+    lines = [ln for ln in r.output.splitlines() if ln.startswith(("gen ", "polish "))]
     assert lines and not any("nan" in ln for ln in lines)
     assert any("mean -" in ln for ln in lines)  # the polish tried points past the limit (infeasible)
+
+
+def test_polish_steps_are_counted_apart_from_generations(tmp_path):
+    """After the main phase the progress says 'polish N' (the trial's cart tune read 'gen 693' for 9
+    generations and 684 polish steps); the counts agree with the summary's."""
+    import json
+
+    spec = tmp_path / "toy.yaml"
+    spec.write_text("case: toy\nname: toy\nga:\n  seed: 3\n  termination: {generations: 8}\n"
+                    "  polish: {method: pattern, fraction: 0.5}\n")
+    r = CliRunner().invoke(app, ["tune", str(spec), "--out", str(tmp_path / "run"), "--json"])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    r = CliRunner().invoke(app, ["tune", str(spec), "--out", str(tmp_path / "run2")])
+    gens = [ln for ln in r.output.splitlines() if ln.startswith("gen ")]
+    polish = [ln for ln in r.output.splitlines() if ln.startswith("polish ")]
+    assert summary["polish_steps"] > 0
+    assert len(gens) == summary["generations"] + 1 and len(polish) == summary["polish_steps"]
+    assert polish[0].startswith("polish   1 ") and gens[-1].startswith(f"gen {summary['generations']:3d} ")
 
 
 def test_summary_caption_says_means_over_scenarios_at_the_terminal_width(tmp_path):

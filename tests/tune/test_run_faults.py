@@ -59,7 +59,7 @@ def _snapshot(d: Path) -> dict[str, bytes]:
 
 def _error_lines(stderr: str) -> list[str]:
     """What stderr says besides the per-generation progress lines."""
-    return [line for line in stderr.strip().splitlines() if not line.startswith("gen ")]
+    return [line for line in stderr.strip().splitlines() if not line.startswith(("gen ", "polish "))]
 
 
 def _killed_run(spec: Path, out: Path, gen: int = 4) -> None:
