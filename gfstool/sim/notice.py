@@ -54,27 +54,26 @@ def compiling(where: str, what: str = "") -> Iterator[None]:
 
 
 def show_compile_notice(console) -> None:
-    """Report compiles on a rich ``console`` (stderr): a live spinner with the elapsed seconds on a terminal
-    (inside another live display, such as tune's progress bar, where rich supports it), a line before and after
-    otherwise."""
+    """Report compiles on a rich ``console`` (stderr): the message (what and where it is cached) as a line, then
+    on a terminal a live spinner with the elapsed seconds (inside another live display, such as tune's progress
+    bar, where rich supports it), and a line with the time when done."""
 
     @contextmanager
     def report(message: str) -> Iterator[None]:
         t0 = time.perf_counter()
         live = None
+        console.print(message + " ...")  # whole, wrapped: a live line is cut at the terminal's width
         if console.is_terminal:
             from rich.errors import LiveError
             from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
             live = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
                             console=console, transient=True)
-            live.add_task(message, total=None)
+            live.add_task("compiling", total=None)
             try:
                 live.start()
             except LiveError:  # an older rich without nested live displays
                 live = None
-        if live is None:
-            console.print(message + " ...")
         try:
             yield
         finally:

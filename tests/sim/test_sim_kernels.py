@@ -4,6 +4,7 @@ for every plant, results independent of the thread count, and the compile notice
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 import pytest
@@ -114,3 +115,19 @@ def test_compile_notice_reports_and_is_counted(monkeypatch):
     assert "compiling kernels for this machine (first run only, cached in /some/dir)" in text
     assert "compiled kernels in" in text
     assert 0.0 <= notice.compile_seconds() < 5.0
+
+
+def test_compile_notice_on_a_narrow_terminal_shows_the_whole_cache_path(monkeypatch):
+    """On a terminal the spinner is one live line, cut at the width: the message with the cache path is printed
+    whole before it (the trial's 80 columns read 'cached in /tmp/trial-s5/ca...')."""
+    buf = io.StringIO()
+    monkeypatch.setitem(notice._state, "seconds", 0.0)
+    where = "/a/rather/long/cache/directory/of/a/new/user/gfstool/kernels"
+    notice.show_compile_notice(Console(file=buf, force_terminal=True, width=60, highlight=False))  # as the CLI's
+    try:
+        with notice.compiling(where):
+            pass
+    finally:
+        notice.set_reporter(None)
+    text = "".join(re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", buf.getvalue()).split())  # wrapped lines joined
+    assert "".join(where.split()) in text and "compiledkernelsin" in text
