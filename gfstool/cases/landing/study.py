@@ -108,8 +108,9 @@ class LandingStudy(Case):
                 "seeds": {"start": seeds[0], "count": len(seeds)}}
         tables = [_table(f"{k}: {len(seeds)} seeded runs", {c: res[c][k] for c in ctls},
                          {c: THESIS.get(k, {}).get(c, "-") for c in ctls}) for k in self.eval_kinds]
-        notes.append("offset: vehicle centre to pad centre at touchdown, over runs that touched down; "
-                     "thesis: PID within 5 cm (static) and 7 cm (moving)")
+        notes.append("success: the vehicle centre touched down within the pad radius; landed: it touched down "
+                     "(on or off the pad); offset: vehicle centre to pad centre at touchdown, over runs that "
+                     "touched down; thesis: PID within 5 cm (static) and 7 cm (moving)")
         return Report(data, tables, notes)
 
     def heldout(self, theta: np.ndarray) -> Report:

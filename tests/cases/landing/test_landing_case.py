@@ -46,6 +46,8 @@ def test_simulate_tables_name_the_thesis_reference(spec):
     assert r.exit_code == 0, r.output
     assert "offset_p95" in r.stdout and "offset < 0.05 m" in r.stdout
     assert "offset_p95 (m)" in r.stdout and "time_to_land (s)" in r.stdout and "success_rate (fraction)" in r.stdout
+    words = " ".join(r.stdout.split())   # the notes wrap at the terminal's width
+    assert "success: the vehicle centre touched down within the pad radius; landed: it touched down" in words
 
 
 @pytest.mark.parametrize("args,msg", [
