@@ -258,6 +258,14 @@ class F4Study(Case):
                 rows.append(["", "thesis"] + list(th))
         notes = [f"horizon {self.horizon(controller):g} s, dt {self.spec.settings.dt:g} s; inf = diverged or "
                  "not settled within the horizon (null in --json)"]
+        if controller == "fuzzy_pid" and fis is None:
+            notes.append("fuzzy_pid: the spec's own FIS (untuned); `gfstool tune` tunes it, `--fis RUN/best.fis` "
+                         "simulates a tuned one")
+        horizon = self.horizon(controller)
+        late = [c for c, row in table.items() if horizon - self.spec.settings.dt <= row["Tp"] < float("inf")]
+        if late:
+            notes.append(f"Tp = the horizon ({', '.join(late)}): the largest value is the last sample, the "
+                         "response was still rising")
         if controller == "pid_ga":
             g = self.pid_ga_gains(controller)
             notes.append(f"pid_ga gains (GA, cost {cost}, seed {self._seed()}): kp {g[0]:.4g}, ki {g[1]:.4g}, "

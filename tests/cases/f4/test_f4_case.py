@@ -181,3 +181,17 @@ def test_default_tune_meets_the_targets(tmp_path, cost):
     fz = study.metrics("fuzzy_pid", res.problem.to_fis_spec(res.ga.best_x))
     t = F4StudyCase.targets(fz, cost)
     assert t["met"], t
+
+
+def test_simulate_says_which_fis_and_flags_a_peak_at_the_horizon():
+    """Without --fis the table is the spec's untuned FIS (said); a Tp equal to the horizon is the last sample of
+    a response still rising (said, per condition), cross-checked with the JSON's own numbers."""
+    r = CliRunner().invoke(app, ["simulate", str(default_spec_path()), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    conds = doc["report"]["conditions"] if "report" in doc else doc["conditions"]
+    late = [c for c, row in conds.items() if row["Tp"] is not None and row["Tp"] >= 15.0 - 0.003]
+    r = CliRunner().invoke(app, ["simulate", str(default_spec_path())], env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    assert "fuzzy_pid: the spec's own FIS (untuned)" in r.stdout
+    assert late and f"Tp = the horizon ({', '.join(late)})" in r.stdout
