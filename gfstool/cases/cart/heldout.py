@@ -87,35 +87,32 @@ def _j(r: Mapping[str, Any]) -> str:
 
 
 def heldout_table(data: Mapping[str, Any]) -> tuple[str, list[str], list[list[Any]]]:
-    """The report's table: per scenario and controller J, t_f, J / limit - 1 and mm past the wall, then the
-    aggregates (inf where a breach is included)."""
+    """The report's table: per scenario one row per controller (J, t_f, J / limit - 1, mm past the wall), then
+    the aggregates per controller (inf where a breach is included). Seven columns, so that it reads at 80."""
     labels = data["controllers"]
-    cols = ["held-out plant", "params"]
-    for label in labels:
-        cols += [f"{label} J", f"{label} t_f (s)", f"{label} J/limit-1 (%)", f"{label} past wall (mm)"]
+    cols = ["plant", "params", "FIS", "J", "t_f (s)", "J/limit-1 (%)", "past wall (mm)"]
     rows: list[list[Any]] = []
     for s, d in data["scenarios"].items():
-        row = [s, ", ".join(f"{k} = {v:g}" for k, v in d["params"].items())]
-        for label in labels:
+        params = ", ".join(f"{k} = {v:g}" for k, v in d["params"].items())
+        for i, label in enumerate(labels):
             r = d[label]
-            row += [_j(r), _f(r["t_f"], ".4f"), _f(r["gap_pct"], ".3f"), _f(r["past_wall_mm"], ".3f")]
-        rows.append(row)
+            rows.append([s if i == 0 else "", params if i == 0 else "", label, _j(r), _f(r["t_f"], ".4f"),
+                         _f(r["gap_pct"], ".3f"), _f(r["past_wall_mm"], ".3f")])
     for a, name in (("mean", "mean"), ("worst", "worst"), ("cvar", f"CVaR {data['alpha']:g}")):
-        row = [name, ""]
-        for label in labels:
+        for i, label in enumerate(labels):
             g = data[label]
-            row += [_a(g["J"][a], ".7f"), "", _a(g["gap_pct"][a], ".3f"), _a(g["past_wall_mm"][a], ".3f")]
-        rows.append(row)
-    row = ["feasible (no breach)", ""]
-    for label in labels:
-        row += [f"{data[label]['feasible']} of {data[label]['scenarios']}", "", "", ""]
-    rows.append(row)
+            rows.append([name if i == 0 else "", "", label, _a(g["J"][a], ".7f"), "", _a(g["gap_pct"][a], ".3f"),
+                         _a(g["past_wall_mm"][a], ".3f")])
+    for i, label in enumerate(labels):
+        rows.append(["feasible" if i == 0 else "", "", label, f"{data[label]['feasible']} of "
+                     f"{data[label]['scenarios']}", "", "", ""])
     return (f"held-out plants ({len(data['scenarios'])}, never seen by the optimizer: the trained plant with these "
             "params)", cols, rows)
 
 
 def heldout_note(data: Mapping[str, Any]) -> str:
-    return ("held-out: validation.scenarios, each the trained plant with the params shown; J +inf on a breach (a "
+    return ("held-out: validation.scenarios, each the trained plant with the params shown; feasible: no breach; "
+            "J +inf on a breach (a "
             "cart more than the breach tolerance past the wall), so an aggregate that includes one is inf; worst = "
             f"max, CVaR {data['alpha']:g} = the mean of the worst {100 * data['alpha']:g} % "
             "(gfstool.metrics.aggregate)")

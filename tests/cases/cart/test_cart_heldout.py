@@ -113,7 +113,10 @@ def test_after_tune_report_shape_and_aggregates(case, data):
     base = _load_none(case)
     assert base.after_tune(prob.to_fis_spec(x), x).data == {k: v for k, v in rep.data.items() if k != "heldout"}
     assert rep.tables[-1][0].startswith("held-out plants (8")
-    assert [row[0] for row in rep.tables[-1][2]] == names + ["mean", "worst", "CVaR 0.25", "feasible (no breach)"]
+    rows = rep.tables[-1][2]   # one row per scenario and FIS (7 columns: it reads at 80)
+    assert len(rep.tables[-1][1]) == 7
+    assert [row[0] for row in rows[::2]] == names + ["mean", "worst", "CVaR 0.25", "feasible"]
+    assert [row[2] for row in rows] == ["tuned", "hand"] * (len(names) + 4) and all(r[0] == "" for r in rows[1::2])
 
 
 def _load_none(case):
