@@ -224,9 +224,10 @@ def _derived(spec, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if name in spec.saturation:
             lo[j], hi[j] = (_value(b, env) for b in spec.saturation[name])
             if not lo[j] <= hi[j]:
-                raise SpecError(f"saturation of {name}: lower bound {lo[j]} above upper bound {hi[j]}")
+                raise SpecError(f"plant.saturation.{name}: lower bound {lo[j]:g} above upper bound {hi[j]:g} "
+                                "(give them as [lower, upper])")
     if not np.all(np.isfinite(x0)):
-        raise SpecError(f"initial state is not finite: {dict(zip(spec.states, x0))}")
+        raise SpecError(f"plant.initial: the initial state is not finite: {dict(zip(spec.states, x0))}")
     return x0, lo, hi
 
 
