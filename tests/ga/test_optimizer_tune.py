@@ -58,13 +58,20 @@ def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     ref = tmp_path / "ref"
     r = runner.invoke(app, ["tune", str(spec), "--out", str(ref)])  # in this process: the same numbers
     assert r.exit_code == 0, r.output
-    out = tmp_path / "killed"
+    info = _kill_resume_and_compare(spec, tmp_path / "killed", ref, at_generation=4)
+    assert info["evaluations"] < 20 + 8 * 17
+
+
+def _kill_resume_and_compare(spec, out, ref, at_generation: int) -> dict:
+    """Tune ``spec`` into ``out``, SIGKILL it once run.json records ``at_generation``, resume it, and check
+    that the finished run equals the uninterrupted ``ref`` (best.fis, history rows, best genes); returns the
+    killed run's run.json."""
     p = runproc.cli("tune", spec, "--out", out)
-    runproc.wait_for_generation(out, 4, p)
+    runproc.wait_for_generation(out, at_generation, p)
     p.send_signal(signal.SIGKILL)
     p.wait(10)
     info = json.loads((out / "run.json").read_text())
-    assert info["status"] == "running" and info["evaluations"] < 20 + 8 * 17
+    assert info["status"] == "running"
     p = runproc.cli("tune", "--resume", out)
     _, stderr = p.communicate(timeout=180)
     assert p.returncode == 0, stderr
@@ -73,6 +80,7 @@ def test_resume_after_sigkill_matches_uninterrupted_run(name, tmp_path):
     done = json.loads((out / "run.json").read_text())
     assert done["status"] == "finished"
     assert done["best_genes"] == json.loads((ref / "run.json").read_text())["best_genes"]
+    return info
 
 
 @pytest.mark.parametrize("name", ["ga", "cmaes"])
@@ -88,17 +96,5 @@ def test_valley_polish_resumes_after_sigkill_like_the_uninterrupted_run(name, tm
     assert r.exit_code == 0, r.output
     ref_info = json.loads((ref / "run.json").read_text())
     assert ref_info["polish_start"] is not None and ref_info["generation"] > ref_info["polish_start"] + 8
-    out = tmp_path / "killed"
-    p = runproc.cli("tune", spec, "--out", out)
-    runproc.wait_for_generation(out, ref_info["polish_start"] + 4, p)
-    p.send_signal(signal.SIGKILL)
-    p.wait(10)
-    info = json.loads((out / "run.json").read_text())
-    assert info["status"] == "running" and info["generation"] < ref_info["generation"]
-    p = runproc.cli("tune", "--resume", out)
-    _, stderr = p.communicate(timeout=180)
-    assert p.returncode == 0, stderr
-    assert (out / "best.fis").read_text() == (ref / "best.fis").read_text()
-    assert rows(out) == rows(ref)
-    done = json.loads((out / "run.json").read_text())
-    assert done["status"] == "finished" and done["best_genes"] == ref_info["best_genes"]
+    info = _kill_resume_and_compare(spec, tmp_path / "killed", ref, at_generation=ref_info["polish_start"] + 4)
+    assert info["generation"] < ref_info["generation"]

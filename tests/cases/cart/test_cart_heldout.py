@@ -95,7 +95,10 @@ def test_after_tune_report_shape_and_aggregates(case, data):
         for label in ("tuned", "hand"):
             r = d[label]
             assert r["feasible"] == (not r["breach"] and not r["failed"])
-            if r["feasible"]:  # eq 2.4 recomputed from the row's t_f and x2(500)
+            # eq 2.4 recomputed from the row's t_f and x2(500): the kernel adds the same two terms (J ~ 0.32), in
+            # another order at most, so the two differ by a few ulp (< 1e-15 relative); 1e-12 leaves margin and
+            # still catches a wrong weight or term (>= 1e-7 of J for any x2 error the report can show)
+            if r["feasible"]:
                 assert r["J"] == pytest.approx(r["t_f"] / 100 + 2 * abs(100 - r["x2_final"]), rel=1e-12)
                 assert r["past_wall_mm"] <= 1.0
             else:
@@ -105,6 +108,8 @@ def test_after_tune_report_shape_and_aggregates(case, data):
         assert agg["scenarios"] == len(names)
         assert agg["feasible"] == sum(ho["scenarios"][s][label]["feasible"] for s in names)
         for k in AGGREGATED:
+            # 8 values summed by numpy here and by gfstool.metrics.aggregate there, perhaps in another order:
+            # at most 8 roundings apart (< 2e-15 relative for same-sign values of one magnitude); 1e-12 is margin
             vals = np.array([ho["scenarios"][s][label][k] for s in names])
             assert agg[k]["mean"] == (np.inf if np.isinf(vals).any() else pytest.approx(vals.mean(), rel=1e-12))
             assert agg[k]["worst"] == vals.max()
