@@ -42,7 +42,8 @@ def _grid_of(spec: FisSpec) -> dict[str, list[str]] | None:
     names = [v.name for v in spec.inputs]
     cells: dict[tuple[str, ...], dict[str, str]] = {}
     for r in spec.rules:
-        if r.connective != "and" or r.weight != 1.0 or set(r.if_) != set(names):
+        # the connective joins antecedents: a one-input rule's (or, as another tool wrote it) means nothing
+        if (r.connective != "and" and len(r.if_) > 1) or r.weight != 1.0 or set(r.if_) != set(names):
             return None
         key = tuple(r.if_[n].strip() for n in names)
         if key in cells or any(" " in k or k.lower() == "any" for k in key) or any(" " in t.strip() for t in r.then.values()):

@@ -19,6 +19,22 @@ def _same_outputs(a, b, x):
     np.testing.assert_allclose(evaluate(compile_fis(a), None, x), evaluate(compile_fis(b), None, x), rtol=0, atol=1e-12)
 
 
+def test_a_one_input_or_rule_is_written_as_the_grid_it_is():
+    """Found by the property test below: a one-antecedent rule with connective 'or' was written as a rule list,
+    read back as 'and' (the connective of one antecedent means nothing) and written the second time as a grid."""
+    from gfstool.spec.fis import FisSpec
+
+    spec = FisSpec.model_validate({
+        "name": "one", "type": "mamdani",
+        "inputs": [{"name": "x0", "range": [0, 0.3], "terms": [{"name": "T0", "tri": [0, 0, 0.003]}]}],
+        "outputs": [{"name": "y0", "range": [0, 0.3], "terms": [{"name": "T0", "gauss": [0.009, 0.0]}]},
+                    {"name": "y1", "range": [0, 0.3], "terms": [{"name": "T0", "tri": [0, 0, 0.003]}]}],
+        "rules": [{"if": {"x0": "T0"}, "then": {"y0": "T0"}, "connective": "or"}]})
+    text = fis_to_yaml(spec)
+    assert "grid:" in text and fis_to_yaml(fis_from_yaml(text, "<written>")) == text
+    _same_outputs(spec, fis_from_yaml(text, "<written>"), np.array([[0.0], [0.001], [0.2]]))
+
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_yaml_writer_round_trips_any_fis(data):
