@@ -188,11 +188,13 @@ class App(typer.Typer):
         return super().command(*args, cls=cls or CleanCommand, **kwargs)
 
 
-def point_values(fis: str, values: list[str] | None, names: list[str], options: list[str]) -> list[float]:
+def point_values(ctx: typer.Context, fis: str, values: list[str] | None, names: list[str]) -> list[float]:
     """The input values of ``eval`` / ``explain`` (negative numbers pass as values, so a mistyped option lands
-    here: it is named with the closest of ``options``); a SpecError names what is wrong."""
+    here: it is named with the closest of the command's own options, from ``ctx``); a SpecError names what is
+    wrong."""
     from gfstool.spec.wording import did_you_mean
 
+    options = [o for param in ctx.command.get_params(ctx) for o in param.opts if o.startswith("--")]
     for v in values or []:
         if v.startswith("-"):
             try:

@@ -51,6 +51,7 @@ def register(app: typer.Typer) -> None:
     @app.command("eval", context_settings={"ignore_unknown_options": True})  # negative values: eval FIS -0.2
     @handle_errors
     def eval_cmd(
+        ctx: typer.Context,
         fis: str = typer.Argument(..., help="FIS file (.fis, spec YAML, or an interchange format)."),
         values: Optional[List[str]] = typer.Argument(None, help="One value per input."),
         csv_path: Optional[str] = typer.Option(None, "--csv", help="CSV of input rows (header optional)."),
@@ -73,7 +74,7 @@ def register(app: typer.Typer) -> None:
         if csv_path:
             _, pts = read_points(csv_path, len(names), names, [v.label or v.name for v in spec.inputs])
         else:
-            x = np.array([point_values(fis, values, names, ["--csv", "--format", "--json", "--help"])])
+            x = np.array([point_values(ctx, fis, values, names)])
             from gfstool.formats.points import Points
 
             pts = Points.from_values(x)

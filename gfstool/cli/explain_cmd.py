@@ -82,6 +82,7 @@ def register(app: typer.Typer) -> None:
     @app.command("explain", context_settings={"ignore_unknown_options": True})
     @handle_errors
     def explain_cmd(
+        ctx: typer.Context,
         fis: str = typer.Argument(..., help="FIS file (.fis, spec YAML, or an interchange format)."),
         values: Optional[List[str]] = typer.Argument(None, help="One value per input."),
         as_csv: bool = typer.Option(False, "--csv", help="One CSV row per rule and output."),
@@ -96,7 +97,7 @@ def register(app: typer.Typer) -> None:
         names = [v.name for v in spec.inputs]
         if as_csv and as_json:
             raise SpecError("give --csv or --json, not both")
-        x = np.array(point_values(fis, values, names, ["--csv", "--json", "--plot", "--help"]))
+        x = np.array(point_values(ctx, fis, values, names))
         e = explain(spec, x)
         if plot:
             from pathlib import Path
