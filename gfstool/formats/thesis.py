@@ -4,10 +4,10 @@ parser live in ``gfstool.formats.notation``; this module is its entry in the reg
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 from gfstool.formats import notation
+from gfstool.formats import sniff_thesis as sniff  # noqa: F401 - detection is the registry's
 from gfstool.errors import ExportError, ParseError
 from gfstool.formats.notation import (  # noqa: F401 - the notation's public names, re-exported
     HEADER_MAGIC,
@@ -21,7 +21,6 @@ from gfstool.formats.notation import to_string as bare_string
 from gfstool.formats.yamlspec import _grid_of
 from gfstool.spec.fis import FisSpec, RuleGrid
 
-_TUPLE = re.compile(r"^\s*\(\s*[-+.0-9]")
 NAME = "thesis"
 SUFFIXES = (".fis",)  # shared with MATLAB's .fis: ``formats.detect`` decides by content
 IMPORTABLE = True
@@ -74,15 +73,6 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             raise ParseError(f"{source}: the header's display: names no such place {path!r}") from None
         holder["label"] = label
     return FisSpec.model_validate(data)
-
-
-def sniff(text: str) -> bool:
-    """True when the first line that is not a ``#`` comment starts a membership tuple ``(number``."""
-    stripped = text.lstrip()
-    if not stripped.startswith(("(", "#")):
-        return False
-    first = next((ln for ln in stripped.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
-    return bool(_TUPLE.match(first))
 
 
 __all__ = ["NAME", "SUFFIXES", "IMPORTABLE", "DESCRIPTION", "to_string", "from_string", "read_header", "sniff"]
