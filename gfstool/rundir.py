@@ -101,6 +101,51 @@ def json_text(v: Any, indent: int | None = 2) -> str:
     return json.dumps(jsonable(v), indent=indent, allow_nan=False, default=_default) + "\n"
 
 
+_PLAIN_SCALARS = (str, int, float, bool, type(None))
+
+
+def _plain(v: Any) -> bool:
+    """True when ``v`` is built of dicts with str keys, lists and Python scalars only (its ``repr`` then
+    determines it, types included)."""
+    if type(v) is dict:
+        return all(type(k) is str and _plain(x) for k, x in v.items())
+    if type(v) is list:
+        return all(_plain(x) for x in v)
+    return type(v) in _PLAIN_SCALARS
+
+
+class JsonTextCache:
+    """``json_text(info)`` of a document rewritten again and again with mostly the same values (run.json after
+    every generation): the text of a top-level container of plain data is kept and reused while the document
+    holds the same object with the same ``repr`` (not changed in place since), so that a large part that does
+    not change (the resolved spec) is not encoded again. The result is the bytes ``json_text(info)`` gives
+    (tests/tune/test_rundir.py)."""
+
+    def __init__(self) -> None:
+        self._texts: dict[str, tuple[Any, str, str]] = {}  # key -> (the object, its repr, its text)
+
+    def _value_text(self, key: str, v: Any) -> str:
+        hit = self._texts.get(key)
+        if hit is not None and hit[0] is v and hit[1] == repr(v):
+            return hit[2]
+        text = json.dumps(jsonable(v), indent=2, allow_nan=False, default=_default).replace("\n", "\n  ")
+        if type(v) in (dict, list) and _plain(v):  # a scalar is encoded faster than it is compared
+            self._texts[key] = (v, repr(v), text)
+        return text
+
+    def text(self, info: dict[str, Any]) -> str:
+        """``json_text(info)`` (indent 2)."""
+        if not info or not all(type(k) is str for k in info):
+            return json_text(info)
+        parts = []
+        for k, v in info.items():
+            parts.append(f"{json.dumps(k)}: {self._value_text(k, v)}")
+            f = _float(v)
+            if f is not None and not math.isfinite(f) and f"{k}{NONFINITE_SUFFIX}" not in info:
+                parts.append(f"{json.dumps(k + NONFINITE_SUFFIX)}: {json.dumps(_nonfinite_name(f))}")
+        return "{\n  " + ",\n  ".join(parts) + "\n}\n"
+
+
 def _default(o: Any) -> Any:
     if hasattr(o, "item"):  # other numpy scalars
         return jsonable(o.item())
@@ -209,6 +254,7 @@ class RunDir:
         self.figures = self.path / FIGURES
         self.lock = RunLock(self.path)
         self._current_bad = False  # checkpoint.json failed its check and could not be set aside
+        self._info_text = JsonTextCache()  # run.json is rewritten after every generation
 
     def __str__(self) -> str:
         return str(self.path)
@@ -234,7 +280,7 @@ class RunDir:
         return info
 
     def write_info(self, info: dict[str, Any]) -> None:
-        atomic_write_text(self.run_json, json_text(info), make_parents=False)
+        atomic_write_text(self.run_json, self._info_text.text(info), make_parents=False)
 
     # -- the spec
     def write_spec(self, exp: Experiment) -> None:

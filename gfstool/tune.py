@@ -44,6 +44,9 @@ from gfstool.rundir import RunDir, fresh_dir, jsonable
 from gfstool.spec.base import validate
 from gfstool.spec.ga import GaSpec
 
+#: the header line of best.fis that changes with every generation (``Tune._best_text``)
+_GENERATION_LINE = "\n# generation: "
+
 
 def history_csv(ga: Optimizer) -> str:
     """history.csv: the thesis GA's 8 columns; with ``constraints: feasibility`` also feasible, min_violation and
@@ -285,6 +288,7 @@ class Tune:
         failures = list((info.get("failures") or {}).get("per_generation", []))
         self.failures: list[dict[str, int]] = failures[:len(self.ga.history)]
         self.memory: dict[str, Any] = {}
+        self._best_cache: tuple[Any, tuple[str, ...]] | None = None
 
     @property
     def out(self) -> str:
@@ -315,22 +319,39 @@ class Tune:
         self.rd.write_info(info)
         self.wall_s = info["wall_s"]
 
-    def _write_best(self) -> None:
+    def _best_text(self) -> str:
+        """best.fis's text for the current best and generation. The FIS, its header and their YAML depend on
+        the best individual alone but for the header's ``generation`` line: a best kept from the generation
+        before reuses its text with that line replaced (the same bytes a full rendering gives)."""
+        ga = self.ga
+        key = (ga.best_x.tobytes(), ga.best_x.shape, repr(ga.best_cost))
+        cached = self._best_cache
+        if cached is not None and cached[0] == key:
+            head, tail = cached[1]
+            return f"{head}{_GENERATION_LINE}{ga.generation}\n{tail}"
+        text = self._render_best()
+        parts = text.split(f"{_GENERATION_LINE}{ga.generation}\n")
+        self._best_cache = (key, tuple(parts)) if len(parts) == 2 else None  # the YAML form: rendered each time
+        return text
+
+    def _render_best(self) -> str:
         ga, problem, exp = self.ga, self.problem, self.exp
-        if ga.best_x is None:
-            return
         from gfstool.formats import notation as thesis
 
         fis = problem.to_fis_spec(ga.best_x)
         extra = {"best_cost": jsonable(ga.best_cost), "generation": ga.generation}
         extra.update(problem.fis_header(ga.best_x) or {})
         try:
-            text = thesis.to_file_text(fis, exp.path, extra)
+            return thesis.to_file_text(fis, exp.path, extra)
         except ExportError:  # not expressible as a thesis string (e.g. Gaussian MFs): the YAML form
             from gfstool.io import fis_to_yaml
 
-            text = fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
-        atomic_write_text(self.rd.best_fis, text, make_parents=False)
+            return fis_to_yaml(fis, f"best FIS of {exp.path}, cost {ga.best_cost!r} (generation {ga.generation})")
+
+    def _write_best(self) -> None:
+        if self.ga.best_x is None:
+            return
+        atomic_write_text(self.rd.best_fis, self._best_text(), make_parents=False)
 
     def _write_front(self) -> None:
         """NSGA-II: pareto.csv and pareto/member-NN.fis (``gfstool.pareto``)."""
