@@ -39,7 +39,6 @@ import numpy as np
 from gfstool.errors import GfsError, RunDirError, SpecError
 from gfstool.experiment import Experiment
 from gfstool.files import atomic_write_text
-from gfstool.ga.checkpoint import load_checkpoint, save_checkpoint
 
 RUN_JSON = "run.json"
 SPEC = "spec.yaml"
@@ -316,6 +315,8 @@ class RunDir:
         """Write ``state`` as checkpoint.json; the one it replaces becomes checkpoint.prev.json (renamed once the
         new one is whole on disk: two files, never one shared inode). A kill at any moment leaves checkpoint.json
         a whole generation, or (between the two renames) no checkpoint.json and the previous one."""
+        from gfstool.ga.checkpoint import save_checkpoint  # the GA package only for a tune
+
         save_checkpoint(self.checkpoint, state, None if self._current_bad else self.checkpoint_prev)
         self._current_bad = False
 
@@ -323,6 +324,8 @@ class RunDir:
         """(GA state, note). A damaged or missing checkpoint.json falls back to checkpoint.prev.json with a note
         saying so (the damaged file is kept as checkpoint.bad.json); (None, note) when the run never finished a
         generation (no checkpoint at all: start over, same result); RunDirError when none is good."""
+        from gfstool.ga.checkpoint import load_checkpoint
+
         try:
             return load_checkpoint(self.checkpoint), None
         except RunDirError as exc:

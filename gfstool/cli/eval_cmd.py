@@ -11,13 +11,14 @@ from __future__ import annotations
 import sys
 from typing import TYPE_CHECKING, List, Optional
 
-import numpy as np
 import typer
 
 from gfstool.cli.common import handle_errors, point_values
 from gfstool.errors import SpecError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from gfstool.formats.points import Points
 
 FORMATS = ("csv", "json", "npy")
@@ -35,6 +36,8 @@ def read_points(path: str, n_in: int, names: list[str],
 
 def write_output(fmt: str, names: list[str], outs: list[str], pts: Points, y: np.ndarray, n_empty: int) -> None:
     """Print the rows with their outputs on stdout as ``fmt`` (csv, json or npy), in one write."""
+    import numpy as np
+
     from gfstool.formats import points
 
     sys.stdout.flush()
@@ -59,6 +62,8 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
     ) -> None:
         """Evaluate a FIS at one point or at every row of a CSV file."""
+        import numpy as np
+
         from gfstool.cli.render import report_warnings
         from gfstool.io import load_fis
 

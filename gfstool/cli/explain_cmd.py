@@ -3,23 +3,25 @@
 from __future__ import annotations
 
 import csv
+import math
 import sys
 from typing import List, Optional
 
-import numpy as np
 import typer
-from rich.table import Table
 
 from gfstool.cli.common import handle_errors, out_console, point_values
 from gfstool.errors import SpecError
 
 
 def _g(v) -> str:
-    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.6g}"
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.6g}"
 
 
 def render(e) -> list:
     """Rich tables and lines of an Explanation."""
+    import numpy as np
+    from rich.table import Table
+
     spec = e.spec
     items: list = []
     where = ", ".join(f"{v.name} = {x:g}" for v, x in zip(spec.inputs, e.x))
@@ -64,6 +66,8 @@ def render(e) -> list:
 
 
 def write_csv(e, out) -> None:
+    import numpy as np
+
     w = csv.writer(out, lineterminator="\n")
     w.writerow(["index", "rule", "fired", "strength", "decided_by", "output", "consequent", "value_share",
                 "weight_share", "output_value"])
@@ -90,6 +94,8 @@ def register(app: typer.Typer) -> None:
         plot: Optional[str] = typer.Option(None, "--plot", help="Write the rule viewer figure (PNG/SVG/PDF)."),
     ) -> None:
         """Why the FIS gave its value: every rule's firing strength and share of the output."""
+        import numpy as np
+
         from gfstool.fis.explain import explain
         from gfstool.io import load_fis
 

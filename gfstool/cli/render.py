@@ -8,14 +8,15 @@ from __future__ import annotations
 import contextlib
 import sys
 import warnings
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
-from rich.console import Group
-from rich.table import Table
-from rich.text import Text
-
-from gfstool.cases.base import Report
 from gfstool.cli.common import out_console
+
+if TYPE_CHECKING:
+    from rich.console import Group
+    from rich.table import Table
+
+    from gfstool.cases.base import Report
 
 
 def cell(v: Any) -> str:
@@ -30,6 +31,10 @@ def table(title: str, cols: Sequence[str], rows: Sequence[Sequence[str]],
     """A rich table of already formatted cells: the first column (and any column named like it) left-aligned.
     ``caption``: a paragraph under the table, wrapped at the terminal's width (rich's own caption wraps at the
     table's, a narrow column for a two-column table)."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
     t = Table(title=title)
     for c in cols:
         t.add_column(c, justify="right" if c not in cols[:1] else "left")

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import typer
-from rich.table import Table
 
 from gfstool.cli.common import handle_errors, out_console
 
+if TYPE_CHECKING:
+    from rich.table import Table
+
 
 def render(spec) -> list[Table]:
+    from rich.table import Table
+
     from gfstool.fis.compiled import compile_fis
     from gfstool.fis.hedges import clause_text
     from gfstool.formats.thesis import format_number

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any, Callable, List, Optional
+from typing import TYPE_CHECKING, Any, Callable, List, Optional
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from gfstool.cli.common import console, handle_errors, out_console
 from gfstool.cli.render import print_report, table
 from gfstool.errors import SpecError
-from gfstool.ga.nsga2 import Nsga2
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 
 def _fmt(v) -> str:
@@ -24,6 +25,9 @@ def _fmt(v) -> str:
 def _progress(as_json: bool) -> tuple[Progress, Callable[[Any], None]]:
     """The progress bar and the per-generation callback that advances it (one line per generation when stderr
     is not a terminal and the summary is not JSON)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from gfstool.ga.nsga2 import Nsga2
     from gfstool.sim.notice import compile_seconds
 
     progress = Progress(
@@ -175,6 +179,8 @@ def register(app: typer.Typer) -> None:
             raise SimulationError(f"{out_dir}: every individual failed ({why}) in {len(result.ga.history)} "
                                   f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
                                   f"generation are in {out_dir}/history.csv (column failed)")
+        from gfstool.ga.nsga2 import Nsga2
+
         summary = result.summary()  # with the case's after-tune report under "report" (TuneResult.report)
         if as_json:
             sys.stdout.write(json_text(summary))
