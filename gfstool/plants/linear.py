@@ -15,14 +15,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import control
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from gfstool.errors import SimulationError, SpecError
 from gfstool.spec.base import StrictModel
+
+if TYPE_CHECKING:
+    import control
 
 
 class TfSpec(StrictModel):
@@ -97,6 +99,8 @@ class LinearPlantSpec(StrictModel):
 
     def continuous(self) -> control.StateSpace:
         """The continuous-time state-space model."""
+        import control  # python-control (with scipy and matplotlib) only when a plant is built
+
         if self.tf is not None:
             return control.ss(control.tf(self.tf.num, self.tf.den))
         if self.ss is None:  # unreachable after validation; kept for model_construct() callers
@@ -186,6 +190,8 @@ def _freeze(*arrays: np.ndarray) -> None:
 
 def compile_linear(conditions: Mapping[str, LinearPlantSpec], dt: float) -> LinearPlant:
     """Discretize every condition with ``control.c2d(sys, dt, method='zoh')`` and stack them on axis S."""
+    import control
+
     if not conditions:
         raise SpecError("a linear plant needs at least one condition")
     if not (math.isfinite(dt) and dt > 0):
