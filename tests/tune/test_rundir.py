@@ -15,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 import runproc
 from gfstool.cli.main import app
 from gfstool.experiment import load_experiment
 from gfstool.files import atomic_write_text
-from gfstool.rundir import RunDir, fresh_dir, json_text, jsonable, spec_of_fis
+from gfstool.rundir import JsonTextCache, RunDir, fresh_dir, json_text, jsonable, spec_of_fis
 from gfstool.tune import executor_settings, prepare_tune, resume_command
 
 runner = CliRunner()
@@ -62,6 +64,27 @@ def test_nonfinite_rule_null_with_a_sibling_saying_which():
     assert back["nested"] == [{"x": None, "x_nonfinite": "nan"}]
     assert back["keep"] == {"y": None, "y_nonfinite": "z"}  # a key of the document itself is never replaced
     assert jsonable((1, np.float64(2.0))) == [1, 2.0]
+
+
+_SCALARS = (st.none() | st.booleans() | st.integers(-5, 5) | st.floats(allow_nan=True, allow_infinity=True)
+            | st.text(max_size=4) | st.sampled_from([np.float64(1.5), np.int64(2), np.float64("inf")]))
+_VALUES = st.recursive(_SCALARS, lambda inner: st.lists(inner, max_size=3)
+                       | st.dictionaries(st.text(max_size=3), inner, max_size=3), max_leaves=12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(docs=st.lists(st.dictionaries(st.sampled_from(["spec", "a", "b", "a_nonfinite"]), _VALUES, min_size=1),
+                     min_size=1, max_size=4), edits=st.lists(_SCALARS, min_size=4, max_size=4))
+@example(docs=[{"spec": {"x": [1, 2.5]}}], edits=[True, 1.0, np.float64(1.0), None])
+def test_json_text_cache_gives_the_bytes_of_json_text(docs, edits):
+    """Documents rewritten with shared objects that change in place between writes (1 -> True -> 1.0 included):
+    the cached text is always json_text's."""
+    cache, shared = JsonTextCache(), {"x": [1, 2.5]}
+    for doc, edit in zip(docs, edits):
+        doc = {**doc, "spec": shared}
+        assert cache.text(doc) == json_text(doc)
+        assert cache.text(doc) == json_text(doc)  # a hit
+        shared["x"][0] = edit
 
 
 def test_every_json_writer_is_strict_and_follows_the_rule(spec, tmp_path, monkeypatch):

@@ -160,3 +160,27 @@ def test_workers_give_identical_results(spec, tmp_path):
     p = runproc.cli("tune", spec, "--out", tmp_path / "w2", "--workers", 2)
     assert p.wait(120) == 0, p.communicate()
     assert (tmp_path / "w1/best.fis").read_text() == (tmp_path / "w2/best.fis").read_text()
+
+
+def test_best_fis_written_from_the_cache_is_a_full_rendering(spec, tmp_path):
+    """best.fis of a best kept from the generation before reuses its text (the header's generation line
+    replaced): after every generation the file is what a full rendering of the best writes."""
+    from gfstool.experiment import load_experiment
+    from gfstool.tune import prepare_tune
+
+    t = prepare_tune(load_experiment(str(spec)), str(tmp_path / "run"))
+    seen = []
+
+    def check(ga):
+        text = t.rd.best_fis.read_text()
+        assert text == t._render_best()
+        assert f"\n# generation: {ga.generation}\n" in text
+        seen.append(t._best_cache is not None and t._best_cache[0][2] == repr(ga.best_cost))
+
+    try:
+        t.run(check, after_tune=False)
+    finally:
+        t.close()
+    assert len(seen) == 13 and all(seen)
+    bests = [h.best for h in t.ga.history]
+    assert any(b1 == b2 for b1, b2 in zip(bests, bests[1:])), "no generation kept its best: the cache untested"
