@@ -188,10 +188,12 @@ class OdeEngine:
         return G
 
     def run(self, fis: CompiledFis | None, params: FisParams | None, env0: dict[str, Any], P: int,
-            band: np.ndarray, r_final: np.ndarray, bounds: np.ndarray, record: int = 0
-            ) -> tuple[EngineResult, dict[str, np.ndarray], np.ndarray]:
+            band: np.ndarray, r_final: np.ndarray, bounds: np.ndarray, record: int = 0,
+            needed: Any = None) -> tuple[EngineResult, dict[str, np.ndarray], np.ndarray]:
         """N = P x S loops. ``env0``: {const name: float or (N,)}; band (N,) absolute; r_final (N,);
-        bounds (N, n). Returns the result, the raw monitors and the final quadratures (N, n_q)."""
+        bounds (N, n); ``needed``: the metric names the caller reads (None: all; ``sim.method: exact``
+        computes only those, the others are nan). Returns the result, the raw monitors and the final
+        quadratures (N, n_q)."""
         loop, sim = self.loop, self.loop.spec.sim
         S = len(loop.scenarios)
         N = P * S
@@ -252,6 +254,7 @@ class OdeEngine:
         bounds = np.ascontiguousarray(np.broadcast_to(bounds, (N, n)), dtype=float)
 
         if sim.method == "exact":
+            need = exact_needs(needed)
             Ts = tuple(self.exact_tables)
             TAB = np.ascontiguousarray(np.stack(tabs))
             dims = np.array([n, self.n_z, n_in, n_out, no_ye + 1 + 3 * nch, nu, s_fis.ints[WORK]], dtype=np.int64)
@@ -262,8 +265,11 @@ class OdeEngine:
                     warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
                     oe.simulate_exact_batch(q0, q1, S, wiring, s_fis, ip, op, cons, TAB, pidx, PC, u_lo, u_hi,
                                             self.ch_i, self.ch_f, self.zidx, dims, st, Ts, W0, ZD, G, band,
-                                            r_final, bounds, OUT, XABS, WFIN, REC, NREC)
+                                            r_final, bounds, OUT, XABS, WFIN, REC, NREC, need)
             _run_chunks(chunk, N, oe.simulate_exact_batch)
+            WFIN[:, n + self.n_z + 1] = WFIN[:, n + self.n_z + 1] if need & oe.NEED_ISE else np.nan
+            WFIN[:, n + self.n_z + 2] = WFIN[:, n + self.n_z + 2] if need & oe.NEED_ITAE else np.nan
+            XABS[:] = XABS if need & oe.NEED_XABS else np.nan
         else:
             def one(q: int) -> None:
                 NREC[q] = ok.simulate_ode(*bundles[q], st, TABLEAU, W0[q], ZD[q], G[q], band[q], r_final[q],
@@ -287,6 +293,15 @@ class OdeEngine:
             res.fis_in = rows[:, :, 1 + n + nu:1 + n + nu + n_in]
             res.E = rows[:, :, 1 + n + nu + n_in:]
         return res, {"out": OUT, "xabs": XABS}, WFIN[:, n + self.n_z:]
+
+
+def exact_needs(needed: Any) -> int:
+    """The ``gfstool.sim.ode_exact`` NEED_* bits of a set of metric names (None: every metric)."""
+    if needed is None:
+        return oe.NEED_ALL
+    names = set(needed)
+    return ((oe.NEED_ISE if "ise" in names else 0) | (oe.NEED_ITAE if "itae" in names else 0)
+            | (oe.NEED_XABS if any(k.startswith("max_abs") for k in names) else 0))
 
 
 def _validated_no_fis():

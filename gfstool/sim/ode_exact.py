@@ -27,16 +27,26 @@ import numpy as np
 
 from gfstool.sim.expm import affine as _affine  # out = v + A x
 from gfstool.sim.expm import expm
+from gfstool.sim import ode_kernel as _ok
 from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
-    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, sample_inline, signals, watch
+    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, signals, watch
+from gfstool.sim.phases import clone_inline, rebind
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
 DEGREE, H_NORM, CHECKS = 20, 1.0, 8
 #: bisection steps (an interval of h 2^-60: below the spacing of doubles)
 BISECT = 60
+#: what a run computes beyond the cost's basics (``need`` bits): int e^2, int t |e|, the values of max |x_i|
+#: (without it an interior extreme is located only where it could exceed the state's bound)
+NEED_ISE, NEED_ITAE, NEED_XABS = 1, 2, 4
+NEED_ALL = NEED_ISE | NEED_ITAE | NEED_XABS
 
 jit = nb.njit(error_model="numpy", cache=True)
 jit_inline = nb.njit(error_model="numpy", inline="always")
+#: ``ode_kernel.sample`` with its FIS call level ``ode_kernel._fis`` inlined too (the same code, copied with
+#: ``phases.rebind``: the FIS structure tuple then crosses no function level per sample, 0.6 us of 5.5 measured;
+#: numba 0.68 inlines the table chain here, not in the rk4 / dop853 kernels, which keep the call)
+sample_exact = rebind(_ok.sample_inline, {_ok._fis: clone_inline(_ok._fis, {})})
 
 
 class ExactTables(NamedTuple):
@@ -110,13 +120,15 @@ def _dpoly(Y, s):
 
 
 @jit_inline
-def _anti(Y, s, r, inv):
-    """(int_0^s e, int_0^s sigma e) d sigma for e = r - y(sigma), y = sum Y_k sigma^k; inv[m] = 1 / (m + 1)."""
+def _anti(Y, s, r, inv, with_g):
+    """(int_0^s e, int_0^s sigma e) d sigma for e = r - y(sigma), y = sum Y_k sigma^k; inv[m] = 1 / (m + 1);
+    the second only ``with_g`` (else 0)."""
     f = 0.0
     g = 0.0
     for k in range(Y.shape[0] - 1, -1, -1):
         f = f * s - Y[k] * inv[k]
-        g = g * s - Y[k] * inv[k + 1]
+        if with_g:
+            g = g * s - Y[k] * inv[k + 1]
     return (f + r) * s, (g + 0.5 * r) * s * s
 
 
@@ -138,11 +150,44 @@ def _root(Y, a, b, level, deriv):
 
 
 @jit_inline
-def interval(Y, h, t0, r, band, r_final, hp, inv, crit, out, q):
-    """The metrics over one sub-step [t0, t0 + h] where y(t0 + s) = sum Y_k s^k and r is constant: q[0..2]
-    += int |e|, int e^2, int t |e|; out's peak, trough, max |e| and last time outside the band at the interior
-    critical points and crossings (the ends are ``watch``'s)."""
+def _no_critical(Y, h):
+    """True when y' = sum k Y_k s^(k-1) provably keeps one sign on [0, h], by a margin far above the rounding
+    of its evaluation: then the sign scan of ``interval`` finds nothing (its points' values all have that
+    sign) and is skipped. Bound: y'(s) = Y_1 + 2 Y_2 s + rest, |rest| <= sum_(k>=3) k |Y_k| h^(k-1)."""
     K = Y.shape[0] - 1
+    rest = 0.0
+    hk = h
+    for k in range(3, K + 1):
+        hk *= h
+        rest += k * abs(Y[k]) * hk
+    a = Y[1]
+    b = Y[1] + 2.0 * Y[2] * h
+    margin = rest + 1e-12 * (abs(Y[1]) + 2.0 * abs(Y[2]) * h + rest)
+    return (a > margin and b > margin) or (a < -margin and b < -margin)
+
+
+@jit_inline
+def _scan(Y, h, dsc):
+    """dsc[i - 1] = y'(s_i) and dsc[CHECKS + i - 1] = s_i = h i / CHECKS for i = 1..CHECKS: ``_dpoly`` at the
+    scan points with the CHECKS Horner chains interleaved (each the same operations as ``_dpoly``'s: the same
+    values, without waiting CHECKS times on one chain of dependent multiply-adds)."""
+    K = Y.shape[0] - 1
+    for i in range(CHECKS):
+        dsc[i] = 0.0
+        dsc[CHECKS + i] = h * (i + 1) / CHECKS
+    for k in range(K, 0, -1):
+        c = k * Y[k]
+        for i in range(CHECKS):
+            dsc[i] = dsc[i] * dsc[CHECKS + i] + c
+
+
+@jit_inline
+def interval(Y, h, t0, r, band, r_final, hp, inv, crit, dsc, out, q, need):
+    """The metrics over one sub-step [t0, t0 + h] where y(t0 + s) = sum Y_k s^k and r is constant: q[0..2]
+    += int |e|, int e^2 (``need`` & NEED_ISE), int t |e| (& NEED_ITAE); out's peak, trough, max |e| and last
+    time outside the band at the interior critical points and crossings (the ends are ``watch``'s)."""
+    K = Y.shape[0] - 1
+    itae = (need & NEED_ITAE) != 0
     npt = 1
     crit[0] = 0.0
     slack = 0.0  # |y'(s) - y'(0)| <= slack on [0, h]: no critical point when |y'(0)| > slack
@@ -150,12 +195,13 @@ def interval(Y, h, t0, r, band, r_final, hp, inv, crit, out, q):
     for k in range(2, K + 1):
         hk *= h
         slack += k * abs(Y[k]) * hk
-    if not abs(Y[1]) > slack:
+    if not abs(Y[1]) > slack and not _no_critical(Y, h):
+        _scan(Y, h, dsc)
         d0 = Y[1]
         s0 = 0.0
         for i in range(1, CHECKS + 1):
-            s1 = h * i / CHECKS
-            d1 = _dpoly(Y, s1)
+            s1 = dsc[CHECKS + i - 1]
+            d1 = dsc[i - 1]
             if (d0 < 0.0 < d1) or (d1 < 0.0 < d0):
                 crit[npt] = _root(Y, s0, s1, 0.0, 1)
                 npt += 1
@@ -174,19 +220,23 @@ def interval(Y, h, t0, r, band, r_final, hp, inv, crit, out, q):
         ea, eb = r - ya, r - yb
         if (ea < 0.0 < eb) or (eb < 0.0 < ea):
             z = _root(Y, a, b, r, 0)
-            Fz, Gz = _anti(Y, z, r, inv)
+            Fz, Gz = _anti(Y, z, r, inv, itae)
             q[0] += abs(Fz - Fa)
-            q[2] += abs(t0 * (Fz - Fa) + Gz - Ga)
+            if itae:
+                q[2] += abs(t0 * (Fz - Fa) + Gz - Ga)
             Fa, Ga = Fz, Gz
-        Fb, Gb = _anti(Y, b, r, inv)
+        Fb, Gb = _anti(Y, b, r, inv, itae)
         q[0] += abs(Fb - Fa)
-        q[2] += abs(t0 * (Fb - Fa) + Gb - Ga)
+        if itae:
+            q[2] += abs(t0 * (Fb - Fa) + Gb - Ga)
         if abs(eb) > band:
             out[O_TOUT] = t0 + b
         elif abs(ea) > band:  # leaves the band inside this monotone piece
             out[O_TOUT] = t0 + _root(Y, a, b, r - band if ea > 0.0 else r + band, 0)
         ya = yb
         Fa, Ga = Fb, Gb
+    if not need & NEED_ISE:
+        return
     acc = 0.0  # int_0^h e^2, e = r - y: the squared polynomial's terms of degree <= K
     for i in range(K + 1):
         ei = (r - Y[0]) if i == 0 else -Y[i]
@@ -200,19 +250,40 @@ def interval(Y, h, t0, r, band, r_final, hp, inv, crit, out, q):
 
 
 @jit_inline
-def state_extremes(kx, h, Qx, x, f, fn, t0, bound, xabs, Xp):
+def state_extremes(kx, lx, vh, h, Qx, ready, x, f, fn, t0, bound, xabs, Xp, need):
     """Interior extremes of the states over a sub-step from x (derivative f at its start, fn at its end):
-    where f_i and fn_i differ in sign, the extreme of x_i's polynomial; returns (code, time)."""
+    where f_i and fn_i differ in sign, the extreme of x_i's polynomial; returns (code, time). Skipped where
+    the bound sum_k |X_k| h^k of |x_i| on the sub-step (with a margin far above its rounding) cannot raise
+    xabs[i], or, without ``need`` & NEED_XABS (the values of max |x_i| are not reported), cannot exceed
+    bound[i]: the same max, the same failures. Qx[k] = lx[k] vh (the held input's part of the polynomials) is
+    computed here the first time a control period needs it (ready[0] = 0 before)."""
     n = x.shape[0]
     K = kx.shape[0] - 1
     for i in range(n):
         if (f[i] < 0.0 < fn[i]) or (fn[i] < 0.0 < f[i]):
+            if not need & NEED_XABS and not bound[i] < np.inf:
+                continue
+            if ready[0] == 0:
+                for k in range(K + 1):
+                    for j in range(n):
+                        acc = 0.0
+                        for l in range(n):
+                            acc += lx[k, j, l] * vh[l]
+                        Qx[k, j] = acc
+                ready[0] = 1
             Xp[0] = x[i]
+            ub = abs(x[i])
+            hk = 1.0
             for k in range(1, K + 1):
                 acc = Qx[k, i]
                 for l in range(n):
                     acc += kx[k, i, l] * x[l]
                 Xp[k] = acc
+                hk *= h
+                ub += abs(acc) * hk
+            ub *= 1.0 + 1e-12
+            if ub <= xabs[i] or (not need & NEED_XABS and ub <= bound[i]):
+                continue
             s = _root(Xp, 0.0, h, 0.0, 1)
             v = abs(_poly(Xp, s))
             xabs[i] = max(xabs[i], v)
@@ -222,9 +293,10 @@ def state_extremes(kx, h, Qx, x, f, fn, t0, bound, xabs, Xp):
 
 
 @nb.njit(nogil=True, error_model="numpy", cache=True)
-def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec):
+def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec, need):
     """One sampled closed loop from w0 over [0, st.t_end] (a whole number of st.ctl_dt) with the exact hold
-    ``T``: the arguments and outputs of ``ode_kernel.simulate_ode``; returns the number of recorded rows."""
+    ``T``: the arguments and outputs of ``ode_kernel.simulate_ode``; returns the number of recorded rows.
+    ``need``: NEED_* bits (NEED_ALL: every metric; the others' columns are left 0)."""
     m = w0.shape[0]
     n = H.n
     nu = C.u_lo.shape[0]
@@ -242,6 +314,8 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     zero = np.zeros(max(K + 1, n))
     Qx = np.zeros((K + 1, n))
     crit = np.empty(CHECKS + 2)
+    dsc = np.empty(2 * CHECKS)
+    ready = np.zeros(1, dtype=np.int64)
     q = np.zeros(3)
     uh = np.zeros(nu)
     reset_outputs(out, xabs, n)
@@ -251,7 +325,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     e0 = np.empty(nch)
     m0 = np.empty(nch)
     from_signals(H, C, x, e0, m0, zd)
-    sample_inline(H, C, st, 0.0, x, zd, gains, uh)
+    sample_exact(H, C, st, 0.0, x, zd, gains, uh)
     status = watch(H, 0.0, x, band, r_final, bound, xabs, out)
     t_fail = 0.0
     nrec = record(rec, np.int64(0), 0.0, x, uh, C, n)
@@ -268,12 +342,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         _affine(T.B, uh, T.c, v)  # v = B u + c, g = Gam v, the input's part of the polynomials
         _affine(T.gam, v, zero, g)
         _affine(T.ly, v, zero, qy)
-        for k in range(K + 1):  # Qx[k] = lx[k] v
-            for i in range(n):
-                acc = 0.0
-                for j in range(n):
-                    acc += T.lx[k, i, j] * v[j]
-                Qx[k, i] = acc
+        ready[0] = 0  # Qx of this period not computed yet (state_extremes)
         _affine(T.A, x, v, f)
         for j in range(T.M):
             t0 = t_s + j * h
@@ -281,10 +350,10 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
             r = H.m[0]
             _affine(T.ky, x, qy, Y)
             Y[0] = H.m[1]
-            interval(Y, h, t0, r, band, r_final, T.hp, T.inv, crit, out, q)
+            interval(Y, h, t0, r, band, r_final, T.hp, T.inv, crit, dsc, out, q, need)
             _affine(T.phi, x, g, xn)
             _affine(T.A, xn, v, fn)
-            code, tb = state_extremes(T.kx, h, Qx, x, f, fn, t0, bound, xabs, Xp)
+            code, tb = state_extremes(T.kx, T.lx, v, h, Qx, ready, x, f, fn, t0, bound, xabs, Xp, need)
             t = t_s + (j + 1) * h if j + 1 < T.M else (ks + 1) * st.ctl_dt
             for i in range(n):
                 x[i] = xn[i]
@@ -303,7 +372,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         if status != OK:
             break
         if ks + 1 < Ks:
-            sample_inline(H, C, st, t, x, zd, gains, uh)
+            sample_exact(H, C, st, t, x, zd, gains, uh)
             nfis += 1
         if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or ks + 1 == Ks):
             nrec = record(rec, nrec, t, x, uh, C, n)
@@ -330,13 +399,13 @@ def from_signals(H, C, x, e0, m0, zd):
 
 @nb.njit(nogil=True, error_model="numpy", cache=True)
 def simulate_exact_batch(q0, q1, S, wiring, fis, IP, OP, CONS, TAB, pidx, PC, U_LO, U_HI, ch_i, ch_f, zidx, dims, st,
-                         Ts, W0, ZD, G, band, r_final, bound, OUT, XABS, WFIN, REC, NREC):
+                         Ts, W0, ZD, G, band, r_final, bound, OUT, XABS, WFIN, REC, NREC, need):
     """``simulate_exact`` for the simulations q0 <= q < q1 of a batch in one call (no Python call, no argument
     typing per simulation): simulation q is individual pidx[q] (rows of IP, OP, CONS, TAB: its FIS parameters
     and output table) in scenario q % S (its exact hold Ts[q % S]); PC, U_LO, U_HI, W0, ZD, G, band, r_final,
     bound and the outputs OUT, XABS, WFIN, REC, NREC have one row per simulation. ``wiring`` = (measure,
     plant, observe, outputs); dims = (n, n_z, n_in, n_out, n_ye, n_u, n_work); the channel tables ch_i, ch_f,
-    zidx are shared (read only)."""
+    zidx are shared (read only); ``need`` as in ``simulate_exact``."""
     measure, plant, observe, outputs = wiring
     n, n_z, n_in, n_out, n_ye, nu, n_work = dims[0], dims[1], dims[2], dims[3], dims[4], dims[5], dims[6]
     nch = ch_i.shape[0]
@@ -347,4 +416,4 @@ def simulate_exact_batch(q0, q1, S, wiring, fis, IP, OP, CONS, TAB, pidx, PC, U_
                  np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out), np.zeros(n_ye), np.zeros(nu),
                  np.zeros(n_work), TAB[p])
         NREC[q] = simulate_exact(H, C, st, Ts[q % S], W0[q], ZD[q], G[q], band[q], r_final[q], bound[q], OUT[q],
-                                 XABS[q], WFIN[q], REC[q])
+                                 XABS[q], WFIN[q], REC[q], need)

@@ -115,9 +115,10 @@ class OdeLoop:
     # -------------------------------------------------------------------------------- one batch
 
     def run(self, fis: CompiledFis | None, params: FisParams | None, scales: dict[str, np.ndarray] | None = None,
-            record: int = 0) -> Run:
+            record: int = 0, needed: Any = None) -> Run:
         """P x S closed loops for the P individuals of ``params`` (``scales``: {name: (P,)}, default 1);
-        ``fis``/``params`` None for a pid controller (P = 1)."""
+        ``fis``/``params`` None for a pid controller (P = 1); ``needed``: the metric names the caller reads
+        (None: all; the exact hold computes only those, the others are nan)."""
         P, S = (params.size if params is not None else 1), len(self.scenarios)
         N = P * S
         if fis is not None and (fis.n_in != len(self.in_names) or [v.name for v in fis.spec.inputs] != self.in_names
@@ -150,7 +151,7 @@ class OdeLoop:
         f_y = self.f_y
         x0 = rep(self.x0)
         if self.use_engine:
-            return self._run_engine(fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record)
+            return self._run_engine(fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record, needed)
         law = Law(fis, params, C, env0, reference, u_lo, u_hi, (self.u_lo, self.u_hi), P, S,
                   log={} if record and fis is not None and self.control.type == "fis" else None)
         control, z0 = self.control.law(law, x0)
@@ -189,7 +190,7 @@ class OdeLoop:
     def engine(self) -> OdeEngine:
         return OdeEngine(self)
 
-    def _run_engine(self, fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record) -> Run:
+    def _run_engine(self, fis, params, env0, P, C, reference, x0, u_lo, u_hi, rep, record, needed=None) -> Run:
         """The compiled engine (gfstool.sim.ode_engine): every method, the controller in every stage or sampled."""
         S = len(self.scenarios)
         N = P * S
@@ -198,7 +199,8 @@ class OdeLoop:
         band = np.full(N, self.spec.cost.band)
         if self.spec.cost.band_mode == "relative":
             band = band * np.abs(r_final - y0)
-        res, raw, quad = self.engine.run(fis, params, env0, P, band, r_final, rep(self.bounds), record)
+        res, raw, quad = self.engine.run(fis, params, env0, P, band, r_final, rep(self.bounds), record,
+                                         needed)
         m = {k: v.reshape(P, S) for k, v in metrics(raw, quad, y0, r_final, band, self.t_end, self.states,
                                                     self.inputs).items()}
         m["failed"] = res.failed.reshape(P, S).astype(float)

@@ -39,12 +39,12 @@ class OdeProblem(GenomeProblem):
     def loop(self) -> OdeLoop:
         return OdeLoop(self.spec)
 
-    def run(self, X: np.ndarray, record: int = 0) -> Run:
+    def run(self, X: np.ndarray, record: int = 0, needed: Any = None) -> Run:
         X = np.asarray(X, dtype=float)
-        return self.loop.run(self.genome.compiled, self.genome.decode(X), self.genome.scales(X), record)
+        return self.loop.run(self.genome.compiled, self.genome.decode(X), self.genome.scales(X), record, needed)
 
     def evaluate(self, X: np.ndarray) -> dict[str, np.ndarray]:
-        run = self.run(X)
+        run = self.run(X, needed=self.spec.cost.terms)  # the exact hold computes only the cost's metrics
         out = {"cost": run.cost}
         for k in list(self.spec.cost.terms) + ["failed"]:
             out[k] = run.metrics[k].mean(axis=1)
