@@ -179,8 +179,9 @@ def _child_tune() -> None:
     print(json.dumps(out))
 
 
-def _side_by_side(ref: str, repeat: int) -> None:
-    """--ref: the trees interleaved, ratios per repetition (see the module docstring)."""
+def _side_by_side(ref: str, repeat: int, this_cache: str | None = None) -> None:
+    """--ref: the trees interleaved, ratios per repetition (see the module docstring); ``this_cache``: this
+    tree's kernel cache (default a fresh one: the warm-up tune compiles, which the clock never sees)."""
     from reftree import _child
 
     os.environ["NUMBA_NUM_THREADS"] = "1"
@@ -195,7 +196,8 @@ def _side_by_side(ref: str, repeat: int) -> None:
         for rep in range(repeat):
             got = {}
             for name, tree in (("ref", ref_tree), ("this", REPO)):
-                got[name] = _child(Path(__file__).resolve(), tree, ["--child"], Path(tmp) / f"cache-{name}")
+                cache = Path(this_cache) if (name == "this" and this_cache) else Path(tmp) / f"cache-{name}"
+                got[name] = _child(Path(__file__).resolve(), tree, ["--child"], cache)
                 print(f"  {rep + 1} {name}: " + ", ".join(f"{k} {v['cpu']:.3f} s CPU (J {v['best']:.7f})"
                                                          for k, v in got[name].items()), flush=True)
             rows.append(got)
@@ -225,13 +227,14 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-tune", action="store_true")
     ap.add_argument("--ref", help="also time the tune on this commit, side by side (process CPU)")
+    ap.add_argument("--this-cache", help="with --ref: this tree's kernel cache directory (saves its compile)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         _child_tune()
         return
     if args.ref:
-        _side_by_side(args.ref, args.repeat)
+        _side_by_side(args.ref, args.repeat, args.this_cache)
         return
     paths = [("numpy loop, rk4 dt 0.1 ms", "numpy", "rk4"), ("compiled, rk4 dt 0.1 ms", "compiled", "rk4"),
              ("compiled, dop853 1e-10", "compiled", "dop853"), ("compiled, exact hold", "compiled", "exact")]
