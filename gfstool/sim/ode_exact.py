@@ -27,10 +27,8 @@ import numpy as np
 
 from gfstool.sim.expm import affine as _affine  # out = v + A x
 from gfstool.sim.expm import expm
-from gfstool.sim import ode_kernel as _ok
 from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
-    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, signals, watch
-from gfstool.sim.phases import clone_inline, rebind
+    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, sample_inline, signals, watch
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
 DEGREE, H_NORM, CHECKS = 20, 1.0, 8
@@ -43,10 +41,6 @@ NEED_ALL = NEED_ISE | NEED_ITAE | NEED_XABS
 
 jit = nb.njit(error_model="numpy", cache=True)
 jit_inline = nb.njit(error_model="numpy", inline="always")
-#: ``ode_kernel.sample`` with its FIS call level ``ode_kernel._fis`` inlined too (the same code, copied with
-#: ``phases.rebind``: the FIS structure tuple then crosses no function level per sample, 0.6 us of 5.5 measured;
-#: numba 0.68 inlines the table chain here, not in the rk4 / dop853 kernels, which keep the call)
-sample_exact = rebind(_ok.sample_inline, {_ok._fis: clone_inline(_ok._fis, {})})
 
 
 class ExactTables(NamedTuple):
@@ -325,7 +319,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
     e0 = np.empty(nch)
     m0 = np.empty(nch)
     from_signals(H, C, x, e0, m0, zd)
-    sample_exact(H, C, st, 0.0, x, zd, gains, uh)
+    sample_inline(H, C, st, 0.0, x, zd, gains, uh)
     status = watch(H, 0.0, x, band, r_final, bound, xabs, out)
     t_fail = 0.0
     nrec = record(rec, np.int64(0), 0.0, x, uh, C, n)
@@ -372,7 +366,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         if status != OK:
             break
         if ks + 1 < Ks:
-            sample_exact(H, C, st, t, x, zd, gains, uh)
+            sample_inline(H, C, st, t, x, zd, gains, uh)
             nfis += 1
         if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or ks + 1 == Ks):
             nrec = record(rec, nrec, t, x, uh, C, n)
