@@ -94,7 +94,7 @@ def dense_output(rhs, ctl, pp, tab, dop, t, y, ynew, h, K, U, ns, ytmp, hold, uh
     hermite(F, y, ynew, K[0], K[ns], h)
     if not dop:
         return 0
-    stages(rhs, ctl, pp, t, y, h, tab.A, tab.C, K, U, ns + 1, K.shape[0], ytmp, hold, uh)
+    stages((ctl, rhs, pp, hold, uh), t, y, h, tab.A, tab.C, K, U, ns + 1, K.shape[0], ytmp)
     D = tab.D
     for k in range(y.shape[0]):
         for r in range(4):

@@ -38,7 +38,7 @@ TEMPLATE = Path(__file__).with_name("templates") / "batch_kernel.py.tmpl"
 KERNEL_MODULES = ("gfstool.fis.fast", "gfstool.fis.compiled", "gfstool.fis.membership", "gfstool.sim.settings",
                   "gfstool.sim.rk", "gfstool.sim.control", "gfstool.sim.stepping", "gfstool.sim.dense", "gfstool.sim.monitors",
                   "gfstool.sim.expm", "gfstool.sim.hold", "gfstool.sim.tail", "gfstool.sim.driver",
-                  "gfstool.sim.phases", "gfstool.plants.ode")
+                  "gfstool.sim.phases", "gfstool.sim.rebind", "gfstool.plants.ode")
 
 _MODULE: dict = {}
 #: the phases and FIS paths of the last batch run (what ``batch_kernel()`` without arguments returns)

@@ -30,10 +30,10 @@ from numba.extending import overload
 
 from gfstool.fis.fast import FastFis, fis_eval, fis_eval_table
 from gfstool.sim.dense import dense_eval, hermite
-from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER, RK45_STAGES, \
-    SAFETY
-from gfstool.sim.settings import M_RK45
-from gfstool.sim.stepping import error_norm, initial_finish, initial_guess
+from gfstool.sim import stepping
+from gfstool.sim.rebind import rebind
+from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
+from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_SMALL_STEP
 
 jit = nb.njit(error_model="numpy", cache=True)
 #: inlined where called (the closed-loop derivative runs in every stage); every array of a tuple that crosses a
@@ -394,90 +394,43 @@ def record(rec, nrec, t, w, u, C, ncols_x):
     return nrec
 
 
+@jit_inline
+def _stage_rhs(D, t, y, dy, u):
+    """loop_rhs in the argument order of gfstool.sim.stepping's steps."""
+    loop_rhs(t, y, u, D, dy)
+
+
+#: gfstool.sim.stepping's steps on loop_rhs (compile-time globals, not arguments: see the module)
+_ON_LOOP = {stepping.stage_rhs: _stage_rhs}
+_memo: dict = {}
+_embedded_step = rebind(stepping.embedded_step, _ON_LOOP, _memo)
+first_step = rebind(stepping.first_step, _ON_LOOP, _memo)
+_rk4 = rebind(stepping.rk4, _ON_LOOP, _memo)
+
+
 @jit
-def fixed_step(D, method, t, w, h, u, K, tmp, wn):
-    """One rk4 or euler step of loop_rhs from (t, w) (K[0] = f at (t, w) on entry) into wn."""
-    m = w.shape[0]
+def fixed_step(D, method, t, w, h, K, U, tmp, wn):
+    """One rk4 or euler step of loop_rhs from (t, w) (K[0] = f at (t, w) on entry, U[1..3] the held input)
+    into wn; returns the evaluations spent."""
     if method == M_EULER:
-        for i in range(m):
+        for i in range(w.shape[0]):
             wn[i] = w[i] + h * K[0, i]
         return 1
-    for i in range(m):
-        tmp[i] = w[i] + h / 2 * K[0, i]
-    loop_rhs(t + h / 2, tmp, u, D, K[1])
-    for i in range(m):
-        tmp[i] = w[i] + h / 2 * K[1, i]
-    loop_rhs(t + h / 2, tmp, u, D, K[2])
-    for i in range(m):
-        tmp[i] = w[i] + h * K[2, i]
-    loop_rhs(t + h, tmp, u, D, K[3])
-    for i in range(m):
-        wn[i] = w[i] + h / 6 * (K[0, i] + 2 * K[1, i] + 2 * K[2, i] + K[3, i])
-    return 4
-
-
-@jit
-def stages(D, t, w, h, A, C, K, U, s_from, s_to, tmp):
-    """Stages s_from..s_to-1 of an explicit RK step of loop_rhs (gfstool.sim.stepping.stages' loop)."""
-    m = w.shape[0]
-    for s in range(s_from, s_to):
-        for i in range(m):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            tmp[i] = w[i] + acc * h
-        loop_rhs(t + C[s] * h, tmp, U[s], D, K[s])
+    _rk4(D, t, w, h, K, U, tmp, wn)
+    return 4  # counted with K[0], as the engine always has (O_NFEV unchanged)
 
 
 @jit
 def adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_step, rtol, atol, K, U, tmp, wn):
-    """One accepted step of the embedded pair from (t, w): gfstool.sim.stepping.adaptive_step's step control
-    (scipy's) on loop_rhs, called directly (a jitted derivative passed through the engine's inlined stepping
-    levels makes numba refuse to cache the kernel, or miss its cache in every new process: measured).
-    Returns (code 0 ok / 3 step too small / 1 non-finite, h, t_new, next h_abs, nfev, nrej)."""
-    m = w.shape[0]
-    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-    h_abs = min(max(h_abs, min_step), max_step)
-    rejected = False
-    nfev = 0
-    nrej = 0
-    while True:
-        if h_abs < min_step:
-            return SMALL_STEP, 0.0, t, h_abs, nfev, nrej
-        t_new = min(t + h_abs, t_bound)
-        h = t_new - t
-        h_abs = abs(h)
-        stages(D, t, w, h, Am, Cm, K, U, np.int64(1), ns, tmp)
-        for i in range(m):
-            acc = 0.0
-            for j in range(ns):
-                acc += K[j, i] * Bm[j]
-            wn[i] = w[i] + h * acc
-        loop_rhs(t + h, wn, U[ns], D, K[ns])
-        nfev += ns
-        for i in range(m):
-            if not math.isfinite(wn[i]):
-                return NONFINITE, h, t_new, h_abs, nfev, nrej
-        en = error_norm(method, tab, K, ns, w, wn, h, rtol, atol)
-        if en < 1.0:
-            factor = MAX_FACTOR if en == 0.0 else min(MAX_FACTOR, SAFETY * en ** expo)
-            if rejected:
-                factor = min(1.0, factor)
-            return OK, h, t_new, h_abs * factor, nfev, nrej
-        h_abs *= max(MIN_FACTOR, SAFETY * en ** expo)
-        rejected = True
-        nrej += 1
-
-
-@jit
-def first_step(D, t, w, f0, t_bound, max_step, order, rtol, atol, u, w1, f1):
-    """scipy's select_initial_step (gfstool.sim.stepping's halves) on loop_rhs."""
-    length = abs(t_bound - t)
-    if length == 0.0:
-        return 0.0
-    h0, d1 = initial_guess(w, f0, length, rtol, atol, w1)
-    loop_rhs(t + h0, w1, u, D, f1)
-    return initial_finish(w, f0, f1, h0, d1, length, max_step, order, rtol, atol)
+    """One accepted step of the embedded pair from (t, w) (gfstool.sim.stepping.embedded_step on loop_rhs).
+    Returns (code OK / SMALL_STEP / NONFINITE, h, t_new, next h_abs, nfev, nrej)."""
+    code, h, t_new, h_abs, nfev, nrej = _embedded_step(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
+                                                       max_step, rtol, atol, K, U, tmp, wn)
+    if code == ST_NONFINITE:
+        code = NONFINITE
+    elif code == ST_SMALL_STEP:
+        code = SMALL_STEP
+    return code, h, t_new, h_abs, nfev, nrej
 
 
 @jit
@@ -570,7 +523,10 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
                 break
         else:
             h = st.dt
-            nfev += fixed_step(D, method, t, w, h, uh, K, tmp, wn)
+            for r in range(1, 4):  # the held input in every stage (a continuous controller overwrites it)
+                for j in range(nu):
+                    Us[r, j] = uh[j]
+            nfev += fixed_step(D, method, t, w, h, K, Us, tmp, wn)
             kstep += 1
             t_new = kstep * st.dt
             loop_rhs(t_new, wn, uh, D, K[ns])

@@ -8,10 +8,9 @@ structure (shared by every individual of a batch): general (registry MF types an
 engines, chains, hedges), classic Sugeno/wtaver, classic Mamdani on its grid or by the exact centroid;
 ``fis_paths(ints)`` is the one of a ``FastFis``. ``driver_for(phases, fis)`` is
 ``gfstool.sim.driver.simulate_one`` with, for every phase and every FIS function outside the sets, a stub of
-the same signature and return type swapped in by ``rebind``: every numba function on the way from the entry
-to a stubbed one is copied with globals naming the copies below it (the sources are not touched: numba reads a
-function's globals when it compiles or inlines it). The generated kernel entry
-(``templates/batch_kernel.py.tmpl``) is the one of its ``PHASES`` and ``FIS_PATHS`` (``entry_for``), so a
+the same signature and return type swapped in by ``rebind`` (``gfstool.sim.rebind``): every numba function
+on the way from the entry to a stubbed one is copied with globals naming the copies below it. The generated
+kernel entry (``templates/batch_kernel.py.tmpl``) is the one of its ``PHASES`` and ``FIS_PATHS`` (``entry_for``), so a
 stubbed function and everything below it is never typed, lowered or optimised (the cart: neither the RK4 step
 nor the general, Sugeno/wtaver and grid FIS evaluators).
 
@@ -27,12 +26,12 @@ import types
 
 import numba as nb
 import numpy as np
-from numba.core.dispatcher import Dispatcher
 
 from gfstool.fis import compiled as FC
 from gfstool.fis import fast as F
 from gfstool.sim import driver
 from gfstool.sim.control import jit
+from gfstool.sim.rebind import clone_inline, rebind  # noqa: F401  (clone_inline: re-exported)
 from gfstool.sim.settings import M_RK4, M_ZOH, ST_SMALL_STEP
 
 PH_ADAPTIVE, PH_RK4, PH_HOLD, PH_TAIL = 1, 2, 4, 8
@@ -175,54 +174,6 @@ def fis_stubs(fis: int) -> dict:
 def fis_names(fis: int) -> tuple[str, ...]:
     """The names of the FIS paths in a bit set, in bit order."""
     return tuple(name for bit, name in FIS_NAMES.items() if fis & bit)
-
-
-
-def clone_inline(fn, replace: dict):
-    """An ``inline="always"`` copy of the numba function ``fn`` whose globals ``replace`` overrides."""
-    return _clone(fn, replace, {"error_model": "numpy", "inline": "always"})
-
-
-def _clone(fn, replace: dict, options: dict):
-    py = fn.py_func
-    g = dict(py.__globals__)
-    g.update(replace)
-    f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
-    f.__qualname__, f.__doc__, f.__module__ = py.__qualname__, py.__doc__, py.__module__
-    return nb.njit(**options)(f)
-
-
-def _global_names(code) -> set[str]:
-    names = set(code.co_names)
-    for const in code.co_consts:
-        if isinstance(const, types.CodeType):
-            names |= _global_names(const)
-    return names
-
-
-def rebind(fn, replace: dict, memo: dict | None = None):
-    """``fn`` with every numba function it reaches (through module globals, transitively) that is a key of
-    ``replace`` swapped for its value: ``fn`` itself when it reaches none, else a copy (same options, not cached
-    on its own: the generated entry is) whose globals name the rebound callees. Shared callees get one copy."""
-    memo = {} if memo is None else memo
-    if fn in replace:
-        return replace[fn]
-    got = memo.get(id(fn))
-    if got is not None:
-        return got
-    memo[id(fn)] = fn  # the kernels are not recursive; this only ends a cycle
-    g = fn.py_func.__globals__
-    new = {}
-    for name in _global_names(fn.py_func.__code__):
-        v = g.get(name)
-        if isinstance(v, Dispatcher):
-            r = rebind(v, replace, memo)
-            if r is not v:
-                new[name] = r
-    if new:
-        options = {k: v for k, v in fn.targetoptions.items() if k not in ("cache", "nopython")}
-        memo[id(fn)] = _clone(fn, new, options)
-    return memo[id(fn)]
 
 
 _RUN: dict = {}

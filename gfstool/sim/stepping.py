@@ -1,6 +1,13 @@
-"""Runge-Kutta steps of the closed loop: scipy's initial step, explicit stages, the classic RK4 step and one
-accepted step of an adaptive embedded pair (DOP853 or RK45: same tableau, error norm and step control as
-``scipy.integrate.solve_ivp``), the controller evaluated inside every stage.
+"""Runge-Kutta steps of the closed loop, one implementation for both engines: scipy's initial step, explicit
+stages, the classic RK4 step and one accepted step of an adaptive embedded pair (DOP853 or RK45: same tableau,
+error norm and step control as ``scipy.integrate.solve_ivp``), the controller evaluated inside every stage.
+
+The steps take the closed loop's derivative as ``D``, evaluated by ``stage_rhs(D, t, y, dy, u)``. Here ``D`` is
+the two-cart engine's ``(ctl, rhs, pp, hold, uh)`` (``gfstool.sim.control.derivative``); the ``case: ode``
+engine calls the same functions rebound onto its own ``stage_rhs`` (``gfstool.sim.ode_kernel``, through
+``gfstool.sim.rebind``: the derivative is a compile-time global, never an argument, so that numba types it
+once and keeps its disk cache). The wrappers ``initial_step`` / ``adaptive_step`` / ``rk4_step`` keep the
+two-cart driver's signatures (``gfstool.sim.phases`` stubs them by name).
 
 Arrays: y, ynew, ytmp (n,); K (16, n) stage derivatives, U (16, n_u) the inputs used in them; K[0], U[0] hold
 f and u at (t, y) on entry; a step leaves f and u at its end in K[ns], U[ns].
@@ -12,9 +19,47 @@ import math
 
 import numpy as np
 
-from gfstool.sim.control import closed_loop, derivative, jit
+from gfstool.sim.control import derivative, jit, jit_inline
 from gfstool.sim.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
 from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_OK, ST_SMALL_STEP
+
+
+@jit_inline
+def stage_rhs(D, t, y, dy, u):
+    """The two-cart engine's closed-loop derivative dy (n,) at (t, y); u (n_u,) receives the input used.
+    D = (ctl, rhs, pp, hold, uh) (not led by the function rhs: numba would type the tuple as one of functions)."""
+    ctl, rhs, pp, hold, uh = D
+    derivative(rhs, ctl, pp, t, y, dy, u, hold, uh)
+
+
+# ------------------------------------------------------------------------------------ pure pieces
+
+@jit_inline
+def combine(y, h, K, b, nb, out):
+    """out (n,) = y + h sum_{j < nb} b[j] K[j]: a stage's point (b a row of A) or the step's end (b = B)."""
+    for i in range(y.shape[0]):
+        acc = 0.0
+        for j in range(nb):
+            acc += K[j, i] * b[j]
+        out[i] = y[i] + h * acc
+
+
+@jit_inline
+def all_finite(y):
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return False
+    return True
+
+
+@jit_inline
+def step_factor(en, expo, rejected):
+    """scipy's factor on |h| after a trial step of error norm en (expo = -1 / (error order + 1)): the next
+    step's after an accepted one (en < 1; not above 1 after a rejection in the same step), else the retry's."""
+    if en < 1.0:
+        factor = MAX_FACTOR if en == 0.0 else min(MAX_FACTOR, SAFETY * en ** expo)
+        return min(1.0, factor) if rejected else factor
+    return max(MIN_FACTOR, SAFETY * en ** expo)
 
 
 @jit
@@ -54,50 +99,6 @@ def initial_finish(y0, f0, f1, h0, d1, length, max_step, order, rtol, atol):
 
 
 @jit
-def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
-    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4). One extra evaluation."""
-    length = abs(t_bound - t0)
-    if length == 0.0:
-        return 0.0
-    h0, d1 = initial_guess(y0, f0, length, rtol, atol, y1)
-    derivative(rhs, ctl, pp, t0 + h0, y1, f1, u1, hold, uh)
-    return initial_finish(y0, f0, f1, h0, d1, length, max_step, order, rtol, atol)
-
-
-@jit
-def stages(rhs, ctl, pp, t, y, h, A, C, K, U, s_from, s_to, ytmp, hold, uh):
-    """Stages s_from..s_to-1 of an explicit RK step (K[0] and U[0] hold f and u at (t, y))."""
-    n = y.shape[0]
-    for s in range(s_from, s_to):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            ytmp[i] = y[i] + acc * h
-        derivative(rhs, ctl, pp, t + C[s] * h, ytmp, K[s], U[s], hold, uh)
-
-
-@jit
-def rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort):
-    """One classic RK4 step of size h (stages in K[0..3], the end in K[ns]); adds its effort quadrature."""
-    n = y.shape[0]
-    for i in range(n):
-        ytmp[i] = y[i] + 0.5 * h * K[0, i]
-    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[1], U[1])
-    for i in range(n):
-        ytmp[i] = y[i] + 0.5 * h * K[1, i]
-    closed_loop(rhs, ctl, pp, t + 0.5 * h, ytmp, K[2], U[2])
-    for i in range(n):
-        ytmp[i] = y[i] + h * K[2, i]
-    closed_loop(rhs, ctl, pp, t + h, ytmp, K[3], U[3])
-    for i in range(n):
-        ynew[i] = y[i] + h / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
-    closed_loop(rhs, ctl, pp, t + h, ynew, K[ns], U[ns])
-    for j in range(effort.shape[0]):
-        effort[j] += h / 6.0 * (abs(U[0, j]) + 2.0 * abs(U[1, j]) + 2.0 * abs(U[2, j]) + abs(U[3, j]))
-
-
-@jit
 def error_norm(method, tab, K, ns, y, ynew, h, rtol, atol):
     """scipy's error norm of the step y -> ynew: RK45's RMS of h E K, DOP853's blend of its 5th and 3rd order
     estimates."""
@@ -128,12 +129,59 @@ def error_norm(method, tab, K, ns, y, ynew, h, rtol, atol):
 
 
 @jit
-def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, max_step, rtol, atol,
-                  K, U, ytmp, ynew, hold, uh):
+def add_effort(effort, Bm, U, ns, h):
+    """effort (n_u,) += h * sum_k Bm[k] |U[k]|: the step's own quadrature of |u|."""
+    for j in range(effort.shape[0]):
+        acc = 0.0
+        for k in range(ns):
+            acc += Bm[k] * abs(U[k, j])
+        effort[j] += h * acc
+
+
+# ------------------------------------------------------------------------- steps on stage_rhs(D, ...)
+
+@jit
+def first_step(D, t0, y0, f0, t_bound, max_step, order, rtol, atol, u, y1, f1):
+    """scipy's select_initial_step (Hairer, Norsett, Wanner II.4): one extra evaluation (input into u)."""
+    length = abs(t_bound - t0)
+    if length == 0.0:
+        return 0.0
+    h0, d1 = initial_guess(y0, f0, length, rtol, atol, y1)
+    stage_rhs(D, t0 + h0, y1, f1, u)
+    return initial_finish(y0, f0, f1, h0, d1, length, max_step, order, rtol, atol)
+
+
+@jit
+def stages(D, t, y, h, A, C, K, U, s_from, s_to, ytmp):
+    """Stages s_from..s_to-1 of an explicit RK step (K[0] and U[0] hold f and u at (t, y))."""
+    for s in range(s_from, s_to):
+        combine(y, h, K, A[s], s, ytmp)
+        stage_rhs(D, t + C[s] * h, ytmp, K[s], U[s])
+
+
+@jit_inline
+def rk4(D, t, y, h, K, U, ytmp, ynew):
+    """The classic RK4 step of size h from (t, y) (K[0] = f there): stages K[1..3], U[1..3], the end in ynew."""
+    n = y.shape[0]
+    for i in range(n):
+        ytmp[i] = y[i] + 0.5 * h * K[0, i]
+    stage_rhs(D, t + 0.5 * h, ytmp, K[1], U[1])
+    for i in range(n):
+        ytmp[i] = y[i] + 0.5 * h * K[1, i]
+    stage_rhs(D, t + 0.5 * h, ytmp, K[2], U[2])
+    for i in range(n):
+        ytmp[i] = y[i] + h * K[2, i]
+    stage_rhs(D, t + h, ytmp, K[3], U[3])
+    for i in range(n):
+        ynew[i] = y[i] + h / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+
+
+@jit_inline
+def embedded_step(D, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, max_step, rtol, atol, K, U, ytmp,
+                  ynew):
     """One accepted step of the embedded pair (Am, Bm, Cm) from (t, y), rejecting and shrinking as scipy does.
     Returns (status, h, t_new, h_abs for the next step, nfev, nrej); status ST_OK, ST_SMALL_STEP or
     ST_NONFINITE. (t_new is t + h_abs or t_bound exactly, and h = t_new - t.)"""
-    n = y.shape[0]
     min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
     if h_abs > max_step:
         h_abs = max_step
@@ -146,42 +194,44 @@ def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, 
     while True:
         if h_abs < min_step:
             return ST_SMALL_STEP, 0.0, t, h_abs, nfev, nrej
-        h = h_abs
-        t_new = t + h
-        if t_new > t_bound:
-            t_new = t_bound
+        t_new = min(t + h_abs, t_bound)
         h = t_new - t
         h_abs = abs(h)
-        stages(rhs, ctl, pp, t, y, h, Am, Cm, K, U, first, ns, ytmp, hold, uh)
-        for i in range(n):
-            acc = 0.0
-            for j in range(ns):
-                acc += K[j, i] * Bm[j]
-            ynew[i] = y[i] + h * acc
-        derivative(rhs, ctl, pp, t + h, ynew, K[ns], U[ns], hold, uh)
+        stages(D, t, y, h, Am, Cm, K, U, first, ns, ytmp)
+        combine(y, h, K, Bm, ns, ynew)
+        stage_rhs(D, t + h, ynew, K[ns], U[ns])
         nfev += ns
-        for i in range(n):
-            if not math.isfinite(ynew[i]):
-                return ST_NONFINITE, h, t_new, h_abs, nfev, nrej
+        if not all_finite(ynew):
+            return ST_NONFINITE, h, t_new, h_abs, nfev, nrej
         en = error_norm(method, tab, K, ns, y, ynew, h, rtol, atol)
         if en < 1.0:
-            if en == 0.0:
-                factor = MAX_FACTOR
-            else:
-                factor = min(MAX_FACTOR, SAFETY * en ** expo)
-            if rejected:
-                factor = min(1.0, factor)
-            return ST_OK, h, t_new, h_abs * factor, nfev, nrej
-        h_abs *= max(MIN_FACTOR, SAFETY * en ** expo)
+            return ST_OK, h, t_new, h_abs * step_factor(en, expo, rejected), nfev, nrej
+        h_abs *= step_factor(en, expo, rejected)
         rejected = True
         nrej += 1
 
 
+# ------------------------------------------------------------ the two-cart driver's entries (phases)
+
 @jit
-def add_effort(effort, Bm, U, ns, h):
-    """effort (n_u,) += h * sum_k Bm[k] |U[k]|: the step's own quadrature of |u|."""
+def initial_step(rhs, ctl, pp, t0, y0, f0, t_bound, max_step, order, rtol, atol, hold, uh, y1, f1, u1):
+    """first_step on the two-cart engine's closed loop."""
+    return first_step((ctl, rhs, pp, hold, uh), t0, y0, f0, t_bound, max_step, order, rtol, atol, u1, y1, f1)
+
+
+@jit
+def rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort):
+    """One classic RK4 step of size h (stages in K[0..3], the end in K[ns]); adds its effort quadrature."""
+    D = (ctl, rhs, pp, False, U[0])
+    rk4(D, t, y, h, K, U, ytmp, ynew)
+    stage_rhs(D, t + h, ynew, K[ns], U[ns])
     for j in range(effort.shape[0]):
-        acc = 0.0
-        for k in range(ns):
-            acc += Bm[k] * abs(U[k, j])
-        effort[j] += h * acc
+        effort[j] += h / 6.0 * (abs(U[0, j]) + 2.0 * abs(U[1, j]) + 2.0 * abs(U[2, j]) + abs(U[3, j]))
+
+
+@jit
+def adaptive_step(rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, max_step, rtol, atol,
+                  K, U, ytmp, ynew, hold, uh):
+    """embedded_step on the two-cart engine's closed loop (the held input uh when ``hold``)."""
+    return embedded_step((ctl, rhs, pp, hold, uh), method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound,
+                         max_step, rtol, atol, K, U, ytmp, ynew)
