@@ -17,23 +17,14 @@ from __future__ import annotations
 import numpy as np
 
 from gfstool.fis.fast import WORK
-from gfstool.sim.control import closed_loop, control, derivative, jit
+from gfstool.sim.control import closed_loop, control, derivative, jit, jit_inline
 from gfstool.sim.hold import exact_hold
 from gfstool.sim.monitors import at_rest, record_row, step_monitors
-from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
-from gfstool.sim.settings import (M_RK4, M_RK45, M_ZOH, R_EVENTS, R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T,
+from gfstool.sim.settings import (M_RK4, M_ZOH, R_EVENTS, R_N, R_NFEV, R_NREJ, R_NSTEP, R_STATUS, R_T,
                                   R_TOUT, R_TSTOP, ST_BREACH, ST_MAX_STEPS, ST_OK, ST_REST, ST_TAIL, TAIL_EVERY,
                                   Controller)
-from gfstool.sim.stepping import adaptive_step, add_effort, initial_step, rk4_step
+from gfstool.sim.stepping import adaptive_step, add_effort, initial_step, pair, rk4_step
 from gfstool.sim.tail import tail
-
-
-@jit
-def _pair(tab, method):
-    """(A, B, C, stages, error order) of the method's Runge-Kutta pair (DOP853 also for rk4 and zoh)."""
-    if method == M_RK45:
-        return tab.A45, tab.B45, tab.C45, RK45_STAGES, RK45_ERR_ORDER
-    return tab.A, tab.B, tab.C, DOP853_STAGES, DOP853_ERR_ORDER
 
 
 @jit
@@ -75,6 +66,53 @@ def _finish(st, status, t, t_out, y, U, nfev, nstep, nrej, nev, res, yfin, effor
         yfin[i] = y[i]
 
 
+@jit_inline
+def _controller(job, p):
+    """The controller of simulation p: individual p's FIS parameters and this thread's own scratch."""
+    s = job.fis
+    return Controller(s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
+                      job.u_def, np.empty(job.in_idx.shape[0]), np.empty(job.out_idx.shape[0]),
+                      np.empty(s.ints[WORK]))
+
+
+@jit_inline
+def _reset(res, effort, ymax, y):
+    for r in range(R_N):
+        res[r] = 0.0
+    for j in range(effort.shape[0]):
+        effort[j] = 0.0
+    for i in range(y.shape[0]):
+        ymax[i] = y[i]
+
+
+@jit_inline
+def _step(rhs, ctl, pp, st, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, K, U, ytmp, ynew, hold, uh, effort):
+    """One accepted step (t, y, K[0]) -> (t_new, ynew, K[ns]) of st.method with its effort quadrature.
+    Returns (status, h, t_new, next h_abs, nfev, nrej)."""
+    if st.method != M_RK4:
+        status, h, t_new, h_abs, nf, nr = adaptive_step(
+            rhs, ctl, pp, st.method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, st.max_step, st.rtol,
+            st.atol, K, U, ytmp, ynew, hold, uh)
+        if status == ST_OK:
+            add_effort(effort, Bm, U, ns, h)
+        return status, h, t_new, h_abs, nf, nr
+    h = min(st.dt, st.t_end - t)
+    if t + h >= st.t_end - 1e-12 * st.t_end:
+        h = st.t_end - t
+    rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort)
+    return ST_OK, h, t + h, h_abs, 4, 0
+
+
+@jit_inline
+def _advance(y, ynew, K, U, ns):
+    """(y, K[0], U[0]) = the accepted step's end (ynew, K[ns], U[ns])."""
+    for i in range(y.shape[0]):
+        y[i] = ynew[i]
+        K[0, i] = K[ns, i]
+    for j in range(U.shape[1]):
+        U[0, j] = U[ns, j]
+
+
 @jit  # the kernel entry's body (gfstool.sim.phases.entry_for), not called from compiled code
 def simulate_one(rhs, p, job, tab, st, out):
     """Closed-loop simulation p of the ``Batch`` job from job.x0[p] over [0, st.t_end] (``Settings`` st,
@@ -82,35 +120,21 @@ def simulate_one(rhs, p, job, tab, st, out):
     the ``Outputs`` out: res (R_N,), ymax, yfin (n,), effort (n_u,) and up to rec.shape[1] rows (t, y, u) of
     rec, their count in nrec. The views and the controller's scratch taken here are private to the calling
     thread (no reference-count traffic between threads on shared arrays)."""
-    s = job.fis
-    ctl = Controller(s, job.ip[p], job.op[p], job.cons[p], job.in_idx, job.out_idx, job.u_lo, job.u_hi,
-                     job.u_def, np.empty(job.in_idx.shape[0]), np.empty(job.out_idx.shape[0]),
-                     np.empty(s.ints[WORK]))
+    ctl = _controller(job, p)
     pp, x0, amat, stop_idx = job.pp[p], job.x0[p], job.amat[p], job.stop_idx
     res, ymax, yfin, effort, rec = out.res[p], out.ymax[p], out.yfin[p], out.effort[p], out.rec[p]
     n = x0.shape[0]
     nu = effort.shape[0]
-    method = st.method
-    adaptive = method != M_RK4
-    hold = method == M_ZOH
+    adaptive = st.method != M_RK4
+    hold = st.method == M_ZOH
     quiet_ok = adaptive and not hold and st.autonomous  # exact hold and linear tail need all three
-    Am, Bm, Cm, ns, order = _pair(tab, method)
+    Am, Bm, Cm, ns, order = pair(tab, st.method)
     expo = -1.0 / (order + 1)
-    K = np.zeros((16, n))
-    U = np.zeros((16, nu))
-    F = np.zeros((7, n))
+    K, U, F = np.zeros((16, n)), np.zeros((16, nu)), np.zeros((7, n))
     y = x0.copy()
-    ynew = np.empty(n)
-    ytmp = np.empty(n)
-    f1 = np.empty(n)
-    u1 = np.empty(nu)
+    ynew, ytmp, f1, u1 = np.empty(n), np.empty(n), np.empty(n), np.empty(nu)
     uh = np.zeros(nu)  # the held input (zoh)
-    for r in range(R_N):
-        res[r] = 0.0
-    for j in range(nu):
-        effort[j] = 0.0
-    for i in range(n):
-        ymax[i] = y[i]
+    _reset(res, effort, ymax, y)
     nfev = nstep = nrej = nev = last_try = 0
     status = ST_OK
     t = 0.0
@@ -143,25 +167,14 @@ def simulate_one(rhs, p, job, tab, st, out):
                 nfev += 1
                 if t >= st.t_end:
                     break
-        # ---- one accepted step (t, y, K[0]) -> (t_new, ynew, K[ns])
-        if adaptive:
-            if hold:
-                t_bound = min(t_sample, st.t_end)
-            status, h, t_new, h_abs, nf, nr = adaptive_step(
-                rhs, ctl, pp, method, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound, st.max_step, st.rtol,
-                st.atol, K, U, ytmp, ynew, hold, uh)
-            nfev += nf
-            nrej += nr
-            if status != ST_OK:
-                break
-            add_effort(effort, Bm, U, ns, h)
-        else:
-            h = min(st.dt, st.t_end - t)
-            if t + h >= st.t_end - 1e-12 * st.t_end:
-                h = st.t_end - t
-            rk4_step(rhs, ctl, pp, t, y, h, K, U, ns, ytmp, ynew, effort)
-            nfev += 4
-            t_new = t + h
+        if hold:
+            t_bound = min(t_sample, st.t_end)
+        status, h, t_new, h_abs, nf, nr = _step(rhs, ctl, pp, st, tab, Am, Bm, Cm, ns, expo, t, y, h_abs, t_bound,
+                                                K, U, ytmp, ynew, hold, uh, effort)
+        nfev += nf
+        nrej += nr
+        if status != ST_OK:
+            break
         nstep += 1
         if nstep > st.max_steps:
             status = ST_MAX_STEPS
@@ -170,13 +183,8 @@ def simulate_one(rhs, p, job, tab, st, out):
                                          ymax, t_out)
         nfev += nf
         nev += dense
-        # ---- advance
         t = t_new
-        for i in range(n):
-            y[i] = ynew[i]
-            K[0, i] = K[ns, i]
-        for j in range(nu):
-            U[0, j] = U[ns, j]
+        _advance(y, ynew, K, U, ns)
         nrec = record_row(rec, nrec, t, y, U[0])
         if _breached(ymax, stop_idx, st.stop_limit):
             status = ST_BREACH

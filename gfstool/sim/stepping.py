@@ -20,7 +20,8 @@ import math
 import numpy as np
 
 from gfstool.sim.control import derivative, jit, jit_inline
-from gfstool.sim.rk import MAX_FACTOR, MIN_FACTOR, SAFETY
+from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, MAX_FACTOR, MIN_FACTOR, RK45_ERR_ORDER, RK45_STAGES, \
+    SAFETY
 from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_OK, ST_SMALL_STEP
 
 
@@ -60,6 +61,14 @@ def step_factor(en, expo, rejected):
         factor = MAX_FACTOR if en == 0.0 else min(MAX_FACTOR, SAFETY * en ** expo)
         return min(1.0, factor) if rejected else factor
     return max(MIN_FACTOR, SAFETY * en ** expo)
+
+
+@jit
+def pair(tab, method):
+    """(A, B, C, stages, error order) of the method's Runge-Kutta pair (DOP853 for every method but RK45)."""
+    if method == M_RK45:
+        return tab.A45, tab.B45, tab.C45, RK45_STAGES, RK45_ERR_ORDER
+    return tab.A, tab.B, tab.C, DOP853_STAGES, DOP853_ERR_ORDER
 
 
 @jit

@@ -46,18 +46,29 @@ def test_phases_follow_the_drivers_conditions(kw, want):
     assert phases_of(_settings(**kw)) == want
 
 
+def _globals_loaded(fn) -> set[str]:
+    return {i.argval for i in dis.get_instructions(fn.py_func) if i.opname == "LOAD_GLOBAL"}
+
+
 def test_phases_are_global_names_of_the_driver():
-    """The stubs reach the driver through its globals: it must call every phase by its module-level name."""
-    names = {i.argval for i in dis.get_instructions(driver.simulate_one.py_func) if i.opname == "LOAD_GLOBAL"}
+    """The stubs reach the driver through its module's globals: simulate_one, or a driver function it calls,
+    must call every phase by its module-level name."""
+    names = _globals_loaded(driver.simulate_one)
+    helpers = [getattr(driver, k) for k in names if getattr(getattr(driver, k, None), "py_func", None) is not None
+               and getattr(driver, k).py_func.__module__ == driver.__name__]
+    for fn in helpers:
+        names |= _globals_loaded(fn)
     assert {name for stubs in phases.STUBS.values() for name in stubs} <= names
 
 
 def test_cart_driver_binds_the_rk4_stub_only():
     cart = PH_ADAPTIVE | PH_HOLD | PH_TAIL
     g = phases.driver_for(cart).py_func.__globals__
-    assert g["rk4_step"] is phases._no_rk4_step
+    step = g["_step"].py_func.__globals__  # the copy of the driver's step, calling the stub
+    assert step["rk4_step"] is phases._no_rk4_step and step["adaptive_step"] is driver.adaptive_step
+    assert g["_step"] is not driver._step
     assert g["tail"] is driver.tail and g["exact_hold"] is driver.exact_hold
-    assert g["adaptive_step"] is driver.adaptive_step and g["initial_step"] is driver.initial_step
+    assert g["initial_step"] is driver.initial_step
     assert phases.driver_for(PH_ALL) is driver.simulate_one
 
 
