@@ -4,51 +4,38 @@ The integrated state is ``w = [x (n) | z (n_z) | q (n_q)]``: the plant's states,
 states (per stateful error channel its integral ``ie`` and derivative-filter state ``x_f``; none when the
 controller is sampled, whose channel states are discrete) and the quadratures of the metrics,
 ``q = [int |e|, int e^2, int t |e|, int |u_j| (n_u), int u_j^2 (n_u)]`` with ``e = r - y``. The controller
-block is ``u = sat(outputs(FIS(observe(y))))``: ``measure``, ``observe`` and ``outputs`` are cfuncs generated
-from the spec's expressions (``gfstool.sim.ode_wiring``), the FIS is ``gfstool.fis.fast.fis_eval``.
+block and the closed-loop derivative ``loop_rhs`` are ``gfstool.sim.ode_control``, the monitors and recorded
+rows ``gfstool.sim.ode_monitors`` (their names are re-exported here).
 
-Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` with the engine's tableaus (``gfstool.sim.rk``),
-error norm (``gfstool.sim.stepping.error_norm``) and scipy's step control, on ``loop_rhs`` (``adaptive``,
-``first_step``: the engine's ``adaptive_step`` / ``initial_step`` loops, which call the engine's own FIS block;
-a jitted derivative passed through them made numba miss its disk cache in every process); ``rk4`` / ``euler``
-fixed steps of ``dt``. A sampled controller (``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the
-steps end on every sample. Monitors run at every step end (adaptive steps: also at 7 points of the step's
-cubic Hermite interpolant, the last band crossing refined by bisection on it): peak and trough of y, last time
-outside the band, max |e|, max |x_i|; a state bound exceeded or a non-finite state ends a run (``BOUND``,
-``NONFINITE``).
+Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` / ``rk4`` are ``gfstool.sim.stepping``'s steps
+(the engine's tableaus, error norm and scipy's step control) rebound onto ``loop_rhs`` (``gfstool.sim.rebind``:
+the derivative is a compile-time global of the copies; passed as an argument, a jitted derivative made numba
+miss its disk cache in every process); ``euler`` a fixed step of ``dt``, as ``rk4``. A sampled controller
+(``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the steps end on every sample. Monitors run at
+every step end (adaptive steps: also inside the step, ``ode_monitors.watch_step``).
 """
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-from numba.core import types
-from numba.extending import overload
 
-from gfstool.fis.fast import FastFis, fis_eval, fis_eval_table
-from gfstool.sim.dense import dense_eval, hermite
+from gfstool.fis.fast import FastFis
 from gfstool.sim import stepping
+from gfstool.sim.dense import dense_eval, hermite
+from gfstool.sim.ode_control import (AW_BACKCALC, AW_CLAMP, AW_NONE, CF_HI, CF_LO, CF_NF, CF_TT,  # noqa: F401
+                                     CI_ACT, CI_AW, CI_DERIV, CI_STATE, T_FIS, T_FUZZY_PID, T_PID, cont_rhs,
+                                     fis_outputs, held_rhs, jit, jit_inline, loop_rhs, pid_signals, sample,
+                                     sample_inline, signals, tracking_time)
+from gfstool.sim.ode_monitors import (BOUND, MAX_STEPS, NONFINITE, O_EFIN, O_EMAX, O_N, O_NFEV,  # noqa: F401
+                                      O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, O_TOUT, O_YMAX, O_YMIN, OK, SMALL_STEP,
+                                      record, reset_outputs, watch, watch_step)
 from gfstool.sim.rebind import rebind
-from gfstool.sim.rk import DOP853_ERR_ORDER, DOP853_STAGES, RK45_ERR_ORDER, RK45_STAGES
-from gfstool.sim.settings import M_RK45, ST_NONFINITE, ST_SMALL_STEP
-
-jit = nb.njit(error_model="numpy", cache=True)
-#: inlined where called (the closed-loop derivative runs in every stage); every array of a tuple that crosses a
-#: function level, inlined or not, costs reference counts (~20 ns each, measured), hence the small ``Hot``
-jit_inline = nb.njit(error_model="numpy", inline="always")
+from gfstool.sim.settings import M_RK4, ST_NONFINITE, ST_SMALL_STEP
 
 M_EULER = 4  # beside gfstool.sim.settings.M_DOP853, M_RK45, M_RK4 (M_ZOH is dop853 with a sampled controller)
-T_FIS, T_PID, T_FUZZY_PID = 0, 1, 2
-AW_NONE, AW_CLAMP, AW_BACKCALC = 0, 1, 2
-OK, NONFINITE, BOUND, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4
-# result row (res[q])
-O_STATUS, O_TFAIL, O_TOUT, O_NFEV, O_NSTEP, O_NREJ, O_YMAX, O_YMIN, O_EMAX, O_EFIN, O_N = range(11)
-# channel config columns: ints (derivative 1 = error, anti_windup, actuator, stateful), floats
-CI_DERIV, CI_AW, CI_ACT, CI_STATE = range(4)
-CF_NF, CF_TT, CF_LO, CF_HI = range(4)
 
 
 class OdeSettings(NamedTuple):
@@ -100,299 +87,7 @@ class Cold(NamedTuple):
     tab: np.ndarray  # (Mo, N) the output MFs on the grid (gfstool.fis.fast.output_table), (0, 0) when unused
 
 
-@jit  # not inlined: numba 0.68 fails ("op-code null()") inlining the inlined table kernel chain into the stages
-def _fis(C):
-    """C.yout = FIS(C.xin): through the output table when the engine made one (a classic grid Mamdani FIS;
-    the same numbers, gfstool.fis.fast.fis_eval_table), else fis_eval."""
-    if C.tab.shape[0] > 0:
-        fis_eval_table(C.fis, C.ip, C.cons, C.tab, C.xin, C.yout, C.work)
-    else:
-        fis_eval(C.fis, C.ip, C.op, C.cons, C.xin, C.yout, C.work)
-
-
-@jit_inline
-def fis_outputs(H, C, t, x):
-    """FIS of the current C.E -> C.uraw (the plant inputs before saturation); C.xin holds the FIS inputs.
-    (Arrays bound once: each read of a tuple's array field costs a reference count.)"""
-    E, YE, yout = C.E, C.YE, C.yout
-    C.observe(t, x, H.pc, E, C.xin)
-    _fis(C)
-    no = yout.shape[0]
-    for o in range(no):
-        YE[o] = yout[o]
-    for k in range(E.shape[0]):
-        YE[no + k] = E[k]
-    C.outputs(t, x, H.pc, YE, C.uraw)
-
-
-@jit_inline
-def signals(H, C, t, x, e, mm):
-    """measure at (t, x): H.m, C.E[0] = r, e[k] (errors) and mm[k] (what de differentiates) per channel."""
-    H.measure(t, x, H.pc, H.m, H.m)
-    C.E[0] = H.m[0]
-    for k in range(e.shape[0]):
-        yk = H.m[2 + 2 * k]
-        e[k] = H.m[3 + 2 * k] - yk
-        mm[k] = e[k] if C.ch_i[k, CI_DERIV] == 1 else -yk
-        C.E[1 + 3 * k] = e[k]
-
-
-@jit_inline
-def _quadratures(t, u, H, dw):
-    q = H.n + H.n_z
-    nu = u.shape[0]
-    ae = abs(H.m[0] - H.m[1])
-    dw[q] = ae
-    dw[q + 1] = ae * ae
-    dw[q + 2] = t * ae
-    for j in range(nu):
-        dw[q + 3 + j] = abs(u[j])
-        dw[q + 3 + nu + j] = u[j] * u[j]
-
-
-@jit_inline
-def held_rhs(t, w, u, H, dw):
-    """Derivative of w at t with the input u held (a sampled controller): plant and quadratures."""
-    H.measure(t, w, H.pc, H.m, H.m)
-    H.plant(t, w, u, H.pc, dw)
-    _quadratures(t, u, H, dw)
-    return 0
-
-
-@jit_inline
-def cont_rhs(t, w, u, H, C, dw):
-    """Derivative of w at t with the continuous controller running on w; u receives the saturated input
-    (controller states' derivatives with conditional integration)."""
-    n = H.n
-    nu = u.shape[0]
-    nch = C.ch_i.shape[0]
-    e = np.empty(nch)
-    mm = np.empty(nch)
-    signals(H, C, t, w, e, mm)
-    for k in range(nch):
-        j = C.zidx[k]
-        if j >= 0:
-            ie = min(max(w[n + 2 * j], C.ch_f[k, CF_LO]), C.ch_f[k, CF_HI])
-            nf = C.ch_f[k, CF_NF]
-            C.E[2 + 3 * k] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
-            C.E[3 + 3 * k] = ie
-    fis_outputs(H, C, t, w)
-    for j in range(nu):
-        u[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
-    for k in range(nch):
-        j = C.zidx[k]
-        if j >= 0:
-            ie = w[n + 2 * j]
-            d = e[k]
-            a = C.ch_i[k, CI_ACT]
-            if C.ch_i[k, CI_AW] == AW_CLAMP and a >= 0 and C.uraw[a] != u[a] and ie * e[k] >= 0:
-                d = 0.0
-            if (ie >= C.ch_f[k, CF_HI] and e[k] > 0) or (ie <= C.ch_f[k, CF_LO] and e[k] < 0):
-                d = 0.0
-            dw[n + 2 * j] = d
-            nf = C.ch_f[k, CF_NF]
-            dw[n + 2 * j + 1] = 0.0 if math.isnan(nf) else nf * (mm[k] - w[n + 2 * j + 1])
-    H.plant(t, w, u, H.pc, dw)  # writes dw[:n] only
-    _quadratures(t, u, H, dw)
-    return 0
-
-
-def loop_rhs(t, w, u, D, dw):
-    """The closed-loop derivative: ``D`` is a ``Hot`` (the input u held) or a pair (Hot, Cold) (the continuous
-    controller in the derivative); chosen when numba types the call."""
-
-
-@overload(loop_rhs, inline="always")
-def _loop_rhs(t, w, u, D, dw):
-    if isinstance(D, types.BaseNamedTuple):
-        return lambda t, w, u, D, dw: held_rhs(t, w, u, D, dw)
-    return lambda t, w, u, D, dw: cont_rhs(t, w, u, D[0], D[1], dw)
-
-
-# ------------------------------------------------------------------------------------ sampled controller
-
-@jit
-def tracking_time(tt, kp, ki, kd, dt):
-    """gfstool.controllers.pid._tracking_time for one simulation."""
-    if not math.isnan(tt):
-        return tt
-    ti = kp / ki if ki > 0 else np.inf
-    td = kd / kp if kp > 0 else 0.0
-    v = math.sqrt(ti * td) if td > 0 else ti
-    return v if (math.isfinite(v) and v > 0) else dt
-
-
-@jit
-def pid_signals(zs, e, m, dt, nf, corr):
-    """Candidate (e_int, e_der) of gfstool.controllers.pid.pid_signals; zs = (e_int, e_prev, e_der, u_unsat,
-    excess)."""
-    e_int = zs[0] + dt * (e + corr)
-    de = m - zs[1]
-    if math.isnan(nf):
-        e_der = de / dt
-    else:
-        e_der = (zs[2] + nf * de) / (1.0 + nf * dt)
-    return e_int, e_der
-
-
-def _sample(H, C, st, t, x, zd, gains, U):
-    """The sampled controller at (t, x): held input U (n_u,), discrete channel states zd (n_ch, 5) updated.
-    gains (19,): [0:3] kp, ki, kd (pid) or the out_scale of Kp, Ki, Kd (fuzzy_pid); per FIS input i of a
-    fuzzy_pid: offset [6 + i], scale [9 + i], signal [12 + i] (0 e, 1 ie, 2 de); per FIS output o its gain
-    [15 + o]; [18] the controller's channel."""
-    nch = C.ch_i.shape[0]
-    nu = U.shape[0]
-    dt = st.ctl_dt
-    e = np.empty(nch)
-    mm = np.empty(nch)
-    signals(H, C, t, x, e, mm)
-    if st.ctype == T_FIS:
-        for k in range(nch):
-            C.E[2 + 3 * k] = 0.0
-            C.E[3 + 3 * k] = 0.0
-            if C.ch_i[k, CI_STATE]:
-                ie, de = pid_signals(zd[k], e[k], mm[k], dt, C.ch_f[k, CF_NF], 0.0)
-                C.E[2 + 3 * k] = de
-                C.E[3 + 3 * k] = min(max(ie, C.ch_f[k, CF_LO]), C.ch_f[k, CF_HI])
-        fis_outputs(H, C, t, x)
-        held = False
-        for k in range(nch):
-            a = C.ch_i[k, CI_ACT]
-            if C.ch_i[k, CI_STATE] and C.ch_i[k, CI_AW] == AW_CLAMP and a >= 0:
-                sat = min(max(C.uraw[a], C.u_lo[a]), C.u_hi[a])
-                if sat != C.uraw[a] and abs(C.E[3 + 3 * k]) > abs(zd[k, 0]):
-                    C.E[3 + 3 * k] = zd[k, 0]
-                    held = True
-        if held:
-            fis_outputs(H, C, t, x)
-        for j in range(nu):
-            U[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
-        for k in range(nch):
-            if C.ch_i[k, CI_STATE]:
-                zd[k, 0] = C.E[3 + 3 * k]
-                zd[k, 1] = mm[k]
-                zd[k, 2] = C.E[2 + 3 * k]
-        return
-    # pid / fuzzy_pid on the controller's channel gains[18]
-    k = int(gains[18])
-    a = C.ch_i[k, CI_ACT]
-    nf = C.ch_f[k, CF_NF]
-    aw = C.ch_i[k, CI_AW]
-    lo, hi = C.u_lo[a], C.u_hi[a]
-    ek, mk = e[k], mm[k]
-    if st.ctype == T_PID:
-        kp, ki, kd = gains[0], gains[1], gains[2]
-        corr = 0.0
-        if aw == AW_BACKCALC:
-            tt = tracking_time(C.ch_f[k, CF_TT], kp, ki, kd, dt)
-            corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
-        e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
-    else:
-        e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, 0.0)
-        sig = (ek, e_int, e_der)
-        for i in range(C.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
-            C.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
-        _fis(C)
-        g = np.zeros(3)
-        for o in range(C.yout.shape[0]):
-            gi = int(gains[15 + o])
-            g[gi] = gains[gi] * C.yout[o]
-        kp, ki, kd = g[0], g[1], g[2]
-        if aw == AW_BACKCALC:
-            tt = tracking_time(C.ch_f[k, CF_TT], kp, ki, kd, dt)
-            corr = zd[k, 4] / (ki * tt) if ki * tt > 0 else 0.0
-            e_int, e_der = pid_signals(zd[k], ek, mk, dt, nf, corr)
-    u = kp * ek + ki * e_int + kd * e_der
-    if aw == AW_CLAMP:
-        push = ki * ek
-        if (u > hi and push > 0) or (u < lo and push < 0):
-            e_int = zd[k, 0]
-            u = kp * ek + ki * e_int + kd * e_der
-    u_sat = min(max(u, lo), hi)
-    C.E[2 + 3 * k] = e_der
-    C.E[3 + 3 * k] = e_int
-    for i in range(C.YE.shape[0] - C.E.shape[0]):
-        C.YE[i] = 0.0
-    for i in range(C.E.shape[0]):
-        C.YE[C.YE.shape[0] - C.E.shape[0] + i] = C.E[i]
-    C.outputs(t, x, H.pc, C.YE, C.uraw)
-    C.uraw[a] = u_sat
-    for j in range(nu):
-        U[j] = min(max(C.uraw[j], C.u_lo[j]), C.u_hi[j])
-    zd[k, 0] = e_int
-    zd[k, 1] = mk
-    zd[k, 2] = e_der
-    zd[k, 3] = u
-    zd[k, 4] = U[a] - u
-
-
-#: the sampled controller, called from simulate_ode; inlined into gfstool.sim.ode_exact's kernel, which calls
-#: nothing else per sample (the controller tuple crosses no function level there)
-sample = jit(_sample)
-sample_inline = jit_inline(_sample)
-
-
-# ------------------------------------------------------------------------------------------- monitors
-
-@jit_inline
-def reset_outputs(out, xabs, n):
-    """The per-run metric record before the first step: zeros, no peak seen yet, no band crossing yet."""
-    for k in range(O_N):
-        out[k] = 0.0
-    out[O_YMAX] = -np.inf
-    out[O_YMIN] = -np.inf
-    out[O_TOUT] = -1.0
-    for i in range(n):
-        xabs[i] = 0.0
-
-
-@jit_inline
-def watch(H, t, w, band, r_final, bound, xabs, out):
-    """Monitors at one point (t, w): y peak/trough, last time outside the band, |e| max, |x_i| max; returns
-    the failure code (0 ok, NONFINITE, BOUND) of the plant state."""
-    n = H.n
-    H.measure(t, w, H.pc, H.m, H.m)
-    r, y = H.m[0], H.m[1]
-    ae = abs(r - y)
-    out[O_YMAX] = max(out[O_YMAX], y - r_final)
-    out[O_YMIN] = max(out[O_YMIN], r_final - y)
-    out[O_EMAX] = max(out[O_EMAX], ae)
-    out[O_EFIN] = ae
-    if ae > band:
-        out[O_TOUT] = t
-    code = OK
-    for i in range(n):
-        if not math.isfinite(w[i]):
-            return NONFINITE
-        a = abs(w[i])
-        xabs[i] = max(xabs[i], a)
-        if a > bound[i]:
-            code = BOUND
-    return code
-
-
-@jit_inline
-def record(rec, nrec, t, w, u, C, ncols_x):
-    """Row nrec of rec = (t, x, u, FIS inputs, E) when there is room."""
-    if nrec < rec.shape[0]:
-        c = 0
-        rec[nrec, c] = t
-        c += 1
-        for i in range(ncols_x):
-            rec[nrec, c] = w[i]
-            c += 1
-        for j in range(u.shape[0]):
-            rec[nrec, c] = u[j]
-            c += 1
-        for i in range(C.xin.shape[0]):
-            rec[nrec, c] = C.xin[i]
-            c += 1
-        for i in range(C.E.shape[0]):
-            rec[nrec, c] = C.E[i]
-            c += 1
-        nrec += 1
-    return nrec
-
+# ------------------------------------------------------------------ gfstool.sim.stepping on loop_rhs
 
 @jit_inline
 def _stage_rhs(D, t, y, dy, u):
@@ -400,7 +95,6 @@ def _stage_rhs(D, t, y, dy, u):
     loop_rhs(t, y, u, D, dy)
 
 
-#: gfstool.sim.stepping's steps on loop_rhs (compile-time globals, not arguments: see the module)
 _ON_LOOP = {stepping.stage_rhs: _stage_rhs}
 _memo: dict = {}
 _embedded_step = rebind(stepping.embedded_step, _ON_LOOP, _memo)
@@ -433,21 +127,85 @@ def adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, max_ste
     return code, h, t_new, h_abs, nfev, nrej
 
 
-@jit
-def _crossing(H, t, h, w, F, band, lo, hi):
-    """Last s in [lo, hi] (fractions of the step) where |r - y| > band on the step's interpolant (outside at
-    lo, inside at hi): bisection; returns that time."""
-    wx = np.empty(H.n)
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        for i in range(H.n):
-            wx[i] = dense_eval(F, w, i, mid)
-        H.measure(t + mid * h, wx, H.pc, H.m, H.m)
-        if abs(H.m[0] - H.m[1]) > band:
-            lo = mid
-        else:
-            hi = mid
-    return t + lo * h
+# ------------------------------------------------------------------------------ the integration loop
+
+@jit_inline
+def _start(D, H, C, st, w, zd, gains, uh, K, band, r_final, bound, xabs, out, rec):
+    """t = 0: the record reset, no derivative kick (each channel's filter state and previous sample start at
+    its signal), the first sample, K[0] = f(0, w), the first monitors and row. Returns (status, rows)."""
+    n = H.n
+    t = 0.0
+    reset_outputs(out, xabs, n)
+    nch = C.ch_i.shape[0]
+    e0 = np.empty(nch)
+    m0 = np.empty(nch)
+    signals(H, C, t, w[:n].copy(), e0, m0)
+    for k in range(nch):
+        zd[k, 1] = m0[k]
+        if C.zidx[k] >= 0:
+            w[n + 2 * C.zidx[k] + 1] = m0[k]
+    if st.ctl_dt > 0.0:
+        sample(H, C, st, t, w[:n].copy(), zd, gains, uh)
+    loop_rhs(t, w, uh, D, K[0])
+    status = watch(H, t, w, band, r_final, bound, xabs, out)
+    if status != OK:
+        out[O_TFAIL] = 0.0
+    return status, record(rec, np.int64(0), t, w, uh, C, n)
+
+
+@jit_inline
+def _step(D, st, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, K, U, uh, tmp, wn, kstep):
+    """One accepted step (t, w, K[0]) -> (t_new, wn, K[ns]) of st.method, the held input uh in every stage (a
+    continuous controller overwrites it). Returns (code, h, t_new, next h_abs, nfev, nrej, kstep)."""
+    adapt = st.method != M_RK4 and st.method != M_EULER
+    for r in range(16 if adapt else 4):
+        for j in range(uh.shape[0]):
+            U[r, j] = uh[j]
+    if adapt:
+        code, h, t_new, h_abs, nf, nr = adaptive(D, st.method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
+                                                 st.max_step, st.rtol, st.atol, K, U, tmp, wn)
+        return code, h, t_new, h_abs, nf, nr, kstep
+    h = st.dt
+    nf = fixed_step(D, st.method, t, w, h, K, U, tmp, wn)
+    kstep += 1
+    t_new = kstep * st.dt
+    loop_rhs(t_new, wn, uh, D, K[ns])
+    return OK, h, t_new, h_abs, nf + 1, 0, kstep
+
+
+@jit_inline
+def _row(D, C, sampled, t, w, uh, u1, f1, rec, nrec, n):
+    """Row nrec of rec at (t, w): with the held input, or with the continuous controller's at (t, w) (in u1)."""
+    if sampled:
+        return record(rec, nrec, t, w, uh, C, n)
+    loop_rhs(t, w, u1, D, f1)
+    return record(rec, nrec, t, w, u1, C, n)
+
+
+@jit_inline
+def _rows_inside(D, C, st, t, h, t_new, w, F, tmp, uh, u1, f1, g_next, rec, nrec, n):
+    """The recorded grid rows t = g rec_dt inside the adaptive step (t, t_new), on its interpolant F.
+    Returns (rows, next grid index)."""
+    sampled = st.ctl_dt > 0.0
+    while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
+        s = (g_next * st.rec_dt - t) / h
+        for i in range(w.shape[0]):
+            tmp[i] = dense_eval(F, w, i, s)
+        nrec = _row(D, C, sampled, g_next * st.rec_dt, tmp, uh, u1, f1, rec, nrec, n)
+        g_next += 1
+    return nrec, g_next
+
+
+@jit_inline
+def _finish(out, status, nfev, nstep, nrej, w, wfin):
+    out[O_STATUS] = status
+    out[O_NFEV] = nfev
+    out[O_NSTEP] = nstep
+    out[O_NREJ] = nrej
+    if status == OK:
+        out[O_TFAIL] = np.nan
+    for i in range(w.shape[0]):
+        wfin[i] = w[i]
 
 
 @nb.njit(nogil=True, error_model="numpy", cache=True)
@@ -457,45 +215,19 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
     m = w0.shape[0]
     n = H.n
     nu = C.u_lo.shape[0]
-    method = st.method
-    adapt = method != 2 and method != M_EULER  # M_RK4 = 2
+    adapt = st.method != M_RK4 and st.method != M_EULER
     sampled = st.ctl_dt > 0.0
-    if method == M_RK45:
-        Am, Bm, Cm, ns, order = tab.A45, tab.B45, tab.C45, RK45_STAGES, RK45_ERR_ORDER
-    else:
-        Am, Bm, Cm, ns, order = tab.A, tab.B, tab.C, DOP853_STAGES, DOP853_ERR_ORDER
+    Am, Bm, Cm, ns, order = stepping.pair(tab, st.method)
     if not adapt:
         ns = 4
     expo = -1.0 / (order + 1)
     w = w0.copy()
-    wn = np.empty(m)
-    tmp = np.empty(m)
-    f1 = np.empty(m)
-    u1 = np.empty(nu)
-    K = np.zeros((16, m))
-    Us = np.zeros((16, nu))
-    F = np.zeros((7, m))
-    uh = np.zeros(nu)
-    reset_outputs(out, xabs, n)
-    status = OK
+    wn, tmp, f1, u1 = np.empty(m), np.empty(m), np.empty(m), np.empty(nu)
+    K, Us, F, uh = np.zeros((16, m)), np.zeros((16, nu)), np.zeros((7, m)), np.zeros(nu)
+    status, nrec = _start(D, H, C, st, w, zd, gains, uh, K, band, r_final, bound, xabs, out, rec)
     t = 0.0
-    nfev = nstep = nrej = 0
-    nch = C.ch_i.shape[0]
-    e0 = np.empty(nch)
-    m0 = np.empty(nch)
-    signals(H, C, t, w[:n].copy(), e0, m0)
-    for k in range(nch):  # no derivative kick: the filter and the previous sample start at the signal
-        zd[k, 1] = m0[k]
-        if C.zidx[k] >= 0:
-            w[n + 2 * C.zidx[k] + 1] = m0[k]
-    if sampled:
-        sample(H, C, st, t, w[:n].copy(), zd, gains, uh)
-    loop_rhs(t, w, uh, D, K[0])
-    nfev += 1
-    status = watch(H, t, w, band, r_final, bound, xabs, out)
-    if status != OK:
-        out[O_TFAIL] = 0.0
-    nrec = record(rec, np.int64(0), t, w, uh, C, n)
+    nfev = 1
+    nstep = nrej = 0
     hold_steps = int(round(st.ctl_dt / st.dt)) if (sampled and not adapt) else 0
     K_steps = int(round(st.t_end / st.dt)) if not adapt else 0
     rec_every = int(round(st.rec_dt / st.dt)) if (not adapt and st.rec_dt > 0) else 0
@@ -509,63 +241,24 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
     k_s = 1
     kstep = 0
     while status == OK and t < st.t_end:
-        if adapt:
-            t_bound = min(k_s * st.ctl_dt, st.t_end) if sampled else st.t_end
-            for r in range(16):  # the held input in every stage (a continuous controller overwrites it)
-                for j in range(nu):
-                    Us[r, j] = uh[j]
-            code, h, t_new, h_abs, nf, nr = adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
-                                                     st.max_step, st.rtol, st.atol, K, Us, tmp, wn)
-            nfev += nf
-            nrej += nr
-            if code != OK:
-                status = code
-                break
-        else:
-            h = st.dt
-            for r in range(1, 4):  # the held input in every stage (a continuous controller overwrites it)
-                for j in range(nu):
-                    Us[r, j] = uh[j]
-            nfev += fixed_step(D, method, t, w, h, K, Us, tmp, wn)
-            kstep += 1
-            t_new = kstep * st.dt
-            loop_rhs(t_new, wn, uh, D, K[ns])
-            nfev += 1
+        t_bound = min(k_s * st.ctl_dt, st.t_end) if sampled else st.t_end
+        code, h, t_new, h_abs, nf, nr, kstep = _step(D, st, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, K,
+                                                     Us, uh, tmp, wn, kstep)
+        nfev += nf
+        nrej += nr
+        if code != OK:
+            status = code
+            break
         nstep += 1
         if nstep > st.max_steps:
             status = MAX_STEPS
             break
-        if adapt:  # monitors inside the step, on its cubic Hermite interpolant
+        if adapt:
             hermite(F, w, wn, K[0], K[ns], h)
-            prev_out = out[O_TOUT] == t
-            for j in range(1, 8):
-                for i in range(m):
-                    tmp[i] = dense_eval(F, w, i, j / 8.0)
-                was = out[O_TOUT]
-                status = watch(H, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
-                now_out = out[O_TOUT] != was
-                if prev_out and not now_out:
-                    out[O_TOUT] = _crossing(H, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
-                prev_out = now_out
-                if status != OK:
-                    out[O_TFAIL] = t + j / 8.0 * h
-                    break
-            if status != OK:
+            status, inside = watch_step(H, t, h, t_new, w, wn, F, tmp, band, r_final, bound, xabs, out)
+            if inside:
                 break
-            was = out[O_TOUT]
-            status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
-            if prev_out and out[O_TOUT] == was:
-                out[O_TOUT] = _crossing(H, t, h, w, F, band, 7.0 / 8.0, 1.0)
-            while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
-                s = (g_next * st.rec_dt - t) / h
-                for i in range(m):
-                    tmp[i] = dense_eval(F, w, i, s)
-                if not sampled:
-                    loop_rhs(g_next * st.rec_dt, tmp, u1, D, f1)
-                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, u1, C, n)
-                else:
-                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, uh, C, n)
-                g_next += 1
+            nrec, g_next = _rows_inside(D, C, st, t, h, t_new, w, F, tmp, uh, u1, f1, g_next, rec, nrec, n)
         else:
             status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
         t = t_new
@@ -582,22 +275,11 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
             k_s += 1
         if adapt:
             if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or t >= st.t_end):
-                if sampled:
-                    nrec = record(rec, nrec, t, w, uh, C, n)
-                else:
-                    loop_rhs(t, w, u1, D, f1)
-                    nrec = record(rec, nrec, t, w, u1, C, n)
+                nrec = _row(D, C, sampled, t, w, uh, u1, f1, rec, nrec, n)
                 g_next += 1
         elif rec_every and (kstep % rec_every == 0 or kstep == K_steps):
             nrec = record(rec, nrec, t, w, uh, C, n)
         if not adapt and kstep >= K_steps:
             break
-    out[O_STATUS] = status
-    out[O_NFEV] = nfev
-    out[O_NSTEP] = nstep
-    out[O_NREJ] = nrej
-    if status == OK:
-        out[O_TFAIL] = np.nan
-    for i in range(m):
-        wfin[i] = w[i]
+    _finish(out, status, nfev, nstep, nrej, w, wfin)
     return nrec
