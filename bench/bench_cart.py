@@ -2,6 +2,7 @@
 the wall time of a full ``gfstool tune specs/cart.yaml`` (20 x 50, compile or cache load included).
 
     python bench/bench_cart.py [--P 20] [--reference-runs 1] [--repeat 3] [--tail-check 200] [--no-tune]
+    python bench/bench_cart.py --ref 9177fb9 [--repeat 5] [--best 3] [--P 20]
 
 - closed-loop runs/s for P copies of the hand-tuned FIS (every run full length) and P random genomes of the
   7-gene template (many breach and stop early, as in a GA population), for the reference (scipy DOP853 +
@@ -13,6 +14,12 @@ the wall time of a full ``gfstool tune specs/cart.yaml`` (20 x 50, compile or ca
 - the tune: ``gfstool tune specs/cart.yaml`` in a fresh process (so import, kernel load or compilation,
   and the run itself), wall time and best J.
 Wall times on a shared machine include waiting for a core; process CPU time is printed beside them.
+
+With ``--ref COMMIT``: the fast path's closed loop on this tree and on the commit side by side, a fresh process
+per tree and repetition, the trees interleaved (``bench/reftree.py``), one numba thread, kernels compiled or
+loaded before the clock: process CPU of one evaluation of the P random genomes and of the P seed genomes with
+the spec's setting and with plain DOP853 (best of ``--best``); per key the min / median / max over the
+repetitions of the ratio this / ref (each repetition's pair ran back to back).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -30,7 +38,10 @@ import numba
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+#: a --child process runs on the tree its PYTHONPATH names (this one or the reference)
+if "--child" not in sys.argv:
+    sys.path.insert(0, str(REPO))
+sys.path.insert(1, str(Path(__file__).resolve().parent))
 
 from gfstool.cases.cart import evaluate_cart  # noqa: E402
 from gfstool.experiment import load_experiment  # noqa: E402
@@ -49,14 +60,77 @@ def _timed(fn, repeat):
     return best_wall, best_cpu, out
 
 
+def _child(args) -> None:
+    """One process of --ref: best-of-``--best`` process CPU of the fast path's evaluations (one JSON line)."""
+    problem = load_experiment(str(SPEC)).load_case().problem()
+    g = problem.genome
+    case_tail = problem.case
+    case_full = case_tail.with_sim(tail="none", exact_hold=False)
+    X_hand = np.repeat(problem.initial(), args.P, axis=0)
+    X_rand = problem.repair(problem.space.sample(np.random.default_rng(0), args.P))
+    out = {}
+    for label, X in (("random", X_rand), ("seed", X_hand)):
+        params = g.decode(X)
+        for path, case in (("spec", case_tail), ("plain", case_full)):
+            evaluate_cart(g.compiled, params, case)  # compile or load the kernel
+            _, cpu, m = _timed(lambda: evaluate_cart(g.compiled, params, case), args.best)
+            out[f"{label} {path} cpu s"] = cpu
+            out[f"{label} {path} J sum"] = float(np.nansum(m["J"]))
+    print(json.dumps(out))
+
+
+def _side_by_side(args) -> None:
+    """--ref: the trees interleaved, ratios per repetition (see the module docstring)."""
+    from reftree import _child as run_child
+
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    with tempfile.TemporaryDirectory(prefix="gfs-bench-ref-") as tmp:
+        ref_tree = Path(tmp) / "ref"
+        ref_tree.mkdir()
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", args.ref], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
+        print(f"bench_cart.py --ref {args.ref}: {args.repeat} repetitions per tree, interleaved, P {args.P}, best of "
+              f"{args.best}; load average {os.getloadavg()[0]:.1f}", flush=True)
+        rows = []
+        for rep in range(args.repeat):
+            got = {}
+            for name, tree in (("ref", ref_tree), ("this", REPO)):
+                got[name] = run_child(Path(__file__).resolve(), tree, ["--P", str(args.P), "--best", str(args.best)],
+                                      Path(tmp) / f"cache-{name}")
+                print(f"  {rep + 1} {name}: " + ", ".join(f"{k} {v:.4g}" for k, v in got[name].items()
+                                                         if k.endswith("cpu s")), flush=True)
+            rows.append(got)
+    print(f"process CPU s, median over {args.repeat}; ratio this / ref {args.ref}: min / median / max")
+    for key in rows[0]["this"]:
+        if not key.endswith("cpu s"):
+            continue
+        ref = [r["ref"][key] for r in rows]
+        this = [r["this"][key] for r in rows]
+        ratio = sorted(t / r for t, r in zip(this, ref))
+        same = all(r["ref"][key.replace("cpu s", "J sum")] == r["this"][key.replace("cpu s", "J sum")]
+                   for r in rows)
+        print(f"  {key:22s} ref {statistics.median(ref):8.4f}  this {statistics.median(this):8.4f}   ratio "
+              f"{ratio[0]:.3f} / {statistics.median(ratio):.3f} / {ratio[-1]:.3f}   sum of J equal: {same}")
+    print(f"load average now {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--P", type=int, default=20)
     ap.add_argument("--reference-runs", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=3, help="timings per path (with --ref: processes per tree)")
     ap.add_argument("--tail-check", type=int, default=200)
     ap.add_argument("--no-tune", action="store_true")
+    ap.add_argument("--ref", help="time the fast path on this commit too, side by side (process CPU)")
+    ap.add_argument("--best", type=int, default=3, help="with --ref: evaluations timed per path, the fastest counts")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        _child(args)
+        return
+    if args.ref:
+        _side_by_side(args)
+        return
     study = load_experiment(str(SPEC)).load_case()
     problem = study.problem()
     g = problem.genome
