@@ -12,7 +12,7 @@ Integrators (``OdeSettings.method``): ``dop853`` / ``rk45`` / ``rk4`` are ``gfst
 the derivative is a compile-time global of the copies; passed as an argument, a jitted derivative made numba
 miss its disk cache in every process); ``euler`` a fixed step of ``dt``, as ``rk4``. A sampled controller
 (``ctl_dt`` > 0) is evaluated at ``t = k ctl_dt`` and held; the steps end on every sample. Monitors run at
-every step end (adaptive steps: also inside the step, ``ode_monitors.watch_step``).
+every step end (adaptive steps: also at 7 points of the step's cubic Hermite interpolant).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from gfstool.sim.ode_control import (AW_BACKCALC, AW_CLAMP, AW_NONE, CF_HI, CF_L
                                      sample_inline, signals, tracking_time)
 from gfstool.sim.ode_monitors import (BOUND, MAX_STEPS, NONFINITE, O_EFIN, O_EMAX, O_N, O_NFEV,  # noqa: F401
                                       O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, O_TOUT, O_YMAX, O_YMIN, OK, SMALL_STEP,
-                                      record, reset_outputs, watch, watch_step)
+                                      band_crossing, record, reset_outputs, watch)
 from gfstool.sim.rebind import rebind
 from gfstool.sim.settings import M_RK4, ST_NONFINITE, ST_SMALL_STEP
 
@@ -154,49 +154,6 @@ def _start(D, H, C, st, w, zd, gains, uh, K, band, r_final, bound, xabs, out, re
 
 
 @jit_inline
-def _step(D, st, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, K, U, uh, tmp, wn, kstep):
-    """One accepted step (t, w, K[0]) -> (t_new, wn, K[ns]) of st.method, the held input uh in every stage (a
-    continuous controller overwrites it). Returns (code, h, t_new, next h_abs, nfev, nrej, kstep)."""
-    adapt = st.method != M_RK4 and st.method != M_EULER
-    for r in range(16 if adapt else 4):
-        for j in range(uh.shape[0]):
-            U[r, j] = uh[j]
-    if adapt:
-        code, h, t_new, h_abs, nf, nr = adaptive(D, st.method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
-                                                 st.max_step, st.rtol, st.atol, K, U, tmp, wn)
-        return code, h, t_new, h_abs, nf, nr, kstep
-    h = st.dt
-    nf = fixed_step(D, st.method, t, w, h, K, U, tmp, wn)
-    kstep += 1
-    t_new = kstep * st.dt
-    loop_rhs(t_new, wn, uh, D, K[ns])
-    return OK, h, t_new, h_abs, nf + 1, 0, kstep
-
-
-@jit_inline
-def _row(D, C, sampled, t, w, uh, u1, f1, rec, nrec, n):
-    """Row nrec of rec at (t, w): with the held input, or with the continuous controller's at (t, w) (in u1)."""
-    if sampled:
-        return record(rec, nrec, t, w, uh, C, n)
-    loop_rhs(t, w, u1, D, f1)
-    return record(rec, nrec, t, w, u1, C, n)
-
-
-@jit_inline
-def _rows_inside(D, C, st, t, h, t_new, w, F, tmp, uh, u1, f1, g_next, rec, nrec, n):
-    """The recorded grid rows t = g rec_dt inside the adaptive step (t, t_new), on its interpolant F.
-    Returns (rows, next grid index)."""
-    sampled = st.ctl_dt > 0.0
-    while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
-        s = (g_next * st.rec_dt - t) / h
-        for i in range(w.shape[0]):
-            tmp[i] = dense_eval(F, w, i, s)
-        nrec = _row(D, C, sampled, g_next * st.rec_dt, tmp, uh, u1, f1, rec, nrec, n)
-        g_next += 1
-    return nrec, g_next
-
-
-@jit_inline
 def _finish(out, status, nfev, nstep, nrej, w, wfin):
     out[O_STATUS] = status
     out[O_NFEV] = nfev
@@ -215,9 +172,10 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
     m = w0.shape[0]
     n = H.n
     nu = C.u_lo.shape[0]
-    adapt = st.method != M_RK4 and st.method != M_EULER
+    method = st.method
+    adapt = method != M_RK4 and method != M_EULER
     sampled = st.ctl_dt > 0.0
-    Am, Bm, Cm, ns, order = stepping.pair(tab, st.method)
+    Am, Bm, Cm, ns, order = stepping.pair(tab, method)
     if not adapt:
         ns = 4
     expo = -1.0 / (order + 1)
@@ -241,24 +199,63 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
     k_s = 1
     kstep = 0
     while status == OK and t < st.t_end:
-        t_bound = min(k_s * st.ctl_dt, st.t_end) if sampled else st.t_end
-        code, h, t_new, h_abs, nf, nr, kstep = _step(D, st, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound, K,
-                                                     Us, uh, tmp, wn, kstep)
-        nfev += nf
-        nrej += nr
-        if code != OK:
-            status = code
-            break
+        if adapt:
+            t_bound = min(k_s * st.ctl_dt, st.t_end) if sampled else st.t_end
+            for r in range(16):  # the held input in every stage (a continuous controller overwrites it)
+                for j in range(nu):
+                    Us[r, j] = uh[j]
+            code, h, t_new, h_abs, nf, nr = adaptive(D, method, tab, Am, Bm, Cm, ns, expo, t, w, h_abs, t_bound,
+                                                     st.max_step, st.rtol, st.atol, K, Us, tmp, wn)
+            nfev += nf
+            nrej += nr
+            if code != OK:
+                status = code
+                break
+        else:
+            h = st.dt
+            for r in range(1, 4):  # the held input in every stage (a continuous controller overwrites it)
+                for j in range(nu):
+                    Us[r, j] = uh[j]
+            nfev += fixed_step(D, method, t, w, h, K, Us, tmp, wn)
+            kstep += 1
+            t_new = kstep * st.dt
+            loop_rhs(t_new, wn, uh, D, K[ns])
+            nfev += 1
         nstep += 1
         if nstep > st.max_steps:
             status = MAX_STEPS
             break
-        if adapt:
+        if adapt:  # monitors inside the step, on its cubic Hermite interpolant
             hermite(F, w, wn, K[0], K[ns], h)
-            status, inside = watch_step(H, t, h, t_new, w, wn, F, tmp, band, r_final, bound, xabs, out)
-            if inside:
+            prev_out = out[O_TOUT] == t
+            for j in range(1, 8):
+                for i in range(m):
+                    tmp[i] = dense_eval(F, w, i, j / 8.0)
+                was = out[O_TOUT]
+                status = watch(H, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
+                now_out = out[O_TOUT] != was
+                if prev_out and not now_out:
+                    out[O_TOUT] = band_crossing(H, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
+                prev_out = now_out
+                if status != OK:
+                    out[O_TFAIL] = t + j / 8.0 * h
+                    break
+            if status != OK:
                 break
-            nrec, g_next = _rows_inside(D, C, st, t, h, t_new, w, F, tmp, uh, u1, f1, g_next, rec, nrec, n)
+            was = out[O_TOUT]
+            status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
+            if prev_out and out[O_TOUT] == was:
+                out[O_TOUT] = band_crossing(H, t, h, w, F, band, 7.0 / 8.0, 1.0)
+            while st.rec_dt > 0 and g_next * st.rec_dt < t_new and nrec < rec.shape[0]:
+                s = (g_next * st.rec_dt - t) / h
+                for i in range(m):
+                    tmp[i] = dense_eval(F, w, i, s)
+                if not sampled:
+                    loop_rhs(g_next * st.rec_dt, tmp, u1, D, f1)
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, u1, C, n)
+                else:
+                    nrec = record(rec, nrec, g_next * st.rec_dt, tmp, uh, C, n)
+                g_next += 1
         else:
             status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
         t = t_new
@@ -275,7 +272,11 @@ def simulate_ode(D, H, C, st, tab, w0, zd, gains, band, r_final, bound, out, xab
             k_s += 1
         if adapt:
             if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or t >= st.t_end):
-                nrec = _row(D, C, sampled, t, w, uh, u1, f1, rec, nrec, n)
+                if sampled:
+                    nrec = record(rec, nrec, t, w, uh, C, n)
+                else:
+                    loop_rhs(t, w, u1, D, f1)
+                    nrec = record(rec, nrec, t, w, u1, C, n)
                 g_next += 1
         elif rec_every and (kstep % rec_every == 0 or kstep == K_steps):
             nrec = record(rec, nrec, t, w, uh, C, n)

@@ -1,5 +1,5 @@
 """Monitors of the ``case: ode`` closed loop (``gfstool.sim.ode_kernel``): the per-run metric record ``out``
-(``O_*`` columns), the run's failure codes, the recorded rows, and the watch inside an accepted step.
+(``O_*`` columns), the run's failure codes, the recorded rows, and the band crossing inside an accepted step.
 
 At every step end, and for adaptive steps at 7 points of the step's cubic Hermite interpolant (the last band
 crossing refined by bisection on it): peak and trough of y, last time outside the band, max |e|, max |x_i|; a
@@ -99,28 +99,3 @@ def band_crossing(H, t, h, w, F, band, lo, hi):
             hi = mid
     return t + lo * h
 
-
-@jit_inline
-def watch_step(H, t, h, t_new, w, wn, F, tmp, band, r_final, bound, xabs, out):
-    """The monitors of the accepted step (t, w) -> (t_new, wn) (h = t_new - t) on its interpolant F: at its 7
-    inner points (a failure there sets O_TFAIL and ends the watch: returns (code, True)), then at its end
-    (returns (code, False)); a band crossing inside the step is refined by band_crossing."""
-    m = w.shape[0]
-    prev_out = out[O_TOUT] == t
-    for j in range(1, 8):
-        for i in range(m):
-            tmp[i] = dense_eval(F, w, i, j / 8.0)
-        was = out[O_TOUT]
-        status = watch(H, t + j / 8.0 * h, tmp, band, r_final, bound, xabs, out)
-        now_out = out[O_TOUT] != was
-        if prev_out and not now_out:
-            out[O_TOUT] = band_crossing(H, t, h, w, F, band, (j - 1) / 8.0, j / 8.0)
-        prev_out = now_out
-        if status != OK:
-            out[O_TFAIL] = t + j / 8.0 * h
-            return status, True
-    was = out[O_TOUT]
-    status = watch(H, t_new, wn, band, r_final, bound, xabs, out)
-    if prev_out and out[O_TOUT] == was:
-        out[O_TOUT] = band_crossing(H, t, h, w, F, band, 7.0 / 8.0, 1.0)
-    return status, False
