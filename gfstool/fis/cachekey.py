@@ -1,12 +1,14 @@
 """Numba's disk cache keyed by the FIS kernel's sources too, not only by each function's own file.
 
 Numba stamps a cached function with its own source file's mtime and size. A compiled loop that inlines
-``gfstool.fis.fast`` code (the F-4 loop, the landing kernel, the ode kernels) keeps that code in its own
-cache file, so after an edit of ``fis/fast.py`` numba would load the old machine code. ``install()`` puts
+``gfstool.fis.fast`` code (the F-4 loop, the landing kernel, the ode kernels, the closed-loop batch kernel)
+keeps that code in its own cache file, so after an edit of ``fis/fast.py`` (or of any ``fis/fast_*.py`` module
+of the kernel) numba would load the old machine code. ``install()`` puts
 locators in front of numba's own (one per kind numba has, each its subclass) that add a hash of the contents
 of the dependency files to the stamp of every function that depends on them: a file inside the dependency
 package, or a file that imports from it (a property of the file, the same in every process whatever the
-import order). Any other function keeps numba's own stamp.
+import order; for a function whose code was renamed into another file, the file of its globals too). Any other
+function keeps numba's own stamp.
 
 ``DEPENDENCIES`` maps a package name to its source directory (every ``*.py`` in it is hashed once per
 process). gfstool's entry: ``gfstool.fis``. If numba's cache internals are not where this expects them, it
@@ -64,6 +66,17 @@ def depends_on(py_file: str) -> tuple[str, ...]:
     return tuple(p for p, root in DEPENDENCIES.items() if root in path.parents or _imports(path, p))
 
 
+def function_depends_on(py_func, py_file: str) -> tuple[str, ...]:
+    """``depends_on`` of a function: of its source file and, when its code was pointed at another file, of the
+    file of its module globals (the closed-loop batch kernel's entry, ``gfstool.sim.phases.entry_for``, is
+    ``gfstool/sim/driver.py``'s code renamed into a generated file that imports nothing of ``gfstool.fis``)."""
+    deps = depends_on(py_file)
+    home = getattr(py_func, "__globals__", {}).get("__file__")
+    if home and Path(home).resolve() != Path(py_file).resolve():
+        deps += tuple(p for p in depends_on(home) if p not in deps)
+    return deps
+
+
 def _keyed(base: type) -> type:
     """A subclass of numba's locator ``base`` that applies to dependent functions only and adds the hash of
     their dependencies to numba's stamp."""
@@ -71,7 +84,7 @@ def _keyed(base: type) -> type:
     class Keyed(base):
         @classmethod
         def from_function(cls, py_func, py_file):
-            deps = depends_on(py_file)
+            deps = function_depends_on(py_func, py_file)
             if not deps:
                 return None
             self = super().from_function(py_func, py_file)

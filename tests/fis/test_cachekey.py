@@ -100,6 +100,43 @@ def test_the_fis_kernels_dependents_are_keyed():
         assert stamp[1] == (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
 
 
+def test_every_kernel_module_is_hashed_and_keyed():
+    """Every module of the split FIS kernel (fast.py and the fast_*.py it imports) is in the hash, so an edit of
+    any of them changes the stamp of every dependant; their own kernels carry the keyed stamp."""
+    from gfstool.fis import fast, fast_defuzz, fast_firing, fast_layout, fast_mf, fast_outputs, fast_table
+
+    hashed = {f.name for f in cachekey.DEPENDENCIES["gfstool.fis"].glob("*.py")}
+    for mod, disp in ((fast, fast.fis_eval), (fast_defuzz, fast_defuzz._grid_defuzz),
+                      (fast_firing, fast_firing._firing_any), (fast_layout, fast_layout.private_copy),
+                      (fast_mf, fast_mf.mf_any), (fast_outputs, fast_outputs._mamdani_out),
+                      (fast_table, fast_table.output_table)):
+        assert Path(mod.__file__).name in hashed, mod.__name__
+        loc = disp._cache._impl._locator
+        assert type(loc).__name__.startswith("DependencyKeyed"), mod.__name__
+        assert loc.get_source_stamp()[1] == (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
+
+
+def test_the_batch_kernel_entry_is_keyed(tmp_path):
+    """The closed-loop batch kernel's entry is ``gfstool/sim/driver.py``'s code renamed into a generated file
+    (``gfstool.sim.phases.entry_for``) that imports nothing of gfstool.fis; it inlines the FIS kernel, so it is
+    keyed through the file of its globals (driver.py imports gfstool.fis)."""
+    import numba as nb
+
+    from gfstool.sim import driver
+
+    assert cachekey.install()
+    assert cachekey.depends_on(driver.__file__) == ("gfstool.fis",)
+    gen = tmp_path / "gfstool_batch_test.py"
+    gen.write_text("from gfstool.sim.phases import entry_for\n")
+    assert cachekey.depends_on(str(gen)) == ()
+    py = driver.simulate_one.py_func
+    f = type(py)(py.__code__.replace(co_filename=str(gen)), py.__globals__, "simulate_individual")
+    assert cachekey.function_depends_on(f, str(gen)) == ("gfstool.fis",)
+    loc = nb.njit(cache=True)(f)._cache._impl._locator
+    assert type(loc).__name__.startswith("DependencyKeyed"), type(loc)
+    assert loc.get_source_stamp()[1] == (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
+
+
 def test_the_hash_follows_the_contents(tmp_path, monkeypatch):
     pkg = tmp_path / "p"
     pkg.mkdir()
