@@ -8,6 +8,12 @@ exact piecewise-linear centroid) and is what closed-loop simulations call inside
 
 ``evaluate_fast(compiled, params, x (P, B, n_in)) -> (P, B, n_out)`` is the drop-in batched form (``prange``
 over the P*B points).
+
+This module holds the entry points and the evaluation paths; the kernel's levels live beside it, by concern:
+``fast_layout`` (the ``FastFis`` structure, its ``ints`` layout, the work buffer's offsets), ``fast_mf``
+(membership dispatch, centres, Tsukamoto inverses), ``fast_firing`` (rule strengths), ``fast_outputs``
+(aggregation and the per-output kernels), ``fast_defuzz`` (defuzzification), ``fast_table`` (the table path).
+Every name of theirs that callers use is imported here, so callers import from ``gfstool.fis.fast`` only.
 """
 
 from __future__ import annotations
