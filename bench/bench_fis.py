@@ -4,7 +4,12 @@ Run by hand (not part of the test suite)::
 
     python bench/bench_fis.py            # ~2-4 minutes on 2 cores
     python bench/bench_fis.py --quick    # smaller time budgets
-    python bench/bench_fis.py --gfstool-only   # gfstool's evaluators only (side-by-side runs of two checkouts)
+    python bench/bench_fis.py --gfstool-only   # gfstool's evaluators only
+    python bench/bench_fis.py --ref 9177fb9 --repeat 5   # evaluate_fast side by side with a commit
+
+``--ref``: the compiled evaluator (``evaluate_fast``) only, on this tree and on a ``git archive`` of the commit,
+in fresh processes interleaved per repetition (``bench/reftree.py``); each figure is process CPU time per
+evaluation in microseconds (all threads' time for the parallel P = 1 x B = 1e5 shape), quick budgets.
 
 Two FISs: the thesis's two-cart FIS (``specs/cart_fis.yaml``: 2 inputs, 9 rules, tri/trap) and a 3-input
 FIS with 5 triangles per variable and the full 125-rule grid. Two shapes: P = 20 individuals x B = 1 point
@@ -22,6 +27,7 @@ evaluations each figure is based on. Numba's JIT compile time is excluded (one w
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import sys
@@ -32,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+if "--child" not in sys.argv:  # a --ref child imports the gfstool of its PYTHONPATH (this tree or the reference)
+    sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from fis_peers import fuzzylite_eval, rules_of, to_fuzzylite, to_skfuzzy  # noqa: E402
@@ -69,14 +76,19 @@ def inputs(spec: FisSpec, n: int, seed: int = 0) -> np.ndarray:
     return lo + (hi - lo) * rng.random((n, len(lo)))
 
 
+#: the clock of ``timed``: wall time; process CPU time in a ``--ref`` child (a loaded machine's waits are not counted)
+CLOCK = [time.perf_counter]
+
+
 def timed(fn, budget: float, min_calls: int = 1) -> tuple[float, int]:
     """(seconds per call, calls) running fn repeatedly for about ``budget`` seconds (at least min_calls)."""
     calls = 0
-    t0 = time.perf_counter()
+    clock = CLOCK[0]
+    t0 = clock()
     while True:
         fn()
         calls += 1
-        dt = time.perf_counter() - t0
+        dt = clock() - t0
         if calls >= min_calls and dt >= budget:
             return dt / calls, calls
 
@@ -115,14 +127,16 @@ def bench_peer_scalar(name, make, call, spec, x, budget):
     return 1.0 / per, n
 
 
-def run(quick: bool, gfstool_only: bool = False) -> list[dict]:
+def run(quick: bool, gfstool_only: bool = False, fast_only: bool = False) -> list[dict]:
+    """The table's rows; ``fast_only``: the compiled evaluator's rows only (the ``--ref`` child)."""
     budget = 0.5 if quick else 2.0
     warnings.simplefilter("ignore")
     try:
         from gfstool.fis.fast import evaluate_fast
     except Exception:  # noqa: BLE001 - optional kernel
         evaluate_fast = None
-    import skfuzzy.control as ctrl
+    if not gfstool_only:
+        import skfuzzy.control as ctrl
 
     rows = []
     for label, spec in (("cart (2 in, 9 rules)", cart_spec()), ("3 in, 125 rules", big_spec())):
@@ -141,15 +155,15 @@ def run(quick: bool, gfstool_only: bool = False) -> list[dict]:
             rows.append({"fis": label, "tool": tool, "shape": shape, "evals_s": evals_per_s, "n": n_evals,
                          "note": note})
 
-        # gfstool numpy
-        per, n = timed(lambda: evaluate(c, params20, x20), budget, 3)
-        add("gfstool evaluate (numpy, grid 201)", "P=20 x B=1", P / per, n * P)
-        per, n = timed(lambda: evaluate(c_exact, params20_e, x20), budget, 3)
-        add("gfstool evaluate (numpy, exact centroid)", "P=20 x B=1", P / per, n * P)
-        per, n = timed(lambda: evaluate(c, None, xb), budget, 1)
-        add("gfstool evaluate (numpy, grid 201)", "P=1 x B=1e5", len(xb) / per, n * len(xb))
-        per, n = timed(lambda: evaluate(c_exact, None, xb), budget, 1)
-        add("gfstool evaluate (numpy, exact centroid)", "P=1 x B=1e5", len(xb) / per, n * len(xb))
+        if not fast_only:  # gfstool numpy
+            per, n = timed(lambda: evaluate(c, params20, x20), budget, 3)
+            add("gfstool evaluate (numpy, grid 201)", "P=20 x B=1", P / per, n * P)
+            per, n = timed(lambda: evaluate(c_exact, params20_e, x20), budget, 3)
+            add("gfstool evaluate (numpy, exact centroid)", "P=20 x B=1", P / per, n * P)
+            per, n = timed(lambda: evaluate(c, None, xb), budget, 1)
+            add("gfstool evaluate (numpy, grid 201)", "P=1 x B=1e5", len(xb) / per, n * len(xb))
+            per, n = timed(lambda: evaluate(c_exact, None, xb), budget, 1)
+            add("gfstool evaluate (numpy, exact centroid)", "P=1 x B=1e5", len(xb) / per, n * len(xb))
         if evaluate_fast is not None:
             for cc, pp, tag in ((c, params20, "grid 201"), (c_exact, params20_e, "exact centroid")):
                 t0 = time.perf_counter()
@@ -163,7 +177,7 @@ def run(quick: bool, gfstool_only: bool = False) -> list[dict]:
                 add(f"gfstool evaluate_fast (numba, {tag})", "P=1 x B=1e5", len(xb) / per, n * len(xb),
                     f"{os.cpu_count()} threads")
 
-        if gfstool_only:
+        if gfstool_only or fast_only:
             continue
         # scikit-fuzzy
         # input universes with step 0.1 on the cart's x2 (1011 points on [0, 101]) so that its corners 49.8,
@@ -295,7 +309,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--gfstool-only", action="store_true", help="time gfstool's evaluators only (no peers)")
+    ap.add_argument("--ref", help="evaluate_fast only, side by side with this commit (interleaved processes)")
+    ap.add_argument("--repeat", type=int, default=3, help="repetitions per tree with --ref")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:  # one JSON line: microseconds of process CPU time per evaluation
+        CLOCK[0] = time.process_time
+        rows = run(True, fast_only=True)
+        print(json.dumps({f"{r['fis'].split(' (')[0]} {r['tool'].split('(numba, ')[1][:-1]} {r['shape']} us":
+                          1e6 / r["evals_s"] for r in rows if "evals_s" in r}))
+        return
+    if args.ref:
+        sys.path.insert(0, str(ROOT / "bench"))
+        from reftree import side_by_side
+
+        side_by_side(__file__, args.ref, [], args.repeat)
+        return
     rows = run(args.quick, args.gfstool_only)
     print(machine())
     for fis in dict.fromkeys(r["fis"] for r in rows):
