@@ -116,7 +116,9 @@ def test_numpy_numba_reference_agree_on_hedged_rules(data, kw):
                      outputs=["u"])
         x = np.array([[0.2, 0.7], [1.5, -0.5]])
     else:
-        d = data.draw(fis_dicts(rules=("explicit",), exact_centroid=(False,), **kw))
+        # min / max select an operand: the three evaluators' firing strengths are the same doubles, so what is
+        # compared is the hedges' own arithmetic (prod / probor: see test_seldom_turns_one_ulp_of_probor_into_...)
+        d = data.draw(fis_dicts(rules=("explicit",), exact_centroid=(False,), and_=("min",), or_=("max",), **kw))
         spec = FisSpec.model_validate(_hedge_rules(data.draw, d))
         x = data.draw(fis_inputs(spec, n=(1, 5)))
     c = compile_fis(spec)
@@ -184,3 +186,29 @@ def test_matlab_reads_fuzzylites_hedge_codes():
         assert spec.rules[0].then == {"u": "very L", "v": "very L"}  # fuzzylite carries 'very' on to v
     with pytest.raises(Exception, match=r"fraction \.7, which is no hedge code"):
         import_text(head + outs + "[Rules]\n1.7, 1 1 (1) : 1\n", "matlab")
+
+
+def test_seldom_turns_one_ulp_of_probor_into_sqrt_of_an_ulp():
+    """Found by the hedged-rules property test (with probor): 'x0 is not T0 or x1 is not T0' fires 1 exactly in
+    the numpy evaluator (probor in log space, log1p(-1) = -inf) and 1 - 1.1e-16 in the reference (a + b - ab,
+    one rounding of 1 + b), both within an ulp of the exact 1; the conclusion 'not seldom T0' maps a degree
+    1 - d to sqrt(d / 2), so the rule's weight is 0 against <= sqrt(2^-53) = 1.05e-8, and the Sugeno wtsum
+    output moves by at most that times |z| (z = 18.791 at the clipped inputs). Hedged rules are compared with
+    min / max (exact) in the property test; this bound is the one for probor."""
+    terms0 = [{"name": "T0", "type": "tri", "params": [-8.997, -8.991, -8.841]}]
+    spec = FisSpec.model_validate({
+        "type": "sugeno", "and": "min", "or": "probor", "defuzzification": "wtsum", "clip_inputs": True,
+        "inputs": [{"name": "x0", "range": [-9.0, -8.7], "terms": terms0},
+                   {"name": "x1", "range": [1.5, 1.8],
+                    "terms": [{"name": "T0", "type": "gbell", "params": [0.030000000000000006, 0.5, 1.683]}]}],
+        "outputs": [{"name": "y0", "range": [3.5, 3.8],
+                     "terms": [{"name": "T0", "type": "linear", "params": [-2.0, -2.0, 3.791]}]}],
+        "rules": [{"if": {"x0": "not T0", "x1": "not T0"}, "then": {"y0": "not seldom T0"}, "connective": "or"},
+                  "if x1 is T0 then y0 is T0"]})
+    x = np.array([[-9.075, 1.59]])
+    c = compile_fis(spec)
+    y = evaluate(c, None, x)[0, 0]
+    assert evaluate_fast(c, None, x)[0, 0] == pytest.approx(y, abs=1e-12)
+    z = -2.0 * -9.0 - 2.0 * 1.59 + 3.791
+    gap = abs(evaluate_scalar(spec, x[0])[0] - y)
+    assert 0.0 < gap <= math.sqrt(2.0 ** -53) * abs(z), gap  # not 0: the reference does round
