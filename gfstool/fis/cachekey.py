@@ -11,7 +11,9 @@ import order; for a function whose code was renamed into another file, the file 
 function keeps numba's own stamp.
 
 ``DEPENDENCIES`` maps a package name to its source directory (every ``*.py`` in it is hashed once per
-process). gfstool's entry: ``gfstool.fis``. If numba's cache internals are not where this expects them, it
+process). gfstool's entries: ``gfstool.fis`` and ``gfstool.sim`` (the closed-loop kernels inline the shared
+steppers, controller block and monitors of ``sim/stepping.py``, ``ode_control.py``, ``ode_monitors.py`` ...: an
+edit of one, or a ``git pull`` in an editable install, must not load the old machine code of another). If numba's cache internals are not where this expects them, it
 does nothing (numba's behaviour: delete ``*.nbi`` / ``*.nbc`` by hand after an edit).
 """
 
@@ -22,7 +24,8 @@ import re
 from pathlib import Path
 
 #: package name -> its source directory; a function depending on a package is stamped with its files' hash
-DEPENDENCIES: dict[str, Path] = {"gfstool.fis": Path(__file__).resolve().parent}
+DEPENDENCIES: dict[str, Path] = {"gfstool.fis": Path(__file__).resolve().parent,
+                                  "gfstool.sim": Path(__file__).resolve().parent.parent / "sim"}
 _HASHES: dict[str, str] = {}
 
 

@@ -85,9 +85,13 @@ def test_the_fis_kernels_dependents_are_keyed():
     the keyed locator and a stamp holding the hash of gfstool/fis; a module that does not import it keeps
     numba's own."""
     assert cachekey.install()
-    for rel in ("gfstool/controllers/fused.py", "gfstool/cases/landing/kernel.py", "gfstool/sim/ode_kernel.py",
-                "gfstool/fis/fast.py", "gfstool/fis/norms.py"):
+    for rel in ("gfstool/controllers/fused.py", "gfstool/cases/landing/kernel.py", "gfstool/fis/fast.py",
+                "gfstool/fis/norms.py"):
         assert cachekey.depends_on(str(ROOT / rel)) == ("gfstool.fis",), rel
+    # the closed-loop kernels of gfstool/sim inline each other's steppers and monitors: keyed by gfstool/sim too
+    for rel in ("gfstool/sim/ode_kernel.py", "gfstool/sim/ode_control.py"):
+        assert cachekey.depends_on(str(ROOT / rel)) == ("gfstool.fis", "gfstool.sim"), rel
+    assert cachekey.depends_on(str(ROOT / "gfstool/sim/stepping.py")) == ("gfstool.sim",)
     assert cachekey.depends_on(str(ROOT / "gfstool" / "plants" / "lti.py")) == ()
     from gfstool.cases.landing import kernel
     from gfstool.controllers import fused
@@ -125,16 +129,17 @@ def test_the_batch_kernel_entry_is_keyed(tmp_path):
     from gfstool.sim import driver
 
     assert cachekey.install()
-    assert cachekey.depends_on(driver.__file__) == ("gfstool.fis",)
+    both = ("gfstool.fis", "gfstool.sim")
+    assert cachekey.depends_on(driver.__file__) == both
     gen = tmp_path / "gfstool_batch_test.py"
-    gen.write_text("from gfstool.sim.phases import entry_for\n")
+    gen.write_text("import math\n")
     assert cachekey.depends_on(str(gen)) == ()
     py = driver.simulate_one.py_func
     f = type(py)(py.__code__.replace(co_filename=str(gen)), py.__globals__, "simulate_individual")
-    assert cachekey.function_depends_on(f, str(gen)) == ("gfstool.fis",)
+    assert cachekey.function_depends_on(f, str(gen)) == both
     loc = nb.njit(cache=True)(f)._cache._impl._locator
     assert type(loc).__name__.startswith("DependencyKeyed"), type(loc)
-    assert loc.get_source_stamp()[1] == (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
+    assert loc.get_source_stamp()[1] == tuple((p, cachekey.sources_hash(p)) for p in both)
 
 
 def test_the_hash_follows_the_contents(tmp_path, monkeypatch):
