@@ -1,5 +1,7 @@
-"""Butcher tableaus of the integrators, taken from scipy's own solvers so that the numba stepper and
-``scipy.integrate.solve_ivp`` take the same steps (same coefficients, same error norm, same step control).
+"""Butcher tableaus of the integrators, scipy's own solvers' coefficients bit for bit
+(``gfstool.sim.rk_coefficients``, checked against scipy by ``tests/sim/test_rk_coefficients.py``) so that the
+numba stepper and ``scipy.integrate.solve_ivp`` take the same steps (same coefficients, same error norm, same
+step control), without importing scipy.integrate at start-up.
 
 ``TABLEAU`` is the ``Tableau`` named tuple of arrays passed to the kernels: DOP853 with its three extra stages
 for the 7th-order dense output, and Dormand-Prince 5(4) (RK45).
@@ -10,14 +12,21 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.integrate import DOP853, RK45
+
+from gfstool.sim import rk_coefficients as RC
 
 #: step-size control constants of scipy's RungeKutta solvers
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
-DOP853_STAGES = DOP853.n_stages  # 12
-RK45_STAGES = RK45.n_stages  # 6
-DOP853_ERR_ORDER = DOP853.error_estimator_order  # 7
-RK45_ERR_ORDER = RK45.error_estimator_order  # 4
+DOP853_STAGES = RC.DOP853_STAGES  # 12
+RK45_STAGES = RC.RK45_STAGES  # 6
+DOP853_ERR_ORDER = RC.DOP853_ERR_ORDER  # 7
+RK45_ERR_ORDER = RC.RK45_ERR_ORDER  # 4
+
+
+def coefficients(entry: tuple) -> np.ndarray:
+    """An array of ``rk_coefficients`` ((shape, float.hex strings)) as float64."""
+    shape, values = entry
+    return np.array([float.fromhex(v) for v in values], dtype=np.float64).reshape(shape)
 
 
 class Tableau(NamedTuple):
@@ -36,17 +45,17 @@ class Tableau(NamedTuple):
 def _tableau() -> Tableau:
     n = DOP853_STAGES
     A = np.zeros((16, 16))
-    A[:n, :n] = DOP853.A
-    A[n + 1:, :] = DOP853.A_EXTRA
+    A[:n, :n] = coefficients(RC.DOP853_A)
+    A[n + 1:, :] = coefficients(RC.DOP853_A_EXTRA)
     C = np.zeros(16)
-    C[:n] = DOP853.C
-    C[n + 1:] = DOP853.C_EXTRA
+    C[:n] = coefficients(RC.DOP853_C)
+    C[n + 1:] = coefficients(RC.DOP853_C_EXTRA)
     A45 = np.zeros((7, 7))
-    A45[:RK45_STAGES, :RK45_STAGES - 1] = RK45.A
+    A45[:RK45_STAGES, :RK45_STAGES - 1] = coefficients(RC.RK45_A)
     C45 = np.zeros(7)
-    C45[:RK45_STAGES] = RK45.C
-    arrays = (A, np.array(DOP853.B, float), C, np.array(DOP853.E3, float), np.array(DOP853.E5, float),
-              np.array(DOP853.D, float), A45, np.array(RK45.B, float), C45, np.array(RK45.E, float))
+    C45[:RK45_STAGES] = coefficients(RC.RK45_C)
+    arrays = (A, coefficients(RC.DOP853_B), C, coefficients(RC.DOP853_E3), coefficients(RC.DOP853_E5),
+              coefficients(RC.DOP853_D), A45, coefficients(RC.RK45_B), C45, coefficients(RC.RK45_E))
     return Tableau(*(np.ascontiguousarray(a, dtype=np.float64) for a in arrays))
 
 
