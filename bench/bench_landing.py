@@ -2,12 +2,16 @@
 
     python bench/bench_landing.py [--sizes 1,9,90] [--controllers pid,fuzzy]
     python bench/bench_landing.py --ref 3065a9a [--repeat 3] [--sizes 9,90]
+    python bench/bench_landing.py --ref 9177fb9 --compile [--repeat 2]
 
 N runs = (kind, seed) scenarios over static / moving / uncertain; the kernel's compile time (first call, or
 numba's on-disk cache) is excluded by a warm-up call and reported separately. With ``--ref COMMIT`` the fused
 kernel's times (best of ``--best`` calls per size and controller, in a fresh process per tree and repetition)
 are measured on this tree and on that commit side by side (``bench/reftree.py``), with the ratio this / ref;
 those figures are process CPU time (the machine is shared) with ``--threads`` numba threads (default 1).
+With ``--compile`` it measures instead the cold compile of ``gfstool simulate specs/landing.yaml --json`` on
+both trees: per repetition and tree a cold process (empty ``GFSTOOL_CACHE_DIR`` and ``NUMBA_CACHE_DIR``) and a
+warm one (the same caches, filled), process CPU (user + sys) each; compile = cold - warm.
 """
 
 from __future__ import annotations
@@ -51,6 +55,55 @@ def _child(cfg, args) -> None:
     print(json.dumps(out))
 
 
+def _cpu_run(tree, cache) -> float:
+    """CPU s (user + sys) of one ``gfstool simulate specs/landing.yaml --json`` process in ``tree``."""
+    import resource
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=str(tree), GFSTOOL_CACHE_DIR=str(cache), NUMBA_CACHE_DIR=str(cache / "numba"))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run([sys.executable, "-m", "gfstool", "simulate", "specs/landing.yaml", "--json"], cwd=tree,
+                          env=env, capture_output=True, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise SystemExit(f"{tree}: gfstool simulate failed:\n{proc.stderr[-3000:]}")
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def compile_side_by_side(ref: str, repeat: int) -> None:
+    """Cold and warm CPU s of ``gfstool simulate specs/landing.yaml`` on ``ref`` and this tree, interleaved."""
+    import statistics
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory(prefix="gfs-bench-landing-") as tmp:
+        ref_tree = Path(tmp) / "ref"
+        ref_tree.mkdir()
+        archive = subprocess.run(["git", "-C", str(repo), "archive", ref], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
+        trees = {f"ref {ref}": ref_tree, "this tree": repo}
+        got: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
+        print(f"cold / warm gfstool simulate specs/landing.yaml, {repeat} repetitions per tree, interleaved; "
+              f"load average {os.getloadavg()[0]:.1f}", flush=True)
+        for rep in range(repeat):
+            for name, tree in trees.items():
+                cache = Path(tmp) / f"cache-{rep}-{name.replace(' ', '_')}"
+                cold = _cpu_run(tree, cache)
+                warm = _cpu_run(tree, cache)
+                got[name].append((cold, warm))
+                print(f"  {rep + 1:>2} {name:>16}: cold {cold:.1f} CPU s, warm {warm:.1f} CPU s, compile "
+                      f"{cold - warm:.1f} CPU s", flush=True)
+        comp = {k: [c - w for c, w in v] for k, v in got.items()}
+        for k, v in comp.items():
+            print(f"{k:>16}: compile CPU s min {min(v):.1f} median {statistics.median(v):.1f} max {max(v):.1f}; "
+                  f"warm median {statistics.median(w for _, w in got[k]):.1f}")
+        (_, r), (_, t) = comp.items()
+        print(f"this / ref (median compile): {statistics.median(t) / statistics.median(r):.3f}; load average now "
+              f"{os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1,9,90")
@@ -60,8 +113,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="with --ref: processes per tree")
     ap.add_argument("--best", type=int, default=3, help="with --ref: calls per size, the fastest counts")
     ap.add_argument("--threads", type=int, default=1, help="with --ref: numba threads per process")
+    ap.add_argument("--compile", action="store_true", help="with --ref: cold compile of simulate specs/landing.yaml")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.ref and args.compile:
+        compile_side_by_side(args.ref, args.repeat)
+        return
     if args.ref:
         os.environ["NUMBA_NUM_THREADS"] = str(args.threads)  # inherited by both trees' processes
         sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
