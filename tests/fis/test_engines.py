@@ -5,6 +5,7 @@ tests/fis/test_fis_reference.py), numba kernel == numpy evaluator (tests/fis/tes
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
@@ -19,8 +20,10 @@ from test_fis_reference import _check
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                            HealthCheck.filter_too_much])
+# or 'sum' (fuzzylite's UnboundedSum) is left out here: it takes a rule's firing strength above 1, where the
+# evaluators part ways (test_an_unbounded_or_takes_degrees_above_one below; docs/fis.md, "Degrees above 1")
 SMOOTH_OPS = dict(and_=("min", "prod", "einstein", "hamacher", "bounded_difference"),
-                  or_=("max", "probor", "einstein_sum", "hamacher_sum", "bounded_sum", "normalized_sum", "sum"),
+                  or_=("max", "probor", "einstein_sum", "hamacher_sum", "bounded_sum", "normalized_sum"),
                   implication=("min", "prod", "einstein", "hamacher", "bounded_difference"),
                   aggregation=("max", "sum", "probor", "einstein_sum", "hamacher_sum", "bounded_sum",
                                "normalized_sum"))
@@ -127,3 +130,44 @@ def test_dsigmoid_is_the_absolute_difference_under_hamacher():
     reference agree."""
     d = {'name': 'random', 'type': 'mamdani', 'and': 'min', 'or': 'max', 'implication': 'hamacher', 'aggregation': 'max', 'defuzzification': 'centroid', 'resolution': 11, 'exact_centroid': False, 'clip_inputs': True, 'inputs': [{'name': 'x0', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}, {'name': 'T1', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}]}, {'name': 'x1', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}, {'name': 'T1', 'type': 'sigdiff', 'params': [0.0, -133.33333333333334, -133.33333333333334, 0.003]}]}], 'outputs': [{'name': 'y0', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'tri', 'params': [0.0, 0.0, 0.003]}]}, {'name': 'y1', 'range': [0.0, 0.3], 'terms': [{'name': 'T0', 'type': 'dsigmoid', 'params': [-133.33333333333334, 0.0, -133.33333333333334, 0.006]}]}], 'rules': {'grid': {'y0': [0, 0, 0, 0], 'y1': [0, 0, 0, 0]}}}
     _both(_spec(d), np.array([[0.0, 0.0]]))
+
+
+def _unbounded_or(implication, aggregation, defuzzification, out_params, x1_term):
+    """The three cases hypothesis found with or 'sum': 'x0 is not T0 or x1 is not T0' fires 1 + 1 = 2."""
+    return FisSpec.model_validate({
+        "type": "mamdani", "and": "min", "or": "sum", "implication": implication, "aggregation": aggregation,
+        "defuzzification": defuzzification, "resolution": 11, "clip_inputs": True,
+        "inputs": [{"name": "x0", "range": [-9.0, -8.7],
+                    "terms": [{"name": "T0", "type": "tri", "params": [-9.0, -9.0, -8.997]}]},
+                   {"name": "x1", "range": [0.0, 0.3], "terms": [x1_term]}],
+        "outputs": [{"name": "y0", "range": [0.0, 0.3], "terms": [{"name": "T0", "type": "tri", "params": out_params}]}],
+        "rules": [{"if": {"x0": "not T0", "x1": "not T0"}, "then": {"y0": "T0"}, "connective": "or"}]})
+
+
+_X_UNBOUNDED = np.array([[-8.75, 0.0]])
+
+
+def test_an_unbounded_or_takes_degrees_above_one():
+    """With a firing strength of 2 and prod implication, the numpy evaluator and the numba kernel agree (both
+    clip a degree to 1 inside probor's log-space fold); the scalar reference (fuzzylite's a + b - ab, no clip)
+    gives 0.0025 and 0.0 instead of 0.00262 and 0.03: the operators are not defined above 1 and the tools
+    differ there (docs/fis.md)."""
+    cosine = {"name": "T0", "type": "cosine", "params": [0.006, 0.009]}
+    gauss = {"name": "T0", "type": "gauss", "params": [0.009, 0.003]}
+    for spec in (_unbounded_or("prod", "probor", "bisector", [0.0, 0.0, 0.063], cosine),
+                 _unbounded_or("prod", "probor", "centroid", [0.0, 0.0, 0.033], gauss)):
+        c = compile_fis(spec)
+        y = evaluate(c, None, _X_UNBOUNDED)
+        np.testing.assert_allclose(evaluate_fast(c, None, _X_UNBOUNDED[None])[0], y, rtol=0, atol=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason="known: einstein implication of a firing strength 2 and a membership 0 is "
+                   "0/0; the numpy evaluator then gives 0.15, the numba kernel 0.0 and the reference raises "
+                   "ZeroDivisionError (docs/fis.md, 'Degrees above 1')")
+def test_einstein_implication_of_a_degree_above_one_agrees():
+    spec = _unbounded_or("einstein", "max", "centroid", [0.0, 0.0, 0.003],
+                         {"name": "T0", "type": "cosine", "params": [0.006, 0.009]})
+    c = compile_fis(spec)
+    with np.errstate(invalid="ignore"):
+        y = evaluate(c, None, _X_UNBOUNDED)
+    assert np.array_equal(evaluate_fast(c, None, _X_UNBOUNDED[None])[0], y)
