@@ -73,17 +73,15 @@ def _cpu_run(tree, cache) -> float:
 def compile_side_by_side(ref: str, repeat: int) -> None:
     """Cold and warm CPU s of ``gfstool simulate specs/landing.yaml`` on ``ref`` and this tree, interleaved."""
     import statistics
-    import subprocess
     import tempfile
     from pathlib import Path
 
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from reftree import archive_tree
+
     repo = Path(__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory(prefix="gfs-bench-landing-") as tmp:
-        ref_tree = Path(tmp) / "ref"
-        ref_tree.mkdir()
-        archive = subprocess.run(["git", "-C", str(repo), "archive", ref], capture_output=True, check=True)
-        subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
-        trees = {f"ref {ref}": ref_tree, "this tree": repo}
+        trees = {f"ref {ref}": archive_tree(ref, Path(tmp)), "this tree": repo}
         got: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
         print(f"cold / warm gfstool simulate specs/landing.yaml, {repeat} repetitions per tree, interleaved; "
               f"load average {os.getloadavg()[0]:.1f}", flush=True)

@@ -19,6 +19,15 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
+def archive_tree(ref: str, tmp: Path) -> Path:
+    """``git archive`` of commit ``ref`` extracted into ``tmp / "ref"``; returns that directory."""
+    ref_tree = Path(tmp) / "ref"
+    ref_tree.mkdir()
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", ref], capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
+    return ref_tree
+
+
 def _child(script: Path, tree: Path, args: list[str], cache: Path) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=str(tree), GFSTOOL_CACHE_DIR=str(cache))
     proc = subprocess.run([sys.executable, str(script), "--child", *args], cwd=tree, env=env, capture_output=True,
@@ -32,11 +41,7 @@ def side_by_side(script: str, ref: str, args: list[str], repeat: int) -> None:
     """Run ``script --child ARGS`` ``repeat`` times on this tree and on ``ref``; print medians and ratios."""
     script_p = Path(script).resolve()
     with tempfile.TemporaryDirectory(prefix="gfs-bench-ref-") as tmp:
-        ref_tree = Path(tmp) / "ref"
-        ref_tree.mkdir()
-        archive = subprocess.run(["git", "-C", str(REPO), "archive", ref], capture_output=True, check=True)
-        subprocess.run(["tar", "-x", "-C", str(ref_tree)], input=archive.stdout, check=True)
-        trees = {f"ref {ref}": ref_tree, "this tree": REPO}
+        trees = {f"ref {ref}": archive_tree(ref, Path(tmp)), "this tree": REPO}
         rows: dict[str, list[dict[str, float]]] = {k: [] for k in trees}
         print(f"{script_p.name} {' '.join(args)}: {repeat} repetitions per tree, interleaved; load average "
               f"{os.getloadavg()[0]:.1f}", flush=True)
