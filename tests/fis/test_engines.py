@@ -157,8 +157,7 @@ def test_an_unbounded_or_takes_degrees_above_one():
     for spec in (_unbounded_or("prod", "probor", "bisector", [0.0, 0.0, 0.063], cosine),
                  _unbounded_or("prod", "probor", "centroid", [0.0, 0.0, 0.033], gauss)):
         c = compile_fis(spec)
-        y = evaluate(c, None, _X_UNBOUNDED)
-        np.testing.assert_allclose(evaluate_fast(c, None, _X_UNBOUNDED[None])[0], y, rtol=0, atol=1e-12)
+        _compare(spec, c, None, _X_UNBOUNDED[None], evaluate_fast(c, None, _X_UNBOUNDED[None]))  # test_fast's
 
 
 @pytest.mark.xfail(strict=True, reason="known: einstein implication of a firing strength 2 and a membership 0 is "
