@@ -24,6 +24,9 @@ IMP_MIN, IMP_PROD = 0, 1
 AGG_MAX, AGG_SUM, AGG_PROBOR = 0, 1, 2
 CENTROID, BISECTOR, MOM, SOM, LOM, WTAVER, WTSUM = range(7)
 KIND_MAMDANI, KIND_SUGENO, KIND_TSUKAMOTO = 0, 1, 2
+# the exact centroid scales activations all below TINY_ACTIVATION by ACTIVATION_SCALE (a power of two: no bit of
+# the centroid changes, but its areas stay out of the subnormal numbers, where a product keeps few bits)
+TINY_ACTIVATION, ACTIVATION_SCALE = 2.0 ** -900, 2.0 ** 900
 _KIND = {"mamdani": KIND_MAMDANI, "sugeno": KIND_SUGENO, "tsukamoto": KIND_TSUKAMOTO}
 _AND = REG.TNORM_CODE
 _OR = REG.SNORM_CODE

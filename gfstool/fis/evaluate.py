@@ -203,10 +203,16 @@ def exact_centroid(types: np.ndarray, p: np.ndarray, h: np.ndarray, lo: float, h
     the MF corners, the crossings of each edge with every activation level, and the pairwise crossings of
     edges. Between consecutive candidates g is linear, so evaluating it at two interior points gives the
     exact integrals of g and y*g (vertical shoulders are handled because no evaluation sits on a jump).
+    Where every activation is below ``compiled.TINY_ACTIVATION`` (a rule fired at 1e-300, say), g is computed scaled
+    by ``compiled.ACTIVATION_SCALE``, a power of two that changes no bit of the centroid but keeps the areas out of
+    the subnormal numbers (where a product keeps only a few of its 53 bits).
     Returns (centroid (P, B), empty (P, B) bool).
     """
     q = _trap4(types, p)[:, None]  # (P, 1, K, 4)
     a, b, cc, d = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    up = np.where(h.max(axis=-1, keepdims=True, initial=0.0) < C.TINY_ACTIVATION, C.ACTIVATION_SCALE, 1.0)
+    if imp_op != C.IMP_MIN:
+        h = h * up  # exact: a power of two
     s = np.ones_like(h) if imp_op == C.IMP_MIN else h  # edge scale
     with np.errstate(divide="ignore", invalid="ignore"):
         # lines y = m x + k of every rising and falling edge (non-vertical)
@@ -237,7 +243,7 @@ def exact_centroid(types: np.ndarray, p: np.ndarray, h: np.ndarray, lo: float, h
 
     def g_at(x):  # x (P, B, J) -> (P, B, J)
         mu = trapezoid(x[..., None, :], a[..., None], b[..., None], cc[..., None], d[..., None])  # (P,B,K,J)
-        v = np.minimum(h[..., None], mu) if imp_op == C.IMP_MIN else h[..., None] * mu
+        v = np.minimum(h[..., None], mu) * up[..., None] if imp_op == C.IMP_MIN else h[..., None] * mu
         return v.max(axis=-2)
 
     g1, g3 = g_at(q1), g_at(q3)

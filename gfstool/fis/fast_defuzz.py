@@ -30,7 +30,8 @@ def _corners(kind, prm, j):
 
 
 @_jit
-def _g_exact(x, s0, K, out_type, op, work, o_act, imp_prod):
+def _g_exact(x, s0, K, out_type, op, work, o_act, imp_prod, up):
+    """g(x) * up; ``up`` is a power of two (``compiled.ACTIVATION_SCALE`` or 1)."""
     g = 0.0
     for k in range(K):
         h = work[o_act + k]
@@ -38,7 +39,7 @@ def _g_exact(x, s0, K, out_type, op, work, o_act, imp_prod):
             continue
         a, b, c, d = _corners(out_type[s0 + k], op, s0 + k)
         mu = trap_mu(x, a, b, c, d)
-        v = h * mu if imp_prod else min(h, mu)
+        v = (h * up) * mu if imp_prod else min(h, mu) * up
         if v > g:
             g = v
     return g
@@ -49,7 +50,13 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
     """Exact centroid of max_k imp(act_k, mu_k) on [lo, hi]; see ``evaluate.exact_centroid``: g is piecewise
     linear with kinks among the MF corners, edge x activation-level crossings and edge x edge crossings, so
     two interior evaluations per piece integrate it exactly. Only MFs with act_k > 0 contribute (a zero
-    activation gives a zero set). Returns (value, empty)."""
+    activation gives a zero set). Tiny activations are scaled as in ``evaluate.exact_centroid``.
+    Returns (value, empty)."""
+    top = 0.0
+    for k in range(K):
+        top = max(top, work[o_act + k])
+    up = C.ACTIVATION_SCALE if top < C.TINY_ACTIVATION else 1.0
+    level = up if imp_prod else 1.0  # the activation levels' scale
     work[o_c] = lo
     work[o_c + 1] = hi
     n = 2
@@ -63,7 +70,7 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
             if lo < z < hi:
                 work[o_c + n] = z
                 n += 1
-        sc = h if imp_prod else 1.0
+        sc = h * up if imp_prod else 1.0
         if b > a:
             m = sc / (b - a)
             work[o_lm + ne] = m
@@ -81,7 +88,7 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
             h = work[o_act + k]
             if h <= 0.0:
                 continue
-            z = (h - ke) / me
+            z = (h * level - ke) / me
             if lo < z < hi:
                 work[o_c + n] = z
                 n += 1
@@ -100,8 +107,8 @@ def _exact_centroid(out_type, op, s0, K, lo, hi, imp_prod, work, o_act, o_lm, o_
         L = work[o_c + i + 1] - x0
         if not (L > 0.0):
             continue
-        g1 = _g_exact(x0 + 0.25 * L, s0, K, out_type, op, work, o_act, imp_prod)
-        g3 = _g_exact(x0 + 0.75 * L, s0, K, out_type, op, work, o_act, imp_prod)
+        g1 = _g_exact(x0 + 0.25 * L, s0, K, out_type, op, work, o_act, imp_prod, up)
+        g3 = _g_exact(x0 + 0.75 * L, s0, K, out_type, op, work, o_act, imp_prod, up)
         mid = 0.5 * (g1 + g3)
         slope = (g3 - g1) / (0.5 * L)
         xm = x0 + 0.5 * L

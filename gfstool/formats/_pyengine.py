@@ -91,6 +91,9 @@ def _div(a, b):
 
 def _exact_centroid(types, params, h, lo, hi, imp):
     K = len(types)
+    up = 2.0 ** 900 if max(h) < 2.0 ** -900 else 1.0  # tiny activations: keep the areas out of subnormals
+    if imp != 0:
+        h = [v * up for v in h]
     q = []
     for t, p in zip(types, params):
         q.append((p[0], p[1], p[1], p[2]) if t == TRI else (p[0], p[1], p[2], p[3]))
@@ -122,7 +125,7 @@ def _exact_centroid(types, params, h, lo, hi, imp):
         for j in range(K):
             a, b, c, d = q[j]
             mu = _trap(x, a, b, c, d)
-            v = (h[j] if h[j] < mu else mu) if imp == 0 else h[j] * mu
+            v = (h[j] if h[j] < mu else mu) * up if imp == 0 else h[j] * mu
             best = v if best is None or v > best else best
         return best
 

@@ -94,8 +94,13 @@ static int cmp_double(const void *pa, const void *pb)
 static int exact_centroid(int s0, int K, const double *h, double lo, double hi, double *result)
 {
     double q[KMAX][4], m[2 * KMAX], k[2 * KMAX], cand[NCAND], areas[NCAND], moments[NCAND];
+    double hs[KMAX] = {0.0}, top = 0.0, up;
     int j, e, e1, e2, n = 0, J;
     double area;
+    for (j = 0; j < K; j++) top = h[j] > top ? h[j] : top;
+    /* tiny activations: a power-of-two scale keeps the areas out of the subnormal numbers */
+    up = top < ldexp(1.0, -900) ? ldexp(1.0, 900) : 1.0;
+    for (j = 0; j < K; j++) hs[j] = IMP == 0 ? h[j] : h[j] * up;
     for (j = 0; j < K; j++) {
         const double *p = out_params[s0 + j];
         q[j][0] = p[0]; q[j][1] = p[1];
@@ -103,7 +108,7 @@ static int exact_centroid(int s0, int K, const double *h, double lo, double hi, 
         else { q[j][2] = p[2]; q[j][3] = p[3]; }
     }
     for (j = 0; j < K; j++) {
-        double s = IMP == 0 ? 1.0 : h[j];
+        double s = IMP == 0 ? 1.0 : hs[j];
         m[j] = (q[j][1] > q[j][0]) ? s / (q[j][1] - q[j][0]) : NAN;
         k[j] = -m[j] * q[j][0];
         m[K + j] = (q[j][3] > q[j][2]) ? -s / (q[j][3] - q[j][2]) : NAN;
@@ -112,7 +117,7 @@ static int exact_centroid(int s0, int K, const double *h, double lo, double hi, 
     for (j = 0; j < K; j++)
         for (e = 0; e < 4; e++) cand[n++] = q[j][e];
     for (e = 0; e < 2 * K; e++)
-        for (j = 0; j < K; j++) cand[n++] = (h[j] - k[e]) / m[e];
+        for (j = 0; j < K; j++) cand[n++] = (hs[j] - k[e]) / m[e];
     for (e1 = 0; e1 < 2 * K; e1++)
         for (e2 = 0; e2 < 2 * K; e2++) cand[n++] = (k[e2] - k[e1]) / (m[e1] - m[e2]);
     cand[n++] = lo;
@@ -133,7 +138,7 @@ static int exact_centroid(int s0, int K, const double *h, double lo, double hi, 
             double best = 0.0;
             for (j = 0; j < K; j++) {
                 double u = trap(xs[t], q[j][0], q[j][1], q[j][2], q[j][3]);
-                double v = IMP == 0 ? (h[j] < u ? h[j] : u) : h[j] * u;
+                double v = IMP == 0 ? (h[j] < u ? h[j] : u) * up : hs[j] * u;
                 if (j == 0 || v > best) best = v;
             }
             g[t] = best;

@@ -12,6 +12,7 @@ after dropping points whose largest activation is < 1e-3 (where the area can be 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -89,3 +90,36 @@ def test_exact_centroid_known_shapes():
     assert abs(one({"tri": [1, 2, 6]}, imp="prod", x=0.3) - 3.0) < 1e-12
     # trap (0, 1, 3, 10) fully fired: area 1/2 + 2 + 7/2 = 6, moment 1/3 + 4 + (7/2)(3 + 7/3) = 23
     assert abs(one({"trap": [0, 1, 3, 10]}) - 23 / 6) < 1e-12
+
+
+def tiny_activation_spec(implication: str):
+    """One rule fired at mu = x on a rising edge, so x = 1e-316 fires it at a subnormal degree."""
+    from gfstool.spec.fis import FisSpec
+
+    return FisSpec.model_validate({
+        "name": "tiny", "exact_centroid": True, "implication": implication,
+        "inputs": [{"name": "a", "range": [0, 1], "terms": [{"name": "R", "tri": [0, 1, 1]}]}],
+        "outputs": [{"name": "y", "range": [0, 0.3], "terms": [{"name": "T", "trap": [0, 0, 0, 0.003]}]}],
+        "rules": ["if a is R then y is T"]})
+
+
+#: (implication, centroid as the activation h -> 0+): min clips the trapezoid to the rectangle [0, 0.003];
+#: prod scales it, and a trapezoid (0, 0, 0, 0.003) is the right triangle with centroid 0.003 / 3
+TINY_CASES = [("min", 0.0015), ("prod", 0.001)]
+
+
+@pytest.mark.parametrize("implication, limit", TINY_CASES)
+@pytest.mark.parametrize("x", [1e-316, 4.4922257e-317, 5e-324, 1e-200])
+def test_exact_centroid_of_tiny_activations(implication, limit, x):
+    """Found by the random-FIS test: at a subnormal activation (a gauss term 38 sigma away) the kernel gave
+    0.0015031 and numpy 0.00146644 for 0.0015, since a product of subnormals keeps only a few bits. Both now
+    scale such activations by a power of two (changing no bit of a normal-range centroid). Exact up to
+    O(h) terms and the rounding of ~10 pieces' sums: 32 ulps of the limit."""
+    from gfstool.fis.fast import evaluate_fast
+
+    c = compile_fis(tiny_activation_spec(implication))
+    pts = np.array([[x]])
+    y_np = evaluate_with_info(c, None, pts)[0][0, 0]
+    y_kernel = evaluate_fast(c, None, pts[None])[0, 0, 0]
+    assert abs(y_np - limit) <= 32 * 2.0 ** -53 * limit, y_np
+    assert abs(y_kernel - limit) <= 32 * 2.0 ** -53 * limit, y_kernel

@@ -22,6 +22,7 @@ from gfstool.fis import compile_fis, evaluate
 from gfstool.formats._common import flat_rules
 from gfstool.formats import ccode, fcl, fll, matlab, pycode  # noqa: F401
 from strategies import fis_inputs, fis_specs
+from test_fis_exact import TINY_CASES, tiny_activation_spec
 from test_formats_helpers import (bundled_examples, export_or_refusal, fuzzylite_cli, inside_points, octave_evalfis, require, run_c,
                                   tool_centroid)
 
@@ -227,3 +228,19 @@ def test_python_export_random_fis(data):
 def test_require_names_the_package():
     with pytest.raises(AssertionError, match="apt-get install -y no-such-package"):
         require("no-such-tool-gfstool", "no-such-package")
+
+
+@pytest.mark.parametrize("implication, limit", TINY_CASES)
+def test_exports_exact_centroid_of_tiny_activations(implication, limit, tmp_path):
+    """The exported C and Python engines scale subnormal activations as the evaluator does (the case of
+    tests/fis/test_fis_exact.py::test_exact_centroid_of_tiny_activations)."""
+    spec = tiny_activation_spec(implication)
+    x = np.array([[1e-316], [5e-324], [0.5]])
+    want = evaluate(compile_fis(spec), None, x)
+    assert abs(want[0, 0] - limit) <= 32 * 2.0 ** -53 * limit
+    got_c = run_c(ccode.to_string(spec), spec.name, 1, 1, x, tmp_path)
+    ns: dict = {}
+    exec(compile(pycode.to_string(spec), "<export>", "exec"), ns)  # noqa: S102 - our own generated code
+    got_py = np.array([ns["evaluate"](list(row)) for row in x])
+    np.testing.assert_allclose(got_c, want, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(got_py, want, rtol=1e-12, atol=0)
