@@ -32,6 +32,8 @@ from pydantic import Field, SerializerFunctionWrapHandler, field_validator, mode
 
 from gfstool.fis import registry as REG
 from gfstool.spec.base import StrictModel, field_error
+from gfstool.spec.fis_checks import (  # noqa: F401 (re-exported)
+    _split, _term_index, clause, formula_reads, output_order, rule_levels, term_index)
 from gfstool.spec.rules import _CLAUSE_RE, _RULE_RE, RuleGrid, RuleSpec, RulesSpec, _rules_kind  # noqa: F401
 from gfstool.spec.wording import did_you_mean
 
@@ -373,104 +375,3 @@ class FisSpec(StrictModel):
                     raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
                 _term_index(outputs[var], t, ("rules", r, "then", var))
         rule_levels(self)  # refuses a cycle of outputs
-
-
-def formula_reads(spec: "FisSpec") -> list[set[str]]:
-    """Per output, the other outputs its function consequents' formulas read."""
-    from gfstool.expr import compile_expr
-
-    outs = [o.name for o in spec.outputs]
-    names = [v.name for v in spec.inputs] + outs
-    return [{n for t in o.terms if t.formula is not None for n in compile_expr(t.formula, names).names_used
-             if n in outs and n != o.name} for o in spec.outputs]
-
-
-def output_order(spec: "FisSpec") -> list[int]:
-    """Output indices in evaluation order: an output whose formulas read other outputs after them (fuzzylite
-    defuzzifies in declaration order, which its example files respect); a cycle is refused, naming it."""
-    reads = formula_reads(spec)
-    pos = {o.name: k for k, o in enumerate(spec.outputs)}
-    order: list[int] = []
-    state: dict[int, int] = {}
-
-    def visit(k: int, path: list[int]) -> None:
-        if state.get(k) == 1:
-            cycle = [spec.outputs[j].name for j in path[path.index(k):]] + [spec.outputs[k].name]
-            raise field_error(("outputs", path[-1], "terms"), f"formulas read each other in a cycle: {' -> '.join(cycle)}")
-        if state.get(k) == 2:
-            return
-        state[k] = 1
-        for name in sorted(reads[k], key=pos.get):
-            visit(pos[name], path + [k])
-        state[k] = 2
-        order.append(k)
-
-    for k in range(len(spec.outputs)):
-        visit(k, [])
-    return order
-
-
-def rule_levels(spec: "FisSpec") -> list[int]:
-    """Evaluation level of each explicit rule: 0 when its antecedent reads inputs only, else 1 + the highest
-    level of the rules concluding an output it reads (fuzzylite's chained outputs, evaluated in dependency
-    order). A cycle of outputs is refused, naming it."""
-    outputs = [o.name for o in spec.outputs]
-    if isinstance(spec.rules, RuleGrid):
-        return [0] * math.prod(len(v.terms) for v in spec.inputs)
-    reads = [{v for v, t in rule.if_.items() if v in outputs and t.strip().lower() != "any"} for rule in spec.rules]
-    writes = [set(rule.then) for rule in spec.rules]
-    deps = {o: set().union(*([reads[r] for r in range(len(reads)) if o in writes[r]] or [set()])) for o in outputs}
-    state: dict[str, int] = {}
-    level: dict[str, int] = {}
-
-    def visit(o: str, path: list[str]) -> int:
-        if state.get(o) == 1:
-            cycle = path[path.index(o):] + [o]
-            # the rule closing the cycle: it concludes the last output on the path and reads o
-            r = next(r for r in range(len(reads)) if cycle[-2] in writes[r] and o in reads[r])
-            raise field_error(("rules", r), f"outputs form a cycle: {' -> '.join(reversed(cycle))}")
-        if o not in level:
-            state[o] = 1
-            level[o] = 1 + max([visit(d, path + [o]) for d in deps[o]], default=-1)
-            state[o] = 2
-        return level[o]
-
-    for o in outputs:
-        visit(o, [])
-    return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
-
-
-def _split(value: str, path: tuple[Any, ...]) -> tuple[tuple[str, ...], str | None]:
-    """(hedges, term) of a clause value (gfstool.fis.hedges.split_value), errors at ``path``."""
-    from gfstool.fis.hedges import split_value
-
-    try:
-        return split_value(value)
-    except ValueError as exc:
-        raise field_error(path, str(exc)) from None
-
-
-def clause(value: str) -> tuple[tuple[str, ...], str | None]:
-    """Public form of the clause split (spec already validated): ``'not very Good'`` -> (('not', 'very'), 'Good')."""
-    return _split(value, ())
-
-
-def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:
-    """Index of a term given by name or 0-based index; -1 / 'none' for an empty grid cell."""
-    if isinstance(cell, str):
-        if allow_none and cell.lower() == "none":
-            return -1
-        if cell in var.labels:
-            return var.labels.index(cell)
-        raise field_error(path, f"{var.name} has no term {cell!r}{did_you_mean(cell, var.labels)}; "
-                               f"its terms are {var.labels}")
-    if allow_none and cell == -1:
-        return -1
-    if not 0 <= cell < len(var.terms):
-        raise field_error(path, f"rule index {cell} out of range for {var.name} (0..{len(var.terms) - 1})")
-    return cell
-
-
-def term_index(var: VariableSpec, cell: int | str) -> int:
-    """Public form of the term lookup (spec already validated)."""
-    return _term_index(var, cell, ())
