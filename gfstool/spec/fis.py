@@ -20,6 +20,9 @@ Example::
 A term is ``{name, <shape>: [params]}`` (or ``{name, type, params}``). Rules are either a ``grid`` or a list of
 explicit rules, each a string ``"if temperature is not Cool and ... then speed is Low with 0.5"`` or a mapping
 ``{if: {temperature: Cool}, then: {speed: Low}, connective: and, weight: 1}``.
+
+The rules' models are ``gfstool.spec.rules``'s, the checks across sections (rules against variables,
+output order, rule levels) ``gfstool.spec.fis_checks``'s; this module re-exports their names.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from pydantic import Field, SerializerFunctionWrapHandler, field_validator, mode
 from gfstool.fis import registry as REG
 from gfstool.spec.base import StrictModel, field_error
 from gfstool.spec.fis_checks import (  # noqa: F401 (re-exported)
-    _split, _term_index, clause, formula_reads, output_order, rule_levels, term_index)
+    _split, _term_index, check_rules, clause, formula_reads, output_order, rule_levels, term_index)
 from gfstool.spec.rules import _CLAUSE_RE, _RULE_RE, RuleGrid, RuleSpec, RulesSpec, _rules_kind  # noqa: F401
 from gfstool.spec.wording import did_you_mean
 
@@ -260,7 +263,7 @@ class FisSpec(StrictModel):
                                           f"linear takes n_inputs + 1 = {len(self.inputs) + 1} parameters, got {len(t.params)}")
         for i, o in enumerate(self.outputs):
             self._check_output(i, o)
-        self._check_rules()
+        check_rules(self)
         output_order(self)  # refuses formulas that read each other in a cycle
         return self
 
@@ -317,61 +320,3 @@ class FisSpec(StrictModel):
                 if REG.BY_NAME[t.type].centre is None:
                     raise field_error(("outputs", i, "terms", j, "type"),
                                       f"{t.type} has no centre for wtaver; use a grid defuzzifier")
-
-    def _check_rules(self) -> None:
-        inputs = {v.name: v for v in self.inputs}
-        outputs = {v.name: v for v in self.outputs}
-        if isinstance(self.rules, RuleGrid):
-            grid = self.rules.grid
-            if isinstance(grid, list):
-                if len(self.outputs) != 1:
-                    raise field_error(("rules", "grid"), "with several outputs, grid maps each output name to its cells")
-                grid = {self.outputs[0].name: grid}
-            n_cells = math.prod(len(v.terms) for v in self.inputs)
-            for out_name, cells in grid.items():
-                path = ("rules", "grid") if isinstance(self.rules.grid, list) else ("rules", "grid", out_name)
-                if out_name not in outputs:
-                    raise field_error(path, f"unknown output {out_name!r}{did_you_mean(out_name, outputs)}; "
-                                             f"outputs are {list(outputs)}")
-                if len(cells) != n_cells:
-                    raise field_error(path, f"grid needs {n_cells} cells (the product of the inputs' term counts), got {len(cells)}")
-                for k, c in enumerate(cells):
-                    _term_index(outputs[out_name], c, path + (k,), allow_none=True)
-            missing = [o for o in outputs if o not in grid]
-            if missing:
-                raise field_error(("rules", "grid"), f"no grid for output(s) {missing}")
-            return
-        if not self.rules:
-            raise field_error(("rules",), "at least one rule is needed")
-        for r, rule in enumerate(self.rules):
-            used = 0
-            for var, term in rule.if_.items():
-                if var not in inputs and var not in outputs:
-                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
-                                                              f"inputs are {list(inputs)}")
-                if term.strip().lower() == "any":
-                    continue
-                v = inputs[var] if var in inputs else outputs[var]
-                hedges, t = _split(term, ("rules", r, "if", var))
-                if t is None:  # a chain ending in 'any' ('not any'): a constant degree, on the variable's first term
-                    if not v.terms:
-                        raise field_error(("rules", r, "if", var), f"{var} has no terms for {term.strip()!r}")
-                    used += 1
-                    continue
-                # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
-                _term_index(v, t, ("rules", r, "if", var))
-                used += 1
-            if used == 0 and rule.connective == "or":
-                raise field_error(("rules", r, "if"), "an 'or' rule needs at least one input clause")
-            # no clause ('if x is any then ...'): the rule always fires (fuzzylite's degree 1 of 'any')
-            if not rule.then:
-                raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
-            for var, term in rule.then.items():
-                if var not in outputs:
-                    raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
-                                                                f"outputs are {list(outputs)}")
-                hedges, t = _split(term, ("rules", r, "then", var))
-                if t is None:
-                    raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
-                _term_index(outputs[var], t, ("rules", r, "then", var))
-        rule_levels(self)  # refuses a cycle of outputs

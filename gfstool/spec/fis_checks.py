@@ -1,8 +1,8 @@
-"""Checks of a FIS spec across its sections, and the lookups they are built on: the order in which outputs
-whose formulas read other outputs are computed (``output_order``), the level of each rule in fuzzylite's
-chained outputs (``rule_levels``), a clause value's hedges and term (``clause``), a term by name or index
-(``term_index``). ``gfstool.spec.fis.FisSpec`` runs them when it validates; errors are ``field_error``s at the
-offending field."""
+"""Checks of a FIS spec across its sections, and the lookups they are built on: the rules against the
+variables (``check_rules``), the order in which outputs whose formulas read other outputs are computed
+(``output_order``), the level of each rule in fuzzylite's chained outputs (``rule_levels``), a clause value's
+hedges and term (``clause``), a term by name or index (``term_index``). ``gfstool.spec.fis.FisSpec`` runs them
+when it validates; errors are ``field_error``s at the offending field."""
 
 from __future__ import annotations
 
@@ -15,6 +15,67 @@ from gfstool.spec.wording import did_you_mean
 
 if TYPE_CHECKING:
     from gfstool.spec.fis import FisSpec, VariableSpec
+
+
+def check_rules(spec: "FisSpec") -> None:
+    """The rules against the variables: a grid's outputs and cell counts, an explicit rule's variables, terms
+    and hedges; a cycle of chained outputs is refused (``rule_levels``)."""
+    inputs = {v.name: v for v in spec.inputs}
+    outputs = {v.name: v for v in spec.outputs}
+    if isinstance(spec.rules, RuleGrid):
+        grid = spec.rules.grid
+        if isinstance(grid, list):
+            if len(spec.outputs) != 1:
+                raise field_error(("rules", "grid"), "with several outputs, grid maps each output name to its cells")
+            grid = {spec.outputs[0].name: grid}
+        n_cells = math.prod(len(v.terms) for v in spec.inputs)
+        for out_name, cells in grid.items():
+            path = ("rules", "grid") if isinstance(spec.rules.grid, list) else ("rules", "grid", out_name)
+            if out_name not in outputs:
+                raise field_error(path, f"unknown output {out_name!r}{did_you_mean(out_name, outputs)}; "
+                                         f"outputs are {list(outputs)}")
+            if len(cells) != n_cells:
+                raise field_error(path, f"grid needs {n_cells} cells (the product of the inputs' term counts), got {len(cells)}")
+            for k, c in enumerate(cells):
+                _term_index(outputs[out_name], c, path + (k,), allow_none=True)
+        missing = [o for o in outputs if o not in grid]
+        if missing:
+            raise field_error(("rules", "grid"), f"no grid for output(s) {missing}")
+        return
+    if not spec.rules:
+        raise field_error(("rules",), "at least one rule is needed")
+    for r, rule in enumerate(spec.rules):
+        used = 0
+        for var, term in rule.if_.items():
+            if var not in inputs and var not in outputs:
+                raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
+                                                          f"inputs are {list(inputs)}")
+            if term.strip().lower() == "any":
+                continue
+            v = inputs[var] if var in inputs else outputs[var]
+            hedges, t = _split(term, ("rules", r, "if", var))
+            if t is None:  # a chain ending in 'any' ('not any'): a constant degree, on the variable's first term
+                if not v.terms:
+                    raise field_error(("rules", r, "if", var), f"{var} has no terms for {term.strip()!r}")
+                used += 1
+                continue
+            # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
+            _term_index(v, t, ("rules", r, "if", var))
+            used += 1
+        if used == 0 and rule.connective == "or":
+            raise field_error(("rules", r, "if"), "an 'or' rule needs at least one input clause")
+        # no clause ('if x is any then ...'): the rule always fires (fuzzylite's degree 1 of 'any')
+        if not rule.then:
+            raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
+        for var, term in rule.then.items():
+            if var not in outputs:
+                raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
+                                                            f"outputs are {list(outputs)}")
+            hedges, t = _split(term, ("rules", r, "then", var))
+            if t is None:
+                raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
+            _term_index(outputs[var], t, ("rules", r, "then", var))
+    rule_levels(spec)  # refuses a cycle of outputs
 
 
 def formula_reads(spec: "FisSpec") -> list[set[str]]:
