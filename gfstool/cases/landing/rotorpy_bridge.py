@@ -132,19 +132,19 @@ def flown_with(model: RotorPyVehicle):
     """While active, ``gfstool.cases.landing.sim.simulate`` flies ``model`` instead of gfstool's vehicle model (its
     ``initial_state`` and ``step``; everything else of ``gfstool.cases.landing.vehicle`` is kept). Not re-entrant across
     threads: a lock serialises swaps."""
-    from gfstool.cases.landing import sim
+    from gfstool.cases.landing import lockstep  # the numpy path's loop: it calls veh.initial_state / veh.step
 
     with _SWAP_LOCK:
-        real = sim.veh
+        real = lockstep.veh
         proxy = types.ModuleType("gfstool.cases.landing.vehicle[rotorpy]")
         proxy.__dict__.update({k: v for k, v in vars(real).items() if not k.startswith("__")})
         proxy.initial_state = model.initial_state
         proxy.step = model.step
-        sim.veh = proxy
+        lockstep.veh = proxy
         try:
             yield model
         finally:
-            sim.veh = real
+            lockstep.veh = real
 
 
 def fly(cfg, controller: str, scenarios: Sequence[tuple[str, int]], theta: np.ndarray | None = None,
@@ -169,7 +169,7 @@ def fly(cfg, controller: str, scenarios: Sequence[tuple[str, int]], theta: np.nd
         res = simulate(cfg, controller, scenarios, theta=theta, record=record, **kw)
     if model.n_steps == 0:
         raise SimulationError("gfstool.cases.landing.sim.simulate did not call the vehicle model's step: the RotorPy "
-                              "bridge no longer reaches the simulation loop and needs a vehicle hook in sim.py")
+                              "bridge no longer reaches the simulation loop and needs a vehicle hook in lockstep.py")
     return res
 
 

@@ -60,13 +60,14 @@ def test_rotorpy_vehicle_follows_velocity_commands():
 
 def test_swap_is_undone_and_bad_options_raise():
     _require_rotorpy()
-    from gfstool.cases.landing import sim
+    from gfstool.cases.landing import lockstep
 
-    real = sim.veh
+    real = lockstep.veh
     m = rb.RotorPyVehicle()
     with rb.flown_with(m):
-        assert sim.veh is not real and sim.veh.step == m.step and sim.veh.wind_series is real.wind_series
-    assert sim.veh is real
+        swapped = lockstep.veh
+        assert swapped is not real and swapped.step == m.step and swapped.wind_series is real.wind_series
+    assert lockstep.veh is real
     with pytest.raises(SimulationError, match="unknown RotorPy airframe"):
         rb.RotorPyVehicle("nope")
     with pytest.raises(SimulationError, match="k_v must be a positive"):
