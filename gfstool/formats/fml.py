@@ -158,27 +158,90 @@ def _num(elem: ET.Element, attr: str, source: str, line: int) -> float:
         raise ParseError(f"{source}:{line}: expected a number for {attr}, got {v!r}") from None
 
 
-def from_string(text: str, source: str = "<string>") -> FisSpec:
-    """Read FML (JFML layout, namespace optional). Errors name ``source:line``."""
-    data: dict[str, Any] = {}
+def _comment_meta(text: str, source: str, data: dict[str, Any]) -> None:
+    """The ``<!-- gfstool: ... -->`` comments' settings into ``data`` (``_common.meta_parse``)."""
     pos, last, line = 0, 0, 1  # comments by str.find: the regex <!--(.*?)--> was quadratic on unclosed ones
     while (start := text.find("<!--", pos)) >= 0 and (end := text.find("-->", start + 4)) >= 0:
         line += text.count("\n", last, start)
         last = start
         meta_parse(text[start + 4:end], source, line, data)
         pos = end + 3
-    root, lines = _parse_xml(text, source)
-    ln = lambda e: lines.get(id(e), 1)  # noqa: E731
-    if _local(root.tag) != "fuzzySystem":
-        raise ParseError(f"{source}:{ln(root)}: expected root element <fuzzySystem>, got <{_local(root.tag)}>")
-    data["name"] = root.get("name") or "fis"
-    kb = [e for e in root if _local(e.tag) == "knowledgeBase"]
-    if len(kb) != 1:
-        raise ParseError(f"{source}:{ln(root)}: expected one <knowledgeBase>")
-    line_of: dict[tuple, int] = {}
+
+
+def _tsk_terms(var: ET.Element, v: dict[str, Any], where: tuple, source: str, ln, line_of: dict) -> None:
+    """A ``<tskVariable>``'s ``<tskTerm>``s (order 0: a constant; order 1: ``c a1 .. an``) into ``v["terms"]``;
+    ``where`` is the variable's ``(field, index)``."""
+    if var.get("combination", "WA") != "WA":
+        raise ParseError(f"{source}:{ln(var)}: combination {var.get('combination')!r} is not supported; expected WA")
+    for t in var:
+        vals = []
+        for x in t:
+            if _local(x.tag) == "tskValue":
+                try:
+                    vals.append(float((x.text or "").strip()))
+                except ValueError:  # found by fuzzing: '- - -' as a value was a traceback
+                    raise ParseError(f"{source}:{ln(x)}: expected a number in <tskValue>, got "
+                                     f"{(x.text or '').strip()[:40]!r}") from None
+        order = t.get("order", "0")
+        if order == "0" and len(vals) == 1:
+            term = {"name": t.get("name"), "type": "constant", "params": vals}
+        elif order == "1":
+            term = {"name": t.get("name"), "type": "linear", "params": vals[1:] + vals[:1]}
+        else:
+            raise ParseError(f"{source}:{ln(t)}: tskTerm order {order!r} with {len(vals)} values is not supported")
+        line_of[where + ("terms", len(v["terms"]))] = ln(t)
+        v["terms"].append(term)
+
+
+def _output_methods(var: ET.Element, data: dict[str, Any], source: str, ln) -> None:
+    """A Mamdani output's ``accumulation`` and ``defuzzifier`` into ``data`` (FIS-wide in gfstool)."""
+    for attr, table, key in (("accumulation", _S_IN, "aggregation"), ("defuzzifier", _DEF_IN, "defuzzification")):
+        val = var.get(attr)
+        if val is not None:
+            if val.upper() not in table:
+                raise ParseError(f"{source}:{ln(var)}: {attr} {val!r} is not supported; expected one of {sorted(table)}")
+            if key in data and data[key] != table[val.upper()]:
+                raise ParseError(f"{source}:{ln(var)}: outputs with different {attr} are not supported")
+            data[key] = table[val.upper()]
+
+
+def _fuzzy_terms(var: ET.Element, v: dict[str, Any], where: tuple, source: str, ln, line_of: dict) -> None:
+    """A ``<fuzzyVariable>``'s ``<fuzzyTerm>``s (one shape element each) into ``v["terms"]``."""
+    for t in var:
+        if _local(t.tag) != "fuzzyTerm":
+            raise ParseError(f"{source}:{ln(t)}: expected <fuzzyTerm>, got <{_local(t.tag)}>")
+        if t.get("complement", "false") != "false":
+            raise ParseError(f"{source}:{ln(t)}: complemented terms are not supported")
+        shapes = list(t)
+        if len(shapes) != 1:
+            raise ParseError(f"{source}:{ln(t)}: a fuzzyTerm needs exactly one shape element")
+        s = shapes[0]
+        st = _local(s.tag)
+        P = lambda k: _num(s, f"param{k}", source, ln(s))  # noqa: E731
+        if st == "triangularShape":
+            term = {"type": "tri", "params": [P(1), P(2), P(3)]}
+        elif st == "trapezoidalShape":
+            term = {"type": "trap", "params": [P(1), P(2), P(3), P(4)]}
+        elif st == "gaussianShape":
+            term = {"type": "gauss", "params": [P(2), P(1)]}
+        elif st == "rightLinearShape":
+            term = {"type": "trap", "params": [P(1), P(2), v["range"][1], v["range"][1]]}
+        elif st == "leftLinearShape":
+            term = {"type": "trap", "params": [v["range"][0], v["range"][0], P(1), P(2)]}
+        else:
+            raise ParseError(f"{source}:{ln(s)}: shape <{st}> is not supported; expected triangularShape, "
+                             "trapezoidalShape, gaussianShape, leftLinearShape or rightLinearShape")
+        term["name"] = t.get("name")
+        line_of[where + ("terms", len(v["terms"]))] = ln(t)
+        v["terms"].append(term)
+
+
+def _variables(kb: ET.Element, data: dict[str, Any], source: str, ln, line_of: dict) -> bool:
+    """The knowledge base's variables into ``data["inputs"]`` / ``data["outputs"]``; True when one is a
+    ``<tskVariable>`` (a Sugeno FIS)."""
     data["inputs"], data["outputs"] = [], []
     sugeno = False
-    for var in kb[0]:
+    for var in kb:
         tag = _local(var.tag)
         if tag not in ("fuzzyVariable", "tskVariable"):
             raise ParseError(f"{source}:{ln(var)}: <{tag}> is not supported; expected fuzzyVariable or tskVariable")
@@ -188,70 +251,21 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
                              "range": [_num(var, "domainleft", source, ln(var)), _num(var, "domainright", source, ln(var))]}
         if field == "outputs" and var.get("defaultValue") is not None:
             v["default"] = _num(var, "defaultValue", source, ln(var))
-        line_of[(field, len(data[field]))] = ln(var)
+        where = (field, len(data[field]))
+        line_of[where] = ln(var)
         if tag == "tskVariable":
             sugeno = True
-            if var.get("combination", "WA") != "WA":
-                raise ParseError(f"{source}:{ln(var)}: combination {var.get('combination')!r} is not supported; expected WA")
-            for t in var:
-                vals = []
-                for x in t:
-                    if _local(x.tag) == "tskValue":
-                        try:
-                            vals.append(float((x.text or "").strip()))
-                        except ValueError:  # found by fuzzing: '- - -' as a value was a traceback
-                            raise ParseError(f"{source}:{ln(x)}: expected a number in <tskValue>, got "
-                                             f"{(x.text or '').strip()[:40]!r}") from None
-                order = t.get("order", "0")
-                if order == "0" and len(vals) == 1:
-                    term = {"name": t.get("name"), "type": "constant", "params": vals}
-                elif order == "1":
-                    term = {"name": t.get("name"), "type": "linear", "params": vals[1:] + vals[:1]}
-                else:
-                    raise ParseError(f"{source}:{ln(t)}: tskTerm order {order!r} with {len(vals)} values is not supported")
-                line_of[(field, len(data[field]), "terms", len(v["terms"]))] = ln(t)
-                v["terms"].append(term)
+            _tsk_terms(var, v, where, source, ln, line_of)
         else:
             if field == "outputs":
-                for attr, table, key in (("accumulation", _S_IN, "aggregation"), ("defuzzifier", _DEF_IN, "defuzzification")):
-                    val = var.get(attr)
-                    if val is not None:
-                        if val.upper() not in table:
-                            raise ParseError(f"{source}:{ln(var)}: {attr} {val!r} is not supported; expected one of {sorted(table)}")
-                        if key in data and data[key] != table[val.upper()]:
-                            raise ParseError(f"{source}:{ln(var)}: outputs with different {attr} are not supported")
-                        data[key] = table[val.upper()]
-            for t in var:
-                if _local(t.tag) != "fuzzyTerm":
-                    raise ParseError(f"{source}:{ln(t)}: expected <fuzzyTerm>, got <{_local(t.tag)}>")
-                if t.get("complement", "false") != "false":
-                    raise ParseError(f"{source}:{ln(t)}: complemented terms are not supported")
-                shapes = list(t)
-                if len(shapes) != 1:
-                    raise ParseError(f"{source}:{ln(t)}: a fuzzyTerm needs exactly one shape element")
-                s = shapes[0]
-                st = _local(s.tag)
-                P = lambda k: _num(s, f"param{k}", source, ln(s))  # noqa: E731
-                if st == "triangularShape":
-                    term = {"type": "tri", "params": [P(1), P(2), P(3)]}
-                elif st == "trapezoidalShape":
-                    term = {"type": "trap", "params": [P(1), P(2), P(3), P(4)]}
-                elif st == "gaussianShape":
-                    term = {"type": "gauss", "params": [P(2), P(1)]}
-                elif st == "rightLinearShape":
-                    term = {"type": "trap", "params": [P(1), P(2), v["range"][1], v["range"][1]]}
-                elif st == "leftLinearShape":
-                    term = {"type": "trap", "params": [v["range"][0], v["range"][0], P(1), P(2)]}
-                else:
-                    raise ParseError(f"{source}:{ln(s)}: shape <{st}> is not supported; expected triangularShape, "
-                                     "trapezoidalShape, gaussianShape, leftLinearShape or rightLinearShape")
-                term["name"] = t.get("name")
-                line_of[(field, len(data[field]), "terms", len(v["terms"]))] = ln(t)
-                v["terms"].append(term)
+                _output_methods(var, data, source, ln)
+            _fuzzy_terms(var, v, where, source, ln, line_of)
         data[field].append(v)
-    data["type"] = "sugeno" if sugeno else "mamdani"
-    if sugeno:
-        data["defuzzification"] = "wtaver"
+    return sugeno
+
+
+def _rule_base(root: ET.Element, data: dict[str, Any], sugeno: bool, source: str, ln) -> ET.Element:
+    """The one ``<mamdaniRuleBase>`` / ``<tskRuleBase>``, its operators into ``data``."""
     bases = [e for e in root if _local(e.tag) in ("mamdaniRuleBase", "tskRuleBase")]
     if len(bases) != 1:
         raise ParseError(f"{source}:{ln(root)}: expected one <mamdaniRuleBase> or <tskRuleBase>, found {len(bases)}")
@@ -262,6 +276,11 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
             if val.upper() not in table:
                 raise ParseError(f"{source}:{ln(base)}: {attr} {val!r} is not supported; expected one of {sorted(table)}")
             data[key] = table[val.upper()]
+    return base
+
+
+def _rules(base: ET.Element, data: dict[str, Any], source: str, ln, line_of: dict) -> None:
+    """The rule base's rules into ``data["rules"]`` (clauses on inputs are the antecedent, the rest consequents)."""
     in_names = {v["name"] for v in data["inputs"]}
     data["rules"] = []
     for r in base:
@@ -289,6 +308,27 @@ def from_string(text: str, source: str = "<string>") -> FisSpec:
         line_of[("rules", len(data["rules"]))] = ln(r)
         data["rules"].append({"if": ante, "then": cons, "connective": conn if len(ante) > 1 else "and",
                               "weight": _num(r, "weight", source, ln(r)) if r.get("weight") else 1.0})
+
+
+def from_string(text: str, source: str = "<string>") -> FisSpec:
+    """Read FML (JFML layout, namespace optional). Errors name ``source:line``."""
+    data: dict[str, Any] = {}
+    _comment_meta(text, source, data)
+    root, lines = _parse_xml(text, source)
+    ln = lambda e: lines.get(id(e), 1)  # noqa: E731
+    if _local(root.tag) != "fuzzySystem":
+        raise ParseError(f"{source}:{ln(root)}: expected root element <fuzzySystem>, got <{_local(root.tag)}>")
+    data["name"] = root.get("name") or "fis"
+    kb = [e for e in root if _local(e.tag) == "knowledgeBase"]
+    if len(kb) != 1:
+        raise ParseError(f"{source}:{ln(root)}: expected one <knowledgeBase>")
+    line_of: dict[tuple, int] = {}
+    sugeno = _variables(kb[0], data, source, ln, line_of)
+    data["type"] = "sugeno" if sugeno else "mamdani"
+    if sugeno:
+        data["defuzzification"] = "wtaver"
+    base = _rule_base(root, data, sugeno, source, ln)
+    _rules(base, data, source, ln, line_of)
     return build_spec(data, source, line_of)
 
 
