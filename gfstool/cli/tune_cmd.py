@@ -119,20 +119,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Tune a controller with the genetic algorithm."""
         from gfstool.experiment import load_experiment
-        from gfstool.rundir import json_text
-        from gfstool.sim.notice import show_compile_notice
         from gfstool.tune import default_out, prepare_tune
 
-        if resume and spec:
-            raise SpecError("--resume continues a run with its recorded spec: give no SPEC")
-        if resume and (set_ or seed is not None or generations is not None or population is not None or cost):
-            raise SpecError("--resume takes no --set/--seed/--generations/--population/--cost: the run's spec is fixed")
-        if not resume and not spec:
-            raise SpecError("give a SPEC to tune, or --resume DIR")
-        if seeds is not None and (resume or seed is not None):
-            raise SpecError("--seeds runs one tune per seed: give no --seed/--resume (rerun the study to continue)")
-        if workers is not None and workers < 1:
-            raise SpecError(f"--workers must be >= 1, got {workers}")
+        _check_options(spec, resume, set_, seed, seeds, generations, population, cost, workers)
         if scheduler and executor is None:
             executor = "dask"  # --scheduler alone means the dask executor; make_executor checks the rest
         overrides = list(set_ or [])
@@ -157,56 +146,83 @@ def register(app: typer.Typer) -> None:
         tune = prepare_tune(exp, out_dir, seed=seed, generations=generations, population=population,
                             workers=workers, executor=executor, scheduler=scheduler, resume=bool(resume),
                             force=force, memory_budget_mb=memory_budget, pick=pick)
-        try:
-            if taken:
-                console.print(f"{taken} exists: this run goes to {out_dir}")
-            for note in tune.notes:
-                console.print(f"note: {note}")
-            progress, on_generation = _progress(as_json)
-            show_compile_notice(console)
-            with progress:
-                result = tune.run(on_generation)
-        except KeyboardInterrupt:
-            console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
-                          f"continue with: {tune.resume_command()}")
-            raise typer.Exit(130)
-        finally:
-            tune.close()
-        if result.ga.best_x is None:  # every cost was non-finite: nothing to write or report
-            from gfstool.errors import SimulationError
+        result = _run(tune, out_dir, taken, as_json)
+        _print_result(result, tune.rd.best_fis, out_dir, as_json)
 
-            why = ", ".join(f"{reason} {n}" for reason, n in result.failures.items())
-            raise SimulationError(f"{out_dir}: every individual failed ({why}) in {len(result.ga.history)} "
-                                  f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
-                                  f"generation are in {out_dir}/history.csv (column failed)")
-        from gfstool.ga.nsga2 import Nsga2
 
-        summary = result.summary()  # with the case's after-tune report under "report" (TuneResult.report)
-        if as_json:
-            sys.stdout.write(json_text(summary))
-            return
-        bc = result.best_cost
-        if isinstance(result.ga, Nsga2):  # the picked front member's objectives
-            bc = ", ".join(f"{o} {_fmt(float(v))}" for o, v in zip(result.ga.objectives, bc))
-        rows = {**summary, "best_cost": bc}
-        cells = [[k.replace("_", " ") if k == "polish_steps" else k, _fmt(rows[k])]
-                 for k in ("best_cost", "generations", "polish_steps", "evaluations", "wall_s", "executor",
-                           "workers", "scheduler", "peak_rss_mb", "memory_budget_mb", "max_rows")
-                 if rows.get(k) is not None and (k != "polish_steps" or rows[k])]
-        n_failed = sum(result.failures.values())
-        cells.append(["failed evaluations", f"{n_failed}" + (" (" + ", ".join(
-            f"{reason} {n}" for reason, n in result.failures.items()) + ")" if n_failed else "")])
-        cells += [[k, _fmt(v)] for k, v in result.best_metrics.items() if k != "cost"]
-        out_console.print(table(f"tune {out_dir}", ["quantity", "value"], cells,
-                                caption="metrics: the best individual's, as its cost computed them (case: ode and "
-                                        "landing: means over the scenarios; f4: the first training condition)"))
-        if summary.get("prune_candidates") is not None:
-            out_console.print("rules that fire in no training scenario (prune candidates): "
-                              + ("; ".join(f"{r['index']}: {r['rule']}" for r in summary["prune_candidates"]) or "none"))
-        if result.report is not None:
-            print_report(result.report)
-        best = tune.rd.best_fis
-        if isinstance(result.ga, Nsga2):
-            out_console.print(f"Pareto front: {result.ga.front().size} members in {out_dir}/pareto.csv and "
-                              f"{out_dir}/pareto/; best.fis is the {result.ga.pick} member (--pick)")
-        out_console.print(f"best FIS: {best}   (gfstool simulate --fis {best})")
+def _check_options(spec, resume, set_, seed, seeds, generations, population, cost, workers) -> None:
+    """The option combinations ``tune`` refuses, each with a one-line SpecError."""
+    if resume and spec:
+        raise SpecError("--resume continues a run with its recorded spec: give no SPEC")
+    if resume and (set_ or seed is not None or generations is not None or population is not None or cost):
+        raise SpecError("--resume takes no --set/--seed/--generations/--population/--cost: the run's spec is fixed")
+    if not resume and not spec:
+        raise SpecError("give a SPEC to tune, or --resume DIR")
+    if seeds is not None and (resume or seed is not None):
+        raise SpecError("--seeds runs one tune per seed: give no --seed/--resume (rerun the study to continue)")
+    if workers is not None and workers < 1:
+        raise SpecError(f"--workers must be >= 1, got {workers}")
+
+
+def _run(tune, out_dir: str, taken: Optional[str], as_json: bool):
+    """Run a prepared tune under the progress bar and close it; Ctrl-C exits 130 naming the resume command."""
+    from gfstool.sim.notice import show_compile_notice
+
+    try:
+        if taken:
+            console.print(f"{taken} exists: this run goes to {out_dir}")
+        for note in tune.notes:
+            console.print(f"note: {note}")
+        progress, on_generation = _progress(as_json)
+        show_compile_notice(console)
+        with progress:
+            return tune.run(on_generation)
+    except KeyboardInterrupt:
+        console.print(f"interrupted: the last whole generation is saved in {out_dir}; "
+                      f"continue with: {tune.resume_command()}")
+        raise typer.Exit(130)
+    finally:
+        tune.close()
+
+
+def _print_result(result, best, out_dir: str, as_json: bool) -> None:
+    """The tune's summary (JSON on stdout, or a table, the prune candidates, the after-tune report and where
+    best.fis is); a run in which every individual failed is a SimulationError."""
+    from gfstool.ga.nsga2 import Nsga2
+    from gfstool.rundir import json_text
+
+    if result.ga.best_x is None:  # every cost was non-finite: nothing to write or report
+        from gfstool.errors import SimulationError
+
+        why = ", ".join(f"{reason} {n}" for reason, n in result.failures.items())
+        raise SimulationError(f"{out_dir}: every individual failed ({why}) in {len(result.ga.history)} "
+                              f"generation(s), {result.evaluations} evaluations: no best FIS; failures per "
+                              f"generation are in {out_dir}/history.csv (column failed)")
+    summary = result.summary()  # with the case's after-tune report under "report" (TuneResult.report)
+    if as_json:
+        sys.stdout.write(json_text(summary))
+        return
+    bc = result.best_cost
+    if isinstance(result.ga, Nsga2):  # the picked front member's objectives
+        bc = ", ".join(f"{o} {_fmt(float(v))}" for o, v in zip(result.ga.objectives, bc))
+    rows = {**summary, "best_cost": bc}
+    cells = [[k.replace("_", " ") if k == "polish_steps" else k, _fmt(rows[k])]
+             for k in ("best_cost", "generations", "polish_steps", "evaluations", "wall_s", "executor",
+                       "workers", "scheduler", "peak_rss_mb", "memory_budget_mb", "max_rows")
+             if rows.get(k) is not None and (k != "polish_steps" or rows[k])]
+    n_failed = sum(result.failures.values())
+    cells.append(["failed evaluations", f"{n_failed}" + (" (" + ", ".join(
+        f"{reason} {n}" for reason, n in result.failures.items()) + ")" if n_failed else "")])
+    cells += [[k, _fmt(v)] for k, v in result.best_metrics.items() if k != "cost"]
+    out_console.print(table(f"tune {out_dir}", ["quantity", "value"], cells,
+                            caption="metrics: the best individual's, as its cost computed them (case: ode and "
+                                    "landing: means over the scenarios; f4: the first training condition)"))
+    if summary.get("prune_candidates") is not None:
+        out_console.print("rules that fire in no training scenario (prune candidates): "
+                          + ("; ".join(f"{r['index']}: {r['rule']}" for r in summary["prune_candidates"]) or "none"))
+    if result.report is not None:
+        print_report(result.report)
+    if isinstance(result.ga, Nsga2):
+        out_console.print(f"Pareto front: {result.ga.front().size} members in {out_dir}/pareto.csv and "
+                          f"{out_dir}/pareto/; best.fis is the {result.ga.pick} member (--pick)")
+    out_console.print(f"best FIS: {best}   (gfstool simulate --fis {best})")
