@@ -228,32 +228,35 @@ def _mf_index(fis: FisSpec, side: str, var: int, term: int) -> int:
     return sum(len(v.terms) for v in variables[:var]) + term
 
 
-def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap | None = None,
-                 prefix: tuple[Any, ...] = ("genome",)) -> Genome:
-    """Check ``genome_spec`` against ``fis_spec`` and compile it. Errors name ``genome.<field>`` (and the
-    YAML line when ``lines`` is given)."""
-    err = _Err(lines, prefix)
-    g = genome_spec
-    fis = fis_spec
+class _Genes:
+    """The genes in the order they are added: names, bounds, integer flags."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+        self.lower: list[float] = []
+        self.upper: list[float] = []
+        self.integer: list[bool] = []
+
+    def add(self, name: str, lo: float, hi: float, is_int: bool = False) -> int:
+        """Append a gene; its column."""
+        self.names.append(name)
+        self.lower.append(float(lo))
+        self.upper.append(float(hi))
+        self.integer.append(is_int)
+        return len(self.names) - 1
+
+    def space(self, err: "_Err") -> GeneSpace:
+        try:
+            return GeneSpace(np.array(self.lower, float), np.array(self.upper, float), np.array(self.integer, bool),
+                             tuple(self.names))
+        except SpecError as exc:
+            raise err((), str(exc)) from None
+
+
+def _template_slots(g: GenomeSpec, fis: FisSpec, where: dict, K: int, err: "_Err") -> list[_Slot]:
+    """The ``terms:`` templates (expressions of named genes), checked against the FIS; K: output parameter
+    slots."""
     n_in = len(fis.inputs)
-    where = _locate(fis)
-    K = compile_fis(fis).out_params.shape[1]  # output parameter slots (n_in + 1 for Sugeno, else 4 or more)
-
-    lower: list[float] = []
-    upper: list[float] = []
-    integer: list[bool] = []
-    names: list[str] = []
-
-    def add_gene(name: str, lo: float, hi: float, is_int: bool = False) -> int:
-        names.append(name)
-        lower.append(float(lo))
-        upper.append(float(hi))
-        integer.append(is_int)
-        return len(names) - 1
-
-    named = {name: add_gene(name, lo, hi) for name, (lo, hi) in g.genes.items()}
-
-    # -- templated terms (expressions of named genes)
     slots: list[_Slot] = []
     for key, tmpl in g.terms.items():
         var_name, term_name = key.split(".")
@@ -286,8 +289,13 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
         lo, hi = var.range
         col0 = K - 1 if kind == "constant" else 0
         slots.append(_Slot(side, vi, ti, _mf_index(fis, side, vi, ti), kind, col0, lo, hi, tuple(sources), key))
+    return slots
 
-    # -- free encoding: every parameter of these variables' MFs is a gene
+
+def _free_slots(g: GenomeSpec, fis: FisSpec, where: dict, K: int, genes: _Genes,
+                err: "_Err") -> tuple[list[_Slot], list[tuple[np.ndarray, str, float, float]]]:
+    """The free encoding: every parameter of these variables' MFs is a gene; (slots, repair groups)."""
+    slots: list[_Slot] = []
     free_groups: list[tuple[np.ndarray, str, float, float]] = []
     for fi, var_name in enumerate(g.free):
         if var_name not in where:
@@ -299,14 +307,17 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
                 raise err(("free", fi), f"free encoding supports {', '.join(FREE_SHAPES)} terms; "
                           f"{var_name}.{t.name} is {t.type}: write a terms: template for it")
             bounds = REG.BY_NAME[t.type].free_bounds(lo, hi)
-            cols = [add_gene(f"{var_name}.{t.name}[{k}]", b0, b1) for k, (b0, b1) in enumerate(bounds)]
+            cols = [genes.add(f"{var_name}.{t.name}[{k}]", b0, b1) for k, (b0, b1) in enumerate(bounds)]
             mf = _mf_index(fis, side, vi, ti)
             col0 = K - 1 if t.type == "constant" else 0
             slots.append(_Slot(side, vi, ti, mf, t.type, col0, lo, hi, tuple(cols), f"{var_name}.{t.name}"))
             free_groups.append((np.array(cols, dtype=np.int64), t.type, lo, hi))
+    return slots, free_groups
 
-    # -- rule consequents as integer genes
-    base = compile_fis(fis)
+
+def _rule_genes(g: GenomeSpec, fis: FisSpec, base: CompiledFis, genes: _Genes,
+                err: "_Err") -> tuple[list[int], list[tuple[int, int]]]:
+    """Rule consequents as integer genes: (gene columns, (rule, output) cells)."""
     rule_cols: list[int] = []
     rule_cells: list[tuple[int, int]] = []
     if g.rules:
@@ -320,16 +331,29 @@ def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap |
             for j, o in enumerate(fis.outputs):
                 if o.name not in chosen or (not grid and base.cons[r, j] < 0):
                     continue
-                rule_cols.append(add_gene(f"rule[{r}].{o.name}", 0, len(o.terms) - 1, True))
+                rule_cols.append(genes.add(f"rule[{r}].{o.name}", 0, len(o.terms) - 1, True))
                 rule_cells.append((r, j))
+    return rule_cols, rule_cells
 
-    # -- scaling factors
-    scale_cols = {name: add_gene(name, lo, hi) for name, (lo, hi) in g.scales.items()}
 
-    try:
-        space = GeneSpace(np.array(lower, float), np.array(upper, float), np.array(integer, bool), tuple(names))
-    except SpecError as exc:
-        raise err((), str(exc)) from None
+def build_genome(genome_spec: GenomeSpec, fis_spec: FisSpec, *, lines: LineMap | None = None,
+                 prefix: tuple[Any, ...] = ("genome",)) -> Genome:
+    """Check ``genome_spec`` against ``fis_spec`` and compile it. Errors name ``genome.<field>`` (and the
+    YAML line when ``lines`` is given). Genes: the named ones, the free encoding's, the rules', the scales'."""
+    err = _Err(lines, prefix)
+    g = genome_spec
+    fis = fis_spec
+    where = _locate(fis)
+    K = compile_fis(fis).out_params.shape[1]  # output parameter slots (n_in + 1 for Sugeno, else 4 or more)
+    genes = _Genes()
+    named = {name: genes.add(name, lo, hi) for name, (lo, hi) in g.genes.items()}
+    slots = _template_slots(g, fis, where, K, err)
+    free, free_groups = _free_slots(g, fis, where, K, genes, err)
+    slots += free
+    base = compile_fis(fis)
+    rule_cols, rule_cells = _rule_genes(g, fis, base, genes, err)
+    scale_cols = {name: genes.add(name, lo, hi) for name, (lo, hi) in g.scales.items()}
+    space = genes.space(err)
 
     proto = Genome(
         spec=g, source=fis, fis=fis, compiled=base, space=space, slots=tuple(slots), named=named,
