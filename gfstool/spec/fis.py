@@ -20,18 +20,24 @@ Example::
 A term is ``{name, <shape>: [params]}`` (or ``{name, type, params}``). Rules are either a ``grid`` or a list of
 explicit rules, each a string ``"if temperature is not Cool and ... then speed is Low with 0.5"`` or a mapping
 ``{if: {temperature: Cool}, then: {speed: Low}, connective: and, weight: 1}``.
+
+The rules' models are ``gfstool.spec.rules``'s, the checks across sections (rules against variables,
+output order, rule levels) ``gfstool.spec.fis_checks``'s; this module re-exports their names.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
-from pydantic import Discriminator, Field, SerializerFunctionWrapHandler, Tag, field_validator, model_serializer, model_validator
+from pydantic import Field, SerializerFunctionWrapHandler, field_validator, model_serializer, model_validator
 
 from gfstool.fis import registry as REG
 from gfstool.spec.base import StrictModel, field_error
+from gfstool.spec.fis_checks import (  # noqa: F401 (re-exported)
+    _split, _term_index, check_rules, clause, formula_reads, output_order, rule_levels, term_index)
+from gfstool.spec.rules import _CLAUSE_RE, _RULE_RE, RuleGrid, RuleSpec, RulesSpec, _rules_kind  # noqa: F401
 from gfstool.spec.wording import did_you_mean
 
 #: every MF type (gfstool.fis.registry; docs/fis.md has the definitions)
@@ -180,99 +186,6 @@ class VariableSpec(StrictModel):
         return 0.5 * (self.range[0] + self.range[1]) if self.default is None else self.default
 
 
-_RULE_RE = re.compile(r"^\s*if\s+(?P<ante>.+?)\s+then\s+(?P<cons>.+?)(?:\s+with\s+(?P<w>\S+))?\s*$", re.I)
-_CLAUSE_RE = re.compile(r"^\s*(?P<var>\w+)\s+is\s+(?P<val>\w+(?:\s+\w+)*)\s*$", re.I)
-
-
-class RuleSpec(StrictModel):
-    """An explicit rule. Antecedent values are a term name with optional hedges before it (``Good``, ``not
-    Good``, ``not very Good``; gfstool.fis.hedges), or ``any`` (input unused); a consequent is a term with
-    optional hedges (``very Low``: the hedge applies to the rule's strength for that output, as fuzzylite)."""
-
-    if_: dict[str, str] = Field(alias="if")
-    then: dict[str, str]
-    connective: Literal["and", "or"] = "and"
-    weight: float = Field(default=1.0, ge=0.0, le=1.0)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _from_string(cls, data: Any) -> Any:
-        if not isinstance(data, str):
-            return data
-        # whitespace runs as single spaces: the same rule, and _RULE_RE's three adjacent \s+/.+? stay linear
-        # (on "if" + 4000 spaces + "x" the raw match took 325 s)
-        m = _RULE_RE.match(" ".join(data.split()))
-        if not m:
-            raise ValueError(f"expected 'if <var> is <term> [and|or ...] then <var> is <term> [with w]', got {data!r}")
-        ante_text = m.group("ante")
-        conns = {c.lower() for c in re.findall(r"\s(and|or)\s", ante_text, re.I)}
-        if len(conns) > 1:
-            raise ValueError(f"a rule uses one connective (and or or), got both in {data!r}")
-        parts = re.split(r"\s+(?:and|or)\s+", ante_text, flags=re.I)
-        ante: dict[str, str] = {}
-        for part in parts:
-            c = _CLAUSE_RE.match(part)
-            if not c:
-                raise ValueError(f"cannot read clause {part.strip()!r}: expected '<var> is [hedges] <term>'")
-            if c.group("var") in ante:
-                raise ValueError(f"input {c.group('var')!r} appears twice in {data!r}")
-            ante[c.group("var")] = " ".join(c.group("val").split())
-        cons: dict[str, str] = {}
-        for part in re.split(r"\s*,\s*|\s+and\s+", m.group("cons"), flags=re.I):
-            c = _CLAUSE_RE.match(part)
-            if not c:
-                raise ValueError(f"cannot read consequent {part.strip()!r}: expected '<var> is [hedges] <term>'")
-            if c.group("var") in cons:
-                raise ValueError(f"output {c.group('var')!r} appears twice in {data!r}")
-            cons[c.group("var")] = " ".join(c.group("val").split())
-        out: dict[str, Any] = {"if": ante, "then": cons, "connective": conns.pop() if conns else "and"}
-        if m.group("w") is not None:
-            try:
-                out["weight"] = float(m.group("w"))
-            except ValueError:
-                raise ValueError(f"rule weight {m.group('w')!r} is not a number") from None
-        return out
-
-
-class RuleGrid(StrictModel):
-    """The thesis's full rule grid: one consequent per cell of the input grid, per output.
-
-    Cells are ordered row-major over the inputs in declaration order (the first input varies slowest,
-    like ``itertools.product``): for inputs with 3 and 3 terms, cell ``3*i + j`` is (term i of input 1,
-    term j of input 2). A cell holds an output term name, its 0-based index, or -1 / ``none`` for "no rule".
-    With one output ``grid`` may be the list itself.
-    """
-
-    grid: dict[str, list[Union[int, str]]] | list[Union[int, str]]
-
-    @field_validator("grid", mode="before")
-    @classmethod
-    def _no_bool_or_float_cells(cls, v: Any) -> Any:
-        # pydantic's lax int would read YAML true/false as 1/0 and 1.0 as 1: a cell is a term name or an index
-        groups = v.items() if isinstance(v, dict) else [(None, v)]
-        for name, cells in groups:
-            if not isinstance(cells, list):
-                continue
-            for k, c in enumerate(cells):
-                if isinstance(c, (bool, float)):
-                    path = (k,) if name is None else (name, k)
-                    raise field_error(path, f"a grid cell is a term name or an integer index, got {c!r}")
-        return v
-
-
-def _rules_kind(value: Any) -> str:
-    return "[grid]" if isinstance(value, (dict, RuleGrid)) else "[list]"
-
-
-# A rule written as a string is a RuleSpec (its before-validator parses it). A plain ``str`` member here would
-# win pydantic's smart union and leave the string unparsed and unchecked. The callable discriminator picks
-# the member from the data's shape, so errors name one member only; bracketed tags are dropped from paths.
-RulesSpec = Annotated[
-    Union[Annotated[RuleGrid, Tag("[grid]")], Annotated[list[RuleSpec], Tag("[list]")]],
-    Discriminator(_rules_kind),
-]
-
-
 class FisSpec(StrictModel):
     """A Mamdani, Sugeno, Tsukamoto or hybrid FIS. Operators default to Mamdani min-max with centroid
     defuzzification; every t-norm, s-norm and defuzzifier of the registry is accepted (docs/fis.md).
@@ -350,7 +263,7 @@ class FisSpec(StrictModel):
                                           f"linear takes n_inputs + 1 = {len(self.inputs) + 1} parameters, got {len(t.params)}")
         for i, o in enumerate(self.outputs):
             self._check_output(i, o)
-        self._check_rules()
+        check_rules(self)
         output_order(self)  # refuses formulas that read each other in a cycle
         return self
 
@@ -407,162 +320,3 @@ class FisSpec(StrictModel):
                 if REG.BY_NAME[t.type].centre is None:
                     raise field_error(("outputs", i, "terms", j, "type"),
                                       f"{t.type} has no centre for wtaver; use a grid defuzzifier")
-
-    def _check_rules(self) -> None:
-        inputs = {v.name: v for v in self.inputs}
-        outputs = {v.name: v for v in self.outputs}
-        if isinstance(self.rules, RuleGrid):
-            grid = self.rules.grid
-            if isinstance(grid, list):
-                if len(self.outputs) != 1:
-                    raise field_error(("rules", "grid"), "with several outputs, grid maps each output name to its cells")
-                grid = {self.outputs[0].name: grid}
-            n_cells = math.prod(len(v.terms) for v in self.inputs)
-            for out_name, cells in grid.items():
-                path = ("rules", "grid") if isinstance(self.rules.grid, list) else ("rules", "grid", out_name)
-                if out_name not in outputs:
-                    raise field_error(path, f"unknown output {out_name!r}{did_you_mean(out_name, outputs)}; "
-                                             f"outputs are {list(outputs)}")
-                if len(cells) != n_cells:
-                    raise field_error(path, f"grid needs {n_cells} cells (the product of the inputs' term counts), got {len(cells)}")
-                for k, c in enumerate(cells):
-                    _term_index(outputs[out_name], c, path + (k,), allow_none=True)
-            missing = [o for o in outputs if o not in grid]
-            if missing:
-                raise field_error(("rules", "grid"), f"no grid for output(s) {missing}")
-            return
-        if not self.rules:
-            raise field_error(("rules",), "at least one rule is needed")
-        for r, rule in enumerate(self.rules):
-            used = 0
-            for var, term in rule.if_.items():
-                if var not in inputs and var not in outputs:
-                    raise field_error(("rules", r, "if", var), f"unknown input {var!r}{did_you_mean(var, [*inputs, *outputs])}; "
-                                                              f"inputs are {list(inputs)}")
-                if term.strip().lower() == "any":
-                    continue
-                v = inputs[var] if var in inputs else outputs[var]
-                hedges, t = _split(term, ("rules", r, "if", var))
-                if t is None:  # a chain ending in 'any' ('not any'): a constant degree, on the variable's first term
-                    if not v.terms:
-                        raise field_error(("rules", r, "if", var), f"{var} has no terms for {term.strip()!r}")
-                    used += 1
-                    continue
-                # an output in an antecedent (fuzzylite's chained outputs): that output term's activation
-                _term_index(v, t, ("rules", r, "if", var))
-                used += 1
-            if used == 0 and rule.connective == "or":
-                raise field_error(("rules", r, "if"), "an 'or' rule needs at least one input clause")
-            # no clause ('if x is any then ...'): the rule always fires (fuzzylite's degree 1 of 'any')
-            if not rule.then:
-                raise field_error(("rules", r, "then"), "a rule needs at least one consequent")
-            for var, term in rule.then.items():
-                if var not in outputs:
-                    raise field_error(("rules", r, "then", var), f"unknown output {var!r}{did_you_mean(var, outputs)}; "
-                                                                f"outputs are {list(outputs)}")
-                hedges, t = _split(term, ("rules", r, "then", var))
-                if t is None:
-                    raise field_error(("rules", r, "then", var), f"a consequent names a term, got {term.strip()!r}")
-                _term_index(outputs[var], t, ("rules", r, "then", var))
-        rule_levels(self)  # refuses a cycle of outputs
-
-
-def formula_reads(spec: "FisSpec") -> list[set[str]]:
-    """Per output, the other outputs its function consequents' formulas read."""
-    from gfstool.expr import compile_expr
-
-    outs = [o.name for o in spec.outputs]
-    names = [v.name for v in spec.inputs] + outs
-    return [{n for t in o.terms if t.formula is not None for n in compile_expr(t.formula, names).names_used
-             if n in outs and n != o.name} for o in spec.outputs]
-
-
-def output_order(spec: "FisSpec") -> list[int]:
-    """Output indices in evaluation order: an output whose formulas read other outputs after them (fuzzylite
-    defuzzifies in declaration order, which its example files respect); a cycle is refused, naming it."""
-    reads = formula_reads(spec)
-    pos = {o.name: k for k, o in enumerate(spec.outputs)}
-    order: list[int] = []
-    state: dict[int, int] = {}
-
-    def visit(k: int, path: list[int]) -> None:
-        if state.get(k) == 1:
-            cycle = [spec.outputs[j].name for j in path[path.index(k):]] + [spec.outputs[k].name]
-            raise field_error(("outputs", path[-1], "terms"), f"formulas read each other in a cycle: {' -> '.join(cycle)}")
-        if state.get(k) == 2:
-            return
-        state[k] = 1
-        for name in sorted(reads[k], key=pos.get):
-            visit(pos[name], path + [k])
-        state[k] = 2
-        order.append(k)
-
-    for k in range(len(spec.outputs)):
-        visit(k, [])
-    return order
-
-
-def rule_levels(spec: "FisSpec") -> list[int]:
-    """Evaluation level of each explicit rule: 0 when its antecedent reads inputs only, else 1 + the highest
-    level of the rules concluding an output it reads (fuzzylite's chained outputs, evaluated in dependency
-    order). A cycle of outputs is refused, naming it."""
-    outputs = [o.name for o in spec.outputs]
-    if isinstance(spec.rules, RuleGrid):
-        return [0] * math.prod(len(v.terms) for v in spec.inputs)
-    reads = [{v for v, t in rule.if_.items() if v in outputs and t.strip().lower() != "any"} for rule in spec.rules]
-    writes = [set(rule.then) for rule in spec.rules]
-    deps = {o: set().union(*([reads[r] for r in range(len(reads)) if o in writes[r]] or [set()])) for o in outputs}
-    state: dict[str, int] = {}
-    level: dict[str, int] = {}
-
-    def visit(o: str, path: list[str]) -> int:
-        if state.get(o) == 1:
-            cycle = path[path.index(o):] + [o]
-            # the rule closing the cycle: it concludes the last output on the path and reads o
-            r = next(r for r in range(len(reads)) if cycle[-2] in writes[r] and o in reads[r])
-            raise field_error(("rules", r), f"outputs form a cycle: {' -> '.join(reversed(cycle))}")
-        if o not in level:
-            state[o] = 1
-            level[o] = 1 + max([visit(d, path + [o]) for d in deps[o]], default=-1)
-            state[o] = 2
-        return level[o]
-
-    for o in outputs:
-        visit(o, [])
-    return [1 + max((level[o] for o in reads[r]), default=-1) for r in range(len(reads))]
-
-
-def _split(value: str, path: tuple[Any, ...]) -> tuple[tuple[str, ...], str | None]:
-    """(hedges, term) of a clause value (gfstool.fis.hedges.split_value), errors at ``path``."""
-    from gfstool.fis.hedges import split_value
-
-    try:
-        return split_value(value)
-    except ValueError as exc:
-        raise field_error(path, str(exc)) from None
-
-
-def clause(value: str) -> tuple[tuple[str, ...], str | None]:
-    """Public form of the clause split (spec already validated): ``'not very Good'`` -> (('not', 'very'), 'Good')."""
-    return _split(value, ())
-
-
-def _term_index(var: VariableSpec, cell: int | str, path: tuple[Any, ...], allow_none: bool = False) -> int:
-    """Index of a term given by name or 0-based index; -1 / 'none' for an empty grid cell."""
-    if isinstance(cell, str):
-        if allow_none and cell.lower() == "none":
-            return -1
-        if cell in var.labels:
-            return var.labels.index(cell)
-        raise field_error(path, f"{var.name} has no term {cell!r}{did_you_mean(cell, var.labels)}; "
-                               f"its terms are {var.labels}")
-    if allow_none and cell == -1:
-        return -1
-    if not 0 <= cell < len(var.terms):
-        raise field_error(path, f"rule index {cell} out of range for {var.name} (0..{len(var.terms) - 1})")
-    return cell
-
-
-def term_index(var: VariableSpec, cell: int | str) -> int:
-    """Public form of the term lookup (spec already validated)."""
-    return _term_index(var, cell, ())
