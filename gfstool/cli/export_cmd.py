@@ -17,10 +17,9 @@ EXPORT_FORMATS = ("thesis", "matlab", "fll", "fcl", "fml", "json", "yaml", "c", 
 
 def export_text(spec, fmt: str, source_spec: str | None, bare: bool, dialect: str | None) -> str:
     from gfstool import formats
-    from gfstool.spec.wording import did_you_mean
 
     if fmt not in EXPORT_FORMATS:
-        raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, EXPORT_FORMATS)}; "
+        raise SpecError(f"--format {fmt!r}: unknown format{formats.suggest_format(fmt, EXPORT_FORMATS)}; "
                         f"formats: {', '.join(EXPORT_FORMATS)}")
     if fmt == "thesis":  # through the registry, so display names travel in the header
         return formats.export(spec, "thesis", bare=bare, source_spec=source_spec)

@@ -26,7 +26,6 @@ def register(app: typer.Typer) -> None:
         from gfstool import formats
         from gfstool.formats.yamlspec import fis_to_yaml
         from gfstool.io import load_fis
-        from gfstool.spec.wording import did_you_mean
 
         with report_warnings():
             if fmt is None:
@@ -36,7 +35,7 @@ def register(app: typer.Typer) -> None:
                 fmt_used = fmt.lower()
                 if fmt_used not in formats.IMPORTABLE:
                     known = sorted(formats.IMPORTABLE)
-                    raise SpecError(f"--format {fmt!r}: unknown format{did_you_mean(fmt, known)}; "
+                    raise SpecError(f"--format {fmt!r}: unknown format{formats.suggest_format(fmt, known)}; "
                                     f"expected one of {', '.join(known)}")
                 spec = formats.import_text(read_text(source), fmt_used, source)
         text = fis_to_yaml(spec, f"imported by gfstool from {Path(source).name} ({fmt_used})")

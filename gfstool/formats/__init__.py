@@ -83,14 +83,24 @@ IMPORTABLE = tuple(e.name for e in ENTRIES if e.importable)
 EXPORT_ONLY = tuple(e.name for e in ENTRIES if not e.importable)
 
 
+def suggest_format(fmt: str, names) -> str:
+    """`` (did you mean 'x'?)`` for an unknown format name among ``names``: the format that writes the suffix
+    ``fmt`` names (``fis`` -> ``matlab``), else the closest name, else ``''``."""
+    from gfstool.spec.wording import did_you_mean
+
+    suffix = "." + fmt.lower().lstrip(".")
+    owners = [e.name for e in ENTRIES if suffix in e.suffixes and e.name in names]
+    if owners:
+        return f" (did you mean {owners[0]!r}, the {suffix} format?)"
+    return did_you_mean(fmt, names)
+
+
 def entry(fmt: str) -> FormatEntry:
     """The registry entry of ``fmt`` (any case); SpecError naming the closest format when there is none."""
     try:
         return _BY_NAME[fmt.lower()]
     except KeyError:
-        from gfstool.spec.wording import did_you_mean
-
-        raise SpecError(f"unknown format {fmt!r}{did_you_mean(fmt, _BY_NAME)}; "
+        raise SpecError(f"unknown format {fmt!r}{suggest_format(fmt, _BY_NAME)}; "
                         f"known formats: {', '.join(_BY_NAME)}") from None
 
 
@@ -178,5 +188,5 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["FORMATS", "ENTRIES", "FormatEntry", "IMPORTABLE", "EXPORT_ONLY", "entry", "export", "import_text",
+__all__ = ["FORMATS", "ENTRIES", "FormatEntry", "IMPORTABLE", "EXPORT_ONLY", "entry", "suggest_format", "export", "import_text",
            "detect", "read", "suffix_of", "sniff_thesis", "normalize"]

@@ -87,6 +87,9 @@ def to_string(spec: FisSpec) -> str:
             out.append(f'    <tskVariable name={w[f"o{k}"]} domainleft="{num(v.range[0])}" domainright="{num(v.range[1])}" '
                        f'type="output" combination="WA" defaultValue="{num(v.default_value)}">')
             for j, t in enumerate(v.terms):
+                if t.type not in ("constant", "linear"):
+                    raise ExportError(f"fml: term {v.name}.{t.name} ({t.type}) has no FML tskTerm; only constant "
+                                      "and linear Sugeno terms can be written")
                 vals = [t.params[0]] if t.type == "constant" else [t.params[-1]] + list(t.params[:-1])
                 order = 0 if t.type == "constant" else 1
                 out.append(f'      <tskTerm name={w[f"o{k}.{j}"]} order="{order}">')

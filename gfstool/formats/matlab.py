@@ -86,6 +86,8 @@ def _inward(kind: str, p: list[float], sides: str) -> list[float]:
 
 
 def _moved_sides(t, lo: float, hi: float, move: bool) -> str:
+    if t.type not in ("tri", "trap"):  # a function term has no parameters at all
+        return ""
     new = _outward(t, lo, hi, move)
     return ("L" if new[0] != t.params[0] else "") + ("R" if new[-1] != t.params[-1] else "")
 

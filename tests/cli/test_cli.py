@@ -235,6 +235,11 @@ def test_commands_are_registered_statically():
     (["simulate", "specs/f4.yaml", "--controller", "rootlocus"],
      "error: unknown controller 'rootlocus' (did you mean 'root_locus'?); known: root_locus, pid_bossert"),
     (["import", "specs/fan.yaml", "--format", "matlb"], "error: --format 'matlb': unknown format (did you mean 'matlab'?)"),
+    # a suffix for a format name (MATLAB users write .fis files): the format that writes it
+    (["export", "specs/fan.yaml", "--format", "fis"],
+     "error: --format 'fis': unknown format (did you mean 'matlab', the .fis format?)"),
+    (["import", "specs/fan.yaml", "--format", ".xml"],
+     "error: --format '.xml': unknown format (did you mean 'fml', the .xml format?)"),
     (["validate", "{bad_case}"], "case: unknown case 'kart' (did you mean 'cart'?)"),
 ])
 def test_enum_like_options_suggest_the_closest_name(repo, tmp_path, args, message):

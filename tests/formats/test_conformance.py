@@ -161,3 +161,30 @@ def test_corpus_file(path):
             continue
         limit = C.TIGHT if "same" in ref else bound
         assert err <= limit, f"{k}: {ref}: max error {err:.3g} of the range > {limit:.3g}"
+
+
+_EXPORTABLE = [p for p in FILES if C.key(p) not in EXPECTED_REFUSALS]
+
+
+@pytest.mark.parametrize("path", _EXPORTABLE, ids=C.key)
+def test_corpus_file_exports_or_refuses_in_one_line(path):
+    """Every format writes every file the other tools wrote, or refuses it with an ExportError: never an
+    internal error (fuzzylite's approximation example, a Sugeno `function` output, raised IndexError in the
+    MATLAB and FML writers)."""
+    import warnings
+
+    from gfstool.errors import ExportError
+    from gfstool.formats import ENTRIES, export
+    from gfstool.io import load_fis
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = load_fis(path).spec
+    for entry in ENTRIES:
+        for opts in ({"dialect": "iec"}, {"dialect": "fuzzylite"}) if entry.name == "fcl" else ({},):
+            try:
+                text = export(spec, entry.name, **opts)
+            except ExportError as exc:
+                assert "\n" not in str(exc) and str(exc).strip(), (entry.name, str(exc))
+                continue
+            assert isinstance(text, str) and text, entry.name
