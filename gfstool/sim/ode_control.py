@@ -19,6 +19,7 @@ from numba.core import types
 from numba.extending import overload
 
 from gfstool.fis.fast import fis_eval, fis_eval_table
+from gfstool.sim.rebind import rebind
 
 jit = nb.njit(error_model="numpy", cache=True)
 #: inlined where called (the closed-loop derivative runs in every stage); every array of a tuple that crosses a
@@ -167,16 +168,14 @@ def pid_signals(zs, e, m, dt, nf, corr):
     return e_int, e_der
 
 
-def _sample(H, C, st, t, x, zd, gains, U):
+def _sample(H, C, st, t, x, zd, gains, U, e, mm, g):
     """The sampled controller at (t, x): held input U (n_u,), discrete channel states zd (n_ch, 5) updated.
     gains (19,): [0:3] kp, ki, kd (pid) or the out_scale of Kp, Ki, Kd (fuzzy_pid); per FIS input i of a
     fuzzy_pid: offset [6 + i], scale [9 + i], signal [12 + i] (0 e, 1 ie, 2 de); per FIS output o its gain
-    [15 + o]; [18] the controller's channel."""
+    [15 + o]; [18] the controller's channel. Scratch (allocates nothing): e, mm (n_ch,), g (3,)."""
     nch = C.ch_i.shape[0]
     nu = U.shape[0]
     dt = st.ctl_dt
-    e = np.empty(nch)
-    mm = np.empty(nch)
     signals(H, C, t, x, e, mm)
     if st.ctype == T_FIS:
         for k in range(nch):
@@ -225,7 +224,7 @@ def _sample(H, C, st, t, x, zd, gains, U):
         for i in range(C.xin.shape[0]):  # FIS input i reads signal gains[12 + i] (0 e, 1 ie, 2 de)
             C.xin[i] = (sig[int(gains[12 + i])] + gains[6 + i]) / gains[9 + i]
         _fis(C)
-        g = np.zeros(3)
+        g[0] = g[1] = g[2] = 0.0
         for o in range(C.yout.shape[0]):
             gi = int(gains[15 + o])
             g[gi] = gains[gi] * C.yout[o]
@@ -258,7 +257,15 @@ def _sample(H, C, st, t, x, zd, gains, U):
     zd[k, 4] = U[a] - u
 
 
-#: the sampled controller, called from simulate_ode; inlined into gfstool.sim.ode_exact's kernel, which calls
-#: nothing else per sample (the controller tuple crosses no function level there)
-sample = jit(_sample)
 sample_inline = jit_inline(_sample)
+#: ``sample_inline`` for gfstool.sim.ode_exact's kernel, which numba compiles without reference counts (NRT
+#: off: it allocates nothing); its FIS call too, explicitly (a callee inherits the caller's NRT flag only when
+#: the caller compiles it, not when it was loaded from the cache for another caller first)
+sample_free = rebind(sample_inline, {_fis: nb.njit(error_model="numpy", _nrt=False)(_fis.py_func)})
+
+
+@jit
+def sample(H, C, st, t, x, zd, gains, U):
+    """``_sample`` with its scratch allocated: the sampled controller called from simulate_ode."""
+    nch = C.ch_i.shape[0]
+    sample_inline(H, C, st, t, x, zd, gains, U, np.empty(nch), np.empty(nch), np.empty(3))

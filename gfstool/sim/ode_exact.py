@@ -27,8 +27,9 @@ import numpy as np
 
 from gfstool.sim.expm import affine as _affine  # out = v + A x
 from gfstool.sim.expm import expm
+from gfstool.sim.ode_control import sample_free
 from gfstool.sim.ode_kernel import BOUND, O_EMAX, O_NFEV, O_NREJ, O_NSTEP, O_STATUS, O_TFAIL, \
-    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, sample_inline, signals, watch
+    O_TOUT, O_YMAX, O_YMIN, OK, Cold, Hot, record, reset_outputs, signals, watch
 
 #: Taylor degree inside a sub-step, the bound on h ||A||_inf, the points where y' is checked for a sign change
 DEGREE, H_NORM, CHECKS = 20, 1.0, 8
@@ -286,40 +287,45 @@ def state_extremes(kx, lx, vh, h, Qx, ready, x, f, fn, t0, bound, xabs, Xp, need
     return OK, 0.0
 
 
-@nb.njit(nogil=True, error_model="numpy", cache=True)
-def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec, need):
+@jit
+def _scratch(n, nch, nu):
+    K = DEGREE
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(K + 1),
+            np.empty(K + 1), np.zeros(K + 1), np.zeros(max(K + 1, n)), np.zeros((K + 1, n)), np.empty(CHECKS + 2),
+            np.empty(2 * CHECKS), np.zeros(1, dtype=np.int64), np.zeros(3), np.zeros(nu), np.empty(nch),
+            np.empty(nch), np.empty(nch), np.empty(nch), np.empty(3))
+
+
+#: compiled without NRT (no reference counts: every array comes from the caller, ``_scratch``): numba's
+#: atomic reference counts of the tuples' and inlined callees' arrays were 64 % of the kernel's samples
+@nb.njit(nogil=True, error_model="numpy", cache=True, _nrt=False)
+def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, wfin, rec, need, W):
     """One sampled closed loop from w0 over [0, st.t_end] (a whole number of st.ctl_dt) with the exact hold
     ``T``: the arguments and outputs of ``ode_kernel.simulate_ode``; returns the number of recorded rows.
-    ``need``: NEED_* bits (NEED_ALL: every metric; the others' columns are left 0)."""
+    ``need``: NEED_* bits (NEED_ALL: every metric; the others' columns are left 0); ``W`` = ``_scratch``."""
     m = w0.shape[0]
     n = H.n
     nu = C.u_lo.shape[0]
-    K = T.ky.shape[0] - 1
     qo = n + H.n_z
-    x = w0[:n].copy()
-    xn = np.empty(n)
-    f = np.empty(n)
-    fn = np.empty(n)
-    v = np.empty(n)
-    g = np.empty(n)
-    Y = np.empty(K + 1)
-    Xp = np.empty(K + 1)
-    qy = np.zeros(K + 1)
-    zero = np.zeros(max(K + 1, n))
-    Qx = np.zeros((K + 1, n))
-    crit = np.empty(CHECKS + 2)
-    dsc = np.empty(2 * CHECKS)
-    ready = np.zeros(1, dtype=np.int64)
-    q = np.zeros(3)
-    uh = np.zeros(nu)
+    x, xn, f, fn, v, g, Y, Xp, qy, zero, Qx, crit, dsc, ready, q, uh, e0, m0, se, smm, sg = W
+    for i in range(n):
+        x[i] = w0[i]
+    for i in range(qy.shape[0]):
+        qy[i] = 0.0
+    for i in range(zero.shape[0]):
+        zero[i] = 0.0
+    for i in range(3):
+        q[i] = 0.0
+    for j in range(nu):
+        uh[j] = 0.0
+    ready[0] = 0
     reset_outputs(out, xabs, n)
     for i in range(m):
         wfin[i] = w0[i]
-    nch = C.ch_i.shape[0]
-    e0 = np.empty(nch)
-    m0 = np.empty(nch)
-    from_signals(H, C, x, e0, m0, zd)
-    sample_inline(H, C, st, 0.0, x, zd, gains, uh)
+    for i in range(n):
+        xn[i] = x[i]
+    from_signals(H, C, xn, e0, m0, zd)
+    sample_free(H, C, st, 0.0, x, zd, gains, uh, se, smm, sg)
     status = watch(H, 0.0, x, band, r_final, bound, xabs, out)
     t_fail = 0.0
     nrec = record(rec, np.int64(0), 0.0, x, uh, C, n)
@@ -366,7 +372,7 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
         if status != OK:
             break
         if ks + 1 < Ks:
-            sample_inline(H, C, st, t, x, zd, gains, uh)
+            sample_free(H, C, st, t, x, zd, gains, uh, se, smm, sg)
             nfis += 1
         if st.rec_dt > 0 and (abs(t - g_next * st.rec_dt) <= 1e-9 * st.rec_dt or ks + 1 == Ks):
             nrec = record(rec, nrec, t, x, uh, C, n)
@@ -385,8 +391,9 @@ def simulate_exact(H, C, st, T, w0, zd, gains, band, r_final, bound, out, xabs, 
 
 @jit
 def from_signals(H, C, x, e0, m0, zd):
-    """No derivative kick: each channel's previous sample starts at its signal (``simulate_ode``'s start)."""
-    signals(H, C, 0.0, x.copy(), e0, m0)
+    """No derivative kick: each channel's previous sample starts at its signal (``simulate_ode``'s start);
+    x is a copy of the state (``measure`` may write it)."""
+    signals(H, C, 0.0, x, e0, m0)
     for k in range(e0.shape[0]):
         zd[k, 1] = m0[k]
 
@@ -410,4 +417,4 @@ def simulate_exact_batch(q0, q1, S, wiring, fis, IP, OP, CONS, TAB, pidx, PC, U_
                  np.zeros(1 + 3 * nch), np.zeros(n_in), np.zeros(n_out), np.zeros(n_ye), np.zeros(nu),
                  np.zeros(n_work), TAB[p])
         NREC[q] = simulate_exact(H, C, st, Ts[q % S], W0[q], ZD[q], G[q], band[q], r_final[q], bound[q], OUT[q],
-                                 XABS[q], WFIN[q], REC[q], need)
+                                 XABS[q], WFIN[q], REC[q], need, _scratch(n, nch, nu))
