@@ -266,6 +266,7 @@ sample_free = rebind(sample_inline, {_fis: nb.njit(error_model="numpy", _nrt=Fal
 
 @jit
 def sample(H, C, st, t, x, zd, gains, U):
-    """``_sample`` with its scratch allocated: the sampled controller called from simulate_ode."""
+    """``_sample`` with its scratch allocated (one array): the sampled controller called from simulate_ode."""
     nch = C.ch_i.shape[0]
-    sample_inline(H, C, st, t, x, zd, gains, U, np.empty(nch), np.empty(nch), np.empty(3))
+    w = np.empty(2 * nch + 3)
+    sample_inline(H, C, st, t, x, zd, gains, U, w[:nch], w[nch:2 * nch], w[2 * nch:])

@@ -13,8 +13,13 @@ sub-step into monotone pieces, on which the zero of e = r - y (for int |e|, int 
 from the antiderivative), the crossing of the band (settling time) and the peak (overshoot, max |e|) are
 found by bisection to the last bit; int e^2 is the exact integral of the squared polynomial (terms of degree
 <= K). A state's extreme (max |x_i|, ``cost.bounds``) is found where its derivative changes sign between the
-sub-step's ends. The controller is ``gfstool.sim.ode_kernel.sample`` (the same sampled FIS / PID as rk4 and
-dop853 with ``control_dt``), the monitors at sub-step ends ``ode_kernel.watch``.
+sub-step's ends. The controller is ``gfstool.sim.ode_control.sample_free`` (the same sampled FIS / PID as rk4
+and dop853 with ``control_dt``), the monitors at sub-step ends ``ode_kernel.watch``.
+
+``simulate_exact`` is compiled without numba's reference counting (``_nrt=False``; its callees inherit it, the
+FIS call is an explicitly NRT-free copy): it allocates nothing, its work arrays come from ``_scratch`` in the
+batch, which owns every array for the call. With reference counts, every array read from a tuple field or
+handed to an inlined helper cost an atomic increment and decrement (64 % of the kernel's samples under perf).
 """
 
 from __future__ import annotations
@@ -289,6 +294,9 @@ def state_extremes(kx, lx, vh, h, Qx, ready, x, f, fn, t0, bound, xabs, Xp, need
 
 @jit
 def _scratch(n, nch, nu):
+    """``simulate_exact``'s work arrays (``W``, unpacked at its top in this order): x, xn, f, fn, v, g (n,);
+    Y, Xp, qy (K+1,); zero (max(K+1, n),); Qx (K+1, n); crit, dsc; ready (1,) int; q (3,); uh (n_u,); e0, m0
+    and the controller's e, mm (n_ch,); its g (3,)."""
     K = DEGREE
     return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(K + 1),
             np.empty(K + 1), np.zeros(K + 1), np.zeros(max(K + 1, n)), np.zeros((K + 1, n)), np.empty(CHECKS + 2),
