@@ -3,6 +3,7 @@
     python bench/bench_landing.py [--sizes 1,9,90] [--controllers pid,fuzzy]
     python bench/bench_landing.py --ref 3065a9a [--repeat 3] [--sizes 9,90]
     python bench/bench_landing.py --ref 9177fb9 --compile [--repeat 2]
+    python bench/bench_landing.py --ref e73cb5e --inprocess [--rounds 15] [--sizes 30] [--kernels a.py,b.py]
 
 N runs = (kind, seed) scenarios over static / moving / uncertain; the kernel's compile time (first call, or
 numba's on-disk cache) is excluded by a warm-up call and reported separately. With ``--ref COMMIT`` the fused
@@ -12,6 +13,13 @@ those figures are process CPU time (the machine is shared) with ``--threads`` nu
 With ``--compile`` it measures instead the cold compile of ``gfstool simulate specs/landing.yaml --json`` on
 both trees: per repetition and tree a cold process (empty ``GFSTOOL_CACHE_DIR`` and ``NUMBA_CACHE_DIR``) and a
 warm one (the same caches, filled), process CPU (user + sys) each; compile = cold - warm.
+With ``--inprocess`` the kernels are compared inside one process instead: ``kernel.py`` of the reference commit
+(``git show``), of this tree and of any ``--kernels`` files are loaded as separate modules, fed the same
+``run_batch`` inputs (captured from this tree's ``simulate``), checked to give byte-identical outputs, and timed
+in ``--rounds`` interleaved rounds (process CPU, one numba thread; the order alternates per round). The ratio
+per round (this / ref, same round) is the figure: between processes the shared machine moves a median by up to
+25 %, inside one process the reference against itself stays within 1 %. It needs a reference kernel with this
+tree's ``run_batch`` signature and ``kernel_types``.
 """
 
 from __future__ import annotations
@@ -102,6 +110,88 @@ def compile_side_by_side(ref: str, repeat: int) -> None:
               f"{os.getloadavg()[0]:.1f}")
 
 
+def _load_kernel(path, name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # numba's cache rebuilds a function's environment by module name
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _capture_inputs(cfg, ctl: str, n: int) -> tuple:
+    """The arguments this tree's ``simulate`` passes to ``kernel.run_batch`` for n scenarios."""
+    from gfstool.cases.landing import kernel
+
+    got = []
+    orig = kernel.run_batch
+    kernel.run_batch = lambda *a: (got.append(a), orig(*a))[1]
+    try:
+        simulate(cfg, ctl, scen(n), backend="fast")
+    finally:
+        kernel.run_batch = orig
+    return got[0]
+
+
+def _call(mod, args) -> tuple[float, tuple]:
+    """One ``mod.run_batch`` on fresh outputs shaped like ``args``'s -> (process CPU s, outputs)."""
+    *head, out = args
+    fresh = type(out)(*(np.zeros_like(a) for a in out))
+    t0 = time.process_time()
+    mod.run_batch(*head, fresh)
+    return time.process_time() - t0, fresh
+
+
+def inprocess(cfg, ref: str, rounds: int, sizes: list[int], controllers: list[str], extra: list[str]) -> None:
+    """Kernels of ``ref``, this tree and ``extra`` files in one process, interleaved rounds (``--inprocess``)."""
+    import statistics
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    import numba
+
+    repo = Path(__file__).resolve().parents[1]
+    rel = "gfstool/cases/landing/kernel.py"
+    tmp = Path(tempfile.gettempdir()) / "gfs-bench-inproc"  # a fixed path: numba's cache of the ref kernel is reused
+    tmp.mkdir(exist_ok=True)
+    ref_file = tmp / f"kernel_{ref}.py"
+    text = subprocess.run(["git", "-C", str(repo), "show", f"{ref}:{rel}"], capture_output=True, text=True,
+                          check=True).stdout
+    if not ref_file.exists() or ref_file.read_text() != text:  # an unchanged file keeps its stamp (numba's cache)
+        ref_file.write_text(text)
+    files = [ref_file, repo / rel, *(Path(f).resolve() for f in extra)]
+    names = [f"ref {ref}", "this tree", *(Path(f).name for f in extra)]
+    mods = [_load_kernel(f, f"_bench_kernel_{i}_{f.stem}") for i, f in enumerate(files)]
+    cases = {f"{c} N={n}": _capture_inputs(cfg, c, n) for c in controllers for n in sizes}
+    t0 = time.perf_counter()
+    for key, args in cases.items():  # compile (or load the cache) and check the outputs against the reference
+        base = _call(mods[0], args)[1]
+        for name, mod in zip(names[1:], mods[1:]):
+            out = _call(mod, args)[1]
+            if any(a.tobytes() != b.tobytes() for a, b in zip(out, base)):
+                raise SystemExit(f"{name}: outputs differ from ref {ref} at {key}")
+    print(f"{len(mods)} kernels, outputs byte-identical; warm-up {time.perf_counter() - t0:.0f} s; "
+          f"{rounds} rounds, {numba.get_num_threads()} numba thread(s), load average {os.getloadavg()[0]:.1f}",
+          flush=True)
+    times = {(i, k): [] for i in range(len(mods)) for k in cases}
+    for r in range(rounds):
+        for key, args in cases.items():
+            order = range(len(mods)) if r % 2 == 0 else reversed(range(len(mods)))
+            for i in order:
+                times[(i, key)].append(_call(mods[i], args)[0])
+    for key in cases:
+        ref_t = times[(0, key)]
+        print(f"{key}: ref {ref} CPU ms min / median / max {1e3 * min(ref_t):.2f} / "
+              f"{1e3 * statistics.median(ref_t):.2f} / {1e3 * max(ref_t):.2f}")
+        for i, name in enumerate(names[1:], 1):
+            ratio = [a / b for a, b in zip(times[(i, key)], ref_t)]
+            print(f"  {name:>24}: CPU ms median {1e3 * statistics.median(times[(i, key)]):.2f}; this / ref per "
+                  f"round min {min(ratio):.3f} median {statistics.median(ratio):.3f} max {max(ratio):.3f}")
+    print(f"load average now {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1,9,90")
@@ -112,8 +202,18 @@ def main() -> None:
     ap.add_argument("--best", type=int, default=3, help="with --ref: calls per size, the fastest counts")
     ap.add_argument("--threads", type=int, default=1, help="with --ref: numba threads per process")
     ap.add_argument("--compile", action="store_true", help="with --ref: cold compile of simulate specs/landing.yaml")
+    ap.add_argument("--inprocess", action="store_true", help="with --ref: both kernels in one process, interleaved")
+    ap.add_argument("--rounds", type=int, default=15, help="with --inprocess: interleaved rounds")
+    ap.add_argument("--kernels", default="", help="with --inprocess: more kernel.py files to compare, comma-separated")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.ref and args.inprocess:
+        import numba  # (not NUMBA_NUM_THREADS: numba refuses a changed value once its threads run)
+
+        numba.set_num_threads(args.threads)
+        inprocess(LandingConfig(), args.ref, args.rounds, [int(s) for s in args.sizes.split(",")],
+                  args.controllers.split(","), [f for f in args.kernels.split(",") if f])
+        return
     if args.ref and args.compile:
         compile_side_by_side(args.ref, args.repeat)
         return
