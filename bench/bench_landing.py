@@ -115,7 +115,7 @@ def _load_kernel(path, name: str):
 
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # numba's cache rebuilds a function's environment by module name
+    sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
 
@@ -145,6 +145,7 @@ def _call(mod, args) -> tuple[float, tuple]:
 
 def inprocess(cfg, ref: str, rounds: int, sizes: list[int], controllers: list[str], extra: list[str]) -> None:
     """Kernels of ``ref``, this tree and ``extra`` files in one process, interleaved rounds (``--inprocess``)."""
+    import hashlib
     import statistics
     import subprocess
     import tempfile
@@ -163,7 +164,8 @@ def inprocess(cfg, ref: str, rounds: int, sizes: list[int], controllers: list[st
         ref_file.write_text(text)
     files = [ref_file, repo / rel, *(Path(f).resolve() for f in extra)]
     names = [f"ref {ref}", "this tree", *(Path(f).name for f in extra)]
-    mods = [_load_kernel(f, f"_bench_kernel_{i}_{f.stem}") for i, f in enumerate(files)]
+    # a module name fixed by the file's path: numba's cache rebuilds a function's environment by module name
+    mods = [_load_kernel(f, "_bench_kernel_" + hashlib.sha1(str(f).encode()).hexdigest()[:12]) for f in files]
     cases = {f"{c} N={n}": _capture_inputs(cfg, c, n) for c in controllers for n in sizes}
     t0 = time.perf_counter()
     for key, args in cases.items():  # compile (or load the cache) and check the outputs against the reference
