@@ -13,7 +13,8 @@ function keeps numba's own stamp.
 ``DEPENDENCIES`` maps a package name to its source directory (every ``*.py`` in it is hashed once per
 process). gfstool's entries: ``gfstool.fis`` and ``gfstool.sim`` (the closed-loop kernels inline the shared
 steppers, controller block and monitors of ``sim/stepping.py``, ``ode_control.py``, ``ode_monitors.py`` ...: an
-edit of one, or a ``git pull`` in an editable install, must not load the old machine code of another). If numba's cache internals are not where this expects them, it
+edit of one, or a ``git pull`` in an editable install, must not load the old machine code of another) and
+``gfstool.cases.landing`` (its kernel inlines the steps of ``kernel_sensing``). If numba's cache internals are not where this expects them, it
 does nothing (numba's behaviour: delete ``*.nbi`` / ``*.nbc`` by hand after an edit).
 """
 
@@ -25,7 +26,8 @@ from pathlib import Path
 
 #: package name -> its source directory; a function depending on a package is stamped with its files' hash
 DEPENDENCIES: dict[str, Path] = {"gfstool.fis": Path(__file__).resolve().parent,
-                                  "gfstool.sim": Path(__file__).resolve().parent.parent / "sim"}
+                                  "gfstool.sim": Path(__file__).resolve().parent.parent / "sim",
+                                  "gfstool.cases.landing": Path(__file__).resolve().parent.parent / "cases" / "landing"}
 _HASHES: dict[str, str] = {}
 
 

@@ -85,9 +85,12 @@ def test_the_fis_kernels_dependents_are_keyed():
     the keyed locator and a stamp holding the hash of gfstool/fis; a module that does not import it keeps
     numba's own."""
     assert cachekey.install()
-    for rel in ("gfstool/controllers/fused.py", "gfstool/cases/landing/kernel.py", "gfstool/fis/fast.py",
-                "gfstool/fis/norms.py"):
+    for rel in ("gfstool/controllers/fused.py", "gfstool/fis/fast.py", "gfstool/fis/norms.py"):
         assert cachekey.depends_on(str(ROOT / rel)) == ("gfstool.fis",), rel
+    # the landing kernel inlines its sensing steps from a second file of its package: keyed by that package too
+    landing = ("gfstool.fis", "gfstool.cases.landing")
+    assert cachekey.depends_on(str(ROOT / "gfstool/cases/landing/kernel.py")) == landing
+    assert cachekey.depends_on(str(ROOT / "gfstool/cases/landing/kernel_sensing.py")) == ("gfstool.cases.landing",)
     # the closed-loop kernels of gfstool/sim inline each other's steppers and monitors: keyed by gfstool/sim too
     for rel in ("gfstool/sim/ode_kernel.py", "gfstool/sim/ode_control.py"):
         assert cachekey.depends_on(str(ROOT / rel)) == ("gfstool.fis", "gfstool.sim"), rel
@@ -101,7 +104,10 @@ def test_the_fis_kernels_dependents_are_keyed():
         loc = disp._cache._impl._locator
         assert type(loc).__name__.startswith("DependencyKeyed"), type(loc)
         stamp = loc.get_source_stamp()
-        assert stamp[1] == (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
+        keys = (("gfstool.fis", cachekey.sources_hash("gfstool.fis")),)
+        if disp is kernel._wp:
+            keys += (("gfstool.cases.landing", cachekey.sources_hash("gfstool.cases.landing")),)
+        assert stamp[1] == keys
 
 
 def test_every_kernel_module_is_hashed_and_keyed():
