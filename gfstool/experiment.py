@@ -67,6 +67,10 @@ class Experiment:
 
 
 def case_module(name: str, exp: Experiment | None = None):
+    if exp is not None and "case" not in exp.data:
+        raise SpecError(f"{exp.path}:1: a FIS file, not an experiment: simulate and tune need a spec with case: "
+                        f"({', '.join(CASES)}) and its plant; for the FIS itself use gfstool eval, show, explain "
+                        f"or check {exp.path}")
     if name not in CASES:
         where = exp.lines.where(("case",)) if exp is not None else "<spec>"
         raise SpecError(f"{where}: case: unknown case {name!r}{did_you_mean(name, CASES)}; known: {', '.join(CASES)}")

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, List, Optional
 
 import typer
 
-from gfstool.cli.common import handle_errors, point_values
+from gfstool.cli.common import console, handle_errors, point_values
 from gfstool.errors import SpecError
 
 if TYPE_CHECKING:
@@ -87,6 +87,9 @@ def register(app: typer.Typer) -> None:
             raise SpecError("--format npy writes binary: redirect stdout to a file (… > out.npy)")
         from gfstool.fis import compile_fis
         from gfstool.fis.rows import evaluate_rows
+        from gfstool.sim.notice import show_compile_notice
+
+        show_compile_notice(console)
 
         y, n_empty = evaluate_rows(compile_fis(spec), pts.x)
         write_output(fmt, names, outs, pts, y, n_empty)

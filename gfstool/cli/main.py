@@ -6,6 +6,8 @@ start-up with its real traceback, never a missing command.
 
 from __future__ import annotations
 
+import sys
+import warnings
 from typing import Optional
 
 import typer
@@ -66,6 +68,20 @@ def main(
                                            help="Print the version and exit."),
 ) -> None:
     common.STATE["debug"] = debug
+    if not debug:
+        warnings.showwarning = _one_line_warning
+
+
+_show_warning = warnings.showwarning
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """gfstool's own warnings (a reader's FormatWarning: a feature read approximately) as one ``warning:`` line
+    on stderr, without the source line of gfstool that raised it (``--debug`` shows Python's form)."""
+    if getattr(category, "__module__", "").startswith("gfstool."):
+        sys.stderr.write(f"warning: {message}\n")
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
 
 
 for _module in COMMANDS:

@@ -207,10 +207,14 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     x = np.ascontiguousarray(x)
     B = x.shape[1]
     y = np.empty((P, B, c.n_out))
+    from gfstool.sim.notice import compiling_unless_cached  # a pure-Python module: no kernel of gfstool.sim
+
     if P * B >= SERIAL_BELOW:
-        _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
+        with compiling_unless_cached(_eval_batch, "FIS evaluator"):
+            _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
     elif P * B:
-        _eval_serial(fast_structure(c), *fast_params(params), x, y)
+        with compiling_unless_cached(_eval_serial, "FIS evaluator"):
+            _eval_serial(fast_structure(c), *fast_params(params), x, y)
     y[np.isnan(x).any(axis=-1)] = np.nan  # as gfstool.fis.evaluate: a NaN input gives NaN, not the default
     if squeeze and P == 1:
         return y[0]

@@ -49,7 +49,12 @@ def evaluate_rows(c: CompiledFis, x: np.ndarray) -> tuple[np.ndarray, int]:
         return y, int(no_fire.sum())
     y = np.empty((len(x), c.n_out))
     nchunk = max(1, min(len(x), 16 * nb.get_num_threads()))
-    n_empty = _eval_rows(fast_structure(c), *fast_params(c.params(1)), x, y, nchunk) if len(x) else 0
+    if not len(x):
+        return y, 0
+    from gfstool.sim.notice import compiling_unless_cached  # a pure-Python module: no kernel of gfstool.sim
+
+    with compiling_unless_cached(_eval_rows, "FIS evaluator"):
+        n_empty = _eval_rows(fast_structure(c), *fast_params(c.params(1)), x, y, nchunk)
     return y, int(n_empty)
 
 

@@ -53,6 +53,24 @@ def compiling(where: str, what: str = "") -> Iterator[None]:
         _state["seconds"] += time.perf_counter() - t0
 
 
+def kernel_cached(kernel) -> bool:
+    """True when a numba dispatcher is compiled in this process or numba's disk cache of it exists."""
+    from pathlib import Path
+
+    if kernel.signatures:
+        return True
+    index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None), "_index_path", None)
+    return index is not None and Path(index).exists()
+
+
+def compiling_unless_cached(kernel, what: str) -> ContextManager:
+    """``compiling(where, what)`` around the first call of a numba dispatcher that is not cached yet (``where``:
+    numba's cache directory of it), else nothing."""
+    if kernel_cached(kernel):
+        return nullcontext()
+    return compiling(str(getattr(getattr(kernel, "_cache", None), "_cache_path", "memory")), what)
+
+
 def show_compile_notice(console) -> None:
     """Report compiles on a rich ``console`` (stderr): the message (what and where it is cached) as a line, then
     on a terminal a live spinner with the elapsed seconds (inside another live display, such as tune's progress

@@ -311,24 +311,14 @@ def _validated_no_fis():
     return validate(FisSpec, _NO_FIS)
 
 
-def _kernel_cached(kernel) -> bool:
-    """True when the kernel is compiled in this process or numba's disk cache of it exists."""
-    from pathlib import Path
-
-    if kernel.signatures:
-        return True
-    index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None), "_index_path", None)
-    return index is not None and Path(index).exists()
-
-
 def _run_all(one, N: int, kernel) -> None:
     """one(q) for q < N on the engine's thread pool (the first call alone: it may compile ``kernel``)."""
-    from gfstool.sim.notice import compiling
+    from gfstool.sim.notice import compiling, kernel_cached
 
     if N == 0:
         return
     first = 0
-    if not _kernel_cached(kernel):
+    if not kernel_cached(kernel):
         import warnings
 
         from numba.core.errors import NumbaIRAssumptionWarning
@@ -350,12 +340,12 @@ def _run_all(one, N: int, kernel) -> None:
 def _run_chunks(chunk, N: int, kernel) -> None:
     """chunk(q0, q1) over [0, N) in one contiguous range per thread of the engine's pool (the first
     simulation alone when ``kernel`` may compile)."""
-    from gfstool.sim.notice import compiling
+    from gfstool.sim.notice import compiling, kernel_cached
 
     if N == 0:
         return
     first = 0
-    if not _kernel_cached(kernel):
+    if not kernel_cached(kernel):
         with compiling(kn.cache_location()):
             chunk(0, 1)
         first = 1

@@ -263,3 +263,32 @@ def test_usage_errors_are_one_error_line_with_exit_2(repo, args, words):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and words in lines[0], p.stderr
     assert "--help'" in lines[0]
+
+
+@pytest.mark.parametrize("command", ["simulate", "tune"])
+def test_a_fis_file_given_as_an_experiment_says_so(repo, command):
+    """A FIS-only YAML (what `gfstool import` writes) given to simulate or tune: one line saying it is a FIS
+    file and which commands take it (it said "case: unknown case 'fis'" at a line without case:)."""
+    r = run(command, str(repo / "specs/cart_fis.yaml"))
+    assert r.exit_code == 2, r.output
+    assert r.output.startswith(f"error: {repo / 'specs/cart_fis.yaml'}:1: a FIS file, not an experiment"), r.output
+    assert "gfstool eval, show, explain or check" in r.output and "unknown case" not in r.output
+
+
+def test_reader_warnings_are_one_line_each(tmp_path):
+    """A reader's FormatWarning in any command is one `warning:` line (not Python's two-line form showing the
+    gfstool source line that raised it); --debug keeps Python's form."""
+    fll = tmp_path / "locked.fll"
+    fll.write_text("Engine: locked\nInputVariable: a\n  range: 0 1\n  term: L Triangle 0 0.5 1\n"
+                   "OutputVariable: y\n  range: 0 1\n  lock-previous: true\n  defuzzifier: Centroid 101\n"
+                   "  aggregation: Maximum\n  term: T Triangle 0 0.5 1\n"
+                   "RuleBlock: r\n  conjunction: Minimum\n  implication: Minimum\n  activation: General\n"
+                   "  rule: if a is L then y is T\n")
+    p = subprocess.run([sys.executable, "-m", "gfstool", "export", str(fll), "--format", "fll"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.splitlines() == [f"warning: {fll}:7: lock-previous: true is not supported: where no rule fires, "
+                                     "the output takes its default, not its previous value"], p.stderr
+    d = subprocess.run([sys.executable, "-m", "gfstool", "--debug", "export", str(fll), "--format", "fll"],
+                       capture_output=True, text=True)
+    assert "FormatWarning" in d.stderr

@@ -212,6 +212,7 @@ def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Dra
     from gfstool.fis.fast import fast_structure, table_ok
     from gfstool.cases.landing import kernel
     from gfstool.cases.landing.controllers import axis_fis, fis_rows
+    from gfstool.sim.notice import compiling_unless_cached
 
     S = len(scenarios)
     N = P * S
@@ -242,7 +243,8 @@ def _simulate_fast(cfg: LandingConfig, controller: str, scenarios: list, dr: Dra
         rec_b = np.zeros((2, 1, 1), dtype=np.bool_)
     out = kernel.KernelOutputs(np.zeros((N, 3)), np.zeros((N, 6), dtype=np.int64),
                                np.zeros((n_ctrl, N), dtype=np.int8), rec, rec_b)
-    kernel.run_batch(N, S, st, draws, sensors, ctl, fast_structure(fis), out)
+    with compiling_unless_cached(kernel.run_batch, "landing mission kernel"):
+        kernel.run_batch(N, S, st, draws, sensors, ctl, fast_structure(fis), out)
     out_f, out_i, mode_log = out.out_f, out.out_i, out.mode_log
     kc = int(out_i[:, 5].max())
     shape = (P, S)
