@@ -191,6 +191,18 @@ def _eval_serial(s, ip, op, cons, x, y):
 SERIAL_BELOW = 2048
 
 
+_WARM: set = set()  # the evaluators called once in this process (no compile notice to consider again)
+
+
+def _first_call(kernel, args) -> None:
+    """kernel(*args) under a compile notice when numba has to compile it (``gfstool.sim.notice``)."""
+    from gfstool.sim.notice import compiling_unless_cached  # inside: fis kernels do not depend on gfstool/sim
+
+    with compiling_unless_cached(kernel, "FIS evaluator"):
+        kernel(*args)
+    _WARM.add(kernel)
+
+
 def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray) -> np.ndarray:
     """``x (P, B, n_in)`` -> ``y (P, B, n_out)``, equal to ``gfstool.fis.evaluate`` (to rounding).
 
@@ -207,14 +219,14 @@ def evaluate_fast(compiled: CompiledFis, params: FisParams | None, x: np.ndarray
     x = np.ascontiguousarray(x)
     B = x.shape[1]
     y = np.empty((P, B, c.n_out))
-    from gfstool.sim.notice import compiling_unless_cached  # a pure-Python module: no kernel of gfstool.sim
-
     if P * B >= SERIAL_BELOW:
-        with compiling_unless_cached(_eval_batch, "FIS evaluator"):
-            _eval_batch(fast_structure(c), *fast_params(params), x, y, min(P * B, 16 * nb.get_num_threads()))
+        kernel, extra = _eval_batch, (min(P * B, 16 * nb.get_num_threads()),)
+    else:
+        kernel, extra = _eval_serial, ()
+    if kernel in _WARM:
+        kernel(fast_structure(c), *fast_params(params), x, y, *extra)
     elif P * B:
-        with compiling_unless_cached(_eval_serial, "FIS evaluator"):
-            _eval_serial(fast_structure(c), *fast_params(params), x, y)
+        _first_call(kernel, (fast_structure(c), *fast_params(params), x, y, *extra))
     y[np.isnan(x).any(axis=-1)] = np.nan  # as gfstool.fis.evaluate: a NaN input gives NaN, not the default
     if squeeze and P == 1:
         return y[0]

@@ -51,7 +51,7 @@ def evaluate_rows(c: CompiledFis, x: np.ndarray) -> tuple[np.ndarray, int]:
     nchunk = max(1, min(len(x), 16 * nb.get_num_threads()))
     if not len(x):
         return y, 0
-    from gfstool.sim.notice import compiling_unless_cached  # a pure-Python module: no kernel of gfstool.sim
+    from gfstool.sim.notice import compiling_unless_cached  # inside: fis kernels do not depend on gfstool/sim
 
     with compiling_unless_cached(_eval_rows, "FIS evaluator"):
         n_empty = _eval_rows(fast_structure(c), *fast_params(c.params(1)), x, y, nchunk)

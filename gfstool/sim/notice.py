@@ -63,11 +63,19 @@ def kernel_cached(kernel) -> bool:
     return index is not None and Path(index).exists()
 
 
+_READY: set = set()  # dispatchers that compiling_unless_cached has seen compiled or cached in this process
+_NOTHING = nullcontext()
+
+
 def compiling_unless_cached(kernel, what: str) -> ContextManager:
     """``compiling(where, what)`` around the first call of a numba dispatcher that is not cached yet (``where``:
-    numba's cache directory of it), else nothing."""
+    numba's cache directory of it), else nothing. Cheap after the first call (numba's ``signatures`` costs
+    about 10 us, a quarter of a small FIS batch)."""
+    if kernel in _READY:
+        return _NOTHING
+    _READY.add(kernel)  # compiled after this call
     if kernel_cached(kernel):
-        return nullcontext()
+        return _NOTHING
     return compiling(str(getattr(getattr(kernel, "_cache", None), "_cache_path", "memory")), what)
 
 
