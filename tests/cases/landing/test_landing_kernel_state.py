@@ -2,9 +2,12 @@
 the record must stay alive and private to its run. Checked by running the same batch on one numba thread and on
 all of them (other runs on other threads must not write into a run's state), bit for bit."""
 
+import os
+import subprocess
+import sys
+
 import numba
 import numpy as np
-import pytest
 
 from gfstool.cases.landing import kernel
 from gfstool.cases.landing.sim import LandingConfig, simulate
@@ -19,8 +22,8 @@ def test_new_state_is_zeroed_float_fields():
         assert st[0][name].dtype == np.float64 and not st[0][name].any(), name
 
 
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
-def test_fast_kernel_does_not_depend_on_thread_count():
+def _compare_thread_counts() -> None:
+    """The same batch on one numba thread and on all of them: bit for bit."""
     sc = [("static", 21), ("moving", 22), ("uncertain", 23), ("moving", 24)]
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -38,3 +41,14 @@ def test_fast_kernel_does_not_depend_on_thread_count():
     assert one.mode_log.tobytes() == many.mode_log.tobytes()
     for k, v in one.traj.items():
         assert v.tobytes() == many.traj[k].tobytes(), k
+
+
+def test_fast_kernel_does_not_depend_on_thread_count():
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        _compare_thread_counts()
+        return
+    # a one-core machine: numba still runs two threads when asked to, in a process of its own
+    code = f"import runpy; runpy.run_path({__file__!r})['_compare_thread_counts']()"
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env={**os.environ, "NUMBA_NUM_THREADS": "2"}, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
